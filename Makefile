@@ -1,0 +1,48 @@
+# Hydraulic force and position control on ROS 2 Jazzy.
+#   make demo   - force-feedback scenario through the ROS graph, metrics + plot (first command)
+#   make test   - every test tier (core, node, process)
+#   make build  - venv + colcon build only
+# Everything is incremental: an unchanged tree neither reinstalls nor rebuilds.
+
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+
+PACKAGES := hydraulic_interfaces hydraulic_common hydraulic_plant_sim hydraulic_controllers \
+            hydraulic_identification stewart_observer
+SOURCES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -not -name '*.pyc')
+VENV_STAMP := .venv/.setup-stamp
+BUILD_STAMP := install/.build-stamp
+
+.PHONY: all setup build test test-core test-node test-process demo bench clean
+
+all: build
+
+setup: $(VENV_STAMP)
+
+$(VENV_STAMP): requirements.txt requirements-ros-wheels.txt scripts/setup_venv.sh scripts/ros_mode.sh
+	scripts/setup_venv.sh
+
+build: $(BUILD_STAMP)
+
+$(BUILD_STAMP): $(VENV_STAMP) $(SOURCES)
+	scripts/build.sh
+	touch $@
+
+test: $(BUILD_STAMP)
+	scripts/test.sh
+
+test-core: $(BUILD_STAMP)
+	scripts/test.sh tests/core
+
+test-node: $(BUILD_STAMP)
+	scripts/test.sh tests/node
+
+test-process: $(BUILD_STAMP)
+	scripts/test.sh tests/process
+
+demo: $(BUILD_STAMP)
+	scripts/demo.sh
+
+clean:
+	rm -rf build install log out

@@ -1,0 +1,73 @@
+"""``main()`` for every node: spin until SIGINT/SIGTERM or the node finishes, then stop cleanly.
+
+rclpy's own signal handlers shut the context down at once, so a node could no longer publish
+its final zero valve command. We install our own: a signal only sets a flag, the spin loop
+notices it within ``_POLL_S``, the node's ``on_shutdown()`` runs while the context still works,
+and the process exits with code 0.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+from typing import Callable
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+__all__ = ['run_node', 'StoppableNode']
+
+_POLL_S = 0.05  # [s] latency from a signal to the start of the shutdown
+
+
+class StoppableNode(Node):
+    """A node that can end its own run (``finish()``) and clean up (``on_shutdown()``)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.finished = threading.Event()
+        self.exit_code = 0
+
+    def finish(self, exit_code: int = 0) -> None:
+        """Ask the spin loop to stop after the current callback (thread-safe)."""
+        self.exit_code = exit_code
+        self.finished.set()
+
+    def on_shutdown(self) -> None:
+        """Last words while the context still works (e.g. a final zero valve command)."""
+
+
+def run_node(node_factory: Callable[[], StoppableNode], args: list[str] | None = None) -> int:
+    """Create the node, spin it, stop it on SIGINT/SIGTERM or ``finish()``; return the exit code."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+
+    def on_signal(signum, _frame) -> None:
+        stop.set()
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    node = None
+    exit_code = 0
+    try:
+        try:
+            node = node_factory()
+        except ValueError as error:
+            # A bad start-up configuration: say why, do not run with it.
+            print(f'[FATAL] {error}', file=sys.stderr, flush=True)
+            return 2
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop.is_set() and not node.finished.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=_POLL_S)
+        exit_code = node.exit_code
+        node.on_shutdown()
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return exit_code

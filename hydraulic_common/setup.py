@@ -1,0 +1,20 @@
+from setuptools import find_packages, setup
+
+package_name = 'hydraulic_common'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Hydraulic control maintainers',
+    maintainer_email='maintainers@users.noreply.hydraulicforce.example',
+    description='Shared plumbing of the hydraulic control packages.',
+    license='Apache-2.0',
+    entry_points={'console_scripts': []},
+)

@@ -1,0 +1,134 @@
+"""``bag_recorder``: record topics into a rosbag2 bag (MCAP or sqlite3) without rosbag2.
+
+Subscribes to each topic of ``topics`` as soon as it appears in the graph (its type is taken
+from the graph, as ``ros2 bag record`` does) and writes the serialised messages unchanged, with
+the receive time of the node's clock (simulated time under ``use_sim_time``). SIGINT or SIGTERM
+closes the bag properly - index and ``metadata.yaml`` written - and the node prints, per topic,
+how many messages it received and wrote.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+from ament_index_python.packages import get_package_share_directory
+from hydraulic_common.node_runtime import StoppableNode, run_node
+from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
+from hydraulic_common.qos import RECORDER_QOS
+from rclpy.clock import Clock, ClockType
+
+from hydraulic_identification.core.bag_io import STORAGES, BagSink, register_type
+
+__all__ = ['BagRecorderNode', 'RECORDER_PARAMETERS', 'main']
+
+RECORDER_PARAMETERS = ParameterTable([
+    ParameterSpec('topics', ['actuator_state', 'valve_command', 'plant_status'],
+                  'Topics to record (relative names resolve in the node namespace).',
+                  read_only=True),
+    ParameterSpec('output_path', '',
+                  'Bag directory to create ("": bags/recording_<date>_<time>).', read_only=True),
+    ParameterSpec('storage', 'mcap', 'rosbag2 storage format.', choices=tuple(STORAGES),
+                  read_only=True),
+    ParameterSpec('missing_topic_report_s', 5.0,
+                  'Log the topics not yet seen in the graph this often.', 's', 0.1, 3600.0),
+])
+
+
+@dataclass(frozen=True)
+class RecorderConfig:
+    topics: tuple[str, ...]
+    output_path: str
+    storage: str
+    missing_topic_report_s: float
+
+
+def _build_config(values: Mapping[str, Any]) -> RecorderConfig:
+    topics = tuple(values['topics'])
+    if not topics or any(not topic for topic in topics):
+        raise ValueError(f'topics must be a non-empty list of names, got {list(topics)}')
+    return RecorderConfig(topics, values['output_path'], values['storage'],
+                          float(values['missing_topic_report_s']))
+
+
+def _message_definition(msgtype: str) -> str:
+    package, kind, name = msgtype.split('/')
+    path = Path(get_package_share_directory(package)) / kind / f'{name}.msg'
+    return path.read_text()
+
+
+def _message_class(msgtype: str):
+    package, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+class BagRecorderNode(StoppableNode):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('bag_recorder', **kwargs)
+        self._config = declare_table(self, RECORDER_PARAMETERS, _build_config,
+                                     self._apply_config)
+        path = self._config.output_path or time.strftime('bags/recording_%Y%m%d_%H%M%S')
+        self._sink = BagSink(Path(path), self._config.storage)
+        self._wanted = {self.resolve_topic_name(topic) for topic in self._config.topics}
+        self._received: dict[str, int] = {}
+        self._recordings = []
+        self._last_report_s = time.monotonic()
+        # Graph discovery runs on the steady clock: under use_sim_time, a ROS-time timer would
+        # wait for /clock, which a lockstep plant only publishes once the recorder is subscribed.
+        self.create_timer(0.05, self._discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(
+            f'recording {", ".join(sorted(self._wanted))} into {self._sink.path} '
+            f'({self._config.storage})')
+
+    def _apply_config(self, config: RecorderConfig) -> None:
+        self._config = config
+
+    def _discover(self) -> None:
+        missing = self._wanted - set(self._received)
+        if not missing:
+            return
+        for topic, types in self.get_topic_names_and_types():
+            if topic in missing:
+                self._subscribe(topic, types[0])
+        still_missing = self._wanted - set(self._received)
+        now = time.monotonic()
+        if still_missing and now - self._last_report_s > self._config.missing_topic_report_s:
+            self._last_report_s = now
+            self.get_logger().info(f'waiting for topics: {", ".join(sorted(still_missing))}')
+
+    def _subscribe(self, topic: str, msgtype: str) -> None:
+        register_type(self._sink.typestore, msgtype, _message_definition)
+        handle = self._sink.add_topic(topic, msgtype)
+        self._received[topic] = 0
+        clock = self.get_clock()
+
+        def write(rawdata: bytes) -> None:
+            self._received[topic] += 1
+            self._sink.write(handle, clock.now().nanoseconds, rawdata)
+
+        self._recordings.append(self.create_subscription(
+            _message_class(msgtype), topic, write, RECORDER_QOS, raw=True))
+        self.get_logger().info(f'subscribed to {topic} [{msgtype}]')
+
+    def on_shutdown(self) -> None:
+        for subscription in self._recordings:
+            self.destroy_subscription(subscription)
+        self._recordings.clear()
+        counts = self._sink.close()
+        lines = [f'  {count.topic} [{count.msgtype}]: received {self._received[count.topic]}, '
+                 f'written {count.written}' for count in counts]
+        never = sorted(self._wanted - set(self._received))
+        if never:
+            lines.append(f'  never seen: {", ".join(never)}')
+        self.get_logger().info(f'bag {self._sink.path} closed\n' + '\n'.join(lines))
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(BagRecorderNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

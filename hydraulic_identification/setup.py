@@ -1,0 +1,28 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'hydraulic_identification'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Hydraulic control maintainers',
+    maintainer_email='maintainers@users.noreply.hydraulicforce.example',
+    description='Recording (rosbag2 via rosbags), excitation and identification of hydraulic model parameters from bags.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'bag_recorder = hydraulic_identification.bag_recorder_node:main',
+            'force_scenario = hydraulic_identification.force_scenario:main',
+        ],
+    },
+)

@@ -1,0 +1,697 @@
+"""Nonlinear model of the Conrad & Jensen hydraulic force actuator, for the simulator.
+
+The paper (IFAC 1987, ``seeds/000_a164220366fa82cd.txt``) designs its controllers on the
+linear model of :mod:`hydraulic_common.core.conrad_jensen` and evaluates them on a nonlinear
+model it describes only in words: orifice flow equations, viscous friction only (stiction
+removed by fluorocarbon seals) and a 0.3 ms transport delay in the fluid channels between
+servovalve and cylinder. This module is our version of that nonlinear model:
+
+* valve: the paper's two first-order lags ``(1 + T1 s)(1 + T2 s)`` (eq. (3)), acting on the
+  current, so their output is an effective spool current ``i_s`` [A];
+* transport delay: the commanded current reaches the valve ``0.3 ms`` late. The paper puts
+  the delay in the fluid channels (between valve and cylinder); since the valve lags are
+  linear and time-invariant, delaying their input is the same as delaying their output, and
+  the input is piecewise constant, so a delay of the input is exact and cheap;
+* a symmetric, critically centred four-way valve with turbulent orifices,
+  ``q = kc i_s sqrt(dp)``, ``kc = sqrt(2) coeff``: with ``p1 + p2 = ps + pr`` each orifice
+  sees ``(ps - pr - pm) / 2`` and the load flow is the paper's ``kq i`` with
+  ``kq = coeff sqrt(ps - pr - pm)``;
+* two chambers ``V1 = V0 + a v``, ``V2 = V0 - a v`` (``V0 = Vt / 2``) with pressure build-up
+  by the bulk modulus (the two-chamber form of eq. (5)) and internal leakage
+  ``c_il (p1 - p2)``;
+* the rod position ``v(t)`` is prescribed (the environment moves it): ``A sin(2 pi f t)``;
+* output force ``F = a (p1 - p2) - m d2v/dt2 - b dv/dt`` (eq. (4) plus viscous friction).
+
+The class holds state but no clock: the caller passes each step's length.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import numbers
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+from hydraulic_common.core.conrad_jensen import ConradJensenParameters
+
+__all__ = [
+    'ForceActuatorConfig',
+    'ForceActuatorMeasurement',
+    'ForceActuatorModel',
+    'ForceActuatorOperatingPoint',
+    'steady_operating_point',
+]
+
+#: Largest real-axis ``|lambda| h`` for which classical RK4 is stable (about 2.785).
+_RK4_REAL_STABILITY_LIMIT = 2.785
+
+#: Two instants closer than this are the same instant [s]; far below any sub-step, far
+#: above the rounding of a clock accumulated over hours of 1 ms steps.
+_TIME_TOLERANCE_S = 1e-9
+
+
+def _require_real(name: str, value: object) -> float:
+    """Return ``value`` as float, raising ValueError naming ``name`` if it is not a finite real."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f'{name} must be a real number, got {value!r}')
+    number = float(value)
+    if not math.isfinite(number):
+        raise ValueError(f'{name} must be finite, got {number!r}')
+    return number
+
+
+def _signed_root(pressure_drop_pa: float, transition_pa: float) -> float:
+    """Regularised ``sign(dp) sqrt(|dp|)`` of the orifice equation [Pa^0.5].
+
+    Exact ``sqrt`` for ``|dp| >= transition_pa`` (turbulent orifice); below, the odd cubic
+    ``sqrt(pt) x (5 - x^2) / 4`` with ``x = dp / pt``, which matches value and slope at
+    ``|dp| = pt`` and has the finite slope ``1.25 / sqrt(pt)`` at ``dp = 0`` (laminar-like
+    flow at tiny pressure drops). A finite slope keeps the model's Jacobian bounded where a
+    chamber pressure reaches supply or return pressure.
+    """
+    if pressure_drop_pa >= transition_pa:
+        return math.sqrt(pressure_drop_pa)
+    if pressure_drop_pa <= -transition_pa:
+        return -math.sqrt(-pressure_drop_pa)
+    ratio = pressure_drop_pa / transition_pa
+    return math.sqrt(transition_pa) * ratio * (5.0 - ratio * ratio) * 0.25
+
+
+@dataclass(frozen=True)
+class ForceActuatorConfig:
+    """Configuration of :class:`ForceActuatorModel`.
+
+    Attributes
+    ----------
+    params : ConradJensenParameters
+        The paper's constants (SI).
+    max_substep_s : float
+        Longest internal RK4 sub-step [s]. At 1e-4 s (10 sub-steps per 1 ms step) halving
+        it moves the force by 0.025 % of its range in a 0.2 s run with random currents up to
+        the rated current and the disturbance on (the convergence test; the issue asks for
+        < 0.1 %).
+    disturbance_amplitude_m : float
+        Amplitude of the prescribed rod motion [m]; the paper's 0.03 m. ``a * amplitude``
+        must stay below the half volume ``V0``.
+    disturbance_frequency_hz : float
+        Frequency of the prescribed rod motion [Hz]; the paper's 1 Hz.
+    disturbance_enabled : bool
+        Whether the rod moves at all; if not, ``v = 0``.
+    disturbance_start_s : float
+        Model time at which the motion ``v = A sin(2 pi f (t - start))`` starts [s]; the
+        velocity jumps from 0 to ``2 pi f A`` there, and the integration is split at it.
+    laminar_transition_pa : float
+        Pressure drop below which the orifice ``sqrt`` is replaced by a smooth odd cubic with
+        finite slope (see :func:`_signed_root`) [Pa]. 1 bar = 1e5 Pa: 1.4 % of ``ps``, far
+        below the 23 bar each orifice sees at 500 N (so the working point is exactly
+        turbulent), and large enough to bound the stiffness of a chamber pressed against
+        supply or return pressure at rated current.
+    stiffness_limit : float
+        Largest ``|lambda| h`` allowed for a sub-step, ``lambda`` a bound on the model's
+        fastest eigenvalue over the sub-step (dimensionless, 0 < value <= 2.785). At rated
+        current ``|lambda|`` reaches about 4.5e4 1/s and the sub-step is shortened below
+        ``max_substep_s``; without that, RK4 at 1e-4 s settles a wide-open chamber about
+        25 N away from its converged force. 2.0 stays inside RK4's stability
+        region, where RK4 decays monotonically (no pressure chatter).
+    working_force_n : float
+        Force of the working point at which the model's linearisation must reproduce the
+        paper's total ``ct`` [N]; the paper's set point, 500 N. Fixes
+        :attr:`internal_leakage_m3_per_s_pa`.
+    """
+
+    params: ConradJensenParameters = field(default_factory=ConradJensenParameters)
+    max_substep_s: float = 1e-4
+    disturbance_amplitude_m: float = 0.03
+    disturbance_frequency_hz: float = 1.0
+    disturbance_enabled: bool = False
+    disturbance_start_s: float = 0.0
+    laminar_transition_pa: float = 1e5
+    stiffness_limit: float = 2.0
+    working_force_n: float = 500.0
+
+    def __post_init__(self) -> None:
+        """Validate the fields.
+
+        Raises
+        ------
+        ValueError
+            Naming the first offending field.
+        """
+        if not isinstance(self.params, ConradJensenParameters):
+            raise ValueError(f'params must be ConradJensenParameters, got {self.params!r}')
+        if not isinstance(self.disturbance_enabled, bool):
+            raise ValueError(
+                f'disturbance_enabled must be a bool, got {self.disturbance_enabled!r}'
+            )
+        params = self.params
+        if _require_real('max_substep_s', self.max_substep_s) <= 0.0:
+            raise ValueError(f'max_substep_s must be > 0, got {self.max_substep_s!r}')
+        amplitude = _require_real('disturbance_amplitude_m', self.disturbance_amplitude_m)
+        if amplitude < 0.0:
+            raise ValueError(f'disturbance_amplitude_m must be >= 0, got {amplitude!r}')
+        if params.piston_area_m2 * amplitude >= 0.5 * params.total_volume_m3:
+            raise ValueError(
+                f'disturbance_amplitude_m ({amplitude!r}) would empty a chamber: a * amplitude '
+                f'must stay below V0 = {0.5 * params.total_volume_m3!r} m^3'
+            )
+        frequency = _require_real('disturbance_frequency_hz', self.disturbance_frequency_hz)
+        if frequency < 0.0:
+            raise ValueError(f'disturbance_frequency_hz must be >= 0, got {frequency!r}')
+        start = _require_real('disturbance_start_s', self.disturbance_start_s)
+        if start < 0.0:
+            raise ValueError(f'disturbance_start_s must be >= 0, got {start!r}')
+        stiffness = _require_real('stiffness_limit', self.stiffness_limit)
+        if not 0.0 < stiffness <= _RK4_REAL_STABILITY_LIMIT:
+            raise ValueError(
+                f'stiffness_limit must be in (0, {_RK4_REAL_STABILITY_LIMIT}], got {stiffness!r}'
+            )
+        force = _require_real('working_force_n', self.working_force_n)
+        available_pa = params.supply_pressure_pa - params.return_pressure_pa
+        if not 0.0 <= force < params.piston_area_m2 * available_pa:
+            raise ValueError(
+                f'working_force_n must be in [0, a (ps - pr)) = '
+                f'[0, {params.piston_area_m2 * available_pa!r}), got {force!r}'
+            )
+        transition = _require_real('laminar_transition_pa', self.laminar_transition_pa)
+        # The orifices must be turbulent at the working point, or the linearisation there
+        # (and with it internal_leakage_m3_per_s_pa) would not be the paper's.
+        orifice_drop_pa = 0.5 * (available_pa - force / params.piston_area_m2)
+        if not 0.0 < transition <= orifice_drop_pa:
+            raise ValueError(
+                f'laminar_transition_pa must be in (0, {orifice_drop_pa!r}] (the orifice drop '
+                f'at working_force_n), got {transition!r}'
+            )
+
+    @property
+    def chamber_volume_m3(self) -> float:
+        """Volume of each chamber at mid stroke ``V0 = Vt / 2`` [m^3]."""
+        return 0.5 * self.params.total_volume_m3
+
+    @property
+    def orifice_coefficient(self) -> float:
+        """Orifice coefficient ``kc = sqrt(2) coeff`` [(m^3/s)/(A Pa^0.5)].
+
+        With ``p1 + p2 = ps + pr`` each orifice drop is ``(ps - pr - pm) / 2``, so
+        ``kc i sqrt((ps - pr - pm) / 2) = coeff sqrt(ps - pr - pm) i = kq i`` (paper's kq).
+        """
+        return math.sqrt(2.0) * self.params.flow_gain_coefficient
+
+    @property
+    def internal_leakage_m3_per_s_pa(self) -> float:
+        """Cross-piston leakage ``c_il`` [(m^3/s)/Pa] that reproduces the paper's ``ct``.
+
+        The paper's ``ct`` is leakage *plus* the valve's flow-pressure coefficient ``kqp``.
+        Our orifices produce their own ``kqp = dq/dpm = q0 / (2 (ps - pr - pm0))``, with
+        ``q0 = c_il pm0`` at steady state, so the linearisation at ``pm0 = F0 / a`` has
+        ``c_il + kqp = c_il (1 + pm0 / (2 (ps - pr - pm0)))``; setting that to ``ct`` gives
+        ``c_il = ct / (1 + pm0 / (2 (ps - pr - pm0)))``.
+        """
+        params = self.params
+        working_pressure_pa = self.working_force_n / params.piston_area_m2
+        available_pa = params.supply_pressure_pa - params.return_pressure_pa
+        return params.total_leakage_m3_per_s_pa / (
+            1.0 + working_pressure_pa / (2.0 * (available_pa - working_pressure_pa))
+        )
+
+
+class ForceActuatorMeasurement(NamedTuple):
+    """Everything the simulator publishes about the actuator at one instant (SI).
+
+    Attributes
+    ----------
+    time_s : float
+        Model time [s].
+    position_m : float
+        Rod position ``v`` [m] (positive enlarges chamber A).
+    velocity_m_s : float
+        Rod velocity ``dv/dt`` [m/s].
+    pressure_a_pa : float
+        Chamber A (chamber 1, ``V1 = V0 + a v``) pressure [Pa].
+    pressure_b_pa : float
+        Chamber B (chamber 2, ``V2 = V0 - a v``) pressure [Pa].
+    force_n : float
+        Rod force ``a (p1 - p2) - m d2v/dt2 - b dv/dt`` [N].
+    valve_current_a : float
+        Commanded current now arriving at the valve, i.e. after the transport delay and
+        after clipping to the rated current [A].
+    spool_current_a : float
+        Effective spool current ``i_s``, output of both valve lags [A].
+    """
+
+    time_s: float
+    position_m: float
+    velocity_m_s: float
+    pressure_a_pa: float
+    pressure_b_pa: float
+    force_n: float
+    valve_current_a: float
+    spool_current_a: float
+
+
+class ForceActuatorOperatingPoint(NamedTuple):
+    """A state of the actuator at rest: valve settled at a current, two chamber pressures.
+
+    Attributes
+    ----------
+    valve_current_a : float
+        Valve current held [A] (the delay line and both valve lags are filled with it).
+    pressure_a_pa : float
+        Chamber A pressure [Pa].
+    pressure_b_pa : float
+        Chamber B pressure [Pa].
+    """
+
+    valve_current_a: float
+    pressure_a_pa: float
+    pressure_b_pa: float
+
+
+def steady_operating_point(
+    config: ForceActuatorConfig, force_n: float | None = None
+) -> ForceActuatorOperatingPoint:
+    """Steady state of the nonlinear model, rod at rest, that holds a given force.
+
+    With ``v = 0`` the valve keeps ``p1 + p2 = ps + pr``, each orifice sees
+    ``dp = (ps - pr - pm) / 2``, and the flow balance ``kc i root(dp) = c_il pm`` gives the
+    current in closed form (``root`` the model's regularised square root). Note this is
+    *not* ``ct pm / kq`` of the linear model: the paper's ``ct`` contains ``kqp``, an
+    incremental quantity.
+
+    Parameters
+    ----------
+    config : ForceActuatorConfig
+        Model configuration.
+    force_n : float, optional
+        Force to hold [N], ``0 <= F < a (ps - pr)``; default ``config.working_force_n``.
+
+    Returns
+    -------
+    ForceActuatorOperatingPoint
+        Current [A] and chamber pressures [Pa]; pass it to :meth:`ForceActuatorModel.reset`.
+
+    Raises
+    ------
+    ValueError
+        If the force is out of range or needs more than the rated current.
+    """
+    params = config.params
+    force = config.working_force_n if force_n is None else _require_real('force_n', force_n)
+    available_pa = params.supply_pressure_pa - params.return_pressure_pa
+    if not 0.0 <= force < params.piston_area_m2 * available_pa:
+        raise ValueError(
+            f'force_n must be in [0, {params.piston_area_m2 * available_pa!r}), got {force!r}'
+        )
+    pressure_difference_pa = force / params.piston_area_m2
+    orifice_drop_pa = 0.5 * (available_pa - pressure_difference_pa)
+    orifice_root = _signed_root(orifice_drop_pa, config.laminar_transition_pa)
+    current_a = (
+        config.internal_leakage_m3_per_s_pa
+        * pressure_difference_pa
+        / (config.orifice_coefficient * orifice_root)
+    )
+    if current_a > params.rated_current_a:
+        raise ValueError(
+            f'force_n ({force!r}) needs {current_a!r} A, above rated_current_a '
+            f'({params.rated_current_a!r})'
+        )
+    pressure_mean_pa = 0.5 * (params.supply_pressure_pa + params.return_pressure_pa)
+    return ForceActuatorOperatingPoint(
+        valve_current_a=current_a,
+        pressure_a_pa=pressure_mean_pa + 0.5 * pressure_difference_pa,
+        pressure_b_pa=pressure_mean_pa - 0.5 * pressure_difference_pa,
+    )
+
+
+class ForceActuatorModel:
+    """Nonlinear force actuator integrated by fixed-step RK4; holds state, no clock.
+
+    State: first valve lag ``i1`` [A], spool current ``i_s`` [A], chamber pressures
+    ``p1``, ``p2`` [Pa], model time [s], and the transport-delay line of commanded currents.
+
+    Parameters
+    ----------
+    config : ForceActuatorConfig
+        Model configuration (immutable).
+
+    Notes
+    -----
+    Equations (t model time, u the delayed current, v(t) the prescribed rod motion)::
+
+        di1/dt = (u - i1) / T1,   di_s/dt = (i1 - i_s) / T2                     eq. (3)
+        i_s >= 0:  q1 = kc i_s root(ps - p1),  q2 = kc i_s root(p2 - pr)
+        i_s <  0:  q1 = kc i_s root(p1 - pr),  q2 = kc i_s root(ps - p2)
+        dp1/dt = beta / V1 (q1 - a dv/dt - c_il (p1 - p2))                      eq. (5)
+        dp2/dt = beta / V2 (-q2 + a dv/dt + c_il (p1 - p2))
+        F = a (p1 - p2) - m d2v/dt2 - b dv/dt                                   eq. (4)
+
+    ``q1`` is the flow into chamber 1, ``q2`` the flow out of chamber 2. ``root`` is signed,
+    so a chamber pushed beyond supply (or below return) pressure by the rod flows back
+    through the open orifice instead of leaving the range. What remains (valve nearly
+    closed while the rod compresses a chamber) is cut by clipping each pressure to
+    ``[0, ps]`` after every sub-step, standing for the relief valve and for cavitation.
+    """
+
+    def __init__(self, config: ForceActuatorConfig) -> None:
+        self._load_config(config)
+        self.reset()
+
+    def reconfigure(self, config: ForceActuatorConfig) -> None:
+        """Use ``config`` from now on, keeping the state (pressures, valve, time, delay line).
+
+        This is how a running simulator applies a parameter change: no jump in any state.
+        """
+        self._load_config(config)
+
+    def _load_config(self, config: ForceActuatorConfig) -> None:
+        if not isinstance(config, ForceActuatorConfig):
+            raise ValueError(f'config must be ForceActuatorConfig, got {config!r}')
+        self._config = config
+        params = config.params
+        # Constants the hot loop reads, flattened to floats once.
+        self._area_m2 = params.piston_area_m2
+        self._bulk_modulus_pa = params.bulk_modulus_pa
+        self._half_volume_m3 = config.chamber_volume_m3
+        self._orifice_coefficient = config.orifice_coefficient
+        self._internal_leakage = config.internal_leakage_m3_per_s_pa
+        self._supply_pa = params.supply_pressure_pa
+        self._return_pa = params.return_pressure_pa
+        self._transition_pa = config.laminar_transition_pa
+        self._inverse_t1_per_s = 1.0 / params.valve_time_constant_1_s
+        self._inverse_t2_per_s = 1.0 / params.valve_time_constant_2_s
+        self._delay_s = params.transport_delay_s
+        self._rated_current_a = params.rated_current_a
+        self._mass_kg = params.moving_mass_kg
+        self._friction_n_s_per_m = params.viscous_friction_n_s_per_m
+        self._amplitude_m = config.disturbance_amplitude_m if config.disturbance_enabled else 0.0
+        self._omega_rad_s = 2.0 * math.pi * config.disturbance_frequency_hz
+        self._disturbance_start_s = config.disturbance_start_s
+        # Gershgorin bound on the pressure Jacobian: per ampere of spool current (largest
+        # orifice slope 1.25 / sqrt(pt) of _signed_root, smallest chamber volume), plus the
+        # leakage part; the valve lags are triangular and add their own rates 1/T1, 1/T2.
+        smallest_volume_m3 = self._half_volume_m3 - self._area_m2 * self._amplitude_m
+        stiffness_pa_per_m3 = self._bulk_modulus_pa / smallest_volume_m3
+        self._stiffness_per_s_a = (
+            stiffness_pa_per_m3 * self._orifice_coefficient * 1.25 / math.sqrt(self._transition_pa)
+        )
+        self._stiffness_leakage_per_s = stiffness_pa_per_m3 * 2.0 * self._internal_leakage
+        self._stiffness_valve_per_s = max(self._inverse_t1_per_s, self._inverse_t2_per_s)
+
+    @property
+    def config(self) -> ForceActuatorConfig:
+        """The model's configuration."""
+        return self._config
+
+    @property
+    def time_s(self) -> float:
+        """Model time [s], 0 after :meth:`reset`, advanced by :meth:`step`."""
+        return self._time_s
+
+    def reset(self, operating_point: ForceActuatorOperatingPoint | None = None) -> None:
+        """Return to time 0 and an initial state.
+
+        Parameters
+        ----------
+        operating_point : ForceActuatorOperatingPoint, optional
+            State to start from, e.g. :func:`steady_operating_point`; its current fills the
+            delay line and both valve lags (valve settled). Default: valve at rest (0 A),
+            ``p1 = p2 = (ps + pr) / 2``.
+
+        Raises
+        ------
+        ValueError
+            If the operating point has a non-finite value, a current beyond the rated
+            current or a pressure outside ``[0, ps]``.
+        """
+        if operating_point is None:
+            mean_pa = 0.5 * (self._supply_pa + self._return_pa)
+            operating_point = ForceActuatorOperatingPoint(0.0, mean_pa, mean_pa)
+        current_a = _require_real('valve_current_a', operating_point.valve_current_a)
+        if abs(current_a) > self._rated_current_a:
+            raise ValueError(
+                f'valve_current_a ({current_a!r}) is beyond rated_current_a '
+                f'({self._rated_current_a!r})'
+            )
+        pressures = []
+        for name in ('pressure_a_pa', 'pressure_b_pa'):
+            pressure = _require_real(name, getattr(operating_point, name))
+            if not 0.0 <= pressure <= self._supply_pa:
+                raise ValueError(f'{name} ({pressure!r}) must be in [0, {self._supply_pa!r}]')
+            pressures.append(pressure)
+        self._time_s = 0.0
+        self._lag_current_a = current_a  # i1, output of the T1 lag
+        self._spool_current_a = current_a  # i_s, output of the T2 lag
+        self._pressure_a_pa, self._pressure_b_pa = pressures
+        self._valve_input_a = current_a  # delayed command now at the valve
+        # Pending commands: arrival times [s] (ascending) and currents [A].
+        self._pending_times_s: list[float] = []
+        self._pending_currents_a: list[float] = []
+
+    def step(self, valve_current_a: float, dt_s: float) -> None:
+        """Advance the model by ``dt_s`` with the commanded current held.
+
+        Parameters
+        ----------
+        valve_current_a : float
+            Commanded valve current [A], held for the whole step; clipped to
+            ``+-rated_current_a``. It reaches the valve ``transport_delay_s`` later.
+        dt_s : float
+            Step length [s], any positive value (e.g. 1e-3 or a fraction of it).
+
+        Raises
+        ------
+        ValueError
+            If the current is not finite or ``dt_s`` is not a positive finite number.
+
+        Notes
+        -----
+        The step is split where the delayed command changes and where the disturbance
+        starts; each piece gets ``ceil(length / h)`` equal RK4 sub-steps, with ``h`` the
+        smaller of ``max_substep_s`` and ``stiffness_limit / |lambda|max``.
+        """
+        command_a = _require_real('valve_current_a', valve_current_a)
+        length_s = _require_real('dt_s', dt_s)
+        if length_s <= 0.0:
+            raise ValueError(f'dt_s must be > 0, got {length_s!r}')
+        rated_a = self._rated_current_a
+        command_a = min(max(command_a, -rated_a), rated_a)
+
+        start_s = self._time_s
+        end_s = start_s + length_s
+        if self._delay_s > 0.0:
+            arrival_s = start_s + self._delay_s
+            pending = self._pending_currents_a
+            last_a = pending[-1] if pending else self._valve_input_a
+            if command_a != last_a:
+                # Calls arrive in time order, so appending keeps the list sorted.
+                self._pending_times_s.append(arrival_s)
+                self._pending_currents_a.append(command_a)
+        else:
+            self._valve_input_a = command_a
+
+        # Breakpoints inside (start, end): delayed-command arrivals and the disturbance start.
+        breakpoints_s: list[float] = []
+        last_index = bisect.bisect_left(self._pending_times_s, end_s - _TIME_TOLERANCE_S)
+        breakpoints_s.extend(self._pending_times_s[:last_index])
+        disturbance_start_s = self._disturbance_start_s
+        if self._amplitude_m > 0.0 and start_s < disturbance_start_s < end_s:
+            breakpoints_s.append(disturbance_start_s)
+        breakpoints_s.sort()
+        breakpoints_s.append(end_s)
+
+        time_s = start_s
+        for segment_end_s in breakpoints_s:
+            self._apply_arrived_commands(time_s)
+            segment_s = segment_end_s - time_s
+            if segment_s > _TIME_TOLERANCE_S:
+                self._integrate(time_s, segment_s)
+            time_s = segment_end_s
+        self._time_s = end_s
+        self._apply_arrived_commands(end_s)
+
+    def measurement(self) -> ForceActuatorMeasurement:
+        """The actuator's outputs at the current model time.
+
+        Returns
+        -------
+        ForceActuatorMeasurement
+            Time, rod motion, chamber pressures, force and valve currents (SI).
+        """
+        time_s = self._time_s
+        position_m, velocity_m_s, acceleration_m_s2 = self._rod_motion(time_s)
+        force_n = (
+            self._area_m2 * (self._pressure_a_pa - self._pressure_b_pa)
+            - self._mass_kg * acceleration_m_s2
+            - self._friction_n_s_per_m * velocity_m_s
+        )
+        return ForceActuatorMeasurement(
+            time_s=time_s,
+            position_m=position_m,
+            velocity_m_s=velocity_m_s,
+            pressure_a_pa=self._pressure_a_pa,
+            pressure_b_pa=self._pressure_b_pa,
+            force_n=force_n,
+            valve_current_a=self._valve_input_a,
+            spool_current_a=self._spool_current_a,
+        )
+
+    def _rod_motion(self, time_s: float) -> tuple[float, float, float]:
+        """Prescribed rod position [m], velocity [m/s] and acceleration [m/s^2] at ``time_s``."""
+        if self._amplitude_m == 0.0 or time_s < self._disturbance_start_s - _TIME_TOLERANCE_S:
+            return 0.0, 0.0, 0.0
+        phase = self._omega_rad_s * (time_s - self._disturbance_start_s)
+        amplitude_m = self._amplitude_m
+        omega = self._omega_rad_s
+        return (
+            amplitude_m * math.sin(phase),
+            amplitude_m * omega * math.cos(phase),
+            -amplitude_m * omega * omega * math.sin(phase),
+        )
+
+    def _apply_arrived_commands(self, time_s: float) -> None:
+        """Move every pending command whose arrival time has come to the valve input."""
+        times_s = self._pending_times_s
+        arrived = bisect.bisect_right(times_s, time_s + _TIME_TOLERANCE_S)
+        if arrived:
+            self._valve_input_a = self._pending_currents_a[arrived - 1]
+            del times_s[:arrived]
+            del self._pending_currents_a[:arrived]
+
+    def _integrate(self, start_s: float, length_s: float) -> None:
+        """Integrate over a piece with constant valve input by equal RK4 sub-steps.
+
+        Written with plain floats and local names: the simulator calls it at 1 kHz in Python.
+        """
+        valve_input_a = self._valve_input_a
+        lag_a = self._lag_current_a
+        spool_a = self._spool_current_a
+        pressure_a = self._pressure_a_pa
+        pressure_b = self._pressure_b_pa
+
+        # Sub-step: |lambda| h <= stiffness_limit with |lambda| bounded over the piece (the
+        # lags keep |i_s| within the hull of i1, i_s and the input), and h <= max_substep_s.
+        current_bound_a = max(abs(valve_input_a), abs(lag_a), abs(spool_a))
+        stiffness_per_s = max(
+            self._stiffness_per_s_a * current_bound_a + self._stiffness_leakage_per_s,
+            self._stiffness_valve_per_s,
+        )
+        count = max(
+            math.ceil(length_s / self._config.max_substep_s - 1e-9),
+            math.ceil(length_s * stiffness_per_s / self._config.stiffness_limit - 1e-9),
+            1,
+        )
+        h = length_s / count
+        half_h = 0.5 * h
+        sixth_h = h / 6.0
+
+        inverse_t1 = self._inverse_t1_per_s
+        inverse_t2 = self._inverse_t2_per_s
+        area = self._area_m2
+        beta = self._bulk_modulus_pa
+        half_volume = self._half_volume_m3
+        kc = self._orifice_coefficient
+        leakage = self._internal_leakage
+        supply = self._supply_pa
+        ret = self._return_pa
+        transition = self._transition_pa
+        cubic_scale = 0.25 * math.sqrt(transition)
+        sqrt = math.sqrt
+
+        def root(drop: float) -> float:
+            # Inlined copy of _signed_root (a call less per orifice).
+            if drop >= transition:
+                return sqrt(drop)
+            if drop <= -transition:
+                return -sqrt(-drop)
+            ratio = drop / transition
+            return cubic_scale * ratio * (5.0 - ratio * ratio)
+
+        def pressure_rates(
+            spool: float, p1: float, p2: float, position: float, velocity: float
+        ) -> tuple[float, float]:
+            if spool >= 0.0:
+                flow_1 = kc * spool * root(supply - p1)  # supply -> chamber 1
+                flow_2 = kc * spool * root(p2 - ret)  # chamber 2 -> return
+            else:
+                flow_1 = kc * spool * root(p1 - ret)  # (negative) chamber 1 -> return
+                flow_2 = kc * spool * root(supply - p2)  # (negative) supply -> chamber 2
+            displaced = area * velocity
+            cross = leakage * (p1 - p2)
+            return (
+                beta / (half_volume + area * position) * (flow_1 - displaced - cross),
+                beta / (half_volume - area * position) * (-flow_2 + displaced + cross),
+            )
+
+        moving = (
+            self._amplitude_m > 0.0
+            and start_s >= self._disturbance_start_s - _TIME_TOLERANCE_S
+        )
+        amplitude = self._amplitude_m
+        omega = self._omega_rad_s
+        phase_origin = self._disturbance_start_s
+        sin = math.sin
+        cos = math.cos
+        x0 = v0 = xm = vm = x1 = v1 = 0.0
+        if moving:
+            phase = omega * (start_s - phase_origin)
+            x1 = amplitude * sin(phase)
+            v1 = amplitude * omega * cos(phase)
+
+        for index in range(count):
+            if moving:
+                # Rod motion at the sub-step's start, middle and end (RK4 stage times).
+                x0, v0 = x1, v1
+                phase = omega * (start_s + index * h - phase_origin)
+                xm = amplitude * sin(phase + omega * half_h)
+                vm = amplitude * omega * cos(phase + omega * half_h)
+                x1 = amplitude * sin(phase + omega * h)
+                v1 = amplitude * omega * cos(phase + omega * h)
+
+            # Stage 1
+            k1_lag = (valve_input_a - lag_a) * inverse_t1
+            k1_spool = (lag_a - spool_a) * inverse_t2
+            k1_pa, k1_pb = pressure_rates(spool_a, pressure_a, pressure_b, x0, v0)
+            # Stage 2
+            lag_2 = lag_a + half_h * k1_lag
+            spool_2 = spool_a + half_h * k1_spool
+            k2_lag = (valve_input_a - lag_2) * inverse_t1
+            k2_spool = (lag_2 - spool_2) * inverse_t2
+            k2_pa, k2_pb = pressure_rates(
+                spool_2, pressure_a + half_h * k1_pa, pressure_b + half_h * k1_pb, xm, vm
+            )
+            # Stage 3
+            lag_3 = lag_a + half_h * k2_lag
+            spool_3 = spool_a + half_h * k2_spool
+            k3_lag = (valve_input_a - lag_3) * inverse_t1
+            k3_spool = (lag_3 - spool_3) * inverse_t2
+            k3_pa, k3_pb = pressure_rates(
+                spool_3, pressure_a + half_h * k2_pa, pressure_b + half_h * k2_pb, xm, vm
+            )
+            # Stage 4
+            lag_4 = lag_a + h * k3_lag
+            spool_4 = spool_a + h * k3_spool
+            k4_lag = (valve_input_a - lag_4) * inverse_t1
+            k4_spool = (lag_4 - spool_4) * inverse_t2
+            k4_pa, k4_pb = pressure_rates(
+                spool_4, pressure_a + h * k3_pa, pressure_b + h * k3_pb, x1, v1
+            )
+
+            lag_a += sixth_h * (k1_lag + 2.0 * (k2_lag + k3_lag) + k4_lag)
+            spool_a += sixth_h * (k1_spool + 2.0 * (k2_spool + k3_spool) + k4_spool)
+            pressure_a += sixth_h * (k1_pa + 2.0 * (k2_pa + k3_pa) + k4_pa)
+            pressure_b += sixth_h * (k1_pb + 2.0 * (k2_pb + k3_pb) + k4_pb)
+            # Physical range (relief valve at ps, cavitation at 0); rarely active because
+            # the signed orifice flows already push back towards the range.
+            if pressure_a < 0.0:
+                pressure_a = 0.0
+            elif pressure_a > supply:
+                pressure_a = supply
+            if pressure_b < 0.0:
+                pressure_b = 0.0
+            elif pressure_b > supply:
+                pressure_b = supply
+
+        self._lag_current_a = lag_a
+        self._spool_current_a = spool_a
+        self._pressure_a_pa = pressure_a
+        self._pressure_b_pa = pressure_b

@@ -1,0 +1,311 @@
+"""``plant_sim``: a hydraulic plant simulated at a fixed sample rate, driven by valve commands.
+
+Topics (names relative, so ``-r __ns:=/rig1`` or remapping moves them):
+
+* publishes ``<state_topic>`` (per model, e.g. ``actuator_state``) once per sample,
+  ``plant_status`` (hydraulic_interfaces/PlantStatus) at ``status_rate_hz``, and in lockstep
+  mode ``/clock``;
+* subscribes ``valve_command`` (hydraulic_interfaces/ValveCommand).
+
+Modes (parameter ``mode``, fixed at start-up):
+
+* ``realtime``: step k is due at t0 + k / sample_rate_hz on the monotonic clock; the schedule
+  is absolute, so a late step never shifts the ones after it. Late steps are counted. A command
+  acts from the simulated time at which it arrived.
+* ``lockstep``: the plant publishes ``/clock`` and sample k, then waits until the command that
+  answers sample k (``sensor_sequence == k``) has arrived, or ``lockstep_timeout_s`` expires
+  (counted), and only then simulates k -> k+1. The command answering sample k acts from
+  t_k + ``lockstep_command_delay_s``: the stand-in for the time a real controller needs to
+  answer (default one sample, 1 ms). Results depend only on the samples and the delay, so a
+  lockstep run is bit-identical from run to run and independent of machine load.
+
+Valve commands pass :func:`hydraulic_common.valve_command.sanitize_valve_command`; with no valid
+command for ``command_timeout_s`` (simulated time) the watchdog holds every valve at 0 A.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from hydraulic_common.conversions import seconds_to_stamp
+from hydraulic_common.node_runtime import StoppableNode, run_node
+from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
+from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS, STREAM_PUBLISHER_QOS
+from hydraulic_common.valve_command import CommandRejected, sanitize_valve_command
+from hydraulic_interfaces.msg import PlantStatus, ValveCommand
+from rosgraph_msgs.msg import Clock
+
+from hydraulic_plant_sim.core.command_schedule import CommandSchedule
+from hydraulic_plant_sim.plants import PLANTS
+
+__all__ = ['PlantSimNode', 'SIM_PARAMETERS', 'main']
+
+SIM_PARAMETERS = ParameterTable([
+    ParameterSpec('model', 'force_actuator', 'Plant model to simulate.',
+                  choices=tuple(PLANTS), read_only=True),
+    ParameterSpec('mode', 'realtime', 'Wall-clock schedule or lockstep with the controller.',
+                  choices=('realtime', 'lockstep'), read_only=True),
+    ParameterSpec('sample_rate_hz', 1000.0, 'Sensor sample rate = simulation step rate.', 'Hz',
+                  10.0, 10000.0, read_only=True),
+    ParameterSpec('duration_s', 0.0,
+                  'Simulated time after which the node exits (0: run until stopped).', 's',
+                  0.0, 1e7),
+    ParameterSpec('command_timeout_s', 0.02,
+                  'Watchdog: no valid valve command for this long -> valves at 0 A.', 's',
+                  0.001, 10.0),
+    ParameterSpec('lockstep_command_delay_s', 0.001,
+                  'Lockstep: the command answering sample k acts from t_k + this delay.', 's',
+                  0.0, 0.1),
+    ParameterSpec('lockstep_timeout_s', 1.0,
+                  'Lockstep: wall time to wait for the answering command before stepping '
+                  'without it (counted as a lockstep timeout).', 's', 0.001, 600.0),
+    ParameterSpec('lockstep_wait_for_subscribers', 1,
+                  'Lockstep: subscribers the sensor topic needs before the first step '
+                  '(e.g. 2 = controller + recorder).', '', 0, 100),
+    ParameterSpec('status_rate_hz', 10.0, 'Rate of plant_status (simulated time).', 'Hz',
+                  0.1, 1000.0),
+])
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    model: str
+    mode: str
+    sample_rate_hz: float
+    duration_s: float
+    command_timeout_s: float
+    lockstep_command_delay_s: float
+    lockstep_timeout_s: float
+    lockstep_wait_for_subscribers: int
+    status_rate_hz: float
+
+    @property
+    def period_s(self) -> float:
+        return 1.0 / self.sample_rate_hz
+
+    @property
+    def status_every_steps(self) -> int:
+        return max(1, round(self.sample_rate_hz / self.status_rate_hz))
+
+
+def _sim_config(values: Mapping[str, Any]) -> SimConfig:
+    return SimConfig(**{name: values[name] for name in SimConfig.__dataclass_fields__})
+
+
+class PlantSimNode(StoppableNode):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('plant_sim', **kwargs)
+        self._lock = threading.Lock()
+        self._pending_model_config = None    # set by a parameter change, taken by the loop
+        self._sim = declare_table(self, SIM_PARAMETERS, _sim_config, self._apply_sim_config)
+        self._plant = PLANTS[self._sim.model]
+        self._model_config = declare_table(self, ParameterTable(self._plant.parameters),
+                                           self._plant.build_config, self._apply_model_config)
+        self._model = self._plant.make_model(self._model_config)
+        self._rated_current_a = self._plant.rated_current_a(self._model_config)
+        self._lockstep = self._sim.mode == 'lockstep'
+        self._schedule = CommandSchedule(self._plant.valve_count, self._sim.command_timeout_s)
+
+        self._state_msg = self._plant.state_type()
+        self._state_pub = self.create_publisher(self._plant.state_type, self._plant.state_topic,
+                                                STREAM_PUBLISHER_QOS)
+        self._status_pub = self.create_publisher(PlantStatus, 'plant_status', STATUS_QOS)
+        self._clock_pub = self.create_publisher(Clock, '/clock', 10) if self._lockstep else None
+        self.create_subscription(ValveCommand, 'valve_command', self._on_command,
+                                 CONTROL_SUBSCRIBER_QOS)
+
+        self._step = 0                       # index of the latest published sample
+        self._published_wall_s = 0.0         # monotonic time of that publication
+        self._last_sequence = -1             # sensor_sequence of the latest accepted command
+        self._answered = threading.Event()   # lockstep: the awaited answer arrived
+        self._stop = threading.Event()
+        self._commands_accepted = 0
+        self._commands_rejected = 0
+        self._overruns = 0
+        self._max_lateness_s = 0.0
+        self._lockstep_timeouts = 0
+        self._thread = threading.Thread(target=self._run, name='plant_sim_loop', daemon=True)
+        self._thread.start()
+        self.get_logger().info(
+            f'simulating {self._plant.name} in {self._sim.mode} mode at '
+            f'{self._sim.sample_rate_hz:g} Hz; state on {self._state_pub.topic_name}')
+
+    # --- parameters ------------------------------------------------------------------------
+    def _apply_sim_config(self, config: SimConfig) -> None:
+        with self._lock:
+            self._sim = config
+            self._schedule.timeout_s = config.command_timeout_s
+
+    def _apply_model_config(self, config) -> None:
+        with self._lock:
+            self._pending_model_config = config
+
+    # --- commands ----------------------------------------------------------------------------
+    def _on_command(self, message: ValveCommand) -> None:
+        sequence = message.sensor_sequence
+        try:
+            currents, clamped = sanitize_valve_command(
+                message.current, message.unit, self._plant.valve_count, self._rated_current_a)
+            with self._lock:
+                if sequence < self._last_sequence:
+                    raise CommandRejected(
+                        f'answers sample {sequence}, older than {self._last_sequence}')
+                if sequence > self._step:
+                    raise CommandRejected(
+                        f'answers sample {sequence}, which is not published yet ({self._step})')
+                period_s = self._sim.period_s
+                now_s = self._step * period_s
+                if self._lockstep:
+                    effect_s = sequence * period_s + self._sim.lockstep_command_delay_s
+                else:
+                    effect_s = now_s + (time.monotonic() - self._published_wall_s)
+                    now_s = effect_s
+                self._schedule.submit(tuple(currents), now_s, effect_s)
+                self._last_sequence = sequence
+                self._commands_accepted += 1
+                if self._lockstep and sequence == self._step:
+                    self._answered.set()
+        except CommandRejected as error:
+            self._commands_rejected += 1
+            self.get_logger().warn(f'valve command rejected: {error}',
+                                   throttle_duration_sec=1.0)
+            return
+        if clamped:
+            self.get_logger().warn(f'valve command clamped to +-{self._rated_current_a} A',
+                                   throttle_duration_sec=1.0)
+
+    # --- simulation loop ---------------------------------------------------------------------
+    def _run(self) -> None:
+        try:
+            self._loop()
+        except Exception as error:  # noqa: BLE001 - report, then stop the node
+            self.get_logger().error(f'simulation loop failed: {error!r}')
+            self.finish(1)
+
+    def _wait_for_graph(self) -> bool:
+        """Lockstep: hold step 0 until enough subscribers and a command publisher exist."""
+        while not self._stop.is_set():
+            wanted = self._sim.lockstep_wait_for_subscribers
+            if (self._state_pub.get_subscription_count() >= wanted
+                    and self.count_publishers(self.resolve_topic_name('valve_command')) >= 1):
+                return True
+            self._stop.wait(0.01)
+        return False
+
+    def _loop(self) -> None:
+        if self._lockstep and not self._wait_for_graph():
+            return
+        self._publish_sample()
+        wall_start_s = time.monotonic()
+        while not self._stop.is_set():
+            config = self._sim
+            period_s = config.period_s
+            if config.duration_s > 0.0 and self._step * period_s >= config.duration_s - 1e-12:
+                self._publish_status()
+                self.get_logger().info(
+                    f'simulated {self._step * period_s:g} s in {self._step} steps; finished')
+                self.finish(0)
+                return
+            if self._lockstep:
+                self._wait_for_answer(config)
+            else:
+                self._sleep_until(wall_start_s + (self._step + 1) * period_s, period_s)
+            if self._stop.is_set():
+                return
+            with self._lock:
+                segments = self._schedule.segments(self._step * period_s,
+                                                   (self._step + 1) * period_s)
+                new_model_config = self._pending_model_config
+                self._pending_model_config = None
+            if new_model_config is not None:
+                self._model.reconfigure(new_model_config)
+            for segment in segments:
+                self._model.step(segment.current_a[0] if self._plant.valve_count == 1
+                                 else segment.current_a, segment.duration_s)
+            with self._lock:
+                self._step += 1
+                self._answered.clear()
+            self._publish_sample()
+            if self._step % config.status_every_steps == 0:
+                self._publish_status()
+
+    def _wait_for_answer(self, config: SimConfig) -> None:
+        if self._step == 0:
+            # The first sample may be published before the controller's subscription is
+            # matched; repeat it until it is answered (the controller answers each sample once).
+            while not self._answered.wait(0.2):
+                if self._stop.is_set():
+                    return
+                self._publish_sample()
+            return
+        if not self._answered.wait(config.lockstep_timeout_s):
+            self._lockstep_timeouts += 1
+            self.get_logger().warn(
+                f'lockstep: no command answered sample {self._step} within '
+                f'{config.lockstep_timeout_s:g} s; stepping on', throttle_duration_sec=1.0)
+
+    def _sleep_until(self, deadline_s: float, period_s: float) -> None:
+        remaining = deadline_s - time.monotonic()
+        if remaining > 0.0:
+            self._stop.wait(remaining)
+        lateness = time.monotonic() - deadline_s
+        if lateness > self._max_lateness_s:
+            self._max_lateness_s = lateness
+        if lateness > period_s:
+            self._overruns += 1
+
+    def _stamp_now(self, out) -> None:
+        if self._lockstep:
+            seconds_to_stamp(self._step * self._sim.period_s, out)
+        else:
+            out.sec, out.nanosec = self.get_clock().now().seconds_nanoseconds()
+
+    def _publish_sample(self) -> None:
+        message = self._state_msg
+        if self._clock_pub is not None:
+            clock = Clock()
+            seconds_to_stamp(self._step * self._sim.period_s, clock.clock)
+            self._clock_pub.publish(clock)
+        self._stamp_now(message.header.stamp)
+        message.sequence = self._step
+        self._plant.fill_state(message, self._model.measurement())
+        message.command_timed_out = self._schedule.watchdog_active
+        self._published_wall_s = time.monotonic()
+        self._state_pub.publish(message)
+
+    def _publish_status(self) -> None:
+        status = PlantStatus()
+        self._stamp_now(status.header.stamp)
+        status.model = self._plant.name
+        status.mode = self._sim.mode
+        status.step = self._step
+        status.overruns = self._overruns
+        status.max_lateness = self._max_lateness_s
+        status.lockstep_timeouts = self._lockstep_timeouts
+        status.commands_accepted = self._commands_accepted
+        status.commands_rejected = self._commands_rejected
+        status.watchdog_trips = self._schedule.watchdog_trips
+        status.command_timed_out = self._schedule.watchdog_active
+        self._status_pub.publish(status)
+
+    def on_shutdown(self) -> None:
+        self._stop.set()
+        self._answered.set()
+        if self._thread.is_alive() and threading.current_thread() is not self._thread:
+            self._thread.join(timeout=2.0)
+        self.get_logger().info(
+            f'stopped at step {self._step}: {self._commands_accepted} commands accepted, '
+            f'{self._commands_rejected} rejected, {self._overruns} overruns, '
+            f'{self._lockstep_timeouts} lockstep timeouts, '
+            f'{self._schedule.watchdog_trips} watchdog trips')
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(PlantSimNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,102 @@
+"""The plant models the simulator can run, each with its parameters, topic and message.
+
+A :class:`PlantAdapter` ties one ROS-free core model to ROS: its rows of the node's parameter
+table, how those values become the model's config, and how a measurement fills the message.
+Adding a plant model means adding one adapter to :data:`PLANTS`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping
+
+from hydraulic_common.core.conrad_jensen import ConradJensenParameters
+from hydraulic_common.parameters import ParameterSpec
+from hydraulic_interfaces.msg import ActuatorState
+
+from hydraulic_plant_sim.core.force_actuator import ForceActuatorConfig, ForceActuatorModel
+
+__all__ = ['PlantAdapter', 'PLANTS']
+
+
+@dataclass(frozen=True)
+class PlantAdapter:
+    name: str
+    description: str
+    parameters: tuple[ParameterSpec, ...]
+    build_config: Callable[[Mapping[str, Any]], Any]   # parameter values -> model config
+    make_model: Callable[[Any], Any]                   # config -> model
+    valve_count: int
+    rated_current_a: Callable[[Any], float]            # config -> rated current [A]
+    state_topic: str
+    state_type: type
+    fill_state: Callable[[Any, Any], None]             # (message, measurement) -> None
+
+
+# --- force_actuator: Conrad & Jensen (1987) -----------------------------------------------
+
+_CJ = ConradJensenParameters()
+
+FORCE_ACTUATOR_PARAMETERS = (
+    ParameterSpec('supply_pressure_pa', _CJ.supply_pressure_pa,
+                  'Supply pressure (paper working point: 70 bar; the model is set up around the '
+                  '500 N working point, which needs more than 25.5 bar).', 'Pa', 30e5, 400e5),
+    ParameterSpec('viscous_friction_n_s_per_m', _CJ.viscous_friction_n_s_per_m,
+                  'Viscous friction of piston and seals (not given by the paper: our choice).',
+                  'N s/m', 0.0, 1e5),
+    ParameterSpec('transport_delay_s', _CJ.transport_delay_s,
+                  'Delay of the fluid channels between valve and cylinder.', 's', 0.0, 0.01),
+    ParameterSpec('disturbance_enabled', False,
+                  'Move the rod by v(t) = amplitude sin(2 pi f (t - start)) from start on.'),
+    ParameterSpec('disturbance_amplitude_m', 0.03, 'Amplitude of the rod-position disturbance.',
+                  'm', 0.0, 0.1),
+    ParameterSpec('disturbance_frequency_hz', 1.0, 'Frequency of the rod-position disturbance.',
+                  'Hz', 0.0, 50.0),
+    ParameterSpec('disturbance_start_s', 0.0,
+                  'Simulated time at which the disturbance starts.', 's', 0.0, 1e6),
+    ParameterSpec('max_substep_s', 1e-4,
+                  'Largest internal integration step (convergence-tested at 1e-4 s).', 's',
+                  1e-6, 1e-3),
+)
+
+
+def _force_actuator_config(values: Mapping[str, Any]) -> ForceActuatorConfig:
+    params = dataclasses.replace(
+        _CJ,
+        supply_pressure_pa=float(values['supply_pressure_pa']),
+        viscous_friction_n_s_per_m=float(values['viscous_friction_n_s_per_m']),
+        transport_delay_s=float(values['transport_delay_s']))
+    return ForceActuatorConfig(
+        params=params,
+        max_substep_s=float(values['max_substep_s']),
+        disturbance_enabled=bool(values['disturbance_enabled']),
+        disturbance_amplitude_m=float(values['disturbance_amplitude_m']),
+        disturbance_frequency_hz=float(values['disturbance_frequency_hz']),
+        disturbance_start_s=float(values['disturbance_start_s']))
+
+
+def _fill_actuator_state(message: ActuatorState, measurement) -> None:
+    message.position = measurement.position_m
+    message.velocity = measurement.velocity_m_s
+    message.pressure_a = measurement.pressure_a_pa
+    message.pressure_b = measurement.pressure_b_pa
+    message.force = measurement.force_n
+    message.valve_current = measurement.valve_current_a
+
+
+PLANTS: dict[str, PlantAdapter] = {
+    'force_actuator': PlantAdapter(
+        name='force_actuator',
+        description='Conrad & Jensen (1987) servovalve + cylinder pushing on a load; the '
+                    'environment moves the rod.',
+        parameters=FORCE_ACTUATOR_PARAMETERS,
+        build_config=_force_actuator_config,
+        make_model=ForceActuatorModel,
+        valve_count=1,
+        rated_current_a=lambda config: config.params.rated_current_a,
+        state_topic='actuator_state',
+        state_type=ActuatorState,
+        fill_state=_fill_actuator_state,
+    ),
+}

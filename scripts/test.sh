@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Run the test tiers (default: all of tests/) with a ROS domain of this run's own.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+# shellcheck disable=SC1091
+source scripts/env.sh
+# A domain per run (0..101 is the safe range with Fast DDS): parallel or leftover processes of
+# another run cannot cross-talk. Tests that start processes derive further ids from it.
+export ROS_DOMAIN_ID=${ROS_DOMAIN_ID_OVERRIDE:-$(( ($$ % 90) + 5 ))}
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+echo "test: ROS_DOMAIN_ID=$ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE"
+python -m pytest "${@:-tests}"

@@ -1,0 +1,1 @@
+"""Stewart platform kinematics, dynamics and a real-time nonlinear pose observer."""

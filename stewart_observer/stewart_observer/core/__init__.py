@@ -1,0 +1,3 @@
+"""ROS-free numerical core (numpy/scipy only)."""
+
+__all__: list[str] = []
