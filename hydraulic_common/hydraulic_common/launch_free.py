@@ -228,6 +228,34 @@ class GraphProbe:
                 group.check_alive()
             self.spin_for(0.05)
 
+    def latched_flag(self, topic: str) -> Callable[[], bool]:
+        """A condition for :meth:`wait_until`: the latest std_msgs/Bool on ``topic`` is true."""
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import Bool
+
+        state = {'value': False}
+
+        def on_flag(message: Bool) -> None:
+            state['value'] = message.data
+
+        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.node.create_subscription(Bool, topic, on_flag, qos)
+        return lambda: state['value']
+
+    def call_trigger(self, service: str, timeout_s: float) -> str:
+        """Call a std_srvs/Trigger service and return its message; raise if it fails."""
+        from std_srvs.srv import Trigger
+
+        client = self.node.create_client(Trigger, service)
+        self.wait_until(client.service_is_ready, timeout_s, f'service {service}')
+        future = client.call_async(Trigger.Request())
+        self.wait_until(future.done, timeout_s, f'the answer of {service}')
+        response = future.result()
+        if not response.success:
+            raise LaunchError(f'{service} refused: {response.message}')
+        return response.message
+
     def subscribers(self, topic: str) -> set[str]:
         return {info.node_name for info in self.node.get_subscriptions_info_by_topic(topic)}
 

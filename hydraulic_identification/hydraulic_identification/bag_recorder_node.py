@@ -5,6 +5,10 @@ from the graph, as ``ros2 bag record`` does) and writes the serialised messages 
 the receive time of the node's clock (simulated time under ``use_sim_time``). SIGINT or SIGTERM
 closes the bag properly - index and ``metadata.yaml`` written - and the node prints, per topic,
 how many messages it received and wrote.
+
+``~/ready`` (std_msgs/Bool, latched) turns true once every topic is subscribed *and* matched
+with at least one publisher: a scenario waits for it before it lets data flow, so that nothing
+from the start of a run is missed.
 """
 
 from __future__ import annotations
@@ -18,8 +22,9 @@ from typing import Any, Mapping
 from ament_index_python.packages import get_package_share_directory
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
-from hydraulic_common.qos import RECORDER_QOS
+from hydraulic_common.qos import LATCHED_QOS, RECORDER_QOS
 from rclpy.clock import Clock, ClockType
+from std_msgs.msg import Bool
 
 from hydraulic_identification.core.bag_io import STORAGES, BagSink, register_type
 
@@ -76,6 +81,9 @@ class BagRecorderNode(StoppableNode):
         self._received: dict[str, int] = {}
         self._recordings = []
         self._last_report_s = time.monotonic()
+        self._ready = False
+        self._ready_pub = self.create_publisher(Bool, '~/ready', LATCHED_QOS)
+        self._ready_pub.publish(Bool(data=False))
         # Graph discovery runs on the steady clock: under use_sim_time, a ROS-time timer would
         # wait for /clock, which a lockstep plant only publishes once the recorder is subscribed.
         self.create_timer(0.05, self._discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -89,6 +97,11 @@ class BagRecorderNode(StoppableNode):
     def _discover(self) -> None:
         missing = self._wanted - set(self._received)
         if not missing:
+            if not self._ready and all(sub.get_publisher_count() > 0
+                                       for sub in self._recordings):
+                self._ready = True
+                self._ready_pub.publish(Bool(data=True))
+                self.get_logger().info('ready: every topic subscribed and matched')
             return
         for topic, types in self.get_topic_names_and_types():
             if topic in missing:

@@ -106,17 +106,17 @@ def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = 
                 'duration_s': scenario.duration_s,
                 'lockstep_command_delay_s': scenario.lockstep_command_delay_s,
                 'lockstep_wait_for_subscribers': 2,
+                'start_paused': True,
                 'disturbance_enabled': scenario.disturbance_periods > 0,
                 'disturbance_amplitude_m': scenario.disturbance_amplitude_m,
                 'disturbance_frequency_hz': scenario.disturbance_frequency_hz or 1.0,
                 'disturbance_start_s': scenario.step_duration_s,
                 **scenario.plant_parameters}))
-            probe.wait_until(
-                lambda: {'bag_recorder', 'force_controller'} <= probe.subscribers(STATE_TOPIC)
-                and 'bag_recorder' in probe.subscribers(COMMAND_TOPIC)
-                and 'bag_recorder' in probe.subscribers(STATUS_TOPIC)
-                and 'plant_sim' in probe.subscribers(COMMAND_TOPIC),
-                connect_timeout_s, 'plant, controller and recorder to connect', group)
+            # The plant holds before its first step until the recorder is subscribed to, and
+            # matched on, every topic; then nothing of the run can be missed.
+            probe.wait_until(probe.latched_flag('/bag_recorder/ready'), connect_timeout_s,
+                             'the recorder to be ready', group)
+            probe.call_trigger('/plant_sim/start', connect_timeout_s)
             bar = ProgressBar(scenario.duration_s, 'simulating') if progress else None
 
             def poll() -> None:

@@ -37,6 +37,7 @@ from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS, STREAM_PUBL
 from hydraulic_common.valve_command import CommandRejected, sanitize_valve_command
 from hydraulic_interfaces.msg import PlantStatus, ValveCommand
 from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
 
 from hydraulic_plant_sim.core.command_schedule import CommandSchedule
 from hydraulic_plant_sim.plants import PLANTS
@@ -65,6 +66,9 @@ SIM_PARAMETERS = ParameterTable([
     ParameterSpec('lockstep_wait_for_subscribers', 1,
                   'Lockstep: subscribers the sensor topic needs before the first step '
                   '(e.g. 2 = controller + recorder).', '', 0, 100),
+    ParameterSpec('start_paused', False,
+                  'Hold before the first step until the ~/start service (std_srvs/Trigger) is '
+                  'called, e.g. once a recorder is ready.', read_only=True),
     ParameterSpec('status_rate_hz', 10.0, 'Rate of plant_status (simulated time).', 'Hz',
                   0.1, 1000.0),
 ])
@@ -80,6 +84,7 @@ class SimConfig:
     lockstep_command_delay_s: float
     lockstep_timeout_s: float
     lockstep_wait_for_subscribers: int
+    start_paused: bool
     status_rate_hz: float
 
     @property
@@ -122,6 +127,10 @@ class PlantSimNode(StoppableNode):
         self._last_sequence = -1             # sensor_sequence of the latest accepted command
         self._answered = threading.Event()   # lockstep: the awaited answer arrived
         self._stop = threading.Event()
+        self._started = threading.Event()
+        if not self._sim.start_paused:
+            self._started.set()
+        self.create_service(Trigger, '~/start', self._on_start)
         self._commands_accepted = 0
         self._commands_rejected = 0
         self._overruns = 0
@@ -142,6 +151,12 @@ class PlantSimNode(StoppableNode):
     def _apply_model_config(self, config) -> None:
         with self._lock:
             self._pending_model_config = config
+
+    def _on_start(self, _request, response):
+        response.success = not self._started.is_set()
+        response.message = 'started' if response.success else 'already running'
+        self._started.set()
+        return response
 
     # --- commands ----------------------------------------------------------------------------
     def _on_command(self, message: ValveCommand) -> None:
@@ -196,6 +211,9 @@ class PlantSimNode(StoppableNode):
         return False
 
     def _loop(self) -> None:
+        while not self._started.wait(0.05):
+            if self._stop.is_set():
+                return
         if self._lockstep and not self._wait_for_graph():
             return
         self._publish_sample()
@@ -293,6 +311,7 @@ class PlantSimNode(StoppableNode):
 
     def on_shutdown(self) -> None:
         self._stop.set()
+        self._started.set()
         self._answered.set()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout=2.0)

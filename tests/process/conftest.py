@@ -1,0 +1,21 @@
+"""Process tier: executables started as a user would (``ros2 run`` layout), talking over DDS."""
+
+import os
+
+import pytest
+
+
+@pytest.fixture(autouse=True)
+def _dds_stays_on_loopback():
+    # Every child inherits this process's environment (hydraulic_common.launch_free adds
+    # LOCALHOST again); refuse to run a process test that could leave loopback.
+    assert os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST', \
+        'run the process tests through `make test` (scripts/test.sh sets LOCALHOST)'
+    assert os.environ.get('ROS_DOMAIN_ID'), 'each test run needs its own ROS_DOMAIN_ID'
+    yield
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if '/process/' in str(item.fspath):
+            item.add_marker(pytest.mark.process)

@@ -1,0 +1,125 @@
+"""Recording survives Ctrl-C; every node exits cleanly on SIGINT/SIGTERM; the ros2 run layout."""
+
+from __future__ import annotations
+
+import configparser
+import os
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hydraulic_common.launch_free import GraphProbe, ProcessGroup, executable_command, ros_args
+from hydraulic_identification.core.bag_io import read_messages
+
+REPO = Path(__file__).resolve().parents[2]
+PYTHON_PACKAGES = ['hydraulic_common', 'hydraulic_plant_sim', 'hydraulic_controllers',
+                   'hydraulic_identification', 'stewart_observer']
+
+
+def console_scripts(package: str) -> list[str]:
+    """The executables a package declares (its setup.py entry points, as installed)."""
+    site = REPO / 'install' / package / 'lib'
+    found = list(site.glob(f'python3.*/site-packages/{package}-*.egg-info/entry_points.txt'))
+    if not found:
+        return []
+    parser = configparser.ConfigParser()
+    parser.read(found[0])
+    return list(parser['console_scripts']) if parser.has_section('console_scripts') else []
+
+
+def test_every_executable_is_where_ros2_run_looks():
+    executables = {package: console_scripts(package) for package in PYTHON_PACKAGES}
+    assert {'plant_sim'} <= set(executables['hydraulic_plant_sim'])
+    assert {'force_controller'} <= set(executables['hydraulic_controllers'])
+    assert {'bag_recorder', 'force_scenario'} <= set(executables['hydraulic_identification'])
+    for package, names in executables.items():
+        marker = REPO / 'install' / package / 'share' / 'ament_index' / 'resource_index' / \
+            'packages' / package
+        assert marker.is_file(), f'{package} is not in the ament index'
+        for name in names:
+            path = REPO / 'install' / package / 'lib' / package / name
+            assert os.access(path, os.X_OK), f'{path} missing or not executable'
+            if not __import__('shutil').which('ros2'):
+                assert executable_command(package, name) == [str(path)]
+
+
+def _record_realtime_plant(tmp_path: Path, storage: str, stop_signal: int):
+    bag = tmp_path / f'bag_{storage}'
+    probe = GraphProbe()
+    try:
+        with ProcessGroup(tmp_path / 'logs') as group:
+            recorder = group.start('bag_recorder', 'hydraulic_identification', 'bag_recorder',
+                                   ros_args({'topics': ['/actuator_state', '/plant_status'],
+                                             'output_path': str(bag), 'storage': storage}))
+            plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
+                                ros_args({'mode': 'realtime'}))
+            probe.wait_until(probe.latched_flag('/bag_recorder/ready'), 60.0,
+                             'the recorder to be ready', group)
+            probe.spin_for(1.0)  # about 1000 samples recorded
+            assert group.stop(recorder, stop_signal) == 0, recorder.log_tail()
+            assert group.stop(plant, signal.SIGINT) == 0, plant.log_tail()
+            log = recorder.log_path.read_text()
+    finally:
+        probe.close()
+    return bag, log
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_ctrl_c_during_recording_leaves_a_complete_bag(tmp_path, storage):
+    bag, log = _record_realtime_plant(tmp_path, storage, signal.SIGINT)
+    assert (bag / 'metadata.yaml').is_file()
+    messages = read_messages(bag, ['/actuator_state'])['/actuator_state']
+    sequences = np.array([message.sequence for _, message in messages])
+    assert len(sequences) > 200
+    # Nothing lost between the first and the last recorded sample, and the recorder's own
+    # count agrees with what the bag holds.
+    assert np.array_equal(sequences, np.arange(sequences[0], sequences[0] + len(sequences)))
+    assert f'/actuator_state [hydraulic_interfaces/msg/ActuatorState]: received ' \
+           f'{len(sequences)}, written {len(sequences)}' in log
+
+
+def test_sigterm_during_recording_leaves_a_complete_bag(tmp_path):
+    bag, _log = _record_realtime_plant(tmp_path, 'mcap', signal.SIGTERM)
+    assert len(read_messages(bag, ['/actuator_state'])['/actuator_state']) > 200
+
+
+@pytest.mark.parametrize('package, executable', [
+    ('hydraulic_plant_sim', 'plant_sim'),
+    ('hydraulic_controllers', 'force_controller'),
+])
+@pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGTERM])
+def test_nodes_exit_with_zero_on_sigint_and_sigterm(tmp_path, package, executable,
+                                                     stop_signal):
+    probe = GraphProbe()
+    try:
+        with ProcessGroup(tmp_path / 'logs') as group:
+            node = group.start(executable, package, executable, ros_args({}))
+            probe.wait_until(lambda: executable in probe.node.get_node_names(), 60.0,
+                             f'{executable} to appear', group)
+            assert group.stop(node, stop_signal) == 0, node.log_tail()
+    finally:
+        probe.close()
+
+
+@pytest.mark.parametrize('package, executable', [
+    ('hydraulic_plant_sim', 'plant_sim'),
+    ('hydraulic_controllers', 'force_controller'),
+    ('hydraulic_identification', 'bag_recorder'),
+])
+def test_installed_params_file_is_accepted(tmp_path, package, executable):
+    params = REPO / 'install' / package / 'share' / package / 'config' / f'{executable}.yaml'
+    assert params.is_file()
+    arguments = ['--ros-args', '--params-file', str(params)]
+    if executable == 'bag_recorder':
+        arguments += ['-p', f'output_path:={tmp_path / "bag"}']
+    probe = GraphProbe()
+    try:
+        with ProcessGroup(tmp_path / 'logs') as group:
+            node = group.start(executable, package, executable, arguments)
+            probe.wait_until(lambda: executable in probe.node.get_node_names(), 60.0,
+                             f'{executable} to appear', group)
+            assert group.stop(node, signal.SIGINT) == 0, node.log_tail()
+    finally:
+        probe.close()
