@@ -14,6 +14,7 @@ import threading
 from typing import Callable
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -54,8 +55,9 @@ def run_node(node_factory: Callable[[], StoppableNode], args: list[str] | None =
     try:
         try:
             node = node_factory()
-        except ValueError as error:
-            # A bad start-up configuration: say why, do not run with it.
+        except (ValueError, ParameterException) as error:
+            # A bad start-up configuration (our validation, or rclpy's range/type checks of
+            # the descriptors): say why, do not run with it.
             print(f'[FATAL] {error}', file=sys.stderr, flush=True)
             return 2
         executor = SingleThreadedExecutor()

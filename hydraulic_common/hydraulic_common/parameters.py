@@ -105,7 +105,7 @@ def _check_choices(table: ParameterTable, values: Mapping[str, Any]) -> None:
 
 def declare_table(node: Node, table: ParameterTable,
                   build: Callable[[Mapping[str, Any]], Any],
-                  apply: Callable[[Any], None]) -> Any:
+                  apply: Callable[[Any, frozenset[str]], None]) -> Any:
     """Declare every row on ``node``, validate the start-up values, install the callbacks.
 
     Parameters
@@ -114,12 +114,14 @@ def declare_table(node: Node, table: ParameterTable,
         ``values -> config``: constructs the node's config from a complete name -> value
         mapping; raises ``ValueError`` with a reason naming the culprit.
     apply
-        Called with the new config after a successful change.
+        ``(config, changed_names)``: called with the new config after a successful change, and
+        the names of this table's parameters the request set (even to an unchanged value).
 
     Returns
     -------
-    The config built from the start-up values. Raises ``ValueError`` if they are invalid, so a
-    node refuses to start on a bad params file instead of running with it.
+    The config built from the start-up values. Raises ``ValueError`` if they fail ``build``
+    (rclpy raises its ``ParameterException`` subclasses for out-of-range or wrongly typed
+    overrides), so a node refuses to start on a bad params file instead of running with it.
     """
     for spec in table:
         node.declare_parameter(spec.name, spec.default, spec.descriptor())
@@ -141,8 +143,9 @@ def declare_table(node: Node, table: ParameterTable,
         return SetParametersResult(successful=True)
 
     def post_set(parameters: list[Parameter]) -> None:
-        if any(p.name in table.by_name for p in parameters):
-            apply(build(current_values()))
+        changed = frozenset(p.name for p in parameters if p.name in table.by_name)
+        if changed:
+            apply(build(current_values()), changed)
 
     values = current_values()
     _check_choices(table, values)

@@ -31,8 +31,11 @@ def sanitize_valve_command(current: Sequence[float], unit: int, valve_count: int
                            rated_current_a: float) -> tuple[list[float], bool]:
     """Validate one command; return (currents in A clamped to +-rated, whether any was clamped).
 
-    Raises :class:`CommandRejected` naming the defect.
+    Raises :class:`CommandRejected` naming the defect, and ``ValueError`` if the caller's
+    ``rated_current_a`` is not a finite positive number (a NaN rating would disable clamping).
     """
+    if not (math.isfinite(rated_current_a) and rated_current_a > 0.0):
+        raise ValueError(f'rated_current_a must be finite and > 0, got {rated_current_a}')
     if len(current) != valve_count:
         raise CommandRejected(f'expected {valve_count} valve current(s), got {len(current)}')
     if unit == UNIT_AMPERE:

@@ -86,9 +86,9 @@ class ForceControllerNode(StoppableNode):
                                  CONTROL_SUBSCRIBER_QOS)
         self.create_subscription(Reference, '~/reference', self._on_reference, STATUS_QOS)
 
-    def _apply_config(self, config: ForceControllerConfig) -> None:
+    def _apply_config(self, config: ForceControllerConfig, changed: frozenset[str]) -> None:
         # Runs between callbacks of this single-threaded node: a cycle sees all of it or none.
-        if config.reference_force_n != self._config.reference_force_n:
+        if 'reference_force_n' in changed:  # set, even to its old value: the parameter wins
             self._reference_n = config.reference_force_n
         self._controller.config = config.feedback
         self._config = config

@@ -91,7 +91,7 @@ class BagRecorderNode(StoppableNode):
             f'recording {", ".join(sorted(self._wanted))} into {self._sink.path} '
             f'({self._config.storage})')
 
-    def _apply_config(self, config: RecorderConfig) -> None:
+    def _apply_config(self, config: RecorderConfig, _changed: frozenset[str]) -> None:
         self._config = config
 
     def _discover(self) -> None:

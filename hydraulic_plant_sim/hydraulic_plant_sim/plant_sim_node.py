@@ -143,12 +143,12 @@ class PlantSimNode(StoppableNode):
             f'{self._sim.sample_rate_hz:g} Hz; state on {self._state_pub.topic_name}')
 
     # --- parameters ------------------------------------------------------------------------
-    def _apply_sim_config(self, config: SimConfig) -> None:
+    def _apply_sim_config(self, config: SimConfig, _changed: frozenset[str]) -> None:
         with self._lock:
             self._sim = config
             self._schedule.timeout_s = config.command_timeout_s
 
-    def _apply_model_config(self, config) -> None:
+    def _apply_model_config(self, config, _changed: frozenset[str]) -> None:
         with self._lock:
             self._pending_model_config = config
 

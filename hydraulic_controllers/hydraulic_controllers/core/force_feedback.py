@@ -55,11 +55,15 @@ class ForceFeedbackController:
         error = reference_n - measured_n
         proportional = config.proportional_gain_a_per_n * error
         limit = config.current_limit_a
-        if config.integral_gain_a_per_n_s > 0.0 and dt_s > 0.0:
-            candidate = self.integral_a + config.integral_gain_a_per_n_s * error * dt_s
-            # Integrate only while the output is not saturated in the direction of the error.
-            if abs(proportional + candidate) <= limit or abs(candidate) < abs(self.integral_a):
+        if config.integral_gain_a_per_n_s == 0.0:
+            self.integral_a = 0.0
+        elif dt_s > 0.0:
+            # Anti-windup: take the new integral only if the output stays within the limit, or
+            # if it shrinks the integral; one that would cross zero while saturated stops at 0.
+            integral = self.integral_a
+            candidate = integral + config.integral_gain_a_per_n_s * error * dt_s
+            if abs(proportional + candidate) <= limit or abs(candidate) < abs(integral):
                 self.integral_a = candidate
-        else:
-            self.integral_a = 0.0 if config.integral_gain_a_per_n_s == 0.0 else self.integral_a
+            elif candidate * integral < 0.0:
+                self.integral_a = 0.0
         return min(limit, max(-limit, proportional + self.integral_a))

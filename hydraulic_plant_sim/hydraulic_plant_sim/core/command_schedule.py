@@ -103,6 +103,10 @@ class CommandSchedule:
             tripped = self._last_received_s is None or deadline <= t
             if tripped and not self._watchdog_active:
                 self.watchdog_trips += 1
+            if tripped:
+                # A trip forgets the held command: until a new one takes effect the valves stay
+                # at 0, never back at the stale current from before the trip.
+                self._active = self._zero
             self._watchdog_active = tripped
             # A command received after `t` can still take effect before it was received only
             # in lockstep with a zero delay; the watchdog judges by reception, so it re-arms
