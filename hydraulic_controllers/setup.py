@@ -17,7 +17,9 @@ setup(
     zip_safe=True,
     maintainer='Hydraulic control maintainers',
     maintainer_email='maintainers@users.noreply.hydraulicforce.example',
-    description='Hydraulic controller nodes: Conrad & Jensen force control (and later crane minimal-model, PWM force sensor, Stewart backstepping).',
+    description=(
+        'Hydraulic controller nodes: Conrad & Jensen force control (and later crane '
+        'minimal-model, PWM force sensor, Stewart backstepping).'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

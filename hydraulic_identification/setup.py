@@ -17,7 +17,9 @@ setup(
     zip_safe=True,
     maintainer='Hydraulic control maintainers',
     maintainer_email='maintainers@users.noreply.hydraulicforce.example',
-    description='Recording (rosbag2 via rosbags), excitation and identification of hydraulic model parameters from bags.',
+    description=(
+        'Recording (rosbag2 via rosbags), excitation and identification of hydraulic '
+        'model parameters from bags.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

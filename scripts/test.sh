@@ -9,4 +9,8 @@ source scripts/env.sh
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID_OVERRIDE:-$(( ($$ % 90) + 5 ))}
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 echo "test: ROS_DOMAIN_ID=$ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE"
+if [[ $# -eq 0 ]]; then
+    echo "test: ruff check (style and unused names)"
+    ruff check --quiet hydraulic_* stewart_observer tests scripts
+fi
 python -m pytest "${@:-tests}"

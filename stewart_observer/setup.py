@@ -17,7 +17,8 @@ setup(
     zip_safe=True,
     maintainer='Hydraulic control maintainers',
     maintainer_email='maintainers@users.noreply.hydraulicforce.example',
-    description='Stewart platform kinematics, dynamics and a real-time nonlinear pose observer.',
+    description=(
+        'Stewart platform kinematics, dynamics and a real-time nonlinear pose observer.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

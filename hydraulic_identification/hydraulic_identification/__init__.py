@@ -1,1 +1,3 @@
-"""Recording (rosbag2 via rosbags), excitation and identification of hydraulic model parameters from bags."""
+"""Recording (rosbag2 via rosbags), excitation and identification of hydraulic model parameters
+from bags.
+"""

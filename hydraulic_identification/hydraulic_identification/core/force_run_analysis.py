@@ -1,0 +1,95 @@
+"""Offline analysis of a recorded force-control run (Conrad & Jensen experiment); ROS-free.
+
+Reads the bag with ``rosbags`` only, so it works on any machine with the bag.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from hydraulic_identification.core.bag_io import read_messages
+from hydraulic_identification.core.response_metrics import fit_sinusoid, step_metrics, window
+
+__all__ = ['PAPER_DISTURBANCE_PCT', 'STATE_TOPIC', 'COMMAND_TOPIC', 'load_force_run',
+           'analyse_force_run', 'report']
+
+# Published result (seed reference section 1, Conrad & Jensen Table): the force amplitude the
+# 1 Hz, 0.03 m rod disturbance causes, % of the 500 N set point, per strategy.
+PAPER_DISTURBANCE_PCT = {'force_feedback': 130.0}
+
+STATE_TOPIC = '/actuator_state'
+COMMAND_TOPIC = '/valve_command'
+
+
+def load_force_run(bag_path: Path) -> dict[str, np.ndarray]:
+    """Arrays of the recorded run, one entry per sample (duplicates of a sample dropped)."""
+    messages = read_messages(bag_path, [STATE_TOPIC, COMMAND_TOPIC])
+    states = {}
+    for _stamp, state in messages[STATE_TOPIC]:
+        states.setdefault(state.sequence, state)  # the plant may repeat sample 0 at start-up
+    ordered = [states[key] for key in sorted(states)]
+    commands = {}
+    for _stamp, command in messages[COMMAND_TOPIC]:
+        commands.setdefault(command.sensor_sequence, command)
+    return {
+        'sequence': np.array([s.sequence for s in ordered], dtype=np.int64),
+        'time_s': np.array([s.header.stamp.sec + s.header.stamp.nanosec * 1e-9
+                            for s in ordered]),
+        'force_n': np.array([s.force for s in ordered]),
+        'position_m': np.array([s.position for s in ordered]),
+        'valve_current_a': np.array([s.valve_current for s in ordered]),
+        'pressure_a_pa': np.array([s.pressure_a for s in ordered]),
+        'pressure_b_pa': np.array([s.pressure_b for s in ordered]),
+        'command_sequence': np.array(sorted(commands), dtype=np.int64),
+        'command_current_a': np.array([commands[k].current[0] for k in sorted(commands)]),
+    }
+
+
+def analyse_force_run(run: dict[str, np.ndarray], scenario) -> dict:
+    """The paper's figures from the recorded arrays; ``scenario``: a ForceScenario."""
+    t, force = run['time_s'], run['force_n']
+    reference = scenario.reference_force_n
+    step = step_metrics(t, force, reference, 0.0, scenario.step_duration_s)
+    result = {
+        'strategy': scenario.strategy,
+        'samples': int(len(t)),
+        'missing_samples': int(run['sequence'][-1] + 1 - len(t)) if len(t) else 0,
+        'unanswered_samples': int(len(set(run['sequence']) - set(run['command_sequence']))),
+        'scenario': asdict(scenario),
+        'step': step.as_dict(),
+    }
+    if scenario.disturbance_periods >= 2:
+        # Skip the first disturbance period: the transient of the disturbance's onset.
+        start = scenario.step_duration_s + 1.0 / scenario.disturbance_frequency_hz
+        mask = window(t, start, scenario.duration_s)
+        fit = fit_sinusoid(t[mask], force[mask], scenario.disturbance_frequency_hz)
+        paper = PAPER_DISTURBANCE_PCT.get(scenario.strategy)
+        result['disturbance'] = {
+            **fit.as_dict(),
+            'window_s': [start, scenario.duration_s],
+            'amplitude_pct_of_reference': fit.amplitude / abs(reference) * 100.0,
+            'paper_amplitude_pct_of_reference': paper,
+        }
+    return result
+
+
+def report(metrics: dict) -> str:
+    step = metrics['step']
+    lines = [f'strategy {metrics["strategy"]}: {metrics["samples"]} samples, '
+             f'{metrics["missing_samples"]} missing, {metrics["unanswered_samples"]} unanswered',
+             f'  step to {step["reference"]:g} N: final {step["final_value"]:.1f} N '
+             f'(static error {step["static_error_pct"]:.1f} %), overshoot '
+             f'{step["overshoot_pct"]:.1f} %, settling time (2 % band) '
+             + (f'{step["settling_time_s"] * 1e3:.1f} ms' if step['settling_time_s'] is not None
+                else 'not settled')]
+    disturbance = metrics.get('disturbance')
+    if disturbance:
+        paper = disturbance['paper_amplitude_pct_of_reference']
+        lines.append(
+            f'  disturbance {disturbance["frequency_hz"]:g} Hz: force amplitude '
+            f'{disturbance["amplitude"]:.1f} N = {disturbance["amplitude_pct_of_reference"]:.1f} %'
+            f' of the set point' + (f'   (paper: about {paper:g} %)' if paper else ''))
+    return '\n'.join(lines)

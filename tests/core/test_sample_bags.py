@@ -1,0 +1,37 @@
+"""Sample bags in bags/ open without ROS; their analysis gives the figures of bags/index.json."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hydraulic_identification.core.bag_io import read_messages
+from hydraulic_identification.core.force_run_analysis import analyse_force_run, load_force_run
+from hydraulic_identification.force_scenario import ForceScenario
+
+BAGS = Path(__file__).resolve().parents[2] / 'bags'
+INDEX = json.loads((BAGS / 'index.json').read_text())
+
+
+def test_force_feedback_sample_bag_is_complete_and_contiguous():
+    bag = BAGS / 'force_feedback_lockstep'
+    assert (bag / 'metadata.yaml').is_file()
+    messages = read_messages(bag, ['/actuator_state', '/valve_command'])
+    sequences = sorted({state.sequence for _, state in messages['/actuator_state']})
+    assert sequences == list(range(4001))
+    answered = {command.sensor_sequence for _, command in messages['/valve_command']}
+    assert set(sequences) <= answered
+
+
+def test_force_feedback_sample_bag_reproduces_its_recorded_figures():
+    expected = INDEX['force_feedback_lockstep']
+    scenario_fields = dict(expected['scenario'])
+    scenario = ForceScenario(**scenario_fields)
+    metrics = analyse_force_run(load_force_run(BAGS / 'force_feedback_lockstep'), scenario)
+    assert metrics['step'] == pytest.approx(expected['step'], rel=1e-12)
+    for key in ('amplitude', 'amplitude_pct_of_reference', 'offset'):
+        assert metrics['disturbance'][key] == pytest.approx(expected['disturbance'][key],
+                                                            rel=1e-12)
+    # And the figure itself is the one the README quotes (lockstep is deterministic).
+    assert np.round(metrics['disturbance']['amplitude_pct_of_reference'], 1) == 109.0
