@@ -117,6 +117,10 @@ class PlantSimNode(StoppableNode):
         self._state_msg = self._plant.state_type()
         self._state_pub = self.create_publisher(self._plant.state_type, self._plant.state_topic,
                                                 STREAM_PUBLISHER_QOS)
+        self._extra = [(output, output.message_type(),
+                        self.create_publisher(output.message_type, output.topic,
+                                              STREAM_PUBLISHER_QOS))
+                       for output in self._plant.extra_outputs]
         self._status_pub = self.create_publisher(PlantStatus, 'plant_status', STATUS_QOS)
         self._clock_pub = self.create_publisher(Clock, '/clock', 10) if self._lockstep else None
         self.create_subscription(ValveCommand, 'valve_command', self._on_command,
@@ -217,6 +221,7 @@ class PlantSimNode(StoppableNode):
         if self._lockstep and not self._wait_for_graph():
             return
         self._publish_sample()
+        single_valve = self._plant.valve_count == 1
         wall_start_s = time.monotonic()
         while not self._stop.is_set():
             config = self._sim
@@ -241,8 +246,8 @@ class PlantSimNode(StoppableNode):
             if new_model_config is not None:
                 self._model.reconfigure(new_model_config)
             for segment in segments:
-                self._model.step(segment.current_a[0] if self._plant.valve_count == 1
-                                 else segment.current_a, segment.duration_s)
+                self._model.step(segment.current_a[0] if single_valve else segment.current_a,
+                                 segment.duration_s)
             with self._lock:
                 self._step += 1
                 self._answered.clear()
@@ -289,8 +294,13 @@ class PlantSimNode(StoppableNode):
             self._clock_pub.publish(clock)
         self._stamp_now(message.header.stamp)
         message.sequence = self._step
-        self._plant.fill_state(message, self._model.measurement())
+        measurement = self._model.measurement()
+        self._plant.fill_state(message, measurement)
         message.command_timed_out = self._schedule.watchdog_active
+        for output, extra_message, publisher in self._extra:
+            extra_message.header.stamp = message.header.stamp
+            output.fill(extra_message, measurement)
+            publisher.publish(extra_message)
         self._published_wall_s = time.monotonic()
         self._state_pub.publish(message)
 

@@ -17,11 +17,28 @@ from hydraulic_interfaces.msg import ActuatorState
 
 from hydraulic_plant_sim.core.force_actuator import ForceActuatorConfig, ForceActuatorModel
 
-__all__ = ['PlantAdapter', 'PLANTS']
+__all__ = ['ExtraOutput', 'PlantAdapter', 'PLANTS']
+
+
+@dataclass(frozen=True)
+class ExtraOutput:
+    """A further per-sample topic of a plant (e.g. ground truth used only for evaluation)."""
+
+    topic: str
+    message_type: type
+    fill: Callable[[Any, Any], None]                   # (message, measurement) -> None
 
 
 @dataclass(frozen=True)
 class PlantAdapter:
+    """How plant_sim runs one core model.
+
+    The model must offer ``step(current_a, dt_s)`` (``current_a``: a float for one valve, a
+    tuple of floats for several; in A, already sanitised and clamped), ``measurement()``,
+    ``reconfigure(config)`` (keep the state, take new parameters) and may be given any
+    parameters it declares in ``parameters``; seeds of random sources belong there too.
+    """
+
     name: str
     description: str
     parameters: tuple[ParameterSpec, ...]
@@ -32,6 +49,7 @@ class PlantAdapter:
     state_topic: str
     state_type: type
     fill_state: Callable[[Any, Any], None]             # (message, measurement) -> None
+    extra_outputs: tuple[ExtraOutput, ...] = ()
 
 
 # --- force_actuator: Conrad & Jensen (1987) -----------------------------------------------
