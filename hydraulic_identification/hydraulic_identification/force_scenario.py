@@ -46,6 +46,7 @@ class ForceScenario:
     disturbance_amplitude_m: float = 0.03    # [m]
     disturbance_frequency_hz: float = 1.0    # [Hz]
     lockstep_command_delay_s: float = 0.001  # controller answer delay in lockstep [s]
+    sample_rate_hz: float = 1000.0           # plant sample rate [Hz]
     controller_parameters: dict = field(default_factory=dict)  # extra force_controller params
     plant_parameters: dict = field(default_factory=dict)       # extra plant_sim params
 
@@ -99,6 +100,7 @@ def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = 
                 'model': 'force_actuator', 'mode': 'lockstep',
                 'duration_s': scenario.duration_s,
                 'lockstep_command_delay_s': scenario.lockstep_command_delay_s,
+                'sample_rate_hz': scenario.sample_rate_hz,
                 'lockstep_wait_for_subscribers': 2,
                 'start_paused': True,
                 'disturbance_enabled': scenario.disturbance_periods > 0,

@@ -56,7 +56,8 @@ def analyse_force_run(run: dict[str, np.ndarray], scenario) -> dict:
     result = {
         'strategy': scenario.strategy,
         'samples': int(len(t)),
-        'missing_samples': int(run['sequence'][-1] + 1 - len(t)) if len(t) else 0,
+        # Samples 0 .. duration * rate were published: any not in the bag is missing.
+        'missing_samples': int(round(scenario.duration_s * scenario.sample_rate_hz)) + 1 - len(t),
         'unanswered_samples': int(len(set(run['sequence']) - set(run['command_sequence']))),
         'scenario': asdict(scenario),
         'step': step.as_dict(),
