@@ -10,6 +10,8 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>hydraulic_interfaces</exec_depend>
   <exec_depend>hydraulic_common</exec_depend>
+  <exec_depend>hydraulic_controllers</exec_depend>
+  <exec_depend>hydraulic_plant_sim</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>

@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ActuatorState.msg"
   "msg/ControllerStatus.msg"
   "msg/CraneJointMeasurement.msg"
+  "msg/ForceControllerDesign.msg"
   "msg/ForceSensorState.msg"
   "msg/MinimalModel.msg"
   "msg/PlantStatus.msg"

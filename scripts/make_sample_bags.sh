@@ -9,12 +9,12 @@ export ROS_DOMAIN_ID=${ROS_DOMAIN_ID_OVERRIDE:-$(( ($$ % 90) + 5 ))}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 install/hydraulic_identification/lib/hydraulic_identification/force_scenario \
-    --out "$work/force_feedback" --no-progress
+    --out "$work" --strategy force_feedback --no-static-check --no-progress
 rm -rf bags/force_feedback_lockstep
 cp -r "$work/force_feedback/bag" bags/force_feedback_lockstep
-python - "$work/force_feedback/metrics.json" <<'PY'
+python - "$work/metrics.json" <<'PY'
 import json, sys
-metrics = json.load(open(sys.argv[1]))
+metrics = json.load(open(sys.argv[1]))['force_feedback']['metrics']
 metrics.pop('wall_time_s', None)
 json.dump({'force_feedback_lockstep': metrics}, open('bags/index.json', 'w'), indent=2)
 open('bags/index.json', 'a').write('\n')

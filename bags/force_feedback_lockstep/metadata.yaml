@@ -27,14 +27,6 @@ rosbag2_bagfile_information:
       type: hydraulic_interfaces/msg/ActuatorState
       type_description_hash: 
         RIHS01_cf7111d08dbd20422d74b6a7988f68fdefc38c46ac233b2693bacf437ba456df
-  - message_count: 4001
-    topic_metadata:
-      name: /force_controller/status
-      offered_qos_profiles: []
-      serialization_format: cdr
-      type: hydraulic_interfaces/msg/ControllerStatus
-      type_description_hash: 
-        RIHS01_3af5ca5ca76eb1e8d31f11eed20984d27ccdfa9ea9c29dbc76ccd577b40dd741
   - message_count: 41
     topic_metadata:
       name: /plant_status
@@ -51,4 +43,12 @@ rosbag2_bagfile_information:
       type: hydraulic_interfaces/msg/ValveCommand
       type_description_hash: 
         RIHS01_ddefb350e7690c3ca2fe1dfda701edd24fb72282e91bcdda0ca140a23ccb0b67
+  - message_count: 4001
+    topic_metadata:
+      name: /force_controller/status
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: hydraulic_interfaces/msg/ControllerStatus
+      type_description_hash: 
+        RIHS01_3af5ca5ca76eb1e8d31f11eed20984d27ccdfa9ea9c29dbc76ccd577b40dd741
   version: 9

@@ -2,7 +2,7 @@
 # Use: ros2 run <package> force_controller --ros-args --params-file <this file>
 force_controller:
   ros__parameters:
-    # Control strategy.
+    # Control strategy (Conrad & Jensen 1-5).
     strategy: force_feedback
     # Force set point (a ~/reference message overrides it until set again). [N]
     reference_force_n: 0.0
@@ -10,7 +10,21 @@ force_controller:
     proportional_gain_a_per_n: 7.446808510638298e-07
     # Force feedback integral gain Ki (0: proportional only, as the paper). [A/(N s)]
     integral_gain_a_per_n_s: 0.0
+    # State-feedback poles, three negative reals (paper: all at -500; faster than -800 refused). [rad/s]
+    controller_poles_rad_s: [-500.0, -500.0, -500.0]
+    # Pole of the co-state (integral) mode. [rad/s]
+    costate_pole_rad_s: -500.0
+    # Observer poles, three negative reals (default 2x the controller poles: a 1 ms time constant, over 3x the 0.3 ms transport delay). [rad/s]
+    observer_poles_rad_s: [-1000.0, -1000.0, -1000.0]
+    # Rate of the sensor samples the design assumes. [Hz]
+    sample_rate_hz: 1000.0
+    # Time from a sample to its command acting on the valve (lockstep default: one sample); at most one sample period. [s]
+    command_delay_s: 0.001
+    # Design on the delay-augmented model (false: as if there were no delay).
+    delay_compensation: true
+    # Working point of the linearised design model. [N]
+    working_force_n: 500.0
+    # Velocity feed-forward: the paper's constant a/kq, or the orifice equation with the measured load pressure.
+    feedforward_model: linear
     # Largest valve current commanded. [A]
     current_limit_a: 0.02
-    # Integration step cap: a longer gap between samples counts as this long. [s]
-    max_sample_interval_s: 0.1

@@ -1,12 +1,20 @@
 """``force_controller``: force control of a hydraulic actuator (Conrad & Jensen, 1987).
 
 Answers every ``actuator_state`` sample with one ``valve_command`` (``sensor_sequence`` = the
-sample's ``sequence``, so a lockstep plant knows the answer has arrived) and one
-``~/status``. The force reference is the parameter ``reference_force_n``, or the latest
-``~/reference`` message (``value[0]`` in N), whichever was set last.
+sample's ``sequence``, so a lockstep plant knows the answer has arrived) and one ``~/status``.
+The force reference is the parameter ``reference_force_n``, or the latest ``~/reference``
+message (``value[0]`` in N), whichever was set last.
 
-Strategies (parameter ``strategy``): ``force_feedback`` - P or PI on the measured force, the
-paper's conventional baseline (strategy 1).
+Strategies (parameter ``strategy``, switchable while running; see
+:mod:`hydraulic_controllers.core.conrad_jensen_force`): ``force_feedback``,
+``force_feedback_velocity_ff``, ``state_feedback``, ``state_feedback_integral``,
+``state_feedback_integral_velocity_ff``. The gains are computed from the paper's linear model
+at start-up and whenever a pole, the sample rate or the delay changes; a request whose design
+would be invalid or unstable is refused with the reason. The design is published latched on
+``~/design`` (hydraulic_interfaces/ForceControllerDesign).
+
+Velocity feed-forward uses the rod velocity of the ``actuator_state`` message (the simulator
+publishes the rod velocity as an ideal velocity sensor would).
 """
 
 from __future__ import annotations
@@ -18,19 +26,22 @@ from typing import Any, Mapping
 from hydraulic_common.conversions import stamp_to_seconds
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
-from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS, STREAM_PUBLISHER_QOS
-from hydraulic_interfaces.msg import ActuatorState, ControllerStatus, Reference, ValveCommand
+from hydraulic_common.qos import (CONTROL_SUBSCRIBER_QOS, LATCHED_QOS, STATUS_QOS,
+                                  STREAM_PUBLISHER_QOS)
+from hydraulic_interfaces.msg import (ActuatorState, ControllerStatus, ForceControllerDesign,
+                                      Reference, ValveCommand)
 
-from hydraulic_controllers.core.force_feedback import (ForceFeedbackConfig,
-                                                       ForceFeedbackController,
-                                                       paper_gain_in_amperes)
+from hydraulic_controllers.core.conrad_jensen_force import (FEEDFORWARD_MODELS, STRATEGIES,
+                                                            ConradJensenForceController,
+                                                            ForceControlDesign, ForceControlSpec,
+                                                            design_force_control)
+from hydraulic_controllers.core.force_feedback import ForceFeedbackConfig, paper_gain_in_amperes
 
 __all__ = ['ForceControllerNode', 'FORCE_CONTROLLER_PARAMETERS', 'main']
 
-STRATEGIES = ('force_feedback',)
-
 FORCE_CONTROLLER_PARAMETERS = ParameterTable([
-    ParameterSpec('strategy', 'force_feedback', 'Control strategy.', choices=STRATEGIES),
+    ParameterSpec('strategy', 'force_feedback', 'Control strategy (Conrad & Jensen 1-5).',
+                  choices=STRATEGIES),
     ParameterSpec('reference_force_n', 0.0,
                   'Force set point (a ~/reference message overrides it until set again).', 'N',
                   -1e6, 1e6),
@@ -40,10 +51,27 @@ FORCE_CONTROLLER_PARAMETERS = ParameterTable([
     ParameterSpec('integral_gain_a_per_n_s', 0.0,
                   'Force feedback integral gain Ki (0: proportional only, as the paper).',
                   'A/(N s)', 0.0, 1.0),
+    ParameterSpec('controller_poles_rad_s', [-500.0, -500.0, -500.0],
+                  'State-feedback poles, three negative reals (paper: all at -500; faster '
+                  'than -800 refused).', 'rad/s'),
+    ParameterSpec('costate_pole_rad_s', -500.0, 'Pole of the co-state (integral) mode.',
+                  'rad/s', -800.0, -1.0),
+    ParameterSpec('observer_poles_rad_s', [-1000.0, -1000.0, -1000.0],
+                  'Observer poles, three negative reals (default 2x the controller poles: '
+                  'a 1 ms time constant, over 3x the 0.3 ms transport delay).', 'rad/s'),
+    ParameterSpec('sample_rate_hz', 1000.0, 'Rate of the sensor samples the design assumes.',
+                  'Hz', 10.0, 10000.0),
+    ParameterSpec('command_delay_s', 0.001,
+                  'Time from a sample to its command acting on the valve (lockstep default: '
+                  'one sample); at most one sample period.', 's', 0.0, 0.1),
+    ParameterSpec('delay_compensation', True,
+                  'Design on the delay-augmented model (false: as if there were no delay).'),
+    ParameterSpec('working_force_n', 500.0, 'Working point of the linearised design model.',
+                  'N', 1.0, 1e4),
+    ParameterSpec('feedforward_model', 'linear',
+                  'Velocity feed-forward: the paper\'s constant a/kq, or the orifice equation '
+                  'with the measured load pressure.', choices=FEEDFORWARD_MODELS),
     ParameterSpec('current_limit_a', 0.02, 'Largest valve current commanded.', 'A', 1e-6, 1.0),
-    ParameterSpec('max_sample_interval_s', 0.1,
-                  'Integration step cap: a longer gap between samples counts as this long.', 's',
-                  1e-4, 10.0),
 ])
 
 
@@ -51,19 +79,30 @@ FORCE_CONTROLLER_PARAMETERS = ParameterTable([
 class ForceControllerConfig:
     strategy: str
     reference_force_n: float
-    max_sample_interval_s: float
     feedback: ForceFeedbackConfig
+    design: ForceControlDesign
+    feedforward_model: str
 
 
 def _build_config(values: Mapping[str, Any]) -> ForceControllerConfig:
+    period_s = 1.0 / float(values['sample_rate_hz'])
+    spec = ForceControlSpec(
+        controller_poles_rad_s=tuple(values['controller_poles_rad_s']),
+        costate_pole_rad_s=float(values['costate_pole_rad_s']),
+        observer_poles_rad_s=tuple(values['observer_poles_rad_s']),
+        sample_period_s=period_s,
+        command_delay_s=float(values['command_delay_s']),
+        delay_compensation=bool(values['delay_compensation']),
+        working_force_n=float(values['working_force_n']))
     return ForceControllerConfig(
         strategy=values['strategy'],
         reference_force_n=float(values['reference_force_n']),
-        max_sample_interval_s=float(values['max_sample_interval_s']),
         feedback=ForceFeedbackConfig(
             proportional_gain_a_per_n=float(values['proportional_gain_a_per_n']),
             integral_gain_a_per_n_s=float(values['integral_gain_a_per_n_s']),
-            current_limit_a=float(values['current_limit_a'])))
+            current_limit_a=float(values['current_limit_a'])),
+        design=design_force_control(spec),
+        feedforward_model=values['feedforward_model'])
 
 
 class ForceControllerNode(StoppableNode):
@@ -71,8 +110,10 @@ class ForceControllerNode(StoppableNode):
         super().__init__('force_controller', **kwargs)
         self._config = declare_table(self, FORCE_CONTROLLER_PARAMETERS, _build_config,
                                      self._apply_config)
-        self._controller = ForceFeedbackController(self._config.feedback)
-        self._reference_n = self._config.reference_force_n
+        config = self._config
+        self._controller = ConradJensenForceController(config.design, config.strategy,
+                                                       config.feedback, config.feedforward_model)
+        self._reference_n = config.reference_force_n
         self._last_stamp_s: float | None = None
         self._last_sequence = 0
         self._samples = 0
@@ -82,16 +123,51 @@ class ForceControllerNode(StoppableNode):
         self._command_pub = self.create_publisher(ValveCommand, 'valve_command',
                                                   STREAM_PUBLISHER_QOS)
         self._status_pub = self.create_publisher(ControllerStatus, '~/status', STATUS_QOS)
+        self._design_pub = self.create_publisher(ForceControllerDesign, '~/design', LATCHED_QOS)
         self.create_subscription(ActuatorState, 'actuator_state', self._on_state,
                                  CONTROL_SUBSCRIBER_QOS)
         self.create_subscription(Reference, '~/reference', self._on_reference, STATUS_QOS)
+        self._publish_design()
 
     def _apply_config(self, config: ForceControllerConfig, changed: frozenset[str]) -> None:
         # Runs between callbacks of this single-threaded node: a cycle sees all of it or none.
         if 'reference_force_n' in changed:  # set, even to its old value: the parameter wins
             self._reference_n = config.reference_force_n
-        self._controller.config = config.feedback
+        controller = self._controller
+        controller.set_feedforward_model(config.feedforward_model)
+        if config.feedback != self._config.feedback:
+            controller.set_feedback(config.feedback)
+        if config.design is not self._config.design:
+            controller.set_design(config.design)
+        if config.strategy != controller.strategy:
+            controller.set_strategy(config.strategy)
         self._config = config
+        self._publish_design()
+        self.get_logger().info(f'strategy {config.strategy}; parameters {sorted(changed)} set')
+
+    def _publish_design(self) -> None:
+        config = self._config
+        design, spec = config.design, config.design.spec
+        eigenvalues = design.costate_eigenvalues if 'integral' in config.strategy \
+            else design.state_feedback_eigenvalues
+        message = ForceControllerDesign(
+            strategy=config.strategy, sample_period=spec.sample_period_s,
+            command_delay=spec.command_delay_s, delay_compensation=spec.delay_compensation,
+            controller_poles=list(spec.controller_poles_rad_s),
+            costate_pole=spec.costate_pole_rad_s,
+            observer_poles=list(spec.observer_poles_rad_s),
+            state_gain=design.state_gain.tolist(), delay_gain=design.delay_gain,
+            reference_gain=design.reference_gain,
+            costate_state_gain=design.costate_state_gain.tolist(),
+            costate_delay_gain=design.costate_delay_gain, costate_gain=design.costate_gain,
+            observer_gain=design.observer_gain.tolist(),
+            feedforward_gain=design.feedforward_gain,
+            feedforward_model=config.feedforward_model,
+            proportional_gain=config.feedback.proportional_gain_a_per_n,
+            integral_gain=config.feedback.integral_gain_a_per_n_s,
+            closed_loop_eigenvalue_magnitudes=sorted(abs(z) for z in eigenvalues))
+        message.header.stamp = self.get_clock().now().to_msg()
+        self._design_pub.publish(message)
 
     def _on_reference(self, message: Reference) -> None:
         if len(message.value) != 1 or not math.isfinite(message.value[0]):
@@ -102,20 +178,16 @@ class ForceControllerNode(StoppableNode):
         self._reference_n = float(message.value[0])
 
     def _on_state(self, message: ActuatorState) -> None:
-        stamp_s = stamp_to_seconds(message.header.stamp)
-        if self._last_stamp_s is None:
-            dt_s = 0.0
-        else:
-            dt_s = min(max(stamp_s - self._last_stamp_s, 0.0), self._config.max_sample_interval_s)
-        self._last_stamp_s = stamp_s
+        self._last_stamp_s = stamp_to_seconds(message.header.stamp)
         measured = message.force
-        if math.isfinite(measured):
-            current = self._controller.update(self._reference_n, measured, dt_s)
+        inputs = (measured, message.velocity, message.pressure_a - message.pressure_b)
+        if all(math.isfinite(value) for value in inputs):
+            current = self._controller.update(self._reference_n, *inputs)
             state = 'running'
         else:
             current = 0.0
             state = 'invalid_sensor'
-            self.get_logger().warn(f'non-finite force {measured}: commanding 0 A',
+            self.get_logger().warn(f'non-finite sensor value in {inputs}: commanding 0 A',
                                    throttle_duration_sec=1.0)
         self._publish(message.header.stamp, message.sequence, current)
         status = self._status

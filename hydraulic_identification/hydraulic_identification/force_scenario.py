@@ -1,4 +1,4 @@
-"""``force_scenario``: a Conrad & Jensen force-control experiment through the ROS graph.
+"""``force_scenario``: the Conrad & Jensen force-control experiments through the ROS graph.
 
 Starts ``bag_recorder``, ``force_controller`` and ``plant_sim`` (model ``force_actuator``,
 lockstep) as separate processes, as ``ros2 run`` would; the plant holds its first step until
@@ -11,6 +11,11 @@ The figures are then computed offline from the bag alone: step overshoot and set
 and the amplitude of the force the disturbance causes, in % of the set point - the paper's
 Table (strategy 1, force feedback: about 130 %). Output: ``metrics.json``, ``force_run.png``,
 the bag and one log per node, all under ``--out``.
+
+``--strategy`` picks the strategies to run (default: all five, as ``make demo`` does); for the
+strategies with a co-state, a further short run pushes the rod in at constant speed (a constant
+load offset) and measures the static error. The table printed at the end puts each figure
+beside the paper's and beside the continuous-time theory of the linear model.
 """
 
 from __future__ import annotations
@@ -20,14 +25,16 @@ import json
 import shutil
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from hydraulic_common.launch_free import GraphProbe, ProcessGroup, ProgressBar, ros_args
-from hydraulic_identification.core.force_run_analysis import (COMMAND_TOPIC, STATE_TOPIC,
+from hydraulic_identification.core.force_run_analysis import (COMMAND_TOPIC,
+                                                               PAPER_DISTURBANCE_PCT,
+                                                               PAPER_SETTLING_S, STATE_TOPIC,
                                                                analyse_force_run,
                                                                load_force_run, report)
 
@@ -66,6 +73,10 @@ class ForceScenario:
     def strategy(self) -> str:
         return str(self.controller_parameters.get('strategy', 'force_feedback'))
 
+    def with_strategy(self, strategy: str) -> 'ForceScenario':
+        return replace(self, controller_parameters={**self.controller_parameters,
+                                                    'strategy': strategy})
+
 
 @dataclass
 class ForceRun:
@@ -95,6 +106,8 @@ def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = 
                 'output_path': str(bag_path), 'use_sim_time': True}))
             group.start('force_controller', 'hydraulic_controllers', 'force_controller',
                         ros_args({'reference_force_n': scenario.reference_force_n,
+                                  'command_delay_s': scenario.lockstep_command_delay_s,
+                                  'sample_rate_hz': scenario.sample_rate_hz,
                                   'use_sim_time': True, **scenario.controller_parameters}))
             plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim', ros_args({
                 'model': 'force_actuator', 'mode': 'lockstep',
@@ -169,36 +182,157 @@ def plot_force_run(run: dict[str, np.ndarray], metrics: dict, scenario: ForceSce
     plt.close(figure)
 
 
+def static_offset_error(scenario: ForceScenario, out_dir: Path,
+                        ramp_velocity_m_s: float = 0.01) -> float:
+    """Static error [N] while the rod is pushed in at constant speed (a constant load offset).
+
+    The step settles for 0.3 s, then the rod moves at ``ramp_velocity_m_s`` for 0.5 s; the
+    error is the reference minus the mean force over the last 0.1 s.
+    """
+    run_scenario = replace(scenario, step_duration_s=0.8, disturbance_periods=0,
+                           plant_parameters={**scenario.plant_parameters,
+                                             'disturbance_enabled': True,
+                                             'disturbance_amplitude_m': 0.0,
+                                             'disturbance_ramp_velocity_m_s': ramp_velocity_m_s,
+                                             'disturbance_start_s': 0.3})
+    run = run_force_scenario(run_scenario, out_dir, progress=False)
+    data = load_force_run(run.bag_path)
+    tail = data['time_s'] >= 0.7
+    return float(scenario.reference_force_n - np.mean(data['force_n'][tail]))
+
+
+def summary_table(results: dict, delay_s: float) -> str:
+    lines = [f'Conrad & Jensen force control through the ROS graph (lockstep 1 kHz, command '
+             f'delay {delay_s * 1e3:g} ms); disturbance 0.03 m at 1 Hz, force amplitude in % '
+             f'of the set point',
+             f'{"strategy":38s} {"graph":>7s} {"theory":>7s} {"paper":>7s}   '
+             f'{"settling":>9s} {"paper":>6s} {"overshoot":>9s} {"final":>8s} '
+             f'{"offset err":>10s}',
+             f'{"":38s} {"[%]":>7s} {"[%]":>7s} {"[%]":>7s}   {"[ms]":>9s} {"[ms]":>6s} '
+             f'{"[%]":>9s} {"[N]":>8s} {"[N]":>10s}']
+    for strategy, result in results.items():
+        metrics = result['metrics']
+        step, disturbance = metrics['step'], metrics.get('disturbance', {})
+        settling = step['settling_time_s']
+        paper_settling = PAPER_SETTLING_S.get(strategy)
+        paper = disturbance.get('paper_amplitude_pct_of_reference')
+        paper_text = ('<=2' if strategy.endswith('integral_velocity_ff') else f'{paper:g}') \
+            if paper is not None else '-'
+        offset = result.get('static_offset_error_n')
+
+        def number(value, scale=1.0, digits=1, width=9):
+            return f'{"-":>{width}s}' if value is None else f'{value * scale:{width}.{digits}f}'
+
+        lines.append(
+            f'{strategy:38s} {number(disturbance.get("amplitude_pct_of_reference"), 1, 2, 7)} '
+            f'{number(result["continuous_theory_pct"], 1, 2, 7)} {paper_text:>7s}   '
+            f'{number(settling, 1e3)} {number(paper_settling, 1e3, 0, 6)} '
+            f'{number(step["overshoot_pct"])} {number(step["final_value"], 1, 1, 8)} '
+            f'{number(offset, 1, 3, 10)}')
+    lines.append('graph: this run, analysed from the bag; theory: the paper\'s linear model with '
+                 'an ideal continuous controller (frequency response); offset err: static error '
+                 'with the rod pushed in at 0.01 m/s')
+    return '\n'.join(lines)
+
+
+def plot_comparison(results: dict, path: Path) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    strategies = list(results)
+    graph = [results[s]['metrics']['disturbance']['amplitude_pct_of_reference']
+             for s in strategies]
+    theory = [results[s]['continuous_theory_pct'] for s in strategies]
+    paper = [PAPER_DISTURBANCE_PCT[s] for s in strategies]
+    x = np.arange(len(strategies))
+    figure, axis = plt.subplots(figsize=(9, 4.5))
+    for offset, values, label in ((-0.27, graph, 'through the ROS graph (1 kHz, lockstep)'),
+                                  (0.0, theory, 'linear model, continuous controller'),
+                                  (0.27, paper, 'paper')):
+        bars = axis.bar(x + offset, values, width=0.27, label=label)
+        axis.bar_label(bars, fmt='%.1f', fontsize=7)
+    axis.set_yscale('log')
+    axis.set_xticks(x, [f'{i + 1}: {s}'.replace('_', ' ') for i, s in enumerate(strategies)],
+                    rotation=15, fontsize=7, ha='right')
+    axis.set_ylabel('disturbance-induced force amplitude [% of 500 N]')
+    axis.set_title('Conrad & Jensen: force amplitude caused by v = 0.03 sin(2 pi t) m',
+                   fontsize=10)
+    axis.legend(fontsize=8)
+    axis.grid(True, axis='y', alpha=0.3)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
 def main(argv: list[str] | None = None) -> int:
+    from hydraulic_controllers.core.conrad_jensen_force import (
+        STRATEGIES, continuous_disturbance_amplitude_pct)
+
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--out', type=Path, default=Path('out/force_scenario'),
-                        help='output directory (bag, logs, metrics.json, force_run.png)')
+                        help='output directory (per strategy: bag, logs, force_run.png; '
+                             'metrics.json, summary.png)')
+    parser.add_argument('--strategy', action='append', choices=STRATEGIES,
+                        help='strategy to run (repeatable; default: all five)')
     parser.add_argument('--reference', type=float, default=500.0, help='force step [N]')
     parser.add_argument('--periods', type=int, default=3, help='disturbance periods')
     parser.add_argument('--delay', type=float, default=0.001,
-                        help='lockstep command delay [s]')
+                        help='lockstep command delay [s] (the controller designs for it)')
     parser.add_argument('--gain', type=float, default=None,
                         help='proportional gain [A/N] (default: the controller default)')
+    parser.add_argument('--feedforward-model', choices=('linear', 'orifice'), default=None,
+                        help='velocity feed-forward model (default: the controller default, '
+                             'the paper\'s linear a/kq)')
+    parser.add_argument('--no-delay-compensation', action='store_true',
+                        help='design as if there were no command delay')
+    parser.add_argument('--no-static-check', action='store_true',
+                        help='skip the constant-load-offset runs')
     parser.add_argument('--no-progress', action='store_true')
     args = parser.parse_args(argv)
     controller = {} if args.gain is None else {'proportional_gain_a_per_n': args.gain}
+    if args.feedforward_model:
+        controller['feedforward_model'] = args.feedforward_model
+    if args.no_delay_compensation:
+        controller['delay_compensation'] = False
     try:
-        scenario = ForceScenario(reference_force_n=args.reference,
-                                 disturbance_periods=args.periods,
-                                 lockstep_command_delay_s=args.delay,
-                                 controller_parameters=controller)
+        base = ForceScenario(reference_force_n=args.reference, disturbance_periods=args.periods,
+                             lockstep_command_delay_s=args.delay,
+                             controller_parameters=controller)
     except ValueError as error:
         parser.error(str(error))
-    run = run_force_scenario(scenario, args.out, progress=not args.no_progress)
-    data = load_force_run(run.bag_path)
-    metrics = analyse_force_run(data, scenario)
-    metrics['wall_time_s'] = run.wall_time_s
-    (args.out / 'metrics.json').write_text(json.dumps(metrics, indent=2) + '\n')
-    plot_force_run(data, metrics, scenario, args.out / 'force_run.png')
-    print(report(metrics))
-    print(f'wrote {args.out / "metrics.json"}, {args.out / "force_run.png"}, bag {run.bag_path} '
-          f'({run.wall_time_s:.1f} s wall time)')
+    results = {}
+    for strategy in args.strategy or STRATEGIES:
+        scenario = base.with_strategy(strategy)
+        out = args.out / strategy
+        if not args.no_progress:
+            print(f'--- {strategy}', file=sys.stderr, flush=True)
+        run = run_force_scenario(scenario, out, progress=not args.no_progress)
+        data = load_force_run(run.bag_path)
+        metrics = analyse_force_run(data, scenario)
+        metrics['wall_time_s'] = run.wall_time_s
+        plot_force_run(data, metrics, scenario, out / 'force_run.png')
+        result = {'metrics': metrics, 'continuous_theory_pct':
+                  continuous_disturbance_amplitude_pct(strategy,
+                                                       proportional_gain_a_per_n=args.gain
+                                                       or paper_gain_a_per_n())}
+        if 'integral' in strategy and not args.no_static_check:
+            result['static_offset_error_n'] = static_offset_error(scenario, out / 'static')
+        results[strategy] = result
+        print(report(metrics), flush=True)
+    (args.out / 'metrics.json').write_text(json.dumps(results, indent=2) + '\n')
+    if len(results) > 1 and all('disturbance' in r['metrics'] for r in results.values()):
+        plot_comparison(results, args.out / 'summary.png')
+    print()
+    print(summary_table(results, args.delay))
+    print(f'wrote {args.out / "metrics.json"}, per-strategy plots {args.out}/<strategy>/'
+          f'force_run.png' + (f', {args.out / "summary.png"}' if len(results) > 1 else ''))
     return 0
+
+
+def paper_gain_a_per_n() -> float:
+    from hydraulic_controllers.core.force_feedback import paper_gain_in_amperes
+    return paper_gain_in_amperes()
 
 
 if __name__ == '__main__':

@@ -36,5 +36,7 @@ plant_sim:
     disturbance_frequency_hz: 1.0
     # Simulated time at which the disturbance starts. [s]
     disturbance_start_s: 0.0
+    # Constant rod velocity added to the disturbance (a constant load offset on the force loop). [m/s]
+    disturbance_ramp_velocity_m_s: 0.0
     # Largest internal integration step (convergence-tested at 1e-4 s). [s]
     max_substep_s: 0.0001

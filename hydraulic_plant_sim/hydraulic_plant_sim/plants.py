@@ -73,6 +73,9 @@ FORCE_ACTUATOR_PARAMETERS = (
                   'Hz', 0.0, 50.0),
     ParameterSpec('disturbance_start_s', 0.0,
                   'Simulated time at which the disturbance starts.', 's', 0.0, 1e6),
+    ParameterSpec('disturbance_ramp_velocity_m_s', 0.0,
+                  'Constant rod velocity added to the disturbance (a constant load offset on '
+                  'the force loop).', 'm/s', -0.1, 0.1),
     ParameterSpec('max_substep_s', 1e-4,
                   'Largest internal integration step (convergence-tested at 1e-4 s).', 's',
                   1e-6, 1e-3),
@@ -91,7 +94,8 @@ def _force_actuator_config(values: Mapping[str, Any]) -> ForceActuatorConfig:
         disturbance_enabled=bool(values['disturbance_enabled']),
         disturbance_amplitude_m=float(values['disturbance_amplitude_m']),
         disturbance_frequency_hz=float(values['disturbance_frequency_hz']),
-        disturbance_start_s=float(values['disturbance_start_s']))
+        disturbance_start_s=float(values['disturbance_start_s']),
+        disturbance_ramp_velocity_m_s=float(values['disturbance_ramp_velocity_m_s']))
 
 
 def _fill_actuator_state(message: ActuatorState, measurement) -> None:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
+import numpy as np
 import pytest
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -30,7 +31,7 @@ def _config_of(node) -> tuple:
     if isinstance(node, PlantSimNode):
         return (node._sim, node._pending_model_config, node._schedule.timeout_s)
     if isinstance(node, ForceControllerNode):
-        return (node._config, node._controller.config, node._reference_n)
+        return (node._config, node._controller.force_feedback.config, node._reference_n)
     return (node._config,)
 
 
@@ -133,7 +134,16 @@ REJECTED = [
     ('controller', 'current_limit_a', math.nan, ['current_limit_a', 'range']),
     ('controller', 'current_limit_a', 0.0, ['current_limit_a', 'range']),
     ('controller', 'reference_force_n', math.inf, ['reference_force_n', 'range']),
-    ('controller', 'max_sample_interval_s', True, ['type']),
+    ('controller', 'working_force_n', True, ['type']),
+    ('controller', 'controller_poles_rad_s', [-500.0, -500.0, 100.0],
+     ['controller_poles', '100', 'stable']),
+    ('controller', 'controller_poles_rad_s', [-500.0, -500.0],
+     ['controller_poles', '3']),
+    ('controller', 'controller_poles_rad_s', [-900.0, -500.0, -500.0],
+     ['controller_poles', '-900', 'limit']),
+    ('controller', 'observer_poles_rad_s', [-1000.0, math.nan, -1000.0], ['observer_poles']),
+    ('controller', 'command_delay_s', 0.002, ['command_delay_s']),
+    ('controller', 'feedforward_model', 'magic', ['feedforward_model', 'linear', 'orifice']),
     ('recorder', 'missing_topic_report_s', 0.01, ['missing_topic_report_s', 'range']),
     ('recorder', 'missing_topic_report_s', math.nan, ['missing_topic_report_s', 'range']),
     ('recorder', 'missing_topic_report_s', 'often', ['type']),
@@ -189,12 +199,13 @@ def test_controller_gain_change_is_applied_to_the_running_controller(controller)
     results = controller.set(proportional_gain_a_per_n=5e-7, integral_gain_a_per_n_s=1e-6,
                              current_limit_a=0.01)
     assert all(result.successful for result in results), [r.reason for r in results]
-    feedback = node._controller.config
+    feedback = node._controller.force_feedback.config
     assert (feedback.proportional_gain_a_per_n, feedback.integral_gain_a_per_n_s,
             feedback.current_limit_a) == (5e-7, 1e-6, 0.01)
     assert node._config.feedback == feedback
-    # ... and it is the law the controller now computes: 5e-7 A/N * 1e5 N, clamped at 0.01 A.
-    assert node._controller.update(1e4, 0.0, 0.0) == pytest.approx(5e-3, rel=1e-12)
+    # ... and it is the law the controller now computes: 5e-7 A/N * 1e4 N plus one sample
+    # (1 ms) of the integral 1e-6 A/(N s) * 1e4 N; then clamped at 0.01 A.
+    assert node._controller.update(1e4, 0.0, 0.0) == pytest.approx(5e-3 + 1e-5, rel=1e-12)
     assert node._controller.update(1e5, 0.0, 0.0) == 0.01
 
 
@@ -251,7 +262,7 @@ def test_atomic_request_with_one_bad_value_changes_nothing(request, which, value
 def test_atomic_request_of_good_values_applies_them_together(controller) -> None:
     result = controller.set_atomically(proportional_gain_a_per_n=5e-7, current_limit_a=0.01)
     assert result.successful, result.reason
-    feedback = controller.node._controller.config
+    feedback = controller.node._controller.force_feedback.config
     assert (feedback.proportional_gain_a_per_n, feedback.current_limit_a) == (5e-7, 0.01)
 
 
@@ -319,3 +330,58 @@ def test_run_node_reports_a_bad_start_up_value_with_exit_code_2(ros_domain_id, c
 
     assert run_node(factory, args=[]) == 2
     assert name in capfd.readouterr().err
+
+
+# --- the force controller's design, read back over ROS -----------------------------------------
+
+def _latest_design(remote, ros_context):
+    from hydraulic_common.qos import LATCHED_QOS
+    from hydraulic_interfaces.msg import ForceControllerDesign
+
+    listener = rclpy.create_node('design_listener', context=ros_context)
+    received = []
+    listener.create_subscription(ForceControllerDesign, '/force_controller/design',
+                                 received.append, LATCHED_QOS)
+    executor = rclpy.executors.SingleThreadedExecutor(context=ros_context)
+    executor.add_node(listener)
+    try:
+        deadline_spins = 200
+        while not received and deadline_spins:
+            executor.spin_once(timeout_sec=0.05)
+            remote.spin_until(lambda: True, timeout_s=0.0)
+            deadline_spins -= 1
+        return received[-1] if received else None
+    finally:
+        executor.remove_node(listener)
+        listener.destroy_node()
+
+
+def test_computed_gains_are_published_latched_and_follow_a_pole_change(controller, ros_context):
+    from hydraulic_controllers.core.conrad_jensen_force import (ForceControlSpec,
+                                                                design_force_control)
+
+    design = _latest_design(controller, ros_context)
+    assert design is not None, 'no latched ~/design message'
+    expected = design_force_control(ForceControlSpec())
+    np.testing.assert_allclose(design.state_gain, expected.state_gain, rtol=1e-12)
+    assert design.costate_gain == pytest.approx(expected.costate_gain, rel=1e-12)
+    assert list(design.controller_poles) == [-500.0] * 3
+    results = controller.set(controller_poles_rad_s=[-600.0, -600.0, -600.0],
+                             strategy='state_feedback_integral')
+    assert all(result.successful for result in results), [r.reason for r in results]
+    redesigned = _latest_design(controller, ros_context)
+    assert list(redesigned.controller_poles) == [-600.0] * 3
+    assert redesigned.strategy == 'state_feedback_integral'
+    faster = design_force_control(ForceControlSpec(controller_poles_rad_s=(-600.0,) * 3))
+    np.testing.assert_allclose(redesigned.costate_state_gain, faster.costate_state_gain,
+                               rtol=1e-12)
+    assert max(redesigned.closed_loop_eigenvalue_magnitudes) < 1.0
+
+
+def test_a_pole_request_that_would_destabilise_the_loop_changes_nothing(controller):
+    assert controller.set(controller_poles_rad_s=[-800.0] * 3, costate_pole_rad_s=-800.0)
+    before = controller.node._config
+    [result] = controller.set(delay_compensation=False)
+    assert not result.successful and 'unstable' in result.reason
+    assert controller.node._config is before
+    assert controller.value('delay_compensation') is True

@@ -13,12 +13,18 @@ import numpy as np
 from hydraulic_identification.core.bag_io import read_messages
 from hydraulic_identification.core.response_metrics import fit_sinusoid, step_metrics, window
 
-__all__ = ['PAPER_DISTURBANCE_PCT', 'STATE_TOPIC', 'COMMAND_TOPIC', 'load_force_run',
-           'analyse_force_run', 'report']
+__all__ = ['PAPER_DISTURBANCE_PCT', 'PAPER_SETTLING_S', 'STATE_TOPIC', 'COMMAND_TOPIC',
+           'load_force_run', 'analyse_force_run', 'report']
 
-# Published result (seed reference section 1, Conrad & Jensen Table): the force amplitude the
-# 1 Hz, 0.03 m rod disturbance causes, % of the 500 N set point, per strategy.
-PAPER_DISTURBANCE_PCT = {'force_feedback': 130.0}
+# Published results (seed reference section 1, Conrad & Jensen): the force amplitude the 1 Hz,
+# 0.03 m rod disturbance causes, % of the 500 N set point, per strategy (strategy 5: "nearly
+# insignificant", about 2 % or less - 2 is its upper bound), and the settling times of the
+# step responses where the paper gives them.
+PAPER_DISTURBANCE_PCT = {'force_feedback': 130.0, 'force_feedback_velocity_ff': 5.0,
+                         'state_feedback': 110.0, 'state_feedback_integral': 2.0,
+                         'state_feedback_integral_velocity_ff': 2.0}
+PAPER_SETTLING_S = {'state_feedback': 0.015, 'state_feedback_integral': 0.020,
+                    'state_feedback_integral_velocity_ff': 0.020}
 
 STATE_TOPIC = '/actuator_state'
 COMMAND_TOPIC = '/valve_command'

@@ -101,6 +101,11 @@ class ForceActuatorConfig:
     disturbance_start_s : float
         Model time at which the motion ``v = A sin(2 pi f (t - start))`` starts [s]; the
         velocity jumps from 0 to ``2 pi f A`` there, and the integration is split at it.
+    disturbance_ramp_velocity_m_s : float
+        A constant rod velocity added to the motion from ``disturbance_start_s`` on, when the
+        disturbance is enabled [m/s]: the rod pushed in (or drawn out) at constant speed is a
+        constant flow demand ``a v`` on the force loop - a constant load offset. Keep
+        ``|ramp| * duration`` small against the stroke (the chamber volumes follow ``v``).
     laminar_transition_pa : float
         Pressure drop below which the orifice ``sqrt`` is replaced by a smooth odd cubic with
         finite slope (see :func:`_signed_root`) [Pa]. 1 bar = 1e5 Pa: 1.4 % of ``ps``, far
@@ -126,6 +131,7 @@ class ForceActuatorConfig:
     disturbance_frequency_hz: float = 1.0
     disturbance_enabled: bool = False
     disturbance_start_s: float = 0.0
+    disturbance_ramp_velocity_m_s: float = 0.0
     laminar_transition_pa: float = 1e5
     stiffness_limit: float = 2.0
     working_force_n: float = 500.0
@@ -158,6 +164,7 @@ class ForceActuatorConfig:
         frequency = _require_real('disturbance_frequency_hz', self.disturbance_frequency_hz)
         if frequency < 0.0:
             raise ValueError(f'disturbance_frequency_hz must be >= 0, got {frequency!r}')
+        _require_real('disturbance_ramp_velocity_m_s', self.disturbance_ramp_velocity_m_s)
         start = _require_real('disturbance_start_s', self.disturbance_start_s)
         if start < 0.0:
             raise ValueError(f'disturbance_start_s must be >= 0, got {start!r}')
@@ -386,6 +393,8 @@ class ForceActuatorModel:
         self._amplitude_m = config.disturbance_amplitude_m if config.disturbance_enabled else 0.0
         self._omega_rad_s = 2.0 * math.pi * config.disturbance_frequency_hz
         self._disturbance_start_s = config.disturbance_start_s
+        self._ramp_m_s = config.disturbance_ramp_velocity_m_s if config.disturbance_enabled \
+            else 0.0
         # Gershgorin bound on the pressure Jacobian: per ampere of spool current (largest
         # orifice slope 1.25 / sqrt(pt) of _signed_root, smallest chamber volume), plus the
         # leakage part; the valve lags are triangular and add their own rates 1/T1, 1/T2.
@@ -494,7 +503,8 @@ class ForceActuatorModel:
         last_index = bisect.bisect_left(self._pending_times_s, end_s - _TIME_TOLERANCE_S)
         breakpoints_s.extend(self._pending_times_s[:last_index])
         disturbance_start_s = self._disturbance_start_s
-        if self._amplitude_m > 0.0 and start_s < disturbance_start_s < end_s:
+        if (self._amplitude_m > 0.0 or self._ramp_m_s != 0.0) and \
+                start_s < disturbance_start_s < end_s:
             breakpoints_s.append(disturbance_start_s)
         breakpoints_s.sort()
         breakpoints_s.append(end_s)
@@ -537,14 +547,16 @@ class ForceActuatorModel:
 
     def _rod_motion(self, time_s: float) -> tuple[float, float, float]:
         """Prescribed rod position [m], velocity [m/s] and acceleration [m/s^2] at ``time_s``."""
-        if self._amplitude_m == 0.0 or time_s < self._disturbance_start_s - _TIME_TOLERANCE_S:
+        if (self._amplitude_m == 0.0 and self._ramp_m_s == 0.0) or \
+                time_s < self._disturbance_start_s - _TIME_TOLERANCE_S:
             return 0.0, 0.0, 0.0
-        phase = self._omega_rad_s * (time_s - self._disturbance_start_s)
+        elapsed_s = time_s - self._disturbance_start_s
+        phase = self._omega_rad_s * elapsed_s
         amplitude_m = self._amplitude_m
         omega = self._omega_rad_s
         return (
-            amplitude_m * math.sin(phase),
-            amplitude_m * omega * math.cos(phase),
+            amplitude_m * math.sin(phase) + self._ramp_m_s * elapsed_s,
+            amplitude_m * omega * math.cos(phase) + self._ramp_m_s,
             -amplitude_m * omega * omega * math.sin(phase),
         )
 
@@ -622,8 +634,9 @@ class ForceActuatorModel:
                 beta / (half_volume - area * position) * (-flow_2 + displaced + cross),
             )
 
+        ramp = self._ramp_m_s
         moving = (
-            self._amplitude_m > 0.0
+            (self._amplitude_m > 0.0 or ramp != 0.0)
             and start_s >= self._disturbance_start_s - _TIME_TOLERANCE_S
         )
         amplitude = self._amplitude_m
@@ -634,18 +647,19 @@ class ForceActuatorModel:
         x0 = v0 = xm = vm = x1 = v1 = 0.0
         if moving:
             phase = omega * (start_s - phase_origin)
-            x1 = amplitude * sin(phase)
-            v1 = amplitude * omega * cos(phase)
+            x1 = amplitude * sin(phase) + ramp * (start_s - phase_origin)
+            v1 = amplitude * omega * cos(phase) + ramp
 
         for index in range(count):
             if moving:
                 # Rod motion at the sub-step's start, middle and end (RK4 stage times).
                 x0, v0 = x1, v1
-                phase = omega * (start_s + index * h - phase_origin)
-                xm = amplitude * sin(phase + omega * half_h)
-                vm = amplitude * omega * cos(phase + omega * half_h)
-                x1 = amplitude * sin(phase + omega * h)
-                v1 = amplitude * omega * cos(phase + omega * h)
+                elapsed = start_s + index * h - phase_origin
+                phase = omega * elapsed
+                xm = amplitude * sin(phase + omega * half_h) + ramp * (elapsed + half_h)
+                vm = amplitude * omega * cos(phase + omega * half_h) + ramp
+                x1 = amplitude * sin(phase + omega * h) + ramp * (elapsed + h)
+                v1 = amplitude * omega * cos(phase + omega * h) + ramp
 
             # Stage 1
             k1_lag = (valve_input_a - lag_a) * inverse_t1

@@ -1,0 +1,109 @@
+"""The five Conrad & Jensen strategies through the ROS graph, in lockstep."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+
+from hydraulic_controllers.core.conrad_jensen_force import STRATEGIES
+from hydraulic_identification.core.bag_io import read_messages
+from hydraulic_identification.core.force_run_analysis import analyse_force_run, load_force_run
+from hydraulic_identification.core.response_metrics import fit_sinusoid
+from hydraulic_identification.force_scenario import ForceScenario, run_force_scenario
+
+SHORT = ForceScenario(step_duration_s=0.2, disturbance_periods=2)
+
+
+@pytest.fixture(scope='module')
+def amplitudes(tmp_path_factory):
+    """Disturbance amplitude [% of 500 N] and step metrics per strategy (one run each)."""
+    out = tmp_path_factory.mktemp('strategies')
+    results = {}
+    for strategy in STRATEGIES:
+        scenario = SHORT.with_strategy(strategy)
+        run = run_force_scenario(scenario, out / strategy, progress=False)
+        metrics = analyse_force_run(load_force_run(run.bag_path), scenario)
+        assert metrics['missing_samples'] == 0 and metrics['unanswered_samples'] == 0
+        results[strategy] = metrics
+    return results
+
+
+def pct(amplitudes, strategy):
+    return amplitudes[strategy]['disturbance']['amplitude_pct_of_reference']
+
+
+def test_feedforward_and_costate_order_the_strategies_as_the_paper(amplitudes):
+    # Paper: 1 > 3 > 2 > 4 >= 5. With the 1 ms command delay 1 and 3 swap (109 % vs 127 %):
+    # the delay-compensated state feedback loses low-frequency gain; without the delay the
+    # full order holds (tests/core/test_conrad_jensen_loop.py). The rest of the order holds.
+    assert pct(amplitudes, 'force_feedback_velocity_ff') < min(
+        pct(amplitudes, 'force_feedback'), pct(amplitudes, 'state_feedback'))
+    assert pct(amplitudes, 'state_feedback_integral') < pct(amplitudes,
+                                                            'force_feedback_velocity_ff')
+    assert pct(amplitudes, 'state_feedback_integral_velocity_ff') <= pct(
+        amplitudes, 'state_feedback_integral')
+
+
+@pytest.mark.parametrize('strategy, paper_pct, relative', [
+    ('force_feedback', 130.0, 0.25),
+    ('state_feedback', 110.0, 0.25),
+])
+def test_large_amplitudes_are_within_25_percent_of_the_paper(amplitudes, strategy, paper_pct,
+                                                             relative):
+    assert pct(amplitudes, strategy) == pytest.approx(paper_pct, rel=relative)
+
+
+def test_costate_strategies_are_within_two_points_of_the_paper(amplitudes):
+    # Paper: about 2 % and "nearly insignificant". The 1 kHz loop with its 1 ms command delay
+    # gives 3.8 % and 0.5 % (continuous theory: 2.9 % and 0.1 %).
+    assert pct(amplitudes, 'state_feedback_integral') == pytest.approx(2.0, abs=2.0)
+    assert pct(amplitudes, 'state_feedback_integral_velocity_ff') <= 2.0
+
+
+@pytest.mark.parametrize('strategy, paper_settling_s', [
+    ('state_feedback', 0.015), ('state_feedback_integral', 0.020),
+    ('state_feedback_integral_velocity_ff', 0.020)])
+def test_settling_times_are_within_50_percent_of_the_paper(amplitudes, strategy,
+                                                           paper_settling_s):
+    step = amplitudes[strategy]['step']
+    assert step['settling_time_s'] == pytest.approx(paper_settling_s, rel=0.5)
+    if 'integral' in strategy:
+        assert abs(step['static_error_pct']) < 0.1  # no static error with the co-state
+
+
+def test_switching_strategy_through_set_parameters_changes_the_amplitude_mid_run(tmp_path):
+    scenario = ForceScenario(step_duration_s=0.2, disturbance_periods=4)
+    switch_at_s = 2.2
+    sent = {}
+
+    def switch(probe, sim_time_s: float) -> None:
+        if sim_time_s < switch_at_s or 'future' in sent:
+            return
+        client = probe.node.create_client(SetParameters, '/force_controller/set_parameters')
+        assert client.wait_for_service(timeout_sec=10.0)
+        sent['future'] = client.call_async(SetParameters.Request(parameters=[Parameter(
+            name='strategy', value=ParameterValue(type=ParameterType.PARAMETER_STRING,
+                                                  string_value='state_feedback_integral'))]))
+        sent['sim_time_s'] = sim_time_s
+
+    bag = run_force_scenario(scenario, tmp_path, progress=False, during_run=switch).bag_path
+    run = load_force_run(bag)
+    assert sent['future'].result().results[0].successful
+    t, force, current = run['time_s'], run['force_n'], run['command_current_a']
+    before = (t >= 1.2) & (t < switch_at_s)
+    after = t >= 3.2
+    amplitude_before = fit_sinusoid(t[before], force[before], 1.0).amplitude / 5.0
+    amplitude_after = fit_sinusoid(t[after], force[after], 1.0).amplitude / 5.0
+    assert amplitude_before > 80.0 and amplitude_after < 10.0
+    # Bumpless: on the sample where the new strategy takes over (the controller's status says
+    # which), the command moves no more than it does from sample to sample anyway.
+    statuses = read_messages(bag, ['/force_controller/status'])['/force_controller/status']
+    first_new = min(status.sensor_sequence for _, status in statuses
+                    if status.strategy == 'state_feedback_integral')
+    assert first_new / 1000.0 >= sent['sim_time_s']
+    index = int(np.searchsorted(run['command_sequence'], first_new))
+    jump = abs(current[index] - current[index - 1])
+    typical = np.percentile(np.abs(np.diff(current[(t > 1.2) & (t < 2.0)])), 99)
+    assert jump < 2.0 * typical, (jump, typical)
