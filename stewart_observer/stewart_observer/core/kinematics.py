@@ -23,6 +23,7 @@ __all__ = [
     'angular_velocity_matrix',
     'forward_kinematics',
     'jacobian',
+    'kinematic_terms',
     'leg_lengths',
     'leg_rate_jacobian_derivative',
     'rotation_matrix',
@@ -52,11 +53,19 @@ def angular_velocity_matrix(pitch: float, yaw: float) -> np.ndarray:
     return np.array([[cb * cg, -sg, 0.0], [cb * sg, cg, 0.0], [-sb, 0.0, 1.0]])
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Column-wise cross product of (3, n) arrays (np.cross is ~5x slower at this size)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def _legs(geometry: StewartGeometry, q: np.ndarray):
+    """Arms ``R P_i``, leg vectors ``L_i`` (both (3, 6), one leg per column) and lengths (6,)."""
     rotation = rotation_matrix(q[3], q[4], q[5])
-    arms = geometry.platform_joints_m @ rotation.T          # R P_i, shape (6, 3)
-    vectors = q[:3] + arms - geometry.base_joints_m          # L_i
-    lengths = np.sqrt(np.einsum('ij,ij->i', vectors, vectors))
+    arms = rotation @ geometry.platform_joints_m.T
+    vectors = arms + (q[:3, None] - geometry.base_joints_m.T)
+    lengths = np.sqrt(vectors[0] * vectors[0] + vectors[1] * vectors[1]
+                      + vectors[2] * vectors[2])
     return arms, vectors, lengths
 
 
@@ -65,14 +74,44 @@ def leg_lengths(geometry: StewartGeometry, q) -> np.ndarray:
     return _legs(geometry, np.asarray(q, dtype=float))[2]
 
 
+def _jacobian(arms, vectors, lengths, e_matrix):
+    directions = vectors / lengths
+    out = np.empty((6, 6))
+    out[:, :3] = directions.T
+    out[:, 3:] = _cross(arms, directions).T @ e_matrix
+    return out, directions
+
+
 def jacobian(geometry: StewartGeometry, q) -> np.ndarray:
     """Leg-rate Jacobian ``J(q) = dl/dq`` (6 x 6): ``l' = J q'``, generalised force ``J^T tau``."""
     q = np.asarray(q, dtype=float)
     arms, vectors, lengths = _legs(geometry, q)
-    directions = vectors / lengths[:, None]
+    return _jacobian(arms, vectors, lengths, angular_velocity_matrix(q[4], q[5]))[0]
+
+
+def _rate_derivative(arms, directions, lengths, e_matrix, pitch, yaw, q_rate):
+    angle_rate = q_rate[3:]
+    omega = e_matrix @ angle_rate
+    cb, sb = math.cos(pitch), math.sin(pitch)
+    cg, sg = math.cos(yaw), math.sin(yaw)
+    ra, rb, _ = angle_rate
+    # D = d(E th')/d th: E depends on pitch and yaw only.
+    d_matrix = np.array([
+        [0.0, -sb * cg * ra, -cb * sg * ra - cg * rb],
+        [0.0, -sb * sg * ra, cb * cg * ra - sg * rb],
+        [0.0, -cb * ra, 0.0],
+    ])
+    omega_column = omega[:, None]
+    velocities = q_rate[:3, None] + _cross(np.broadcast_to(omega_column, arms.shape), arms)
+    # Row i, written with cross products (a^T S(r) = -(r x a)^T), vectorised over the legs:
+    # [p_i, (r_i x p_i) E + (r_i x n_i) D - (r_i x (w x n_i)) E], p_i = (I - n n^T) u_i / l_i.
+    along = (directions * velocities).sum(axis=0)
+    projected = (velocities - directions * along) / lengths
+    swirl = _cross(np.broadcast_to(omega_column, arms.shape), directions)
     out = np.empty((6, 6))
-    out[:, :3] = directions
-    out[:, 3:] = np.cross(arms, directions) @ angular_velocity_matrix(q[4], q[5])
+    out[:, :3] = projected.T
+    out[:, 3:] = ((_cross(arms, projected) - _cross(arms, swirl)).T @ e_matrix
+                  + _cross(arms, directions).T @ d_matrix)
     return out
 
 
@@ -87,30 +126,18 @@ def leg_rate_jacobian_derivative(geometry: StewartGeometry, q, q_rate) -> np.nda
     q = np.asarray(q, dtype=float)
     q_rate = np.asarray(q_rate, dtype=float)
     arms, vectors, lengths = _legs(geometry, q)
-    directions = vectors / lengths[:, None]
-    pitch, yaw = q[4], q[5]
-    e_matrix = angular_velocity_matrix(pitch, yaw)
-    angle_rate = q_rate[3:]
-    omega = e_matrix @ angle_rate
-    cb, sb = math.cos(pitch), math.sin(pitch)
-    cg, sg = math.cos(yaw), math.sin(yaw)
-    ra, rb, rg = angle_rate
-    # D = d(E th')/d th: E depends on pitch and yaw only.
-    d_matrix = np.array([
-        [0.0, -sb * cg * ra, -cb * sg * ra - cg * rb],
-        [0.0, -sb * sg * ra, cb * cg * ra - sg * rb],
-        [0.0, -cb * ra, 0.0],
-    ])
-    velocities = q_rate[:3] + np.cross(omega, arms)           # u_i
-    # Row i, written with cross products (a^T S(r) = -(r x a)^T), vectorised over the legs:
-    # [p_i, (r_i x p_i) E + (r_i x n_i) D - (r_i x (w x n_i)) E], p_i = (I - n n^T) u_i / l_i.
-    along = np.einsum('ij,ij->i', directions, velocities)
-    projected = (velocities - directions * along[:, None]) / lengths[:, None]
-    out = np.empty((6, 6))
-    out[:, :3] = projected
-    out[:, 3:] = ((np.cross(arms, projected) - np.cross(arms, np.cross(omega, directions)))
-                  @ e_matrix + np.cross(arms, directions) @ d_matrix)
-    return out
+    e_matrix = angular_velocity_matrix(q[4], q[5])
+    directions = vectors / lengths
+    return _rate_derivative(arms, directions, lengths, e_matrix, q[4], q[5], q_rate)
+
+
+def kinematic_terms(geometry: StewartGeometry, q, q_rate):
+    """``l(q)``, ``J(q)`` and ``H(q, q')`` from one evaluation of the legs (the observer's need)."""
+    arms, vectors, lengths = _legs(geometry, q)
+    e_matrix = angular_velocity_matrix(q[4], q[5])
+    jac, directions = _jacobian(arms, vectors, lengths, e_matrix)
+    return lengths, jac, _rate_derivative(arms, directions, lengths, e_matrix, q[4], q[5],
+                                          q_rate)
 
 
 class ForwardKinematicsResult(NamedTuple):
