@@ -7,3 +7,7 @@ float64[6] leg_length              # leg lengths, joint centre to joint centre [
 float64[6] actuator_force          # FL = P1*A1 - P2*A2 per leg [N]
 float64[6] valve_current           # valve inputs applied over the last step [A]
 bool command_timed_out             # true while the command watchdog holds the valves at 0
+# Added for the backstepping actuator law (4.15), whose orifice equation needs each chamber's
+# pressure, not only their weighted difference FL (the rig's pressure sensors give both):
+float64[6] pressure_cap            # cap-side chamber pressure P1 per leg [Pa]
+float64[6] pressure_rod            # rod-side chamber pressure P2 per leg [Pa]

@@ -38,3 +38,23 @@ plant_sim:
     disturbance_start_s: 0.0
     # Largest internal integration step (convergence-tested at 1e-4 s). [s]
     max_substep_s: 0.0001
+    # Stewart platform: supply pressure Ps (Table 4.1). [Pa]
+    stewart_supply_pressure_pa: 6500000.0
+    # Stewart platform: dead volume added to each chamber (the source's V10 = 0 is singular; our choice). [m^3]
+    stewart_dead_volume_m3: 5e-05
+    # Stewart platform: cross-piston leakage per leg (not in Table 4.1). [(m^3/s)/Pa]
+    stewart_internal_leakage_m3_per_s_pa: 0.0
+    # Stewart platform: true platform mass (the observer and controller keep their own model: set this to simulate a payload they do not know). [kg] (read-only)
+    stewart_platform_mass_kg: 150.0
+    # Stewart platform: rod-side pressure at the start (cap side holds the platform at rest at the fully contracted posture). [Pa] (read-only)
+    stewart_initial_rod_pressure_pa: 2000000.0
+    # Stewart platform: standard deviation of the LVDT noise. [m]
+    stewart_leg_length_noise_m: 0.0
+    # Stewart platform: standard deviation of the actuator-force noise. [N]
+    stewart_force_noise_n: 0.0
+    # Stewart platform: standard deviation of the chamber-pressure noise. [Pa]
+    stewart_pressure_noise_pa: 0.0
+    # Stewart platform: seed of the sensor noise. (read-only)
+    stewart_noise_seed: 0
+    # Stewart platform: largest internal integration step (halving it moves the posture by < 0.3 mm / mrad in a violent random run). [s]
+    stewart_max_substep_s: 0.0001

@@ -13,9 +13,12 @@ from typing import Any, Callable, Mapping
 
 from hydraulic_common.core.conrad_jensen import ConradJensenParameters
 from hydraulic_common.parameters import ParameterSpec
-from hydraulic_interfaces.msg import ActuatorState
+from hydraulic_interfaces.msg import ActuatorState, PlatformPoseEstimate, StewartSensors
 
 from hydraulic_plant_sim.core.force_actuator import ForceActuatorConfig, ForceActuatorModel
+from hydraulic_plant_sim.core.stewart_platform import StewartPlatformModel
+from hydraulic_plant_sim.stewart_plant import (STEWART_PLATFORM_PARAMETERS, fill_ground_truth,
+                                              fill_stewart_sensors, stewart_platform_config)
 
 __all__ = ['ExtraOutput', 'PlantAdapter', 'PLANTS']
 
@@ -116,5 +119,20 @@ PLANTS: dict[str, PlantAdapter] = {
         state_topic='actuator_state',
         state_type=ActuatorState,
         fill_state=_fill_actuator_state,
+    ),
+    'stewart_platform': PlantAdapter(
+        name='stewart_platform',
+        description='Hydraulic Stewart platform (thesis ch. 4): six valve-driven single-rod '
+                    'cylinders, rigid platform; ground truth on stewart_ground_truth.',
+        parameters=STEWART_PLATFORM_PARAMETERS,
+        build_config=stewart_platform_config,
+        make_model=StewartPlatformModel,
+        valve_count=6,
+        rated_current_a=lambda config: config.actuator.rated_current_a,
+        state_topic='stewart_sensors',
+        state_type=StewartSensors,
+        fill_state=fill_stewart_sensors,
+        extra_outputs=(ExtraOutput('stewart_ground_truth', PlatformPoseEstimate,
+                                   fill_ground_truth),),
     ),
 }

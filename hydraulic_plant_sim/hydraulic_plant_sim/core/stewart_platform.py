@@ -1,0 +1,390 @@
+"""Hydraulic Stewart platform for the simulator: six valve-driven cylinders and a rigid platform.
+
+Thesis (``seeds/003_9cf0307f388a8564.txt``) section 4.1 and eq. (4.9), with the geometry and
+the actuator definition of :mod:`stewart_observer.core` (one definition for plant, observer
+and controller):
+
+* actuators: :mod:`stewart_observer.core.hydraulics` (Table 4.1, the source's orifice sign
+  logic, pressure build-up over volumes with a documented dead volume, pressures kept in
+  ``[0, Ps]`` - relief valve and cavitation);
+* stroke limits: one-sided spring-dampers at ``xL = 0`` and ``xL = stroke``;
+* platform: Newton-Euler in base coordinates (position, linear velocity, fixed-axis X-Y-Z
+  angles, body angular velocity) - deliberately *not* the ``M, C, G`` form the observer and
+  the controller use, so the plant checks that form instead of sharing its mistakes;
+* sensors: leg lengths (LVDTs), actuator forces and both chamber pressures, with optional
+  Gaussian noise (seeded); the true posture is reported separately (ground truth).
+
+Integration, per sub-step ``h``: pressures by linearly implicit Euler (each chamber's own
+stiffness ``dP'/dP`` is implicit, so a wide-open valve near ``Ps`` or a small dead volume
+cannot make the step unstable), then the velocities from the new forces, then the posture
+from the new velocities (symplectic Euler for the hydraulic spring and the platform mass,
+stable for ``omega h < 2``; the stiffest oil column, at the bottom of the stroke, has
+``omega`` about 1e3 rad/s). One force/kinematics evaluation per sub-step keeps a 1 ms step
+with ten sub-steps cheap in Python (see the README for measured times); a core test
+compares it with a twice finer step.
+
+The class holds state but no clock: the caller passes each step's length.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from stewart_observer.core.geometry import StewartGeometry
+from stewart_observer.core.hydraulics import StewartActuatorParameters
+from stewart_observer.core.kinematics import rotation_matrix
+
+__all__ = ['StewartPlatformConfig', 'StewartPlatformMeasurement', 'StewartPlatformModel',
+           'holding_pressures']
+
+
+def _finite(name, value, low=None):
+    number = float(value)
+    if not math.isfinite(number) or (low is not None and number < low):
+        raise ValueError(f'{name} must be finite' + (f' and >= {low}' if low is not None else '')
+                         + f', got {value!r}')
+    return number
+
+
+@dataclass(frozen=True)
+class StewartPlatformConfig:
+    """Configuration of :class:`StewartPlatformModel`.
+
+    Attributes
+    ----------
+    geometry : StewartGeometry
+    actuator : StewartActuatorParameters
+    max_substep_s : float
+        Longest internal sub-step [s] (1e-4: ten per 1 ms sample).
+    end_stop_stiffness_n_per_m, end_stop_damping_n_s_per_m : float
+        Spring-damper of each leg's end stops (our choice: 2e7 N/m, 4e4 N s/m - about
+        critically damped for 25 kg per leg; the full 5.2 kN cylinder force presses a stop
+        in by 0.26 mm).
+    initial_rod_pressure_pa : float
+        ``P2`` at the start; ``P1`` is set so the legs hold the platform at rest at the
+        fully contracted posture (:func:`holding_pressures`) [Pa].
+    leg_length_noise_m, force_noise_n, pressure_noise_pa : float
+        Standard deviations of the Gaussian sensor noise (0: exact sensors).
+    noise_seed : int
+        Seed of the sensor noise.
+    """
+
+    geometry: StewartGeometry = field(default_factory=StewartGeometry)
+    actuator: StewartActuatorParameters = field(default_factory=StewartActuatorParameters)
+    max_substep_s: float = 1e-4
+    end_stop_stiffness_n_per_m: float = 2e7
+    end_stop_damping_n_s_per_m: float = 4e4
+    initial_rod_pressure_pa: float = 2e6
+    leg_length_noise_m: float = 0.0
+    force_noise_n: float = 0.0
+    pressure_noise_pa: float = 0.0
+    noise_seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.geometry, StewartGeometry):
+            raise ValueError(f'geometry must be StewartGeometry, got {self.geometry!r}')
+        if not isinstance(self.actuator, StewartActuatorParameters):
+            raise ValueError(f'actuator must be StewartActuatorParameters, got {self.actuator!r}')
+        if not 0.0 < _finite('max_substep_s', self.max_substep_s) <= 1e-3:
+            raise ValueError(f'max_substep_s must be in (0, 1e-3], got {self.max_substep_s!r}')
+        _finite('end_stop_stiffness_n_per_m', self.end_stop_stiffness_n_per_m, 0.0)
+        _finite('end_stop_damping_n_s_per_m', self.end_stop_damping_n_s_per_m, 0.0)
+        for name in ('leg_length_noise_m', 'force_noise_n', 'pressure_noise_pa'):
+            _finite(name, getattr(self, name), 0.0)
+        rod = _finite('initial_rod_pressure_pa', self.initial_rod_pressure_pa, 0.0)
+        if rod > self.actuator.supply_pressure_pa:
+            raise ValueError('initial_rod_pressure_pa must not exceed the supply pressure')
+        if abs(self.geometry.stroke_m - self.actuator.stroke_m) > 1e-12:
+            raise ValueError('geometry.stroke_m and actuator.stroke_m differ')
+        cap = holding_pressures(self)[0]
+        if not 0.0 <= cap[0] <= self.actuator.supply_pressure_pa:
+            raise ValueError(f'initial_rod_pressure_pa = {rod!r} needs a cap pressure of '
+                             f'{cap[0]!r} Pa to hold the platform, outside [0, Ps]')
+        if not isinstance(self.noise_seed, int) or self.noise_seed < 0:
+            raise ValueError(f'noise_seed must be an int >= 0, got {self.noise_seed!r}')
+
+
+def _root(drop: float, transition: float, root_transition: float):
+    """Scalar :func:`stewart_observer.core.hydraulics.signed_root`: value and slope."""
+    if drop >= transition:
+        root = math.sqrt(drop)
+        return root, 0.5 / root
+    if drop <= -transition:
+        root = math.sqrt(-drop)
+        return -root, 0.5 / root
+    ratio = drop / transition
+    return (root_transition * ratio * (5.0 - ratio * ratio) * 0.25,
+            root_transition * (5.0 - 3.0 * ratio * ratio) * 0.25 / transition)
+
+
+def holding_pressures(config: StewartPlatformConfig):
+    """Chamber pressures ``(P1, P2)`` (each (6,)) holding the platform at rest at home."""
+    geometry, actuator = config.geometry, config.actuator
+    q = geometry.home_posture
+    rotation = rotation_matrix(0.0, 0.0, 0.0)
+    vectors = rotation @ geometry.platform_joints_m.T + (q[:3, None] - geometry.base_joints_m.T)
+    directions = vectors / np.linalg.norm(vectors, axis=0)
+    # Vertical balance of six equal forces (the home posture is symmetric): sum n_z f = m g.
+    force = geometry.mass_kg * geometry.gravity_m_s2 / directions[2].sum()
+    rod = np.full(6, config.initial_rod_pressure_pa)
+    cap = (force + rod * actuator.rod_area_m2) / actuator.cap_area_m2
+    return cap, rod
+
+
+class StewartPlatformMeasurement(NamedTuple):
+    """What the simulator publishes at one instant (SI; arrays of 6 per leg).
+
+    ``leg_length_m``, ``actuator_force_n``, ``pressure_cap_pa``, ``pressure_rod_pa`` carry the
+    sensor noise; ``posture`` and ``posture_rate`` are the truth.
+    """
+
+    time_s: float
+    leg_length_m: np.ndarray
+    actuator_force_n: np.ndarray
+    pressure_cap_pa: np.ndarray
+    pressure_rod_pa: np.ndarray
+    valve_current_a: np.ndarray
+    posture: np.ndarray            # x y z [m] roll pitch yaw [rad]
+    posture_rate: np.ndarray       # [m/s, rad/s]
+    angular_velocity_rad_s: np.ndarray   # base axes
+    leg_velocity_m_s: np.ndarray
+    end_stop_contacts: int
+
+
+class StewartPlatformModel:
+    """The plant; ``step(currents, dt_s)`` with six valve currents [A]."""
+
+    def __init__(self, config: StewartPlatformConfig) -> None:
+        self._load_config(config)
+        self.reset()
+
+    def reconfigure(self, config: StewartPlatformConfig) -> None:
+        """Use ``config`` from now on, keeping the state (the noise stream restarts)."""
+        self._load_config(config)
+
+    def _load_config(self, config: StewartPlatformConfig) -> None:
+        if not isinstance(config, StewartPlatformConfig):
+            raise ValueError(f'config must be StewartPlatformConfig, got {config!r}')
+        self._config = config
+        g, a = config.geometry, config.actuator
+        self._base = np.ascontiguousarray(g.base_joints_m.T)          # (3, 6)
+        self._platform = np.ascontiguousarray(g.platform_joints_m.T)  # (3, 6)
+        self._base_rows = [tuple(row) for row in g.base_joints_m.tolist()]
+        self._platform_rows = [tuple(row) for row in g.platform_joints_m.tolist()]
+        self._l0 = g.nominal_leg_length_m
+        self._stroke = g.stroke_m
+        self._mass = g.mass_kg
+        self._gravity = g.gravity_m_s2
+        self._inertia = g.inertia_kg_m2
+        self._a1, self._a2 = a.cap_area_m2, a.rod_area_m2
+        self._beta = a.bulk_modulus_pa
+        self._ps, self._pr = a.supply_pressure_pa, a.return_pressure_pa
+        self._vd = a.dead_volume_m3
+        self._orifice = a.orifice_coefficient
+        self._ka = a.servo_gain_m_per_a
+        self._rated = a.rated_current_a
+        self._leak = a.internal_leakage_m3_per_s_pa
+        self._transition = a.laminar_transition_pa
+        self._k_stop = config.end_stop_stiffness_n_per_m
+        self._c_stop = config.end_stop_damping_n_s_per_m
+        self._rng = np.random.default_rng(config.noise_seed)
+        self._noise_cache = None
+
+    @property
+    def config(self) -> StewartPlatformConfig:
+        return self._config
+
+    @property
+    def time_s(self) -> float:
+        return self._time_s
+
+    def reset(self, posture=None, cap_pressure_pa=None, rod_pressure_pa=None) -> None:
+        """Platform at rest at ``posture`` (default home) with the given (default holding)
+        chamber pressures."""
+        cap, rod = holding_pressures(self._config)
+        q = self._config.geometry.home_posture if posture is None else np.array(posture, float)
+        self._position = tuple(q[:3].tolist())
+        self._angles = tuple(q[3:].tolist())
+        self._velocity = (0.0, 0.0, 0.0)
+        self._body_rate = (0.0, 0.0, 0.0)
+        self._p1 = cap.copy() if cap_pressure_pa is None else np.array(cap_pressure_pa, float)
+        self._p2 = rod.copy() if rod_pressure_pa is None else np.array(rod_pressure_pa, float)
+        self._current = np.zeros(6)
+        self._time_s = 0.0
+        self._contacts = 0
+        self._noise_cache = None
+        self._evaluate()
+
+    def step(self, valve_current_a, dt_s: float) -> None:
+        """Advance by ``dt_s`` with the six currents held (clipped to the rated current)."""
+        current = np.asarray(valve_current_a, dtype=float)
+        if current.shape != (6,) or not np.all(np.isfinite(current)):
+            raise ValueError(f'valve_current_a must be 6 finite currents, got {valve_current_a!r}')
+        if not (math.isfinite(dt_s) and dt_s >= 0.0):
+            raise ValueError(f'dt_s must be finite and >= 0, got {dt_s!r}')
+        if dt_s == 0.0:
+            return
+        self._current = np.clip(current, -self._rated, self._rated)
+        count = max(1, math.ceil(dt_s / self._config.max_substep_s - 1e-9))
+        h = dt_s / count
+        spool = [self._ka * value for value in self._current.tolist()]
+        opening = [abs(value) * self._orifice for value in spool]
+        self._p1, self._p2 = list(self._p1), list(self._p2)
+        for _ in range(count):
+            self._substep(h, spool, None, opening)
+        self._p1, self._p2 = np.array(self._p1), np.array(self._p2)
+        self._time_s += dt_s
+        self._evaluate()
+
+    def _kinematics(self):
+        roll, pitch, yaw = self._angles
+        rotation = rotation_matrix(roll, pitch, yaw)
+        arms = rotation @ self._platform
+        vectors = arms + (np.asarray(self._position)[:, None] - self._base)
+        lengths = np.sqrt(vectors[0] * vectors[0] + vectors[1] * vectors[1]
+                          + vectors[2] * vectors[2])
+        directions = vectors / lengths
+        wx, wy, wz = rotation @ np.asarray(self._body_rate)
+        vx, vy, vz = self._velocity
+        ux = vx + wy * arms[2] - wz * arms[1]
+        uy = vy + wz * arms[0] - wx * arms[2]
+        uz = vz + wx * arms[1] - wy * arms[0]
+        rates = directions[0] * ux + directions[1] * uy + directions[2] * uz
+        return rotation, arms, lengths, directions, rates
+
+    def _substep(self, h, spool, _unused, opening) -> None:
+        # Plain floats, one leg at a time: at six legs this is about five times faster than
+        # numpy, whose per-call overhead dominates arrays this small.
+        px, py, pz = self._position
+        vx, vy, vz = self._velocity
+        roll, pitch, yaw = self._angles
+        bx, by, bz = self._body_rate
+        ca, sa = math.cos(roll), math.sin(roll)
+        cb, sb = math.cos(pitch), math.sin(pitch)
+        cg, sg = math.cos(yaw), math.sin(yaw)
+        r00, r01, r02 = cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa
+        r10, r11, r12 = sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa
+        r20, r21, r22 = -sb, cb * sa, cb * ca
+        wx = r00 * bx + r01 * by + r02 * bz          # angular velocity, base axes
+        wy = r10 * bx + r11 * by + r12 * bz
+        wz = r20 * bx + r21 * by + r22 * bz
+        a1, a2, beta, ps, pr = self._a1, self._a2, self._beta, self._ps, self._pr
+        vd, stroke, l0, leak = self._vd, self._stroke, self._l0, self._leak
+        k_stop, c_stop = self._k_stop, self._c_stop
+        pt = self._transition
+        root_pt = math.sqrt(pt)
+        p1s, p2s = self._p1, self._p2
+        fx = fy = fz = tx = ty = tz = 0.0
+        contacts = 0
+        for i in range(6):
+            qx, qy, qz = self._platform_rows[i]
+            ax = r00 * qx + r01 * qy + r02 * qz      # arm R P_i (z of P_i is 0, kept general)
+            ay = r10 * qx + r11 * qy + r12 * qz
+            az = r20 * qx + r21 * qy + r22 * qz
+            gx, gy, gz = self._base_rows[i]
+            lx, ly, lz = px + ax - gx, py + ay - gy, pz + az - gz
+            length = math.sqrt(lx * lx + ly * ly + lz * lz)
+            nx, ny, nz = lx / length, ly / length, lz / length
+            rate = (nx * (vx + wy * az - wz * ay) + ny * (vy + wz * ax - wx * az)
+                    + nz * (vz + wx * ay - wy * ax))
+            displacement = length - l0
+            p1, p2 = p1s[i], p2s[i]
+            xv = spool[i]
+            # Source's sign logic: xv >= 0 feeds chamber 1 from supply, drains 2 to return.
+            if xv >= 0.0:
+                drop1, drop2 = ps - p1, p2 - pr
+            else:
+                drop1, drop2 = p1 - pr, ps - p2
+            root1, slope1 = _root(drop1, pt, root_pt)
+            root2, slope2 = _root(drop2, pt, root_pt)
+            gain = opening[i]                        # Cd w sqrt(2/rho) |xv|
+            flow_leak = leak * (p1 - p2)
+            stiff1 = beta / (vd + a1 * displacement)
+            stiff2 = beta / (vd + a2 * (stroke - displacement))
+            sign = 1.0 if xv >= 0.0 else -1.0
+            dp1 = stiff1 * (sign * gain * root1 - a1 * rate - flow_leak)
+            dp2 = stiff2 * (-sign * gain * root2 + a2 * rate + flow_leak)
+            # Linearly implicit Euler on each chamber's own stiffness dP'/dP <= 0.
+            p1 += h * dp1 / (1.0 + h * stiff1 * (gain * slope1 + leak))
+            p2 += h * dp2 / (1.0 + h * stiff2 * (gain * slope2 + leak))
+            p1 = ps if p1 > ps else (0.0 if p1 < 0.0 else p1)
+            p2 = ps if p2 > ps else (0.0 if p2 < 0.0 else p2)
+            p1s[i], p2s[i] = p1, p2
+            force = a1 * p1 - a2 * p2
+            if displacement < 0.0:
+                contacts += 1
+                force += max(-k_stop * displacement - c_stop * rate, 0.0)
+            elif displacement > stroke:
+                contacts += 1
+                force -= max(k_stop * (displacement - stroke) + c_stop * rate, 0.0)
+            ex, ey, ez = nx * force, ny * force, nz * force
+            fx += ex
+            fy += ey
+            fz += ez
+            tx += ay * ez - az * ey
+            ty += az * ex - ax * ez
+            tz += ax * ey - ay * ex
+        self._contacts = contacts
+        # Torque to body axes (R^T), Euler's equations I w' = tau_b - w x I w.
+        ux = r00 * tx + r10 * ty + r20 * tz
+        uy = r01 * tx + r11 * ty + r21 * tz
+        uz = r02 * tx + r12 * ty + r22 * tz
+        ixx, iyy, izz = self._inertia
+        bx, by, bz = (bx + h * (ux + (iyy - izz) * by * bz) / ixx,
+                      by + h * (uy + (izz - ixx) * bz * bx) / iyy,
+                      bz + h * (uz + (ixx - iyy) * bx * by) / izz)
+        inverse_mass = 1.0 / self._mass
+        vx += h * fx * inverse_mass
+        vy += h * fy * inverse_mass
+        vz += h * (fz * inverse_mass - self._gravity)
+        # Symplectic: the posture moves with the new velocities.
+        yaw_rate = (sa * by + ca * bz) / cb
+        self._angles = (roll + h * (bx + sb * yaw_rate), pitch + h * (ca * by - sa * bz),
+                        yaw + h * yaw_rate)
+        self._position = (px + h * vx, py + h * vy, pz + h * vz)
+        self._velocity = (vx, vy, vz)
+        self._body_rate = (bx, by, bz)
+
+    def _angle_rates(self) -> np.ndarray:
+        roll, pitch, _ = self._angles
+        wx, wy, wz = self._body_rate
+        sa, ca = math.sin(roll), math.cos(roll)
+        yaw_rate = (sa * wy + ca * wz) / math.cos(pitch)
+        return np.array([wx + math.sin(pitch) * yaw_rate, ca * wy - sa * wz, yaw_rate])
+
+    def _evaluate(self) -> None:
+        rotation, _, lengths, _, rates = self._kinematics()
+        self._lengths, self._rates, self._rotation = lengths, rates, rotation
+
+    def measurement(self) -> StewartPlatformMeasurement:
+        """Sensors (with noise, drawn once per instant) and the true posture."""
+        config = self._config
+        force = self._a1 * self._p1 - self._a2 * self._p2
+        if self._noise_cache is None or self._noise_cache[0] != self._time_s:
+            noise = np.zeros((4, 6))
+            if config.leg_length_noise_m > 0.0:
+                noise[0] = self._rng.normal(0.0, config.leg_length_noise_m, 6)
+            if config.pressure_noise_pa > 0.0:
+                noise[1] = self._rng.normal(0.0, config.pressure_noise_pa, 6)
+                noise[2] = self._rng.normal(0.0, config.pressure_noise_pa, 6)
+            if config.force_noise_n > 0.0:
+                noise[3] = self._rng.normal(0.0, config.force_noise_n, 6)
+            self._noise_cache = (self._time_s, noise)
+        noise = self._noise_cache[1]
+        return StewartPlatformMeasurement(
+            time_s=self._time_s,
+            leg_length_m=self._lengths + noise[0],
+            actuator_force_n=force + noise[3],
+            pressure_cap_pa=self._p1 + noise[1],
+            pressure_rod_pa=self._p2 + noise[2],
+            valve_current_a=self._current.copy(),
+            posture=np.array(self._position + self._angles),
+            posture_rate=np.concatenate([self._velocity, self._angle_rates()]),
+            angular_velocity_rad_s=self._rotation @ np.asarray(self._body_rate),
+            leg_velocity_m_s=self._rates.copy(),
+            end_stop_contacts=self._contacts,
+        )

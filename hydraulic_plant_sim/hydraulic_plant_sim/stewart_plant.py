@@ -1,0 +1,96 @@
+"""plant_sim glue of the ``stewart_platform`` model: parameters, config, message filling.
+
+The model's sensors go out as ``stewart_sensors`` (hydraulic_interfaces/StewartSensors); the
+true posture as ``stewart_ground_truth`` (PlatformPoseEstimate, ``method = GROUND_TRUTH``),
+which only evaluation may use (same stamp as the sensor sample it belongs to).
+Parameter names carry a ``stewart_`` prefix: plant_sim's documented table lists the rows of
+every model, so names must not collide with another model's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Mapping
+
+from hydraulic_common.parameters import ParameterSpec
+from hydraulic_interfaces.msg import PlatformPoseEstimate, StewartSensors
+
+from stewart_observer.conversions import fill_pose_estimate
+
+from hydraulic_plant_sim.core.stewart_platform import StewartPlatformConfig
+
+__all__ = ['STEWART_PLATFORM_PARAMETERS', 'fill_ground_truth', 'fill_stewart_sensors',
+           'stewart_platform_config']
+
+_DEFAULT = StewartPlatformConfig()
+
+STEWART_PLATFORM_PARAMETERS = (
+    ParameterSpec('stewart_supply_pressure_pa', _DEFAULT.actuator.supply_pressure_pa,
+                  'Stewart platform: supply pressure Ps (Table 4.1).', 'Pa', 1e6, 3e7),
+    ParameterSpec('stewart_dead_volume_m3', _DEFAULT.actuator.dead_volume_m3,
+                  'Stewart platform: dead volume added to each chamber (the source\'s V10 = 0 '
+                  'is singular; our choice).', 'm^3', 1e-6, 1e-3),
+    ParameterSpec('stewart_internal_leakage_m3_per_s_pa',
+                  _DEFAULT.actuator.internal_leakage_m3_per_s_pa,
+                  'Stewart platform: cross-piston leakage per leg (not in Table 4.1).',
+                  '(m^3/s)/Pa', 0.0, 1e-9),
+    ParameterSpec('stewart_platform_mass_kg', _DEFAULT.geometry.mass_kg,
+                  'Stewart platform: true platform mass (the observer and controller keep '
+                  'their own model: set this to simulate a payload they do not know).', 'kg',
+                  10.0, 2000.0, read_only=True),
+    ParameterSpec('stewart_initial_rod_pressure_pa', _DEFAULT.initial_rod_pressure_pa,
+                  'Stewart platform: rod-side pressure at the start (cap side holds the '
+                  'platform at rest at the fully contracted posture).', 'Pa', 0.0, 6.5e6,
+                  read_only=True),
+    ParameterSpec('stewart_leg_length_noise_m', 0.0,
+                  'Stewart platform: standard deviation of the LVDT noise.', 'm', 0.0, 0.01),
+    ParameterSpec('stewart_force_noise_n', 0.0,
+                  'Stewart platform: standard deviation of the actuator-force noise.', 'N',
+                  0.0, 1000.0),
+    ParameterSpec('stewart_pressure_noise_pa', 0.0,
+                  'Stewart platform: standard deviation of the chamber-pressure noise.', 'Pa',
+                  0.0, 1e6),
+    ParameterSpec('stewart_noise_seed', 0, 'Stewart platform: seed of the sensor noise.', '',
+                  0, 2**31 - 1, read_only=True),
+    ParameterSpec('stewart_max_substep_s', _DEFAULT.max_substep_s,
+                  'Stewart platform: largest internal integration step (halving it moves the '
+                  'posture by < 0.3 mm / mrad in a violent random run).', 's', 1e-6, 1e-3),
+)
+
+
+def stewart_platform_config(values: Mapping[str, Any]) -> StewartPlatformConfig:
+    """Parameter values -> :class:`StewartPlatformConfig` (ValueError names the culprit)."""
+    actuator = dataclasses.replace(
+        _DEFAULT.actuator,
+        supply_pressure_pa=float(values['stewart_supply_pressure_pa']),
+        dead_volume_m3=float(values['stewart_dead_volume_m3']),
+        internal_leakage_m3_per_s_pa=float(values['stewart_internal_leakage_m3_per_s_pa']))
+    geometry = dataclasses.replace(_DEFAULT.geometry,
+                                   mass_kg=float(values['stewart_platform_mass_kg']))
+    return StewartPlatformConfig(
+        geometry=geometry, actuator=actuator,
+        max_substep_s=float(values['stewart_max_substep_s']),
+        initial_rod_pressure_pa=float(values['stewart_initial_rod_pressure_pa']),
+        leg_length_noise_m=float(values['stewart_leg_length_noise_m']),
+        force_noise_n=float(values['stewart_force_noise_n']),
+        pressure_noise_pa=float(values['stewart_pressure_noise_pa']),
+        noise_seed=int(values['stewart_noise_seed']))
+
+
+def fill_stewart_sensors(message: StewartSensors, measurement) -> None:
+    """Sensors only: leg lengths, forces, pressures, applied currents."""
+    message.leg_length = measurement.leg_length_m.tolist()
+    message.actuator_force = measurement.actuator_force_n.tolist()
+    message.valve_current = measurement.valve_current_a.tolist()
+    message.pressure_cap = measurement.pressure_cap_pa.tolist()
+    message.pressure_rod = measurement.pressure_rod_pa.tolist()
+
+
+def fill_ground_truth(message: PlatformPoseEstimate, measurement) -> None:
+    """The true posture (evaluation only)."""
+    message.method = PlatformPoseEstimate.METHOD_GROUND_TRUTH
+    fill_pose_estimate(message, measurement.posture, measurement.posture_rate,
+                       measurement.angular_velocity_rad_s)
+    message.valid = True
+    message.iterations = 0
+    message.residual = 0.0
