@@ -91,7 +91,11 @@ class ObserverConfig:
         Above this condition number of ``J`` the estimate is reported unhealthy and the
         observer restarts from Newton-Raphson forward kinematics at the next sample.
     converged_innovation_m : float
-        The estimate is reported converged while ``|y - l(q_hat)|`` (2-norm) is below this [m].
+        The estimate is reported converged once ``|y - l(q_hat)|`` (2-norm) has stayed below
+        this for ``converged_samples`` steps in a row [m] (the innovation of a decaying error
+        passes through zero on its way: one small value proves nothing).
+    converged_samples : int
+        See ``converged_innovation_m``.
     """
 
     geometry: StewartGeometry = field(default_factory=StewartGeometry)
@@ -99,6 +103,7 @@ class ObserverConfig:
     integrator: str = 'heun'
     max_condition_number: float = 1e4
     converged_innovation_m: float = 1e-3
+    converged_samples: int = 20
 
     def __post_init__(self) -> None:
         if not isinstance(self.geometry, StewartGeometry):
@@ -110,6 +115,9 @@ class ObserverConfig:
             raise ValueError(f'integrator must be one of {INTEGRATORS}, got {self.integrator!r}')
         if not (math.isfinite(self.max_condition_number) and self.max_condition_number > 1.0):
             raise ValueError(f'max_condition_number must be > 1, got {self.max_condition_number!r}')
+        if not (isinstance(self.converged_samples, int) and self.converged_samples >= 1):
+            raise ValueError(f'converged_samples must be an int >= 1, got '
+                             f'{self.converged_samples!r}')
         if not (math.isfinite(self.converged_innovation_m) and self.converged_innovation_m > 0):
             raise ValueError(f'converged_innovation_m must be > 0, got '
                              f'{self.converged_innovation_m!r}')
@@ -125,7 +133,7 @@ class ObserverEstimate(NamedTuple):
     healthy : bool
         Finite and well-conditioned; if false the posture is not to be used.
     converged : bool
-        Innovation below ``converged_innovation_m``.
+        Innovation below ``converged_innovation_m`` for ``converged_samples`` steps in a row.
     innovation_m : float
         ``|y - l(q_hat)|`` before the step [m].
     message : str
@@ -177,6 +185,7 @@ class PoseObserver:
         self._v = rate
         self._restart_pending = False
         self._restarts = getattr(self, '_restarts', 0)
+        self._quiet_steps = 0
 
     def rate(self, q, v, lengths, forces):
         """``x_hat'`` of (4.16) at ``x_hat = [q, v]``, inputs ``y = lengths``, ``tau = forces``."""
@@ -200,8 +209,13 @@ class PoseObserver:
                                               - leg_lengths(self._geometry, self._q)))
         return self._result(innovation, 'ok')
 
-    def _result(self, innovation, message, healthy=True) -> ObserverEstimate:
-        converged = healthy and innovation < self._config.converged_innovation_m
+    def _result(self, innovation, message, healthy=True, count=False) -> ObserverEstimate:
+        if count:
+            small = healthy and innovation < self._config.converged_innovation_m
+            self._quiet_steps = self._quiet_steps + 1 if small else 0
+        elif not healthy:
+            self._quiet_steps = 0
+        converged = healthy and self._quiet_steps >= self._config.converged_samples
         return ObserverEstimate(self._q.copy(), self._v.copy(), healthy, bool(converged),
                                 innovation, message)
 
@@ -261,4 +275,4 @@ class PoseObserver:
             return self._result(innovation, f'near-singular estimate (condition '
                                             f'{condition:.3g}); restarting from Newton-Raphson',
                                 healthy=False)
-        return self._result(innovation, 'ok')
+        return self._result(innovation, 'ok', count=True)

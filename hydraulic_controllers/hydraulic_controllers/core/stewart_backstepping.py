@@ -1,0 +1,241 @@
+"""Observer-based task-space backstepping control of the hydraulic Stewart platform.
+
+Thesis section 4.2, on the estimate ``q_hat, q_hat'`` of the observer (4.16):
+
+* errors ``e = q_hat - q_d``, ``s = e' + Lambda e``, reference velocity ``q_r' = q_d' -
+  Lambda e`` (so ``s = q_hat' - q_r'``), ``q_r'' = q_d'' - Lambda e'``;
+* platform law (4.14): ``tau_d = J^-T(q_hat) [M(q_hat) q_r'' + C(q_hat, q_hat') q_r' +
+  G(q_hat) - Kp e - Kd s]``;
+* actuator law (4.15): the force rate ``tau' = f_A + g_A Q`` is made
+  ``tau_d' - J^-T(q_hat) s - K_tau (tau - tau_d)``, ``tau_d'`` by a backward difference over
+  the sample;
+* solved for the valve current through the orifice equation (4.17) with the source's sign
+  logic. Per leg ``tau' = beta (A1 Q1 / V1 + A2 Q2 / V2) - beta (A1^2/V1 + A2^2/V2) xL'``;
+  both flows are ``Cd w xv sqrt(2/rho dP)`` with the drops of the sign of ``xv``, so
+  ``tau' = f_A + xv g_+`` for ``xv >= 0`` and ``f_A + xv g_-`` for ``xv < 0`` with
+  ``g_+-`` > 0: ``xv = (rhs - f_A) / g_sign``, ``u = xv / ka``. This uses both measured
+  chamber pressures and is exact for the single-rod cylinder; the thesis' ``Q1 = Q2 = Q_L``
+  with ``P1 + P2 = Ps`` is the special case it reduces to for a symmetric cylinder.
+  The leg rate ``xL'`` is the backward difference of the measured leg lengths.
+
+``Lambda`` is not printed in the source (its gains line is garbled); we give it as its own
+parameter. The defaults place each axis' ideal closed loop ``M e'' + (M Lambda + Kd) e' +
+(Kd Lambda + Kp) e = 0`` at a double pole ``-omega`` (``omega = 40 rad/s``) with
+``Lambda = omega / 2``, for the home-posture inertia (see :func:`default_gains`).
+
+Reference (Table 4.2): surge ``0.05 cos 7t``, sway ``0.05 sin 7t`` m, heave 0.85 m, roll
+``0.262 cos 5t``, pitch ``0.262 sin 5t`` rad, yaw 0. From the fully contracted start it
+jumps 0.3 m in heave; the controller blends from the posture at the start to the reference
+with a quintic over ``blend_s`` (0: the jump as printed), derivatives included.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from stewart_observer.core.dynamics import coriolis_matrix, gravity_vector, inertia_matrix
+from stewart_observer.core.geometry import StewartGeometry
+from stewart_observer.core.hydraulics import StewartActuatorParameters, signed_root
+from stewart_observer.core.kinematics import jacobian
+
+__all__ = ['BacksteppingConfig', 'BacksteppingController', 'BacksteppingOutput',
+           'ReferenceSample', 'blended_reference', 'default_gains', 'table_4_2_reference']
+
+
+class ReferenceSample(NamedTuple):
+    """Posture reference and its first two time derivatives, (6,) each."""
+
+    value: np.ndarray
+    rate: np.ndarray
+    acceleration: np.ndarray
+
+
+def table_4_2_reference(time_s: float) -> ReferenceSample:
+    """Table 4.2 at ``time_s``: [x, y, z, roll, pitch, yaw] and derivatives."""
+    t = float(time_s)
+    c7, s7, c5, s5 = math.cos(7 * t), math.sin(7 * t), math.cos(5 * t), math.sin(5 * t)
+    value = np.array([0.05 * c7, 0.05 * s7, 0.85, 0.262 * c5, 0.262 * s5, 0.0])
+    rate = np.array([-0.35 * s7, 0.35 * c7, 0.0, -1.31 * s5, 1.31 * c5, 0.0])
+    acceleration = np.array([-2.45 * c7, -2.45 * s7, 0.0, -6.55 * c5, -6.55 * s5, 0.0])
+    return ReferenceSample(value, rate, acceleration)
+
+
+def blended_reference(reference: ReferenceSample, start_posture, time_s: float,
+                      blend_s: float) -> ReferenceSample:
+    """``q0 + sigma(t) (r(t) - q0)`` with the quintic ``sigma`` (0 -> 1 over ``blend_s``)."""
+    if blend_s <= 0.0 or time_s >= blend_s:
+        return reference
+    x = max(time_s, 0.0) / blend_s
+    sigma = x ** 3 * (10 - 15 * x + 6 * x * x)
+    sigma_rate = 30 * x * x * (1 - x) ** 2 / blend_s
+    sigma_accel = 60 * x * (1 - x) * (1 - 2 * x) / blend_s ** 2
+    offset = reference.value - np.asarray(start_posture, dtype=float)
+    return ReferenceSample(
+        start_posture + sigma * offset,
+        sigma_rate * offset + sigma * reference.rate,
+        sigma_accel * offset + 2 * sigma_rate * reference.rate + sigma * reference.acceleration)
+
+
+def default_gains(geometry: StewartGeometry, omega_rad_s: float = 40.0):
+    """``(Kp, Kd, Lambda)`` placing each axis at a double pole ``-omega`` (home inertia)."""
+    inertia = np.diag(inertia_matrix(geometry, geometry.home_posture))
+    lam = np.full(6, 0.5 * omega_rad_s)
+    kd = 2.0 * omega_rad_s * inertia - inertia * lam
+    kp = omega_rad_s ** 2 * inertia - kd * lam
+    return kp, kd, lam
+
+
+def _vector(name, value, positive=True):
+    array = np.array(value, dtype=float).reshape(-1)
+    if array.size == 1:
+        array = np.full(6, array[0])
+    if array.shape != (6,) or not np.all(np.isfinite(array)) or (
+            positive and np.any(array <= 0.0)):
+        raise ValueError(f'{name} must be 1 or 6 finite{" positive" if positive else ""} '
+                         f'values, got {value!r}')
+    return array
+
+
+@dataclass(frozen=True)
+class BacksteppingConfig:
+    """Configuration of :class:`BacksteppingController`.
+
+    Attributes
+    ----------
+    kp, kd, lam : tuple of 6 floats
+        ``Kp`` [N/m, N m/rad], ``Kd`` [N s/m, N m s/rad], ``Lambda`` [1/s] (diagonals).
+    k_tau : float or tuple of 6
+        ``K_tau`` [1/s], the force-loop rate.
+    geometry, actuator : the model the controller uses.
+    current_limit_a : float
+        Largest commanded current [A] (default the rated current).
+    """
+
+    kp: tuple = tuple(default_gains(StewartGeometry())[0])
+    kd: tuple = tuple(default_gains(StewartGeometry())[1])
+    lam: tuple = tuple(default_gains(StewartGeometry())[2])
+    k_tau: float = 150.0
+    geometry: StewartGeometry = field(default_factory=StewartGeometry)
+    actuator: StewartActuatorParameters = field(default_factory=StewartActuatorParameters)
+    current_limit_a: float = 0.01
+
+    def __post_init__(self) -> None:
+        for name in ('kp', 'kd', 'lam', 'k_tau'):
+            _vector(name, getattr(self, name))
+        if not (math.isfinite(self.current_limit_a) and self.current_limit_a > 0.0):
+            raise ValueError(f'current_limit_a must be > 0, got {self.current_limit_a!r}')
+
+
+class BacksteppingOutput(NamedTuple):
+    """One control cycle: currents [A] (6,), desired forces [N] (6,), errors (6,)."""
+
+    current_a: np.ndarray
+    desired_force_n: np.ndarray
+    tracking_error: np.ndarray       # q_hat - q_d
+    saturated: int                   # legs whose current was clamped
+
+
+class BacksteppingController:
+    """(4.14) + (4.15) + (4.17); holds the previous desired force for its derivative."""
+
+    def __init__(self, config: BacksteppingConfig) -> None:
+        self.reconfigure(config)
+        self.reset()
+
+    def reconfigure(self, config: BacksteppingConfig) -> None:
+        """New gains (between two cycles), keeping the derivative memory."""
+        if not isinstance(config, BacksteppingConfig):
+            raise ValueError(f'config must be BacksteppingConfig, got {config!r}')
+        self._config = config
+        self._kp, self._kd = _vector('kp', config.kp), _vector('kd', config.kd)
+        self._lam, self._k_tau = _vector('lam', config.lam), _vector('k_tau', config.k_tau)
+        self._gravity = gravity_vector(config.geometry)
+
+    @property
+    def config(self) -> BacksteppingConfig:
+        return self._config
+
+    def reset(self) -> None:
+        """Forget the previous desired force (the next ``tau_d'`` is 0)."""
+        self._previous_desired = None
+        self._previous_lengths = None
+
+    def desired_force(self, posture, rate, reference: ReferenceSample):
+        """Platform law (4.14): ``(tau_d, e, s, J)``."""
+        geometry = self._config.geometry
+        error = posture - reference.value
+        error_rate = rate - reference.rate
+        sliding = error_rate + self._lam * error
+        reference_rate = reference.rate - self._lam * error
+        reference_accel = reference.acceleration - self._lam * error_rate
+        jac = jacobian(geometry, posture)
+        generalised = (inertia_matrix(geometry, posture) @ reference_accel
+                       + coriolis_matrix(geometry, posture, rate) @ reference_rate
+                       + self._gravity - self._kp * error - self._kd * sliding)
+        desired = np.linalg.solve(jac.T, generalised)
+        # Ask for no force the cylinder cannot make ([-Ps A2, Ps A1]): beyond it the actuator
+        # law would only wind the valve against its limit.
+        actuator = self._config.actuator
+        desired = np.clip(desired, -actuator.supply_pressure_pa * actuator.rod_area_m2,
+                          actuator.supply_pressure_pa * actuator.cap_area_m2)
+        return desired, error, sliding, jac
+
+    def step(self, posture, rate, reference: ReferenceSample, leg_length_m, force_n,
+             pressure_cap_pa, pressure_rod_pa, dt_s: float) -> BacksteppingOutput:
+        """One cycle on the estimate ``posture, rate`` and the measured legs."""
+        config = self._config
+        actuator = config.actuator
+        desired, error, sliding, jac = self.desired_force(
+            np.asarray(posture, float), np.asarray(rate, float), reference)
+        if self._previous_desired is None:
+            desired_rate = np.zeros(6)
+        else:
+            desired_rate = (desired - self._previous_desired) / dt_s
+        self._previous_desired = desired
+        force_error = np.asarray(force_n, float) - desired
+        # (4.15): the force rate we want.
+        wanted_rate = desired_rate - np.linalg.solve(jac.T, sliding) - self._k_tau * force_error
+        displacement = np.clip(np.asarray(leg_length_m, float)
+                               - config.geometry.nominal_leg_length_m, 0.0, actuator.stroke_m)
+        volume_1, volume_2 = actuator.volumes(displacement)
+        beta = actuator.bulk_modulus_pa
+        # Leg rate for f_A: the backward difference of the *measured* lengths (the thesis: f_A
+        # is known "with the measured actuator lengths"). The observer's J(q_hat) q_hat' would
+        # close a loop through the observer around the oil column (about 800 rad/s at the
+        # bottom of the stroke, far faster than the observer) and destabilise it.
+        lengths = np.asarray(leg_length_m, float)
+        if self._previous_lengths is None:
+            leg_rate = jac @ np.asarray(rate, float)
+        else:
+            leg_rate = (lengths - self._previous_lengths) / dt_s
+        self._previous_lengths = lengths
+        p1 = np.asarray(pressure_cap_pa, float)
+        p2 = np.asarray(pressure_rod_pa, float)
+        leak = actuator.internal_leakage_m3_per_s_pa * (p1 - p2)
+        drift = (-beta * (actuator.cap_area_m2 ** 2 / volume_1
+                          + actuator.rod_area_m2 ** 2 / volume_2) * leg_rate
+                 - beta * leak * (actuator.cap_area_m2 / volume_1
+                                  + actuator.rod_area_m2 / volume_2))
+        ps, pr, pt = actuator.supply_pressure_pa, actuator.return_pressure_pa, \
+            actuator.laminar_transition_pa
+        weight_1 = beta * actuator.cap_area_m2 / volume_1
+        weight_2 = beta * actuator.rod_area_m2 / volume_2
+        gain_plus = actuator.orifice_coefficient * (
+            weight_1 * signed_root(np.maximum(ps - p1, 0.0), pt)[0]
+            + weight_2 * signed_root(np.maximum(p2 - pr, 0.0), pt)[0])
+        gain_minus = actuator.orifice_coefficient * (
+            weight_1 * signed_root(np.maximum(p1 - pr, 0.0), pt)[0]
+            + weight_2 * signed_root(np.maximum(ps - p2, 0.0), pt)[0])
+        needed = wanted_rate - drift
+        gain = np.where(needed >= 0.0, gain_plus, gain_minus)
+        limit = config.current_limit_a
+        with np.errstate(divide='ignore', invalid='ignore'):
+            current = needed / (np.maximum(gain, 1e-30) * actuator.servo_gain_m_per_a)
+        current = np.where(np.isfinite(current), current, 0.0)
+        saturated = int(np.count_nonzero(np.abs(current) > limit))
+        current = np.clip(current, -limit, limit)
+        return BacksteppingOutput(current, desired, error, saturated)
