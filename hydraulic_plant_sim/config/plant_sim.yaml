@@ -38,3 +38,41 @@ plant_sim:
     disturbance_start_s: 0.0
     # Largest internal integration step (convergence-tested at 1e-4 s). [s]
     max_substep_s: 0.0001
+    # K0: stroke velocity per unit dead-zone output without load pressure (true K = K0 sqrt(1 - pL/ps) = 0.0333 m/s at the default load). [m/s]
+    crane_no_load_gain_m_per_s: 0.04
+    # W: total dead-zone width on the normalised spool position (true value).
+    crane_dead_zone_width: 0.5
+    # Delay of the input before the valve (interface, cabinet, valve electronics). [s]
+    crane_transport_delay_s: 0.045
+    # Spool dynamics: natural frequency of the second-order lag. [Hz]
+    crane_valve_natural_frequency_hz: 5.0
+    # Spool dynamics: damping ratio.
+    crane_valve_damping: 0.7
+    # Supply pressure ps. [Pa]
+    crane_supply_pressure_pa: 25000000.0
+    # Boom inertia reflected onto the rod. [kg]
+    crane_boom_mass_kg: 15000.0
+    # Boom weight reflected onto the rod (gravity load). [N]
+    crane_boom_weight_n: 60000.0
+    # Payload at the boom tip (adds ratio x weight to the load, ratio^2 x mass to the inertia; lowers K). [kg]
+    crane_payload_kg: 0.0
+    # Payload lever arm / cylinder lever arm about the joint.
+    crane_payload_lever_ratio: 6.0
+    # Viscous friction b (damping of the hydraulic mode). [N s/m]
+    crane_viscous_friction_n_s_per_m: 100000.0
+    # Stroke at time 0. [m]
+    crane_initial_stroke_m: 0.3
+    # Spool, compliance and inertia on (false: the plant is the minimal model exactly).
+    crane_residual_dynamics: true
+    # Shortest encoder update interval (paper: 6 ms). [s]
+    crane_encoder_min_interval_s: 0.006
+    # Longest encoder update interval (paper: 12 ms). [s]
+    crane_encoder_max_interval_s: 0.012
+    # Encoder white noise, standard deviation. [m]
+    crane_encoder_noise_m: 0.0002
+    # Amplitude of the encoder wire vibration. [m]
+    crane_encoder_vibration_amplitude_m: 0.0003
+    # Frequency of the encoder wire vibration. [Hz]
+    crane_encoder_vibration_frequency_hz: 4.0
+    # Seed of every random source (encoder update times, noise, vibration phase).
+    crane_seed: 1

@@ -118,3 +118,9 @@ PLANTS: dict[str, PlantAdapter] = {
         fill_state=_fill_actuator_state,
     ),
 }
+
+# --- crane_joint: loader-crane joint (minimal-model paper); defined in its own module, which
+# imports PlantAdapter from here, so it is registered after the classes above exist.
+from hydraulic_plant_sim.crane_joint_adapter import CRANE_JOINT_PLANT  # noqa: E402
+
+PLANTS[CRANE_JOINT_PLANT.name] = CRANE_JOINT_PLANT

@@ -1,0 +1,487 @@
+"""A cylinder-driven loader-crane joint, richer than the minimal model it is identified with.
+
+The source (``seeds/002_30b849f610957f45.txt``, the HMF 2020-K4 loader crane's 3rd joint) gives
+no model of the machine: it identifies the *minimal model*
+``x_hat = (K / s) exp(-Td s) Phi(u)`` from open-loop experiments. To make that identification a
+real test, this simulator has the residual dynamics the minimal model aggregates into ``Td``:
+
+* transport delay ``Tt`` of the input (UDP interface, control cabinet, valve electronics): the
+  normalised valve input ``u in [-1, 1]`` (saturated at ``|u| = 1``) reaches the valve late;
+* valve spool as a second-order lag (``omega_v``, ``zeta_v``) acting on ``u``; its position
+  ``y`` is normalised like ``u``;
+* dead zone of total width ``W`` on the spool position, ``Phi(y)`` (paper eq. (1));
+* load flow ``q = A K(load) Phi(y)``, with the flow gain of a turbulent orifice
+  ``K(load) = K0 sqrt(1 - pL / ps)``: ``pL = F_load / A`` the static load pressure. The same
+  law is used extending and retracting (a pressure-compensated directional valve of a loader
+  crane meters both directions against the same margin; our simplification);
+* hydraulic compliance plus boom inertia: ``(V / beta) dp/dt = q - A v``,
+  ``m dv/dt = A p - F_load - b v`` with the gravity load ``F_load`` (boom weight plus
+  payload, reflected onto the rod): a lightly damped mode of natural frequency
+  ``omega_h = A sqrt(beta / (V m))`` and damping ``zeta_h = b / (2 sqrt(k_h m))``,
+  ``k_h = beta A^2 / V``;
+* a stroke encoder that updates at random intervals uniform in [6, 12] ms (the paper's
+  measured range) and holds its value in between; each value carries white noise and a
+  vibration component (the wire-driven encoder's oscillation: a sinusoid whose phase random
+  walks). Every random source comes from one seed; update times and noise use separate
+  streams, so changing a noise level does not move the update times.
+
+With ``residual_dynamics=False`` the plant *is* the minimal model: ``dx/dt = K Phi(u(t - Tt))``
+(no spool, no compliance), the case in which identification must recover ``K`` and ``W``
+exactly (up to noise). Not modelled: end stops, Coulomb friction and stiction, cross-coupling
+with the other joints, the velocity dependence of the orifice pressure drop.
+
+The class holds state but no clock: the caller passes each step's length.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import numbers
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ['CraneJointConfig', 'CraneJointMeasurement', 'CraneJointModel', 'dead_zone',
+           'GRAVITY_M_S2']
+
+GRAVITY_M_S2 = 9.81
+
+#: Two instants closer than this are the same instant [s].
+_TIME_TOLERANCE_S = 1e-9
+
+
+def _require_real(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f'{name} must be a real number, got {value!r}')
+    number = float(value)
+    if not math.isfinite(number):
+        raise ValueError(f'{name} must be finite, got {number!r}')
+    return number
+
+
+def dead_zone(u: float, width: float) -> float:
+    """Paper eq. (1): ``u - 0.5 W sign(u)`` outside the band ``|u| <= 0.5 W``, else 0."""
+    half = 0.5 * width
+    if u > half:
+        return u - half
+    if u < -half:
+        return u + half
+    return 0.0
+
+
+@dataclass(frozen=True)
+class CraneJointConfig:
+    """Configuration (true parameters) of :class:`CraneJointModel`; SI units.
+
+    The defaults are our choice for the HMF 2020-K4's 3rd joint (the paper gives none of them):
+    they make the paper's experiment yield about the paper's Table I. The *true* minimal-model
+    quantities they imply are :attr:`gain_m_per_s` (K = 0.0333 m/s),
+    :attr:`aggregated_lag_s` (about 0.10 s) and ``dead_zone_width`` (W = 0.5).
+
+    Attributes
+    ----------
+    no_load_gain_m_per_s : float
+        ``K0``: stroke velocity per unit of dead-zone output with no load pressure [m/s].
+        0.040 gives K = 0.0333 m/s at the default load (Table I: 0.033 / 0.032).
+    dead_zone_width : float
+        ``W``: total dead-zone width on the normalised spool position [1], 0 <= W < 2
+        (Table I: 0.52 / 0.50).
+    transport_delay_s : float
+        ``Tt``: delay of the input before it reaches the valve [s].
+    valve_natural_frequency_hz, valve_damping : float
+        Spool as ``omega_v^2 / (s^2 + 2 zeta_v omega_v s + omega_v^2)``: a mobile proportional
+        valve of about 5 Hz bandwidth, damping 0.7 (its low-frequency lag is
+        ``2 zeta_v / omega_v`` = 44.6 ms).
+    supply_pressure_pa : float
+        ``ps``, 250 bar (typical of loader cranes).
+    piston_area_m2 : float
+        ``A``, 100 mm bore: 7.85e-3 m^2.
+    chamber_volume_m3 : float
+        ``V``, oil volume under compression (chamber plus hoses), 4 l.
+    bulk_modulus_pa : float
+        Effective ``beta`` including hoses and entrained air, 7e8 Pa.
+    boom_mass_kg : float
+        Boom inertia reflected onto the rod [kg] (15 t: with the compliance above the
+        hydraulic mode is at 4.3 Hz).
+    boom_weight_n : float
+        Boom weight reflected onto the rod [N] (60 kN: 76 bar load pressure).
+    payload_kg : float
+        Payload at the boom tip [kg]; reflected onto the rod through ``payload_lever_ratio``
+        (force x ratio, inertia x ratio^2). A heavier payload lowers ``K`` and ``omega_h``.
+    payload_lever_ratio : float
+        Ratio of the payload's lever arm to the cylinder's lever arm about the joint [1].
+    viscous_friction_n_s_per_m : float
+        ``b`` (seals, bearings, the valve's flow-pressure coefficient lumped in): 1e5 N s/m
+        gives ``zeta_h`` = 0.12 (lightly damped).
+    initial_stroke_m : float
+        Stroke at time 0, at rest under the load [m].
+    residual_dynamics : bool
+        False: the plant is the minimal model ``dx/dt = K Phi(u(t - Tt))`` exactly.
+    encoder_min_interval_s, encoder_max_interval_s : float
+        Encoder update intervals are uniform in this range [s] (paper: 6 and 12 ms).
+    encoder_noise_m : float
+        Standard deviation of the white noise on each encoder value [m].
+    encoder_vibration_amplitude_m : float
+        Amplitude of the encoder wire's vibration [m].
+    encoder_vibration_frequency_hz : float
+        Its frequency [Hz].
+    encoder_vibration_phase_walk_rad : float
+        Standard deviation of the vibration phase's random walk per sqrt(second) [rad/s^0.5]:
+        a narrow-band oscillation instead of a pure tone.
+    seed : int
+        Seed of every random source (encoder timing, noise, vibration phase).
+    max_substep_s : float
+        Longest RK4 sub-step [s]; the fastest mode (spool, 31 rad/s) is resolved well at 1 ms.
+    """
+
+    no_load_gain_m_per_s: float = 0.040
+    dead_zone_width: float = 0.5
+    transport_delay_s: float = 0.045
+    valve_natural_frequency_hz: float = 5.0
+    valve_damping: float = 0.7
+    supply_pressure_pa: float = 250e5
+    piston_area_m2: float = 7.85e-3
+    chamber_volume_m3: float = 4e-3
+    bulk_modulus_pa: float = 7e8
+    boom_mass_kg: float = 15000.0
+    boom_weight_n: float = 60000.0
+    payload_kg: float = 0.0
+    payload_lever_ratio: float = 6.0
+    viscous_friction_n_s_per_m: float = 1.0e5
+    initial_stroke_m: float = 0.3
+    residual_dynamics: bool = True
+    encoder_min_interval_s: float = 0.006
+    encoder_max_interval_s: float = 0.012
+    encoder_noise_m: float = 2e-4
+    encoder_vibration_amplitude_m: float = 3e-4
+    encoder_vibration_frequency_hz: float = 4.0
+    encoder_vibration_phase_walk_rad: float = 1.0
+    seed: int = 1
+    max_substep_s: float = 1e-3
+
+    def __post_init__(self) -> None:
+        for name in ('no_load_gain_m_per_s', 'valve_natural_frequency_hz', 'valve_damping',
+                     'supply_pressure_pa', 'piston_area_m2', 'chamber_volume_m3',
+                     'bulk_modulus_pa', 'boom_mass_kg', 'payload_lever_ratio',
+                     'encoder_min_interval_s', 'max_substep_s'):
+            if _require_real(name, getattr(self, name)) <= 0.0:
+                raise ValueError(f'{name} must be > 0, got {getattr(self, name)!r}')
+        for name in ('transport_delay_s', 'boom_weight_n', 'payload_kg',
+                     'viscous_friction_n_s_per_m', 'encoder_noise_m',
+                     'encoder_vibration_amplitude_m', 'encoder_vibration_frequency_hz',
+                     'encoder_vibration_phase_walk_rad'):
+            if _require_real(name, getattr(self, name)) < 0.0:
+                raise ValueError(f'{name} must be >= 0, got {getattr(self, name)!r}')
+        _require_real('initial_stroke_m', self.initial_stroke_m)
+        if not 0.0 <= _require_real('dead_zone_width', self.dead_zone_width) < 2.0:
+            raise ValueError(f'dead_zone_width must be in [0, 2), got {self.dead_zone_width!r}')
+        if _require_real('encoder_max_interval_s', self.encoder_max_interval_s) \
+                < self.encoder_min_interval_s:
+            raise ValueError(
+                f'encoder_max_interval_s ({self.encoder_max_interval_s!r}) must be >= '
+                f'encoder_min_interval_s ({self.encoder_min_interval_s!r})')
+        if not isinstance(self.residual_dynamics, bool):
+            raise ValueError(f'residual_dynamics must be a bool, got {self.residual_dynamics!r}')
+        if isinstance(self.seed, bool) or not isinstance(self.seed, numbers.Integral) \
+                or self.seed < 0:
+            raise ValueError(f'seed must be an integer >= 0, got {self.seed!r}')
+        if self.load_pressure_pa >= self.supply_pressure_pa:
+            raise ValueError(
+                f'the load ({self.load_force_n:.0f} N on {self.piston_area_m2} m^2 = '
+                f'{self.load_pressure_pa / 1e5:.1f} bar) needs more than the supply pressure '
+                f'({self.supply_pressure_pa / 1e5:.1f} bar): the joint cannot hold it')
+
+    # --- what the physical parameters imply ------------------------------------------------
+    @property
+    def load_force_n(self) -> float:
+        """Gravity load on the rod: boom weight plus reflected payload weight [N]."""
+        return self.boom_weight_n + self.payload_kg * GRAVITY_M_S2 * self.payload_lever_ratio
+
+    @property
+    def moving_mass_kg(self) -> float:
+        """Inertia reflected onto the rod: boom plus payload x lever ratio^2 [kg]."""
+        return self.boom_mass_kg + self.payload_kg * self.payload_lever_ratio ** 2
+
+    @property
+    def load_pressure_pa(self) -> float:
+        """Static chamber pressure holding the load, ``pL = F_load / A`` [Pa]."""
+        return self.load_force_n / self.piston_area_m2
+
+    @property
+    def gain_m_per_s(self) -> float:
+        """True minimal-model gain ``K = K0 sqrt(1 - pL / ps)`` [m/s]."""
+        return self.no_load_gain_m_per_s * math.sqrt(
+            1.0 - self.load_pressure_pa / self.supply_pressure_pa)
+
+    @property
+    def hydraulic_stiffness_n_per_m(self) -> float:
+        """``k_h = beta A^2 / V`` [N/m]."""
+        return self.bulk_modulus_pa * self.piston_area_m2 ** 2 / self.chamber_volume_m3
+
+    @property
+    def hydraulic_natural_frequency_hz(self) -> float:
+        return math.sqrt(self.hydraulic_stiffness_n_per_m / self.moving_mass_kg) / (2 * math.pi)
+
+    @property
+    def hydraulic_damping(self) -> float:
+        return self.viscous_friction_n_s_per_m / (
+            2.0 * math.sqrt(self.hydraulic_stiffness_n_per_m * self.moving_mass_kg))
+
+    def aggregated_lag_s(self, frequency_hz: float = 0.0) -> float:
+        """Phase lag of the linear residual dynamics at ``frequency_hz``, as a delay [s].
+
+        ``Tt + (phase lag of spool and hydraulic mode) / omega``; at 0 Hz the limit
+        ``Tt + 2 zeta_v / omega_v + 2 zeta_h / omega_h``. This is what ``Td`` of the
+        minimal model aggregates (the dead zone and the noise move the fitted value a little).
+        """
+        if not self.residual_dynamics:
+            return self.transport_delay_s
+        lag_s = self.transport_delay_s
+        for natural_hz, damping in ((self.valve_natural_frequency_hz, self.valve_damping),
+                                    (self.hydraulic_natural_frequency_hz,
+                                     self.hydraulic_damping)):
+            omega_n = 2.0 * math.pi * natural_hz
+            if frequency_hz <= 0.0:
+                lag_s += 2.0 * damping / omega_n
+            else:
+                omega = 2.0 * math.pi * frequency_hz
+                lag_s += math.atan2(2.0 * damping * omega_n * omega,
+                                    omega_n ** 2 - omega ** 2) / omega
+        return lag_s
+
+
+class CraneJointMeasurement(NamedTuple):
+    """What the simulator publishes about the joint at one instant (SI).
+
+    Attributes
+    ----------
+    time_s : float
+        Model time [s].
+    stroke_m : float
+        Encoder value (held since its last update, with noise) [m].
+    stroke_time_s : float
+        Model time at which the encoder took that value [s].
+    stroke_update_count : int
+        Encoder updates so far (the value at time 0 is update 0).
+    valve_input : float
+        Normalised input applied over the last step, before the transport delay [1].
+    true_stroke_m : float
+        Noise-free stroke now [m] (ground truth, for evaluation only).
+    true_velocity_m_s : float
+        Stroke velocity now [m/s].
+    pressure_pa : float
+        Load-chamber pressure now [Pa] (the load pressure for ``residual_dynamics=False``).
+    spool_position : float
+        Normalised spool position ``y`` now [1] (the delayed input without spool dynamics).
+    net_force_n : float
+        ``A p - F_load`` now [N]: what accelerates the boom (plus friction).
+    """
+
+    time_s: float
+    stroke_m: float
+    stroke_time_s: float
+    stroke_update_count: int
+    valve_input: float
+    true_stroke_m: float
+    true_velocity_m_s: float
+    pressure_pa: float
+    spool_position: float
+    net_force_n: float
+
+
+class CraneJointModel:
+    """The crane joint of :class:`CraneJointConfig`, integrated by RK4; holds state, no clock.
+
+    State: spool position and velocity ``y, dy/dt``, chamber pressure ``p``, stroke ``x`` and
+    velocity ``v``, the delay line of inputs, the encoder (held value, next update time,
+    vibration phase) and the model time.
+    """
+
+    def __init__(self, config: CraneJointConfig) -> None:
+        self._load_config(config)
+        self.reset()
+
+    @property
+    def config(self) -> CraneJointConfig:
+        return self._config
+
+    @property
+    def time_s(self) -> float:
+        return self._time_s
+
+    def reconfigure(self, config: CraneJointConfig) -> None:
+        """Use ``config`` from now on, keeping the state (a payload change mid-run, say).
+
+        The random streams are re-seeded only if ``seed`` changed. The chamber pressure is
+        kept, so a new load makes the joint sag or rise until it balances again.
+        """
+        old_seed = self._config.seed
+        self._load_config(config)
+        if config.seed != old_seed:
+            self._seed_streams()
+
+    def _load_config(self, config: CraneJointConfig) -> None:
+        if not isinstance(config, CraneJointConfig):
+            raise ValueError(f'config must be CraneJointConfig, got {config!r}')
+        self._config = config
+        self._gain = config.gain_m_per_s
+        self._width = config.dead_zone_width
+        self._delay_s = config.transport_delay_s
+        self._omega_v = 2.0 * math.pi * config.valve_natural_frequency_hz
+        self._zeta_v = config.valve_damping
+        self._area = config.piston_area_m2
+        self._compliance = config.chamber_volume_m3 / config.bulk_modulus_pa  # V / beta
+        self._mass = config.moving_mass_kg
+        self._load_n = config.load_force_n
+        self._friction = config.viscous_friction_n_s_per_m
+        self._residual = config.residual_dynamics
+
+    def _seed_streams(self) -> None:
+        timing, noise = np.random.SeedSequence(self._config.seed).spawn(2)
+        self._timing_rng = np.random.default_rng(timing)
+        self._noise_rng = np.random.default_rng(noise)
+
+    def reset(self) -> None:
+        """Time 0, at rest under the load at ``initial_stroke_m``, valve closed."""
+        config = self._config
+        self._time_s = 0.0
+        self._spool = 0.0
+        self._spool_rate = 0.0
+        self._pressure = config.load_pressure_pa
+        self._stroke = config.initial_stroke_m
+        self._velocity = 0.0
+        self._input = 0.0          # input applied over the last step (before the delay)
+        self._valve_input = 0.0    # delayed input now at the valve
+        self._pending_times_s: list[float] = []
+        self._pending_inputs: list[float] = []
+        self._seed_streams()
+        self._vibration_phase = float(self._noise_rng.uniform(0.0, 2.0 * math.pi))
+        self._update_count = -1
+        self._encoder_sample(0.0)
+        self._next_update_s = self._draw_interval()
+
+    # --- the encoder -----------------------------------------------------------------------
+    def _draw_interval(self) -> float:
+        config = self._config
+        return float(self._timing_rng.uniform(config.encoder_min_interval_s,
+                                              config.encoder_max_interval_s))
+
+    def _encoder_sample(self, time_s: float) -> None:
+        config = self._config
+        if self._update_count >= 0:
+            elapsed_s = time_s - self._stroke_time_s
+            self._vibration_phase += (
+                2.0 * math.pi * config.encoder_vibration_frequency_hz * elapsed_s
+                + config.encoder_vibration_phase_walk_rad * math.sqrt(elapsed_s)
+                * float(self._noise_rng.standard_normal()))
+        white = float(self._noise_rng.standard_normal()) * config.encoder_noise_m
+        vibration = config.encoder_vibration_amplitude_m * math.sin(self._vibration_phase)
+        self._stroke_value = self._stroke + white + vibration
+        self._stroke_time_s = time_s
+        self._update_count += 1
+
+    # --- dynamics --------------------------------------------------------------------------
+    def step(self, valve_input: float, dt_s: float) -> None:
+        """Advance by ``dt_s`` with ``valve_input`` (normalised, clipped to [-1, 1]) held.
+
+        The input reaches the valve ``transport_delay_s`` later. The step is split where a
+        delayed input arrives and where the encoder updates, so each encoder value is the
+        stroke at its own update time.
+
+        Raises
+        ------
+        ValueError
+            If the input is not finite or ``dt_s`` is not a positive finite number.
+        """
+        command = _require_real('valve_input', valve_input)
+        length_s = _require_real('dt_s', dt_s)
+        if length_s <= 0.0:
+            raise ValueError(f'dt_s must be > 0, got {length_s!r}')
+        command = min(max(command, -1.0), 1.0)   # the valve saturates at |u| = 1
+        self._input = command
+        start_s = self._time_s
+        end_s = start_s + length_s
+        if self._delay_s > 0.0:
+            last = self._pending_inputs[-1] if self._pending_inputs else self._valve_input
+            if command != last:
+                self._pending_times_s.append(start_s + self._delay_s)
+                self._pending_inputs.append(command)
+        else:
+            self._valve_input = command
+
+        events: list[tuple[float, bool]] = []   # (time, is an encoder update)
+        last_index = bisect.bisect_left(self._pending_times_s, end_s - _TIME_TOLERANCE_S)
+        events.extend((t, False) for t in self._pending_times_s[:last_index])
+        update_s = self._next_update_s
+        while update_s <= end_s + _TIME_TOLERANCE_S:
+            events.append((update_s, True))
+            update_s += self._draw_interval()
+        self._next_update_s = update_s
+        events.sort()
+
+        time_s = start_s
+        for event_s, is_update in events:
+            self._apply_arrived_inputs(time_s)
+            if event_s - time_s > _TIME_TOLERANCE_S:
+                self._integrate(event_s - time_s)
+                time_s = event_s
+            if is_update:
+                self._encoder_sample(event_s)
+        self._apply_arrived_inputs(time_s)
+        if end_s - time_s > _TIME_TOLERANCE_S:
+            self._integrate(end_s - time_s)
+        self._time_s = end_s
+        self._apply_arrived_inputs(end_s)
+
+    def _apply_arrived_inputs(self, time_s: float) -> None:
+        arrived = bisect.bisect_right(self._pending_times_s, time_s + _TIME_TOLERANCE_S)
+        if arrived:
+            self._valve_input = self._pending_inputs[arrived - 1]
+            del self._pending_times_s[:arrived]
+            del self._pending_inputs[:arrived]
+
+    def _derivative(self, state: tuple[float, float, float, float, float]):
+        spool, spool_rate, pressure, _stroke, velocity = state
+        omega_v = self._omega_v
+        spool_accel = omega_v * omega_v * (self._valve_input - spool) \
+            - 2.0 * self._zeta_v * omega_v * spool_rate
+        flow = self._area * self._gain * dead_zone(spool, self._width)
+        pressure_rate = (flow - self._area * velocity) / self._compliance
+        accel = (self._area * pressure - self._load_n - self._friction * velocity) / self._mass
+        return spool_rate, spool_accel, pressure_rate, velocity, accel
+
+    def _integrate(self, length_s: float) -> None:
+        if not self._residual:
+            # Minimal model: exact, the input is constant over the piece.
+            self._spool = self._valve_input
+            self._velocity = self._gain * dead_zone(self._valve_input, self._width)
+            self._stroke += self._velocity * length_s
+            return
+        pieces = max(1, math.ceil(length_s / self._config.max_substep_s - 1e-9))
+        h = length_s / pieces
+        state = (self._spool, self._spool_rate, self._pressure, self._stroke, self._velocity)
+        derivative = self._derivative
+        for _ in range(pieces):
+            k1 = derivative(state)
+            k2 = derivative(tuple(s + 0.5 * h * k for s, k in zip(state, k1)))
+            k3 = derivative(tuple(s + 0.5 * h * k for s, k in zip(state, k2)))
+            k4 = derivative(tuple(s + h * k for s, k in zip(state, k3)))
+            state = tuple(s + h / 6.0 * (a + 2.0 * b + 2.0 * c + d)
+                          for s, a, b, c, d in zip(state, k1, k2, k3, k4))
+        self._spool, self._spool_rate, self._pressure, self._stroke, self._velocity = state
+
+    def measurement(self) -> CraneJointMeasurement:
+        return CraneJointMeasurement(
+            time_s=self._time_s,
+            stroke_m=self._stroke_value,
+            stroke_time_s=self._stroke_time_s,
+            stroke_update_count=self._update_count,
+            valve_input=self._input,
+            true_stroke_m=self._stroke,
+            true_velocity_m_s=self._velocity,
+            pressure_pa=self._pressure,
+            spool_position=self._spool,
+            net_force_n=self._area * self._pressure - self._load_n,
+        )

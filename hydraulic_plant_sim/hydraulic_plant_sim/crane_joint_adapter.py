@@ -1,0 +1,131 @@
+"""plant_sim adapter of the loader-crane joint (:mod:`hydraulic_plant_sim.core.crane_joint`).
+
+The valve input of this plant is the normalised ``u in [-1, 1]`` of the paper. Its rated
+current is 1.0, so a ``ValveCommand`` in ``UNIT_NORMALIZED`` and one in ``UNIT_AMPERE`` mean the
+same number: the "current" of this plant *is* the normalised input (no coil is modelled).
+
+Topics: ``crane_joint_measurement`` (hydraulic_interfaces/CraneJointMeasurement) every sample,
+with the encoder's own update time in ``stroke_stamp``; ``crane_joint_truth``
+(hydraulic_interfaces/ActuatorState, ground truth for evaluation only: ``position`` the
+noise-free stroke [m], ``velocity`` [m/s], ``pressure_a`` the load-chamber pressure [Pa],
+``force`` the net cylinder force ``A p - F_load`` [N], ``valve_current`` the normalised spool
+position [1]).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from hydraulic_common.conversions import seconds_to_stamp, stamp_to_nanoseconds
+from hydraulic_common.parameters import ParameterSpec
+from hydraulic_interfaces.msg import ActuatorState, CraneJointMeasurement
+
+from hydraulic_plant_sim.core.crane_joint import CraneJointConfig, CraneJointModel
+from hydraulic_plant_sim.plants import ExtraOutput, PlantAdapter
+
+__all__ = ['CRANE_JOINT_PARAMETERS', 'CRANE_JOINT_PLANT', 'crane_joint_config']
+
+_D = CraneJointConfig()
+
+# (parameter name, config field, description, unit, min, max)
+_ROWS = (
+    ('crane_no_load_gain_m_per_s', 'no_load_gain_m_per_s',
+     'K0: stroke velocity per unit dead-zone output without load pressure (true K = K0 '
+     'sqrt(1 - pL/ps) = 0.0333 m/s at the default load).', 'm/s', 1e-5, 1.0),
+    ('crane_dead_zone_width', 'dead_zone_width',
+     'W: total dead-zone width on the normalised spool position (true value).', '', 0.0, 1.99),
+    ('crane_transport_delay_s', 'transport_delay_s',
+     'Delay of the input before the valve (interface, cabinet, valve electronics).', 's',
+     0.0, 0.5),
+    ('crane_valve_natural_frequency_hz', 'valve_natural_frequency_hz',
+     'Spool dynamics: natural frequency of the second-order lag.', 'Hz', 0.1, 1000.0),
+    ('crane_valve_damping', 'valve_damping', 'Spool dynamics: damping ratio.', '', 0.05, 5.0),
+    ('crane_supply_pressure_pa', 'supply_pressure_pa', 'Supply pressure ps.', 'Pa', 1e6, 1e8),
+    ('crane_boom_mass_kg', 'boom_mass_kg', 'Boom inertia reflected onto the rod.', 'kg',
+     1.0, 1e7),
+    ('crane_boom_weight_n', 'boom_weight_n', 'Boom weight reflected onto the rod (gravity load).',
+     'N', 0.0, 1e7),
+    ('crane_payload_kg', 'payload_kg',
+     'Payload at the boom tip (adds ratio x weight to the load, ratio^2 x mass to the inertia; '
+     'lowers K).', 'kg', 0.0, 1e5),
+    ('crane_payload_lever_ratio', 'payload_lever_ratio',
+     'Payload lever arm / cylinder lever arm about the joint.', '', 0.01, 100.0),
+    ('crane_viscous_friction_n_s_per_m', 'viscous_friction_n_s_per_m',
+     'Viscous friction b (damping of the hydraulic mode).', 'N s/m', 0.0, 1e8),
+    ('crane_initial_stroke_m', 'initial_stroke_m', 'Stroke at time 0.', 'm', -10.0, 10.0),
+    ('crane_residual_dynamics', 'residual_dynamics',
+     'Spool, compliance and inertia on (false: the plant is the minimal model exactly).',
+     '', None, None),
+    ('crane_encoder_min_interval_s', 'encoder_min_interval_s',
+     'Shortest encoder update interval (paper: 6 ms).', 's', 1e-4, 1.0),
+    ('crane_encoder_max_interval_s', 'encoder_max_interval_s',
+     'Longest encoder update interval (paper: 12 ms).', 's', 1e-4, 1.0),
+    ('crane_encoder_noise_m', 'encoder_noise_m', 'Encoder white noise, standard deviation.', 'm',
+     0.0, 0.1),
+    ('crane_encoder_vibration_amplitude_m', 'encoder_vibration_amplitude_m',
+     'Amplitude of the encoder wire vibration.', 'm', 0.0, 0.1),
+    ('crane_encoder_vibration_frequency_hz', 'encoder_vibration_frequency_hz',
+     'Frequency of the encoder wire vibration.', 'Hz', 0.0, 100.0),
+    ('crane_seed', 'seed',
+     'Seed of every random source (encoder update times, noise, vibration phase).', '',
+     0, 2**31 - 1),
+)
+
+CRANE_JOINT_PARAMETERS = tuple(
+    ParameterSpec(name, getattr(_D, field), description, unit, low, high)
+    for name, field, description, unit, low, high in _ROWS)
+
+
+def crane_joint_config(values: Mapping[str, Any]) -> CraneJointConfig:
+    """Parameter values (``crane_*``) -> :class:`CraneJointConfig`; ValueError names the culprit."""
+    fields = {}
+    for name, field, *_rest in _ROWS:
+        default = getattr(_D, field)
+        value = values[name]
+        fields[field] = bool(value) if isinstance(default, bool) else (
+            int(value) if isinstance(default, int) else float(value))
+    try:
+        return CraneJointConfig(**fields)
+    except ValueError as error:
+        # Name the parameter (crane_<field>), not the config field.
+        text = str(error)
+        if any(text.startswith(field) for _name, field, *_rest in _ROWS):
+            text = 'crane_' + text
+        raise ValueError(text) from None
+
+
+def _fill_measurement(message: CraneJointMeasurement, measurement) -> None:
+    # The header stamp is the sample time (set by plant_sim first); the encoder value is
+    # older by (model time - encoder time), in lockstep and realtime alike.
+    age_ns = round((measurement.time_s - measurement.stroke_time_s) * 1e9)
+    seconds_to_stamp(max(0, stamp_to_nanoseconds(message.header.stamp) - age_ns) * 1e-9,
+                     message.stroke_stamp)
+    message.stroke = measurement.stroke_m
+    message.stroke_update_count = measurement.stroke_update_count
+    message.valve_command = measurement.valve_input
+
+
+def _fill_truth(message: ActuatorState, measurement) -> None:
+    message.position = measurement.true_stroke_m
+    message.velocity = measurement.true_velocity_m_s
+    message.pressure_a = measurement.pressure_pa
+    message.pressure_b = 0.0
+    message.force = measurement.net_force_n
+    message.valve_current = measurement.spool_position
+
+
+CRANE_JOINT_PLANT = PlantAdapter(
+    name='crane_joint',
+    description='Loader-crane joint (HMF 2020-K4 3rd axis, minimal-model paper): valve with '
+                'delay, spool lag and dead zone, compliance + boom inertia, gravity load, '
+                'irregular noisy encoder.',
+    parameters=CRANE_JOINT_PARAMETERS,
+    build_config=crane_joint_config,
+    make_model=CraneJointModel,
+    valve_count=1,
+    rated_current_a=lambda _config: 1.0,   # the "current" is the normalised input u
+    state_topic='crane_joint_measurement',
+    state_type=CraneJointMeasurement,
+    fill_state=_fill_measurement,
+    extra_outputs=(ExtraOutput('crane_joint_truth', ActuatorState, _fill_truth),),
+)
