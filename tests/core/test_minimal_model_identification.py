@@ -1,0 +1,130 @@
+"""Identification of K, Td, W on simulated crane experiments (seeded, ROS-free)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from crane_experiments import open_loop
+
+from hydraulic_identification.core.minimal_model import (IdentificationData, IdentificationError,
+                                                         InsufficientExcitationError,
+                                                         identify_minimal_model,
+                                                         simulate_minimal_model)
+from hydraulic_plant_sim.core.crane_joint import CraneJointConfig
+
+MINIMAL = CraneJointConfig(residual_dynamics=False)
+
+
+def test_noise_free_minimal_plant_is_recovered_exactly():
+    config = dataclasses.replace(MINIMAL, encoder_noise_m=0.0, encoder_vibration_amplitude_m=0.0)
+    fit = identify_minimal_model(open_loop(config, 0.2, 1.0, 15.0))
+    assert fit.success
+    assert fit.gain == pytest.approx(config.gain_m_per_s, rel=1e-6)
+    assert fit.dead_zone_width == pytest.approx(config.dead_zone_width, abs=1e-6)
+    assert fit.dead_time_s == pytest.approx(config.transport_delay_s, abs=1e-6)
+    assert fit.residual_rms_m < 1e-9
+
+
+@pytest.mark.parametrize('changes', [
+    {},
+    {'no_load_gain_m_per_s': 0.08, 'dead_zone_width': 0.3, 'seed': 5},
+    {'no_load_gain_m_per_s': 0.02, 'dead_zone_width': 0.7, 'transport_delay_s': 0.15,
+     'seed': 9},
+    {'payload_kg': 400.0, 'transport_delay_s': 0.01, 'encoder_noise_m': 5e-4, 'seed': 21},
+])
+@pytest.mark.parametrize('frequency_hz', [0.2, 0.1])
+def test_minimal_plants_with_other_parameters_give_k_and_w_within_5_percent(changes,
+                                                                            frequency_hz):
+    config = dataclasses.replace(MINIMAL, **changes)
+    fit = identify_minimal_model(open_loop(config, frequency_hz, 1.0, 4.0 / frequency_hz))
+    assert fit.success
+    assert fit.gain == pytest.approx(config.gain_m_per_s, rel=0.05)
+    assert fit.dead_zone_width == pytest.approx(config.dead_zone_width, rel=0.05)
+    assert fit.dead_time_s == pytest.approx(config.transport_delay_s, abs=0.01)
+
+
+def test_default_plant_gives_about_table_one_and_its_own_aggregated_lag():
+    config = CraneJointConfig()
+    fit = identify_minimal_model(open_loop(config, 0.2, 1.0, 25.0))
+    assert fit.gain == pytest.approx(0.033, rel=0.10)
+    assert fit.dead_zone_width == pytest.approx(0.52, rel=0.10)
+    assert fit.dead_time_s == pytest.approx(0.093, abs=0.02)
+    # Td aggregates delay, spool and hydraulic mode: within 5 ms of their linear phase lag.
+    assert fit.dead_time_s == pytest.approx(config.aggregated_lag_s(0.2), abs=0.005)
+
+
+def test_white_noise_only_truth_lies_within_a_few_standard_errors():
+    config = dataclasses.replace(MINIMAL, encoder_vibration_amplitude_m=0.0, seed=3)
+    fit = identify_minimal_model(open_loop(config, 0.2, 1.0, 20.0))
+    assert 0.0 < fit.gain_stderr < 0.01 * fit.gain
+    assert abs(fit.gain - config.gain_m_per_s) < 4.0 * fit.gain_stderr
+    assert abs(fit.dead_zone_width - config.dead_zone_width) < 4.0 * fit.dead_zone_width_stderr
+    assert abs(fit.dead_time_s - config.transport_delay_s) < 4.0 * fit.dead_time_stderr_s
+    assert fit.residual_rms_m == pytest.approx(config.encoder_noise_m, rel=0.1)
+
+
+def test_levenberg_marquardt_and_trust_region_agree():
+    data = open_loop(CraneJointConfig(), 0.2, 1.0, 15.0)
+    trf = identify_minimal_model(data, method='trf')
+    lm = identify_minimal_model(data, method='lm')
+    assert lm.success and trf.success
+    for name in ('gain', 'dead_time_s', 'dead_zone_width'):
+        assert getattr(lm, name) == pytest.approx(getattr(trf, name), rel=1e-4), name
+
+
+def test_history_runs_from_the_initial_guess_to_the_result():
+    data = open_loop(CraneJointConfig(), 0.2, 1.0, 15.0)
+    fit = identify_minimal_model(data, initial_guess=(0.01, 0.3, 0.1, 0.3))
+    assert fit.history.shape == (fit.iterations + 1, 4)
+    np.testing.assert_allclose(fit.history[0], [0.01, 0.3, 0.1, 0.3])
+    np.testing.assert_allclose(fit.history[-1][:3],
+                               [fit.gain, fit.dead_time_s, fit.dead_zone_width])
+    assert fit.iterations >= 3
+    assert fit.gain == pytest.approx(0.0333, rel=0.05)
+
+
+def test_fitted_response_is_the_model_at_the_result():
+    data = open_loop(CraneJointConfig(), 0.2, 1.0, 10.0)
+    fit = identify_minimal_model(data)
+    np.testing.assert_allclose(fit.fitted_m, simulate_minimal_model(
+        data, fit.gain, fit.dead_time_s, fit.dead_zone_width, fit.initial_stroke_m))
+
+
+def test_publish_times_instead_of_encoder_times_bias_the_dead_time():
+    # The held encoder value is on average 4.5 ms old at a publish time (uniform 6-12 ms).
+    config = dataclasses.replace(MINIMAL, encoder_noise_m=0.0, encoder_vibration_amplitude_m=0.0)
+    right = identify_minimal_model(open_loop(config, 0.2, 1.0, 15.0))
+    wrong = identify_minimal_model(open_loop(config, 0.2, 1.0, 15.0, encoder_times=False))
+    assert wrong.dead_time_s - right.dead_time_s == pytest.approx(0.0045, abs=0.0015)
+
+
+def test_input_inside_the_dead_zone_is_too_little_excitation():
+    with pytest.raises(InsufficientExcitationError, match='dead zone'):
+        identify_minimal_model(open_loop(CraneJointConfig(), 0.2, 0.24, 10.0))
+
+
+def test_zero_input_is_too_little_excitation():
+    data = open_loop(CraneJointConfig(), 0.2, 0.0, 2.0)
+    with pytest.raises(InsufficientExcitationError, match='zero'):
+        identify_minimal_model(data)
+
+
+@pytest.mark.parametrize('fields, words', [
+    ({'sample_time_s': [0.0] * 20}, 'strictly increasing'),
+    ({'stroke_m': [np.nan] * 20}, 'non-finite'),
+    ({'stroke_m': [0.0] * 5, 'sample_time_s': np.arange(5.0)}, 'at least 10'),
+])
+def test_malformed_data_is_refused_naming_the_defect(fields, words):
+    base = {'command_time_s': np.arange(20.0), 'command': np.ones(20),
+            'sample_time_s': np.arange(20.0), 'stroke_m': np.arange(20.0)}
+    base.update(fields)
+    with pytest.raises(IdentificationError, match=words):
+        IdentificationData(**base)
+
+
+def test_unknown_method_is_refused():
+    data = open_loop(CraneJointConfig(), 0.2, 1.0, 2.0)
+    with pytest.raises(IdentificationError, match='method'):
+        identify_minimal_model(data, method='nelder-mead')
