@@ -24,6 +24,7 @@ setup(
     entry_points={
         'console_scripts': [
             'force_controller = hydraulic_controllers.force_controller_node:main',
+            'crane_controller = hydraulic_controllers.crane_controller_node:main',
         ],
     },
 )

@@ -25,6 +25,10 @@ setup(
         'console_scripts': [
             'bag_recorder = hydraulic_identification.bag_recorder_node:main',
             'force_scenario = hydraulic_identification.force_scenario:main',
+            'excitation = hydraulic_identification.excitation_node:main',
+            'identify_bag = hydraulic_identification.identify_bag:main',
+            'identifier = hydraulic_identification.identifier_node:main',
+            'crane_scenario = hydraulic_identification.crane_scenario:main',
         ],
     },
 )

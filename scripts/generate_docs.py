@@ -18,7 +18,10 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def node_tables():
+    from hydraulic_controllers.crane_controller_node import CRANE_CONTROLLER_PARAMETERS
     from hydraulic_controllers.force_controller_node import FORCE_CONTROLLER_PARAMETERS
+    from hydraulic_identification.excitation_node import EXCITATION_PARAMETERS
+    from hydraulic_identification.identifier_node import IDENTIFIER_PARAMETERS
     from hydraulic_identification.bag_recorder_node import RECORDER_PARAMETERS
     from hydraulic_plant_sim.plant_sim_node import SIM_PARAMETERS
     from hydraulic_plant_sim.plants import PLANTS
@@ -30,6 +33,9 @@ def node_tables():
         ('hydraulic_plant_sim', 'plant_sim', plant_rows),
         ('hydraulic_controllers', 'force_controller', list(FORCE_CONTROLLER_PARAMETERS)),
         ('hydraulic_identification', 'bag_recorder', list(RECORDER_PARAMETERS)),
+        ('hydraulic_controllers', 'crane_controller', list(CRANE_CONTROLLER_PARAMETERS)),
+        ('hydraulic_identification', 'excitation', list(EXCITATION_PARAMETERS)),
+        ('hydraulic_identification', 'identifier', list(IDENTIFIER_PARAMETERS)),
     ]
 
 

@@ -1,0 +1,245 @@
+"""``crane_controller``: feed-forward + P stroke control of a loader-crane joint (minimal model).
+
+Answers every ``crane_joint_measurement`` sample with one ``valve_command`` (normalised input,
+``UNIT_NORMALIZED``) and one ``~/status``::
+
+    u = sat(Psi(F dx_ref/dt + P (x_ref - x)))        (paper Fig. 6, eq. (4))
+
+All of K, Td, W, P, F, alpha, ``feedforward_enabled`` and the tuning can be changed at run
+time (``ros2 param set``, or the ``identifier`` pushing an identified model). With ``tuning``
+``crossover`` or ``phase_margin`` P is derived from K (and Td); with ``feedforward_from_gain``
+F = 1/K. Every change logs the tuning and publishes the phase margin ``pi/2 - wc Td`` of the
+minimal-model loop on ``~/phase_margin`` (std_msgs/Float64 [rad], latched).
+
+Reference (``trajectory``): ``hold`` (the stroke at the start), ``A`` (0.02 Hz, 0.12 m) or ``B``
+(0.04 Hz, 0.04 m) about the stroke at the start, or ``topic``: ``~/reference``
+(hydraulic_interfaces/Reference, ``value[0]`` [m], ``first_derivative[0]`` [m/s]); a reference
+older than ``reference_timeout_s`` gives u = 0 (the valve closed holds the joint). The start is
+the first sample after start-up, after ``enabled`` becomes true, after ``trajectory`` is set, or
+after the sample time jumps back (a restarted plant). With ``enabled`` false the node commands
+nothing (another node, e.g. ``excitation``, may drive the valve). A non-finite stroke gives u = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from rclpy.duration import Duration
+from std_msgs.msg import Float64
+
+from hydraulic_common.conversions import stamp_to_seconds
+from hydraulic_common.node_runtime import StoppableNode, run_node
+from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
+from hydraulic_common.qos import (CONTROL_SUBSCRIBER_QOS, LATCHED_QOS, STATUS_QOS,
+                                  STREAM_PUBLISHER_QOS)
+from hydraulic_interfaces.msg import (ControllerStatus, CraneJointMeasurement, Reference,
+                                      ValveCommand)
+
+from hydraulic_controllers.core.crane_feedforward import (PAPER_TUNING, TRAJECTORIES, TUNINGS,
+                                                          CraneController,
+                                                          CraneControllerConfig)
+
+__all__ = ['CRANE_CONTROLLER_PARAMETERS', 'CraneControllerNode', 'main']
+
+TRAJECTORY_CHOICES = ('hold', 'A', 'B', 'topic')
+_ACK_TIMEOUT_S = 10.0  # wall time to let readers take the last messages at shutdown [s]
+
+CRANE_CONTROLLER_PARAMETERS = ParameterTable([
+    ParameterSpec('enabled', True, 'Command the valve (false: status only, no commands).'),
+    ParameterSpec('gain_m_per_s', PAPER_TUNING['gain'],
+                  'K of the minimal model (default: paper Table I, 0.2 Hz).', 'm/s', 1e-6, 10.0),
+    ParameterSpec('dead_time_s', PAPER_TUNING['dead_time_s'], 'Td of the minimal model.', 's',
+                  0.0, 1.0),
+    ParameterSpec('dead_zone_width', PAPER_TUNING['dead_zone_width'],
+                  'W of the minimal model (width of the inverse dead zone).', '', 0.0, 1.99),
+    ParameterSpec('proportional_gain_per_m', PAPER_TUNING['proportional_gain'],
+                  'P (tuning manual; paper: 50).', '1/m', 0.0, 1e5),
+    ParameterSpec('feedforward_gain_s_per_m', PAPER_TUNING['feedforward_gain'],
+                  'F on the reference velocity (paper: 1/K = 30).', 's/m', 0.0, 1e5),
+    ParameterSpec('alpha', PAPER_TUNING['alpha'],
+                  'Sharpness of the sigmoid inverse dead zone, eq. (4) (paper: 400).', '',
+                  1e-3, 1e6),
+    ParameterSpec('feedforward_enabled', True, 'Use the velocity feed-forward (false: FB only).'),
+    ParameterSpec('feedforward_from_gain', False, 'Derive F = 1/K from gain_m_per_s.'),
+    ParameterSpec('tuning', 'manual',
+                  'P as given (manual), from crossover_hz (P = 2 pi fc / K) or from '
+                  'phase_margin_deg (P = (pi/2 - margin) / (Td K)).', choices=TUNINGS),
+    ParameterSpec('crossover_hz', 0.2, 'Target crossover for tuning crossover.', 'Hz',
+                  1e-3, 100.0),
+    ParameterSpec('phase_margin_deg', 80.0, 'Target phase margin for tuning phase_margin.',
+                  'deg', 1.0, 89.0),
+    ParameterSpec('trajectory', 'hold',
+                  'Reference: hold the start stroke, trajectory A or B about it, or ~/reference.',
+                  choices=TRAJECTORY_CHOICES),
+    ParameterSpec('reference_timeout_s', 0.5,
+                  'trajectory topic: a reference older than this gives u = 0.', 's', 1e-3, 1e3),
+])
+
+
+@dataclass(frozen=True)
+class CraneNodeConfig:
+    enabled: bool
+    trajectory: str
+    reference_timeout_s: float
+    control: CraneControllerConfig
+
+
+def _build(values: Mapping[str, Any]) -> CraneNodeConfig:
+    return CraneNodeConfig(
+        enabled=bool(values['enabled']), trajectory=values['trajectory'],
+        reference_timeout_s=float(values['reference_timeout_s']),
+        control=CraneControllerConfig(
+            gain=float(values['gain_m_per_s']), dead_time_s=float(values['dead_time_s']),
+            dead_zone_width=float(values['dead_zone_width']),
+            proportional_gain=float(values['proportional_gain_per_m']),
+            feedforward_gain=float(values['feedforward_gain_s_per_m']),
+            alpha=float(values['alpha']),
+            feedforward_enabled=bool(values['feedforward_enabled']),
+            feedforward_from_gain=bool(values['feedforward_from_gain']),
+            tuning=values['tuning'], crossover_hz=float(values['crossover_hz']),
+            phase_margin_deg=float(values['phase_margin_deg'])))
+
+
+class CraneControllerNode(StoppableNode):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('crane_controller', **kwargs)
+        self._config = declare_table(self, CRANE_CONTROLLER_PARAMETERS, _build, self._apply)
+        self._controller = CraneController(self._config.control)
+        self._anchor_s: float | None = None      # trajectory start (sample time)
+        self._center_m = 0.0                     # stroke at the trajectory start
+        self._last_stamp_s = -math.inf
+        self._topic_reference: tuple | None = None  # (x [m], v [m/s], sample time [s])
+        self._commanded = False
+        self._last_sequence = 0
+        self._samples = 0
+        self._command = ValveCommand(unit=ValveCommand.UNIT_NORMALIZED, current=[0.0])
+        self._status = ControllerStatus(reference=[0.0], measured=[0.0], error=[0.0],
+                                        command=[0.0])
+        self._command_pub = self.create_publisher(ValveCommand, 'valve_command',
+                                                  STREAM_PUBLISHER_QOS)
+        self._status_pub = self.create_publisher(ControllerStatus, '~/status', STATUS_QOS)
+        self._margin_pub = self.create_publisher(Float64, '~/phase_margin', LATCHED_QOS)
+        self.create_subscription(CraneJointMeasurement, 'crane_joint_measurement',
+                                 self._on_sample, CONTROL_SUBSCRIBER_QOS)
+        self.create_subscription(Reference, '~/reference', self._on_reference, STATUS_QOS)
+        self._report_tuning()
+
+    # --- parameters ------------------------------------------------------------------------
+    def _apply(self, config: CraneNodeConfig, changed: frozenset[str]) -> None:
+        restart = ('trajectory' in changed
+                   or (config.enabled and not self._config.enabled))
+        self._config = config
+        self._controller.config = config.control
+        if restart:
+            self._anchor_s = None
+        self._report_tuning()
+
+    def _report_tuning(self) -> None:
+        control = self._config.control
+        margin = control.phase_margin_rad
+        self._margin_pub.publish(Float64(data=margin))
+        self.get_logger().info(
+            f'tuning: K = {control.gain:.4g} m/s, Td = {control.dead_time_s:.3g} s, '
+            f'W = {control.dead_zone_width:.3g}; P = {control.effective_proportional_gain:.4g} '
+            f'1/m ({control.tuning}), F = {control.effective_feedforward_gain:.4g} s/m; '
+            f'crossover {control.crossover_rad_s:.3g} rad/s, phase margin '
+            f'{math.degrees(margin):.1f} deg' + ('' if margin > 0 else ' (UNSTABLE model loop)'))
+
+    # --- inputs ------------------------------------------------------------------------------
+    def _on_reference(self, message: Reference) -> None:
+        value = list(message.value)
+        velocity = list(message.first_derivative) or [0.0]
+        if len(value) != 1 or len(velocity) != 1 or not all(
+                math.isfinite(v) for v in value + velocity):
+            self.get_logger().warn(
+                f'reference rejected: need one finite value [m] (and velocity [m/s]), got '
+                f'{value} / {list(message.first_derivative)}', throttle_duration_sec=1.0)
+            return
+        received_s = self._last_stamp_s if math.isfinite(self._last_stamp_s) else None
+        self._topic_reference = (value[0], velocity[0], received_s)
+
+    def _reference_at(self, stamp_s: float, measured_m: float):
+        """(x_ref, v_ref, state) for the sample at ``stamp_s``."""
+        config = self._config
+        if self._anchor_s is None:
+            self._anchor_s = stamp_s
+            self._center_m = measured_m
+        if config.trajectory == 'topic':
+            if self._topic_reference is None:
+                return None, None, 'waiting_for_reference'
+            x_ref, v_ref, received_s = self._topic_reference
+            if received_s is None:   # arrived before any sample: fresh now
+                received_s = stamp_s
+                self._topic_reference = (x_ref, v_ref, stamp_s)
+            if stamp_s - received_s > config.reference_timeout_s:
+                return None, None, 'stale_reference'
+            return x_ref, v_ref, 'running'
+        if config.trajectory == 'hold':
+            return self._center_m, 0.0, 'running'
+        x_ref, v_ref = TRAJECTORIES[config.trajectory].at(stamp_s - self._anchor_s,
+                                                          self._center_m)
+        return x_ref, v_ref, 'running'
+
+    def _on_sample(self, message: CraneJointMeasurement) -> None:
+        stamp_s = stamp_to_seconds(message.header.stamp)
+        measured = message.stroke
+        status = self._status
+        if stamp_s < self._last_stamp_s:
+            # The plant restarted: start the trajectory again; an old reference is void.
+            self._anchor_s = None
+            self._topic_reference = None
+        if not self._config.enabled:
+            self._anchor_s = None
+            state, x_ref, u = 'disabled', math.nan, 0.0
+        elif not math.isfinite(measured):
+            state, x_ref, u = 'invalid_sensor', math.nan, 0.0
+            self.get_logger().warn(f'non-finite stroke {measured}: commanding 0',
+                                   throttle_duration_sec=1.0)
+        else:
+            x_ref, v_ref, state = self._reference_at(stamp_s, measured)
+            if x_ref is None:
+                x_ref, u = math.nan, 0.0
+            else:
+                u, _u_star = self._controller.update(x_ref, v_ref, measured)
+        self._last_stamp_s = stamp_s
+        if self._config.enabled:
+            command = self._command
+            command.header.stamp = message.header.stamp
+            command.sensor_sequence = message.sequence
+            command.current[0] = u
+            self._command_pub.publish(command)
+            self._commanded = True
+            self._last_sequence = message.sequence
+        status.header.stamp = message.header.stamp
+        status.sensor_sequence = message.sequence
+        status.strategy = 'ff_fb' if self._config.control.feedforward_enabled else 'fb'
+        status.state = state
+        status.reference[0] = x_ref
+        status.measured[0] = measured
+        status.error[0] = x_ref - measured
+        status.command[0] = u
+        self._status_pub.publish(status)
+        self._samples += 1
+
+    def on_shutdown(self) -> None:
+        if self._commanded:
+            command = self._command
+            command.header.stamp = self.get_clock().now().to_msg()
+            command.sensor_sequence = self._last_sequence
+            command.current[0] = 0.0
+            self._command_pub.publish(command)
+        # Let readers (a recorder behind by a few hundred samples) take every command and
+        # status before the writers go: a destroyed reliable writer drops the rest.
+        for publisher in (self._command_pub, self._status_pub):
+            publisher.wait_for_all_acked(Duration(seconds=_ACK_TIMEOUT_S))
+        self.get_logger().info(f'answered {self._samples} samples; final command 0')
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(CraneControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,145 @@
+"""Crane-joint experiments from rosbag2 bags (ROS-free: ``rosbags`` only).
+
+The valve input comes from the ``ValveCommand`` topic: each command holds from the stamp of
+the sample it answers (``header.stamp``) until the next one - what the plant applies, up to
+the loop's own answer delay, which the identification then counts into ``Td`` as it would on
+the machine. The stroke comes from ``CraneJointMeasurement``: one sample per encoder update
+(``stroke_update_count``), timed by the encoder's own ``stroke_stamp``.
+
+Every way a bag can be unusable ends in one :class:`BagError` (missing, not a bag, truncated,
+corrupt, topic missing - listing the topics present, wrong type) or
+:class:`~hydraulic_identification.core.minimal_model.IdentificationError` (too little data in
+the window), with a message that says what to do.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from hydraulic_identification.core.bag_io import BagError
+from hydraulic_identification.core.minimal_model import IdentificationData, IdentificationError
+
+__all__ = ['DEFAULT_COMMAND_TOPIC', 'DEFAULT_MEASUREMENT_TOPIC', 'load_crane_experiment',
+           'read_bag']
+
+DEFAULT_COMMAND_TOPIC = '/valve_command'
+DEFAULT_MEASUREMENT_TOPIC = '/crane_joint_measurement'
+_COMMAND_TYPE = 'hydraulic_interfaces/msg/ValveCommand'
+_MEASUREMENT_TYPE = 'hydraulic_interfaces/msg/CraneJointMeasurement'
+
+
+def _stamp_s(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def read_bag(path: Path | str, topics: dict[str, str]) -> tuple[dict[str, list], int]:
+    """``{topic: [message, ...]}`` for ``topics`` (name -> expected type) and the bag's start [ns].
+
+    Raises
+    ------
+    BagError
+        Naming the defect: missing path, no bag, unreadable (truncated/corrupt), a topic
+        missing (with the list of those present) or of the wrong type.
+    """
+    from rosbags.highlevel import AnyReader
+
+    from hydraulic_identification.core.bag_io import default_typestore
+
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f'{path}: no such bag')
+    if path.is_dir() and not (path / 'metadata.yaml').exists():
+        raise BagError(f'{path} is not a rosbag2 bag (no metadata.yaml)')
+    out: dict[str, list] = {topic: [] for topic in topics}
+    try:
+        with AnyReader([path], default_typestore=default_typestore()) as reader:
+            present = {c.topic: c.msgtype for c in reader.connections}
+            missing = [topic for topic in topics if topic not in present]
+            if missing:
+                raise BagError(f'{path} has no topic {", ".join(missing)}; it has '
+                               f'{", ".join(sorted(present)) or "no topics"}')
+            for topic, msgtype in topics.items():
+                if present[topic] != msgtype:
+                    raise BagError(f'{path}: topic {topic} is {present[topic]}, expected '
+                                   f'{msgtype}')
+            connections = [c for c in reader.connections if c.topic in out]
+            for connection, _timestamp, rawdata in reader.messages(connections=connections):
+                out[connection.topic].append(reader.deserialize(rawdata, connection.msgtype))
+            start_ns = reader.start_time
+    except BagError:
+        raise
+    except Exception as error:  # noqa: BLE001 - rosbags raises many types for a damaged file
+        raise BagError(f'{path} cannot be read (truncated or corrupt?): '
+                       f'{type(error).__name__}: {error}') from None
+    return out, start_ns
+
+
+def load_crane_experiment(path: Path | str, command_topic: str = DEFAULT_COMMAND_TOPIC,
+                          measurement_topic: str = DEFAULT_MEASUREMENT_TOPIC,
+                          valve_index: int = 0, start_s: float = 0.0,
+                          end_s: float = 0.0) -> IdentificationData:
+    """The held input and the encoder samples of one joint from a bag.
+
+    Parameters
+    ----------
+    path : path
+        rosbag2 directory (MCAP or sqlite3) or a single storage file.
+    command_topic, measurement_topic : str
+        ``ValveCommand`` and ``CraneJointMeasurement`` topics (``""``: the defaults).
+    valve_index : int
+        Entry of ``ValveCommand.current`` driving this joint.
+    start_s, end_s : float
+        Window of encoder samples, seconds after the bag's first message (``end_s = 0``: to
+        the end). Inputs before the window still count (the stroke integrates them).
+    """
+    command_topic = command_topic or DEFAULT_COMMAND_TOPIC
+    measurement_topic = measurement_topic or DEFAULT_MEASUREMENT_TOPIC
+    if start_s < 0.0 or end_s < 0.0 or (end_s and end_s <= start_s):
+        raise IdentificationError(f'window [{start_s:g}, {end_s:g}] s is empty or negative')
+    messages, start_ns = read_bag(path, {command_topic: _COMMAND_TYPE,
+                                         measurement_topic: _MEASUREMENT_TYPE})
+    commands: dict[int, tuple[float, float]] = {}
+    for command in messages[command_topic]:
+        if valve_index >= len(command.current):
+            raise IdentificationError(
+                f'valve_index {valve_index} is beyond the {len(command.current)} valve(s) of '
+                f'{command_topic}')
+        # The first answer to a sample counts (a node's final 0 repeats the last sequence).
+        commands.setdefault(command.sensor_sequence,
+                            (_stamp_s(command.header.stamp), float(command.current[valve_index])))
+    samples: dict[int, tuple[float, float]] = {}
+    for sample in messages[measurement_topic]:
+        samples.setdefault(sample.stroke_update_count,
+                           (_stamp_s(sample.stroke_stamp), float(sample.stroke)))
+    if not commands:
+        raise IdentificationError(f'{path}: {command_topic} has no messages')
+    if not samples:
+        raise IdentificationError(f'{path}: {measurement_topic} has no messages')
+    command_time, command = (np.array(v) for v in zip(*sorted(commands.values())))
+    sample_time, stroke = (np.array(v) for v in zip(*sorted(samples.values())))
+    # Repeated stamps (a restarted plant, a duplicated answer): keep the first of each.
+    command_keep = np.concatenate([[True], np.diff(command_time) > 0.0])
+    sample_keep = np.concatenate([[True], np.diff(sample_time) > 0.0])
+    command_time, command = command_time[command_keep], command[command_keep]
+    sample_time, stroke = sample_time[sample_keep], stroke[sample_keep]
+    # Beyond the last command the input is unknown (the bag lost the end, or the commanding
+    # node stopped): only samples up to one encoder interval after it are used.
+    covered = sample_time <= command_time[-1] + 0.012
+    sample_time, stroke = sample_time[covered], stroke[covered]
+    # Window relative to the bag's first message (bag time = the recorder's clock, which is
+    # the simulated time under use_sim_time, as are the stamps).
+    origin_s = start_ns * 1e-9
+    relative = sample_time - origin_s
+    inside = relative >= start_s
+    if end_s:
+        inside &= relative <= end_s
+    if np.count_nonzero(inside) < 10:
+        raise IdentificationError(
+            f'only {np.count_nonzero(inside)} encoder samples in the window [{start_s:g}, '
+            f'{end_s or relative[-1]:g}] s of {path} (it holds {relative[0]:.3g} .. '
+            f'{relative[-1]:.3g} s)')
+    return IdentificationData(command_time, command, sample_time[inside], stroke[inside],
+                              source=f'{path} ({command_topic}[{valve_index}], '
+                                     f'{measurement_topic})')

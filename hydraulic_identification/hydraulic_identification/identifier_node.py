@@ -1,0 +1,176 @@
+"""``identifier``: identify a crane joint's minimal model from a bag, on request.
+
+Service ``~/identify`` (hydraulic_interfaces/IdentifyMinimalModel): reads the bag at
+``bag_path`` (topics from the request, ``""`` = this node's defaults), fits K, Td, W
+(:mod:`hydraulic_identification.core.minimal_model`) over the requested window and answers
+with the model. Every failure (missing/truncated/corrupt bag, missing topic, too little
+excitation) is an answer with ``success = false`` and the reason - the node keeps running.
+
+With ``apply`` and a successful fit the model is also published on ``~/model``
+(hydraulic_interfaces/MinimalModel, latched) and, if ``controller_node`` is set, pushed into
+that node through its standard parameter service as ``gain_m_per_s``, ``dead_time_s`` and
+``dead_zone_width`` (what ``crane_controller`` declares; it re-derives its tuning from them).
+``set_parameters_atomically`` is used rather than ``set_parameters``: the three take effect
+together between two control cycles, or not at all. The answer says whether the controller
+accepted them.
+
+The fit runs inside the service call (100 s of 1 kHz data take well under a second), so the
+node answers nothing else meanwhile.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParametersAtomically
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+from hydraulic_common.node_runtime import StoppableNode, run_node
+from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
+from hydraulic_common.qos import LATCHED_QOS
+from hydraulic_identification.core.bag_io import BagError
+from hydraulic_identification.core.crane_bag import (DEFAULT_COMMAND_TOPIC,
+                                                     DEFAULT_MEASUREMENT_TOPIC,
+                                                     load_crane_experiment)
+from hydraulic_identification.core.minimal_model import (IdentificationError,
+                                                         identify_minimal_model)
+from hydraulic_interfaces.msg import MinimalModel
+from hydraulic_interfaces.srv import IdentifyMinimalModel
+
+__all__ = ['IDENTIFIER_PARAMETERS', 'IdentifierNode', 'main']
+
+IDENTIFIER_PARAMETERS = ParameterTable([
+    ParameterSpec('command_topic', DEFAULT_COMMAND_TOPIC,
+                  'ValveCommand topic in the bag when the request leaves it empty.'),
+    ParameterSpec('measurement_topic', DEFAULT_MEASUREMENT_TOPIC,
+                  'CraneJointMeasurement topic in the bag when the request leaves it empty.'),
+    ParameterSpec('method', 'trf',
+                  'Least squares: trf (bounded trust region) or lm (Levenberg-Marquardt on '
+                  'a reparameterisation).', choices=('trf', 'lm')),
+    ParameterSpec('controller_node', '',
+                  'Node to push K, Td, W into on apply (e.g. /crane_controller; "": none).'),
+    ParameterSpec('push_timeout_s', 5.0,
+                  'Wall time to wait for the controller\'s SetParameters answer.', 's',
+                  0.1, 600.0),
+])
+
+
+@dataclass(frozen=True)
+class IdentifierConfig:
+    command_topic: str
+    measurement_topic: str
+    method: str
+    controller_node: str
+    push_timeout_s: float
+
+
+def _build(values: Mapping[str, Any]) -> IdentifierConfig:
+    config = IdentifierConfig(**{n: values[n] for n in IdentifierConfig.__dataclass_fields__})
+    if not config.command_topic or not config.measurement_topic:
+        raise ValueError('command_topic and measurement_topic must not be empty')
+    return config
+
+
+def _double(name: str, value: float) -> Parameter:
+    return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                     double_value=float(value)))
+
+
+class IdentifierNode(StoppableNode):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('identifier', **kwargs)
+        self._config = declare_table(self, IDENTIFIER_PARAMETERS, _build, self._apply)
+        self._model_pub = self.create_publisher(MinimalModel, '~/model', LATCHED_QOS)
+        self.create_service(IdentifyMinimalModel, '~/identify', self._on_identify)
+        # The push waits for the controller's answer inside the service callback: its client
+        # lives on a helper node with an executor of its own, spun only here.
+        self._push_node = rclpy.create_node(f'{self.get_name()}_push',
+                                            namespace=self.get_namespace(),
+                                            context=self.context)
+        self._push_executor = SingleThreadedExecutor(context=self.context)
+        self._push_executor.add_node(self._push_node)
+        self._push_clients: dict[str, Any] = {}
+
+    def _apply(self, config: IdentifierConfig, _changed: frozenset[str]) -> None:
+        self._config = config
+
+    def _on_identify(self, request, response):
+        config = self._config
+        try:
+            data = load_crane_experiment(request.bag_path,
+                                         request.command_topic or config.command_topic,
+                                         request.measurement_topic or config.measurement_topic,
+                                         int(request.valve_index), float(request.start_time),
+                                         float(request.end_time))
+            fit = identify_minimal_model(data, method=config.method)
+        except (BagError, IdentificationError) as error:
+            response.success = False
+            response.message = str(error)
+            self.get_logger().warn(f'identification failed: {error}')
+            return response
+        model = response.model
+        model.header.stamp = self.get_clock().now().to_msg()
+        model.joint = request.joint
+        model.gain = fit.gain
+        model.dead_time = fit.dead_time_s
+        model.dead_zone_width = fit.dead_zone_width
+        model.gain_stderr = fit.gain_stderr
+        model.dead_time_stderr = fit.dead_time_stderr_s
+        model.dead_zone_width_stderr = fit.dead_zone_width_stderr
+        model.residual_rms = fit.residual_rms_m
+        model.sample_count = fit.sample_count
+        model.iterations = fit.iterations
+        model.success = fit.success
+        model.message = fit.message
+        model.source = data.source
+        response.success = fit.success
+        summary = (f'K = {fit.gain:.4g} m/s, Td = {fit.dead_time_s:.4g} s, '
+                   f'W = {fit.dead_zone_width:.4g} from {fit.sample_count} samples '
+                   f'({fit.iterations} iterations, {fit.compute_time_s:.2f} s)')
+        if not fit.success:
+            response.message = f'not converged: {fit.message} ({summary})'
+        elif request.apply:
+            self._model_pub.publish(model)
+            summary += '; published on ' + self._model_pub.topic_name
+            if config.controller_node:
+                pushed, reason = self._push(config, fit)
+                summary += (f'; pushed into {config.controller_node}' if pushed else
+                            f'; NOT pushed into {config.controller_node}: {reason}')
+                response.success = pushed
+            response.message = summary
+        else:
+            response.message = summary
+        self.get_logger().info(response.message)
+        return response
+
+    def _push(self, config: IdentifierConfig, fit) -> tuple[bool, str]:
+        service = config.controller_node.rstrip('/') + '/set_parameters_atomically'
+        client = self._push_clients.get(service)
+        if client is None:
+            client = self._push_node.create_client(SetParametersAtomically, service)
+            self._push_clients[service] = client
+        if not client.wait_for_service(timeout_sec=config.push_timeout_s):
+            return False, f'service {service} not available'
+        future = client.call_async(SetParametersAtomically.Request(parameters=[
+            _double('gain_m_per_s', fit.gain), _double('dead_time_s', fit.dead_time_s),
+            _double('dead_zone_width', fit.dead_zone_width)]))
+        self._push_executor.spin_until_future_complete(future, config.push_timeout_s)
+        if not future.done() or future.result() is None:
+            return False, f'no answer from {service} within {config.push_timeout_s:g} s'
+        result = future.result().result
+        return result.successful, result.reason
+
+    def on_shutdown(self) -> None:
+        self._push_executor.remove_node(self._push_node)
+        self._push_node.destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(IdentifierNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

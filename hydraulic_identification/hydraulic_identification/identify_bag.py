@@ -1,0 +1,144 @@
+"""``identify_bag``: identify the crane joint's minimal model (K, Td, W) from a recorded bag.
+
+    ros2 run hydraulic_identification identify_bag BAG [--out DIR] [--start S --end S] ...
+
+Prints a Table-I-like row (with standard errors) and writes the paper's three figures as PNG
+into ``--out``: measured vs fitted stroke (Fig. 3, ``fig3_stroke_fit.png``), parameter
+convergence over the iterations (Fig. 4, ``fig4_convergence.png``), residual histogram
+(Fig. 5, ``fig5_residuals.png``), and ``identification.json``. Needs no ROS (reads the bag
+with ``rosbags``). A missing, truncated or corrupt bag, a missing topic or too little
+excitation gives one line on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from hydraulic_identification.core.bag_io import BagError
+from hydraulic_identification.core.crane_bag import (DEFAULT_COMMAND_TOPIC,
+                                                     DEFAULT_MEASUREMENT_TOPIC,
+                                                     load_crane_experiment)
+from hydraulic_identification.core.minimal_model import (IdentificationError, MinimalModelFit,
+                                                         identify_minimal_model)
+
+__all__ = ['PAPER_TABLE_I', 'table_row', 'plot_identification', 'main']
+
+# Paper Table I (identified model parameters), per excitation frequency [Hz].
+PAPER_TABLE_I = {0.2: {'gain': 0.033, 'dead_time_s': 0.093, 'dead_zone_width': 0.52},
+                 0.1: {'gain': 0.032, 'dead_time_s': 0.112, 'dead_zone_width': 0.50}}
+
+
+def table_row(fit: MinimalModelFit, label: str = 'identified') -> str:
+    return (f'{label:<14} K = {fit.gain:.4f} +- {fit.gain_stderr:.4f} m/s   '
+            f'Td = {fit.dead_time_s:.3f} +- {fit.dead_time_stderr_s:.3f} s   '
+            f'W = {fit.dead_zone_width:.3f} +- {fit.dead_zone_width_stderr:.3f}   '
+            f'(rms {fit.residual_rms_m * 1e3:.2f} mm, {fit.sample_count} encoder samples, '
+            f'{fit.iterations} iterations, {fit.method}, '
+            f'{"converged" if fit.success else "NOT converged"})')
+
+
+def plot_identification(fit: MinimalModelFit, out_dir: Path, title: str = '') -> list[Path]:
+    """Figures 3, 4, 5 of the paper for ``fit``; returns the paths written."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t = fit.sample_time_s - fit.sample_time_s[0]
+    paths = []
+
+    figure, axis = plt.subplots(figsize=(9, 4))
+    axis.plot(t, fit.measured_m * 1e3, lw=0.8, label='measured (encoder)')
+    axis.plot(t, fit.fitted_m * 1e3, lw=1.2, label='minimal model')
+    axis.set_xlabel('time [s]')
+    axis.set_ylabel('stroke [mm]')
+    axis.set_title((title + '\n' if title else '') +
+                   f'K = {fit.gain:.4f} m/s, Td = {fit.dead_time_s:.3f} s, '
+                   f'W = {fit.dead_zone_width:.3f}', fontsize=10)
+    axis.legend(fontsize=8)
+    axis.grid(True, alpha=0.3)
+    figure.tight_layout()
+    paths.append(out_dir / 'fig3_stroke_fit.png')
+    figure.savefig(paths[-1], dpi=110)
+    plt.close(figure)
+
+    figure, axes = plt.subplots(3, 1, figsize=(6, 6), sharex=True)
+    iterations = np.arange(len(fit.history))
+    for axis, column, label in zip(axes, range(3), ('K [m/s]', 'Td [s]', 'W [1]')):
+        axis.plot(iterations, fit.history[:, column], 'o-')
+        axis.set_ylabel(label)
+        axis.grid(True, alpha=0.3)
+    axes[-1].set_xlabel('iteration')
+    axes[0].set_title('parameter convergence' + (f' ({title})' if title else ''), fontsize=10)
+    figure.tight_layout()
+    paths.append(out_dir / 'fig4_convergence.png')
+    figure.savefig(paths[-1], dpi=110)
+    plt.close(figure)
+
+    figure, axis = plt.subplots(figsize=(6, 4))
+    residuals_mm = fit.residuals_m * 1e3
+    axis.hist(residuals_mm, bins=50, density=True, alpha=0.7, label='residuals')
+    sigma = float(np.std(residuals_mm))
+    grid = np.linspace(residuals_mm.min(), residuals_mm.max(), 200)
+    axis.plot(grid, np.exp(-0.5 * ((grid - residuals_mm.mean()) / sigma) ** 2)
+              / (sigma * np.sqrt(2 * np.pi)), label=f'Gauss, sigma {sigma:.2f} mm')
+    axis.set_xlabel('measured - model stroke [mm]')
+    axis.set_ylabel('density')
+    axis.set_title('residual identification errors' + (f' ({title})' if title else ''),
+                   fontsize=10)
+    axis.legend(fontsize=8)
+    figure.tight_layout()
+    paths.append(out_dir / 'fig5_residuals.png')
+    figure.savefig(paths[-1], dpi=110)
+    plt.close(figure)
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('bag', type=Path, help='rosbag2 directory (MCAP or sqlite3)')
+    parser.add_argument('--command-topic', default=DEFAULT_COMMAND_TOPIC)
+    parser.add_argument('--measurement-topic', default=DEFAULT_MEASUREMENT_TOPIC)
+    parser.add_argument('--valve-index', type=int, default=0)
+    parser.add_argument('--start', type=float, default=0.0,
+                        help='window start, s after the first message')
+    parser.add_argument('--end', type=float, default=0.0, help='window end (0: to the end)')
+    parser.add_argument('--method', choices=('trf', 'lm'), default='trf')
+    parser.add_argument('--frequency', type=float, default=None,
+                        help='excitation frequency [Hz] to print the paper\'s column beside '
+                             'the result (0.2 or 0.1)')
+    parser.add_argument('--out', type=Path, default=None,
+                        help='directory for the figures and identification.json '
+                             '(default: out/identify_bag/<bag name>)')
+    parser.add_argument('--no-figures', action='store_true')
+    args = parser.parse_args(argv)
+    try:
+        data = load_crane_experiment(args.bag, args.command_topic, args.measurement_topic,
+                                     args.valve_index, args.start, args.end)
+        fit = identify_minimal_model(data, method=args.method)
+    except (BagError, IdentificationError) as error:
+        print(f'identify_bag: {error}', file=sys.stderr)
+        return 2
+    paper = PAPER_TABLE_I.get(args.frequency) if args.frequency is not None else None
+    if paper:
+        print(f'{"paper " + str(args.frequency) + " Hz":<14} K = {paper["gain"]:.4f}'
+              f'            Td = {paper["dead_time_s"]:.3f}           W = '
+              f'{paper["dead_zone_width"]:.3f}')
+    print(table_row(fit))
+    print(f'fit time {fit.compute_time_s:.2f} s for {data.duration_s:.1f} s of data')
+    out = args.out or Path('out/identify_bag') / args.bag.resolve().name
+    out.mkdir(parents=True, exist_ok=True)
+    (out / 'identification.json').write_text(json.dumps(fit.as_dict(), indent=2) + '\n')
+    if not args.no_figures:
+        paths = plot_identification(fit, out, args.bag.name)
+        print('wrote ' + ', '.join(str(p) for p in paths))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

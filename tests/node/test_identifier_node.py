@@ -1,0 +1,80 @@
+"""identifier in-process: the service answers with a model, or with the reason it cannot."""
+
+from __future__ import annotations
+
+import pytest
+import rclpy
+from crane_experiments import write_crane_bag
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from hydraulic_identification.identifier_node import IdentifierNode
+from hydraulic_interfaces.msg import MinimalModel
+from hydraulic_interfaces.srv import IdentifyMinimalModel
+from hydraulic_plant_sim.core.crane_joint import CraneJointConfig
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory):
+    path = tmp_path_factory.mktemp('identifier') / 'excitation'
+    write_crane_bag(path, CraneJointConfig(), 0.2, 0.9, 6.0)
+    return path
+
+
+@pytest.fixture
+def identifier(ros_context, ros_executor, spin_until):
+    node = IdentifierNode(context=ros_context,
+                          parameter_overrides=[Parameter('controller_node', value='')])
+    client_node = rclpy.create_node('identifier_client', context=ros_context)
+    client = client_node.create_client(IdentifyMinimalModel, '/identifier/identify')
+    models: list[MinimalModel] = []
+    client_node.create_subscription(MinimalModel, '/identifier/model', models.append, LATCHED)
+    ros_executor.add_node(node)
+    ros_executor.add_node(client_node)
+
+    def call(**fields):
+        assert spin_until(client.service_is_ready)
+        future = client.call_async(IdentifyMinimalModel.Request(**fields))
+        assert spin_until(future.done, timeout_s=60.0)
+        return future.result()
+
+    yield call, models
+    node.on_shutdown()
+    for each in (node, client_node):
+        ros_executor.remove_node(each)
+        each.destroy_node()
+
+
+def test_identifies_from_a_bag_and_publishes_on_apply(identifier, bag, spin_until):
+    call, models = identifier
+    answer = call(bag_path=str(bag), joint='joint3', apply=True)
+    assert answer.success, answer.message
+    assert answer.model.gain == pytest.approx(0.0333, rel=0.05)
+    assert answer.model.dead_zone_width == pytest.approx(0.5, rel=0.05)
+    assert answer.model.joint == 'joint3' and answer.model.sample_count > 400
+    assert answer.model.gain_stderr > 0.0
+    assert spin_until(lambda: models)
+    assert models[-1].gain == answer.model.gain
+
+
+def test_without_apply_nothing_is_published(identifier, bag, spin_until):
+    call, models = identifier
+    assert call(bag_path=str(bag), apply=False).success
+    assert not spin_until(lambda: models, timeout_s=0.3)
+
+
+@pytest.mark.parametrize('fields, words', [
+    ({'bag_path': '/nonexistent/bag'}, 'no such bag'),
+    ({'measurement_topic': '/other'}, 'it has'),
+    ({'start_time': 100.0}, 'encoder samples in the window'),
+    ({'valve_index': 3}, 'valve_index'),
+])
+def test_failures_are_answers_with_the_reason(identifier, bag, fields, words):
+    call, _models = identifier
+    request = {'bag_path': str(bag), **fields}
+    answer = call(**request)
+    assert not answer.success
+    assert words in answer.message

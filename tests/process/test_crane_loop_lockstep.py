@@ -1,0 +1,64 @@
+"""Crane joint through the ROS graph in lockstep: excitation -> bag -> identification; tracking."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hydraulic_identification.core.crane_bag import read_bag
+from hydraulic_identification.crane_scenario import (IdentificationRun, TrackingRun,
+                                                     run_identification, run_tracking)
+from hydraulic_plant_sim.core.crane_joint import CraneJointConfig
+
+
+def test_excitation_recorded_in_lockstep_identifies_the_plant(tmp_path):
+    run = IdentificationRun(frequency_hz=0.5, amplitude=0.8, periods=2)
+    metrics = run_identification(run, tmp_path, progress=False)
+    fit, truth = metrics['fit'], CraneJointConfig()
+    assert fit['success']
+    assert fit['gain'] == pytest.approx(truth.gain_m_per_s, rel=0.1)
+    assert fit['dead_zone_width'] == pytest.approx(truth.dead_zone_width, rel=0.1)
+    # Td aggregates the plant's lags plus the loop's 1 ms answer delay.
+    assert fit['dead_time_s'] == pytest.approx(truth.aggregated_lag_s(0.5) + 0.001, abs=0.015)
+    for name in ('fig3_stroke_fit.png', 'fig4_convergence.png', 'fig5_residuals.png'):
+        assert (tmp_path / name).is_file()
+    messages, _ = read_bag(tmp_path / 'bag', {
+        '/valve_command': 'hydraulic_interfaces/msg/ValveCommand',
+        '/crane_joint_measurement': 'hydraulic_interfaces/msg/CraneJointMeasurement'})
+    sequences = sorted({m.sequence for m in messages['/crane_joint_measurement']})
+    assert sequences == list(range(4001))
+    answered = {}
+    for command in messages['/valve_command']:
+        answered.setdefault(command.sensor_sequence, command.current[0])
+    assert set(sequences) <= set(answered)
+    assert answered[4000] == 0.0                 # the excitation ends with the valve closed
+    assert max(abs(u) for u in answered.values()) == pytest.approx(0.8, rel=1e-3)
+
+
+def test_feedforward_cuts_the_peak_tracking_error(tmp_path):
+    runs = [TrackingRun('A', enabled, periods=0.06, analysis_start_s=1.5)
+            for enabled in (False, True)]
+    summary = run_tracking(runs, tmp_path, progress=False)
+    fb, ff = summary['runs']
+    assert fb['samples'] == ff['samples'] == 3001
+    # FB alone lags the ramp by about v / (P K) = 15.1 mm/s / 1.65 1/s = 9 mm.
+    assert fb['peak_error_true_m'] == pytest.approx(0.0151 / (50 * 0.0333), rel=0.2)
+    assert summary['peak_error_reduction_true_pct'] >= 40.0
+    assert np.isfinite(summary['peak_error_reduction_measured_pct'])
+
+
+def test_autotune_pushes_the_identified_model_into_the_running_controller(tmp_path):
+    from hydraulic_identification.crane_autotune import UNTUNED_CONTROLLER, run_autotune
+
+    summary = run_autotune(tmp_path, IdentificationRun(frequency_hz=0.5, amplitude=0.8,
+                                                       periods=2),
+                           TrackingRun('A', True, periods=0.06, analysis_start_s=1.5),
+                           progress=False)
+    assert summary['controller_before']['gain_m_per_s'] == UNTUNED_CONTROLLER['gain_m_per_s']
+    after, model = summary['controller_after'], summary['model']
+    assert after == {'gain_m_per_s': model['gain'], 'dead_time_s': model['dead_time_s'],
+                     'dead_zone_width': model['dead_zone_width']}
+    assert model['gain'] == pytest.approx(CraneJointConfig().gain_m_per_s, rel=0.1)
+    # Tuned from the fit (F = 1/K, crossover 0.2 Hz) the loop tracks A within 2 mm.
+    assert summary['tracking']['samples'] == 3001
+    assert summary['tracking']['peak_error_true_m'] < 0.002
