@@ -11,6 +11,7 @@ from __future__ import annotations
 import signal
 import sys
 import threading
+import time
 from typing import Callable
 
 import rclpy
@@ -22,6 +23,7 @@ from rclpy.signals import SignalHandlerOptions
 __all__ = ['run_node', 'StoppableNode']
 
 _POLL_S = 0.05  # [s] latency from a signal to the start of the shutdown
+_DRAIN_LIMIT_S = 2.0  # [s] longest a node may keep draining its subscriptions after a stop
 
 
 class StoppableNode(Node):
@@ -39,6 +41,11 @@ class StoppableNode(Node):
 
     def on_shutdown(self) -> None:
         """Last words while the context still works (e.g. a final zero valve command)."""
+
+    def still_receiving(self) -> bool:
+        """After a stop request: keep spinning while this is true (a recorder draining what
+        was sent before the stop). Polled for at most ``_DRAIN_LIMIT_S``."""
+        return False
 
 
 def run_node(node_factory: Callable[[], StoppableNode], args: list[str] | None = None) -> int:
@@ -65,6 +72,9 @@ def run_node(node_factory: Callable[[], StoppableNode], args: list[str] | None =
         while not stop.is_set() and not node.finished.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=_POLL_S)
         exit_code = node.exit_code
+        drain_deadline = time.monotonic() + _DRAIN_LIMIT_S
+        while node.still_receiving() and time.monotonic() < drain_deadline and rclpy.ok():
+            executor.spin_once(timeout_sec=0.01)
         node.on_shutdown()
     finally:
         if node is not None:

@@ -2,9 +2,10 @@
 
 Subscribes to each topic of ``topics`` as soon as it appears in the graph (its type is taken
 from the graph, as ``ros2 bag record`` does) and writes the serialised messages unchanged, with
-the receive time of the node's clock (simulated time under ``use_sim_time``). SIGINT or SIGTERM
-closes the bag properly - index and ``metadata.yaml`` written - and the node prints, per topic,
-how many messages it received and wrote.
+the receive time of the node's clock (simulated time under ``use_sim_time``). On SIGINT or
+SIGTERM the recorder first writes what is still arriving (until its topics have been quiet for
+0.2 s, 2 s at most), then closes the bag properly - index and ``metadata.yaml`` written - and
+prints, per topic, how many messages it received and wrote.
 
 ``~/ready`` (std_msgs/Bool, latched) turns true once every topic is subscribed *and* matched
 with at least one publisher: a scenario waits for it before it lets data flow, so that nothing
@@ -82,6 +83,7 @@ class BagRecorderNode(StoppableNode):
         self._recordings = []
         self._last_report_s = time.monotonic()
         self._ready = False
+        self._last_receive_s = 0.0
         self._ready_pub = self.create_publisher(Bool, '~/ready', LATCHED_QOS)
         self._ready_pub.publish(Bool(data=False))
         # Graph discovery runs on the steady clock: under use_sim_time, a ROS-time timer would
@@ -119,12 +121,18 @@ class BagRecorderNode(StoppableNode):
         clock = self.get_clock()
 
         def write(rawdata: bytes) -> None:
+            self._last_receive_s = time.monotonic()
             self._received[topic] += 1
             self._sink.write(handle, clock.now().nanoseconds, rawdata)
 
         self._recordings.append(self.create_subscription(
             _message_class(msgtype), topic, write, RECORDER_QOS, raw=True))
         self.get_logger().info(f'subscribed to {topic} [{msgtype}]')
+
+    def still_receiving(self) -> bool:
+        # Drain: messages sent before the stop may still be on their way (a controller's answer
+        # to the plant's last sample); write them until the topics have been quiet for 0.2 s.
+        return time.monotonic() - self._last_receive_s < 0.2
 
     def on_shutdown(self) -> None:
         for subscription in self._recordings:
