@@ -38,3 +38,23 @@ plant_sim:
     disturbance_start_s: 0.0
     # Largest internal integration step (convergence-tested at 1e-4 s). [s]
     max_substep_s: 0.0001
+    # pwm_force_sensor: drive the valve coil with the PWM pulse train (false: the mean current itself, an analog amplifier).
+    pwm_enabled: true
+    # pwm_force_sensor: PWM carrier (pulse) frequency; a change starts a new period at once. [Hz]
+    pwm_frequency_hz: 200.0
+    # pwm_force_sensor: half pulse height H/2 (coil switches between +-this; default the rated current, so the full duty range spans +-rated). [A]
+    pwm_amplitude_a: 0.01325
+    # pwm_force_sensor: spring rate (1 kgf/mm, Fig. 5; 0 decouples the pistons, Table 1 K3 = 0). [N/m]
+    spring_rate_n_per_m: 9806.65
+    # pwm_force_sensor: deflection per LVDT count (12 bits over +-10 V at 2.5 V/cm; 0 = no quantisation). [m]
+    lvdt_resolution_m: 1.953125e-05
+    # pwm_force_sensor: disturbance piston follows r = amplitude sin(2 pi f (t - start)) from start on (else holds 0).
+    disturbance_piston_enabled: false
+    # pwm_force_sensor: amplitude of the disturbance piston reference. [m]
+    disturbance_piston_amplitude_m: 0.0005
+    # pwm_force_sensor: frequency of the disturbance piston reference. [Hz]
+    disturbance_piston_frequency_hz: 1.0
+    # pwm_force_sensor: simulated time at which the disturbance starts. [s]
+    disturbance_piston_start_s: 0.0
+    # pwm_force_sensor: disturbance position loop gain (default: 200 1/s loop bandwidth; plus velocity feed-forward). [A/m]
+    disturbance_piston_gain_a_per_m: 21.693548387096772

@@ -13,9 +13,11 @@ from typing import Any, Callable, Mapping
 
 from hydraulic_common.core.conrad_jensen import ConradJensenParameters
 from hydraulic_common.parameters import ParameterSpec
-from hydraulic_interfaces.msg import ActuatorState
+from hydraulic_interfaces.msg import ActuatorState, ForceSensorState
 
+from hydraulic_plant_sim import pwm_force_sensor_adapter as _pwm
 from hydraulic_plant_sim.core.force_actuator import ForceActuatorConfig, ForceActuatorModel
+from hydraulic_plant_sim.core.pwm_force_sensor import PwmForceSensorModel
 
 __all__ = ['ExtraOutput', 'PlantAdapter', 'PLANTS']
 
@@ -116,5 +118,18 @@ PLANTS: dict[str, PlantAdapter] = {
         state_topic='actuator_state',
         state_type=ActuatorState,
         fill_state=_fill_actuator_state,
+    ),
+    'pwm_force_sensor': PlantAdapter(
+        name='pwm_force_sensor',
+        description='Yaman (2024) spring-and-LVDT force sensor between a PWM-driven controlled '
+                    'piston and a disturbance piston.',
+        parameters=_pwm.PARAMETERS,
+        build_config=_pwm.build_config,
+        make_model=PwmForceSensorModel,
+        valve_count=1,
+        rated_current_a=lambda config: config.params.rated_current_a,
+        state_topic='force_sensor_state',
+        state_type=ForceSensorState,
+        fill_state=_pwm.fill_state,
     ),
 }

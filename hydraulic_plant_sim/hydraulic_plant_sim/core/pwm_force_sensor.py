@@ -1,0 +1,290 @@
+"""Spring-and-LVDT active force sensor between two servovalve pistons (Yaman 2024), PWM-driven.
+
+Two identical valve-cylinder units (Table 1, :class:`~hydraulic_common.core.yaman.YamanParameters`)
+face each other; a spring sits between their rods. Positions ``y_c`` (controlled piston) and
+``y_d`` (disturbance piston) are both counted positive *towards* the spring, so the spring
+deflection (compression) is ``delta = y_c + y_d`` and each piston feels ``-k delta``.
+Per unit, the paper's linear model (eqs. (1)-(4)), with ``C2 = Ke' = K3 = 0`` of Table 1 and
+the spring as the external force ``Fe = -k delta``::
+
+    x'' = wn^2 (u - x) - 2 zeta wn x'           valve, eq. (2); x: spool as equivalent current [A]
+    QL  = Kh x - K2 PL                           eq. (1)
+    PL' = (2 beta / V) (QL - A y')               eq. (3)
+    M y'' + B y' = PL A - k delta                eq. (4)
+
+``u`` is the coil current, saturated at the rated current (the flow saturation the text
+reports from 13.6 mA; saturating the coil current rather than the spool keeps the model
+linear between input switches and differs only while the spool overshoots, 4.6 % at
+zeta = 0.7).
+
+* Controlled unit: its coil is driven by the PWM pulse train of the commanded mean current
+  (:mod:`hydraulic_plant_sim.core.pwm`), or by the mean current itself with PWM off.
+* Disturbance unit: its own digital position loop at ``disturbance_loop_rate_hz`` follows
+  ``r(t) = amplitude sin(2 pi f (t - start))`` (0 before ``start``), with velocity feed-forward
+  ``(A / Kh) r'``, gain ``disturbance_gain_a_per_m``, clamped to the rated current, on the
+  exact position (it is the test input, not the object of study).
+* LVDT: the deflection read by a 12-bit channel, rounded to ``lvdt_resolution_m`` (19.53 um)
+  and limited to the +-20 mm stroke. Force = spring rate x *measured* deflection.
+
+Integration: the model is linear time-invariant with inputs piecewise constant between
+events (PWM edges, carrier period starts, disturbance-loop samples, command changes), so each
+constant piece is advanced *exactly* with the matrix exponential of the augmented system
+``[[A, B], [0, 0]]`` - no sub-step error, whatever the edge times. Pieces of common lengths
+(whole steps) reuse cached exponentials.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+from scipy.linalg import expm
+
+from hydraulic_common.core.yaman import YamanParameters
+
+from hydraulic_plant_sim.core.pwm import EDGE_TOLERANCE_S, PwmConfig, PwmModulator
+
+__all__ = ['PwmForceSensorConfig', 'PwmForceSensorMeasurement', 'PwmForceSensorModel',
+           'state_matrices', 'STATE_NAMES']
+
+#: Order of the 10 states: controlled unit then disturbance unit.
+STATE_NAMES = ('spool_c', 'spool_rate_c', 'position_c', 'velocity_c', 'pressure_c',
+               'spool_d', 'spool_rate_d', 'position_d', 'velocity_d', 'pressure_d')
+_X, _XD, _Y, _V, _P = range(5)
+_D = 5  # offset of the disturbance unit
+
+
+def _finite(name: str, value: float, low: float = -math.inf, high: float = math.inf,
+            low_open: bool = False) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+            not math.isfinite(value):
+        raise ValueError(f'{name} must be a finite number, got {value!r}')
+    if value < low or value > high or (low_open and value == low):
+        bound = f'> {low}' if low_open else f'in [{low}, {high}]'
+        raise ValueError(f'{name} must be {bound}, got {value!r}')
+
+
+@dataclass(frozen=True)
+class PwmForceSensorConfig:
+    """Configuration of :class:`PwmForceSensorModel` (SI).
+
+    Attributes
+    ----------
+    params : YamanParameters
+        Table 1, valve data, spring, instruments. ``spring_rate_n_per_m = 0`` decouples the
+        pistons (Table 1's K3 = 0: the servovalve-piston subsystem alone).
+    pwm : PwmConfig
+        Carrier of the controlled valve.
+    lvdt_resolution_m : float
+        Deflection per LVDT count [m]; 0 = no quantisation.
+    disturbance_enabled, disturbance_amplitude_m, disturbance_frequency_hz, disturbance_start_s
+        The disturbance piston's sinusoidal position reference.
+    disturbance_gain_a_per_m : float
+        Its position loop gain [A/m]; default: loop bandwidth 200 1/s (21.7 A/m).
+    disturbance_loop_rate_hz : float
+        Rate of its digital loop [Hz].
+    """
+
+    params: YamanParameters = field(default_factory=YamanParameters)
+    pwm: PwmConfig = field(default_factory=PwmConfig)
+    lvdt_resolution_m: float = YamanParameters().lvdt_resolution_m
+    disturbance_enabled: bool = False
+    disturbance_amplitude_m: float = 0.5e-3
+    disturbance_frequency_hz: float = 1.0
+    disturbance_start_s: float = 0.0
+    disturbance_gain_a_per_m: float = 200.0 / YamanParameters().piston_speed_per_current_m_s_a
+    disturbance_loop_rate_hz: float = 1000.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.params, YamanParameters):
+            raise ValueError(f'params must be YamanParameters, got {self.params!r}')
+        if not isinstance(self.pwm, PwmConfig):
+            raise ValueError(f'pwm must be PwmConfig, got {self.pwm!r}')
+        if not isinstance(self.disturbance_enabled, bool):
+            raise ValueError(f'disturbance_enabled must be a bool, got '
+                             f'{self.disturbance_enabled!r}')
+        p = self.params
+        for name in ('piston_area_m2', 'half_volume_m3', 'bulk_modulus_pa', 'piston_mass_kg',
+                     'valve_flow_gain_m3_per_s_a', 'valve_natural_frequency_rad_s',
+                     'valve_damping_ratio', 'rated_current_a'):
+            _finite(f'params.{name}', getattr(p, name), 0.0, low_open=True)
+        for name in ('load_damping_n_s_per_m', 'pressure_sensitivity_m3_per_s_pa',
+                     'spring_rate_n_per_m'):
+            _finite(f'params.{name}', getattr(p, name), 0.0)
+        _finite('lvdt_resolution_m', self.lvdt_resolution_m, 0.0, 1e-3)
+        _finite('disturbance_amplitude_m', self.disturbance_amplitude_m, 0.0, 0.03)
+        _finite('disturbance_frequency_hz', self.disturbance_frequency_hz, 0.0, 1000.0)
+        _finite('disturbance_start_s', self.disturbance_start_s, 0.0)
+        _finite('disturbance_gain_a_per_m', self.disturbance_gain_a_per_m, 0.0)
+        _finite('disturbance_loop_rate_hz', self.disturbance_loop_rate_hz, 0.0, 1e5,
+                low_open=True)
+
+
+class PwmForceSensorMeasurement(NamedTuple):
+    time_s: float
+    deflection_m: float              # LVDT reading (quantised, limited to the stroke) [m]
+    true_deflection_m: float         # y_c + y_d [m]
+    force_n: float                   # spring rate x measured deflection [N]
+    control_position_m: float        # y_c [m]
+    disturbance_position_m: float    # y_d [m]
+    disturbance_reference_m: float   # r(t) of the disturbance loop [m]
+    valve_current_a: float           # controlled coil current at this instant (PWM output) [A]
+    valve_current_mean_a: float      # commanded mean current [A]
+    disturbance_current_a: float     # disturbance valve current [A]
+    pressure_c_pa: float             # load pressure of the controlled unit [Pa]
+
+
+def state_matrices(params: YamanParameters) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of ``s' = A s + B [u_c, u_d]`` in the order of :data:`STATE_NAMES`."""
+    wn, zeta = params.valve_natural_frequency_rad_s, params.valve_damping_ratio
+    hydraulic = 2.0 * params.bulk_modulus_pa / params.half_volume_m3    # 2 beta / V, eq. (3)
+    area, mass = params.piston_area_m2, params.piston_mass_kg
+    k = params.spring_rate_n_per_m
+    a = np.zeros((10, 10))
+    b = np.zeros((10, 2))
+    for unit, offset in enumerate((0, _D)):
+        other = _D - offset
+        x, xd, y, v, p = (offset + i for i in (_X, _XD, _Y, _V, _P))
+        a[x, xd] = 1.0
+        a[xd, x] = -wn * wn
+        a[xd, xd] = -2.0 * zeta * wn
+        b[xd, unit] = wn * wn
+        a[y, v] = 1.0
+        a[v, v] = -params.load_damping_n_s_per_m / mass
+        a[v, p] = area / mass
+        a[v, y] = -k / mass                      # spring: -k (y_c + y_d)
+        a[v, other + _Y] = -k / mass
+        a[p, x] = hydraulic * params.valve_flow_gain_m3_per_s_a
+        a[p, p] = -hydraulic * params.pressure_sensitivity_m3_per_s_pa
+        a[p, v] = -hydraulic * area
+    return a, b
+
+
+class PwmForceSensorModel:
+    """The rig, stepped by the simulator: ``step(mean_current_a, dt_s)``, ``measurement()``."""
+
+    def __init__(self, config: PwmForceSensorConfig) -> None:
+        self.state = np.zeros(10)
+        self.time_s = 0.0
+        self._mean_current_a = 0.0
+        self._coil_current_a = 0.0
+        self._disturbance_current_a = 0.0
+        self._next_disturbance_sample_s = 0.0
+        self._config = config
+        self._pwm = PwmModulator(config.pwm, 0.0)
+        self._build(config)
+
+    # --- configuration -------------------------------------------------------------------
+    def _build(self, config: PwmForceSensorConfig) -> None:
+        self._a, self._b = state_matrices(config.params)
+        self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+
+    @property
+    def config(self) -> PwmForceSensorConfig:
+        return self._config
+
+    def reconfigure(self, config: PwmForceSensorConfig) -> None:
+        """New parameters, same state; a new carrier frequency starts a period now."""
+        if config.params != self._config.params:
+            self._build(config)
+        self._pwm.reconfigure(config.pwm, self.time_s)
+        if config.disturbance_loop_rate_hz != self._config.disturbance_loop_rate_hz:
+            self._next_disturbance_sample_s = self.time_s
+        self._config = config
+
+    # --- disturbance piston ----------------------------------------------------------------
+    def disturbance_reference(self, t_s: float) -> tuple[float, float]:
+        """``(r, r')`` of the disturbance piston at ``t_s`` [m, m/s]."""
+        config = self._config
+        if not config.disturbance_enabled or t_s < config.disturbance_start_s:
+            return 0.0, 0.0
+        omega = 2.0 * math.pi * config.disturbance_frequency_hz
+        phase = omega * (t_s - config.disturbance_start_s)
+        return (config.disturbance_amplitude_m * math.sin(phase),
+                config.disturbance_amplitude_m * omega * math.cos(phase))
+
+    def _disturbance_sample(self) -> None:
+        config, params = self._config, self._config.params
+        reference, rate = self.disturbance_reference(self.time_s)
+        feed_forward = rate / params.piston_speed_per_current_m_s_a
+        current = config.disturbance_gain_a_per_m * (reference - self.state[_D + _Y]) \
+            + feed_forward
+        limit = params.rated_current_a
+        self._disturbance_current_a = max(-limit, min(limit, current))
+
+    # --- integration -------------------------------------------------------------------------
+    def _transition(self, duration_s: float) -> tuple[np.ndarray, np.ndarray]:
+        key = round(duration_s, 12)
+        cached = self._cache.get(key)
+        if cached is not None:
+            return cached
+        augmented = np.zeros((12, 12))
+        augmented[:10, :10] = self._a * duration_s
+        augmented[:10, 10:] = self._b * duration_s
+        exponential = expm(augmented)
+        result = (exponential[:10, :10].copy(), exponential[:10, 10:].copy())
+        if len(self._cache) < 256:
+            self._cache[key] = result
+        return result
+
+    def _advance(self, duration_s: float, coil_current_a: float) -> None:
+        limit = self._config.params.rated_current_a
+        u = np.array([max(-limit, min(limit, coil_current_a)), self._disturbance_current_a])
+        phi, gamma = self._transition(duration_s)
+        self.state = phi @ self.state + gamma @ u
+        self.time_s += duration_s
+
+    def step(self, mean_current_a: float, dt_s: float) -> None:
+        """Advance by ``dt_s`` with the commanded mean current held (sanitised, in A)."""
+        if not (math.isfinite(dt_s) and dt_s >= 0.0):
+            raise ValueError(f'dt_s must be finite and >= 0, got {dt_s!r}')
+        if not math.isfinite(mean_current_a):
+            raise ValueError(f'mean_current_a must be finite, got {mean_current_a!r}')
+        self._mean_current_a = mean_current_a
+        end_s = self.time_s + dt_s
+        sample_period_s = 1.0 / self._config.disturbance_loop_rate_hz
+        while end_s - self.time_s > EDGE_TOLERANCE_S:
+            if self.time_s >= self._next_disturbance_sample_s - EDGE_TOLERANCE_S:
+                self._disturbance_sample()
+                self._next_disturbance_sample_s += sample_period_s
+                if self._next_disturbance_sample_s <= self.time_s:   # after a rate change
+                    self._next_disturbance_sample_s = self.time_s + sample_period_s
+            chunk_end_s = min(end_s, self._next_disturbance_sample_s)
+            for duration_s, coil_a in self._pwm.pieces(self.time_s, chunk_end_s,
+                                                        mean_current_a):
+                self._coil_current_a = coil_a
+                self._advance(duration_s, coil_a)
+            self.time_s = chunk_end_s     # absorb rounding: events land on their instants
+        self.time_s = end_s
+
+    # --- output -------------------------------------------------------------------------------
+    def coil_current_now(self) -> float:
+        """Coil current at the current instant (the level of the piece that starts now)."""
+        limit = self._config.params.rated_current_a
+        level = self._pwm.level_at(self.time_s, self._mean_current_a)
+        return max(-limit, min(limit, level))
+
+    def measurement(self) -> PwmForceSensorMeasurement:
+        config, params = self._config, self._config.params
+        true_deflection = float(self.state[_Y] + self.state[_D + _Y])
+        reading = true_deflection
+        if config.lvdt_resolution_m > 0.0:
+            reading = round(true_deflection / config.lvdt_resolution_m) \
+                * config.lvdt_resolution_m
+        stroke = params.lvdt_stroke_m
+        reading = max(-stroke, min(stroke, reading))
+        reference, _rate = self.disturbance_reference(self.time_s)
+        return PwmForceSensorMeasurement(
+            time_s=self.time_s,
+            deflection_m=reading,
+            true_deflection_m=true_deflection,
+            force_n=params.spring_rate_n_per_m * reading,
+            control_position_m=float(self.state[_Y]),
+            disturbance_position_m=float(self.state[_D + _Y]),
+            disturbance_reference_m=reference,
+            valve_current_a=self.coil_current_now(),
+            valve_current_mean_a=self._mean_current_a,
+            disturbance_current_a=self._disturbance_current_a,
+            pressure_c_pa=float(self.state[_P]))
