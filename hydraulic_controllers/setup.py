@@ -24,6 +24,7 @@ setup(
     entry_points={
         'console_scripts': [
             'force_controller = hydraulic_controllers.force_controller_node:main',
+            'pwm_force_controller = hydraulic_controllers.pwm_force_controller_node:main',
         ],
     },
 )

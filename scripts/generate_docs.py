@@ -22,6 +22,7 @@ def node_tables():
     from hydraulic_identification.bag_recorder_node import RECORDER_PARAMETERS
     from hydraulic_plant_sim.plant_sim_node import SIM_PARAMETERS
     from hydraulic_plant_sim.plants import PLANTS
+    from hydraulic_controllers.pwm_force_controller_node import PWM_FORCE_CONTROLLER_PARAMETERS
 
     plant_rows = list(SIM_PARAMETERS)
     for plant in PLANTS.values():
@@ -30,6 +31,7 @@ def node_tables():
         ('hydraulic_plant_sim', 'plant_sim', plant_rows),
         ('hydraulic_controllers', 'force_controller', list(FORCE_CONTROLLER_PARAMETERS)),
         ('hydraulic_identification', 'bag_recorder', list(RECORDER_PARAMETERS)),
+        ('hydraulic_controllers', 'pwm_force_controller', list(PWM_FORCE_CONTROLLER_PARAMETERS)),
     ]
 
 

@@ -1,0 +1,187 @@
+"""``pwm_force_controller``: position-based force control of the Yaman spring force sensor.
+
+Subscribes ``force_sensor_state`` (hydraulic_interfaces/ForceSensorState, from plant_sim's
+``pwm_force_sensor`` model) and ``~/reference`` (Reference: ``value[0]`` in N with
+``feedback = deflection``, in m with ``feedback = piston_position``); publishes one
+``valve_command`` (the *mean* current; the plant's PWM drive makes the pulses) and one
+``~/status`` per sample.
+
+The control law (:mod:`hydraulic_controllers.core.pwm_force_control`) runs at
+``control_rate_hz`` (default 400, the paper's PKON; 1000 for every 1 kHz sample). Between its
+own instants the node re-sends the held current, answering every sample, so the lockstep plant
+never waits and the recorded command stream has one entry per sample. ``~/status``'s ``state``
+is ``running`` at a control instant, ``holding`` between instants, ``invalid_sensor`` on a
+non-finite reading (0 A). Every parameter can be changed at runtime; a change takes effect
+at the next sample, whole.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from hydraulic_common.conversions import stamp_to_seconds
+from hydraulic_common.core.yaman import YamanParameters, identified_amplifier_gain_a_per_v
+from hydraulic_common.node_runtime import StoppableNode, run_node
+from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
+from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS, STREAM_PUBLISHER_QOS
+from hydraulic_interfaces.msg import ControllerStatus, ForceSensorState, Reference, ValveCommand
+
+from hydraulic_controllers.core.pwm_force_control import (FEEDBACKS, STRATEGIES,
+                                                          PwmForceControlConfig,
+                                                          PwmForceController)
+
+__all__ = ['PwmForceControllerNode', 'PWM_FORCE_CONTROLLER_PARAMETERS', 'main']
+
+_Y = YamanParameters()
+
+PWM_FORCE_CONTROLLER_PARAMETERS = ParameterTable([
+    ParameterSpec('strategy', 'proportional',
+                  'Control law: the paper\'s P, or PI with anti-windup (beyond the paper).',
+                  choices=STRATEGIES),
+    ParameterSpec('feedback', 'deflection',
+                  'Fed-back signal: spring deflection (force control) or controlled piston '
+                  'position (servovalve-piston step, Fig. 12).', choices=FEEDBACKS),
+    ParameterSpec('reference_force_n', 0.0,
+                  'Force set point, feedback = deflection (a ~/reference message overrides it '
+                  'until set again; kgf = N / 9.80665).', 'N', -400.0, 400.0),
+    ParameterSpec('reference_position_m', 0.0,
+                  'Piston position set point, feedback = piston_position (a ~/reference '
+                  'message overrides it until set again).', 'm', -0.04, 0.04),
+    ParameterSpec('proportional_gain', _Y.proportional_gain,
+                  'Kp of PKON, sensor volts to amplifier volts (paper: 20).', 'V/V', 0.0, 1e3),
+    ParameterSpec('integral_time_s', 0.1, 'Integral time Ti of strategy pi.', 's', 1e-4, 1e3),
+    ParameterSpec('amplifier_gain_a_per_v', identified_amplifier_gain_a_per_v(),
+                  'Servo amplifier gain (not given by the paper: identified from its 0.07 s '
+                  'piston time constant at Kp = 20).', 'A/V', 1e-7, 1.0),
+    ParameterSpec('lvdt_gain_v_per_m', _Y.lvdt_gain_v_per_m,
+                  'Deflection LVDT gain (HBM W20: 2.5 V/cm).', 'V/m', 1e-3, 1e5),
+    ParameterSpec('position_transducer_gain_v_per_m', _Y.position_transducer_gain_v_per_m,
+                  'Piston position transducer gain (DCDT: 1.716 V/inch).', 'V/m', 1e-3, 1e5),
+    ParameterSpec('spring_rate_n_per_m', _Y.spring_rate_n_per_m,
+                  'Spring rate turning the force reference into a deflection reference '
+                  '(1 kgf/mm).', 'N/m', 1.0, 1e7),
+    ParameterSpec('current_limit_a', _Y.rated_current_a,
+                  'Largest mean valve current commanded (rated current).', 'A', 1e-6, 0.1),
+    ParameterSpec('control_rate_hz', _Y.control_rate_hz,
+                  'Rate of the control law (paper: about 400 samples/s; at or above the '
+                  'sensor rate every sample is an instant).', 'Hz', 1.0, 10000.0),
+    ParameterSpec('disturbance_feedforward', False,
+                  'Add -(dy_d/dt)/(Kh/A) from the measured disturbance piston position '
+                  '(beyond the paper).'),
+    ParameterSpec('valve_speed_gain_m_per_s_a', _Y.piston_speed_per_current_m_s_a,
+                  'Piston speed per valve current Kh/A, for the feed-forward.', 'm/(s A)',
+                  1e-3, 1e4),
+])
+
+
+@dataclass(frozen=True)
+class PwmForceControllerConfig:
+    reference_force_n: float
+    reference_position_m: float
+    law: PwmForceControlConfig
+
+
+def _build_config(values: Mapping[str, Any]) -> PwmForceControllerConfig:
+    law_fields = PwmForceControlConfig.__dataclass_fields__
+    return PwmForceControllerConfig(
+        reference_force_n=float(values['reference_force_n']),
+        reference_position_m=float(values['reference_position_m']),
+        law=PwmForceControlConfig(**{name: values[name] for name in law_fields}))
+
+
+class PwmForceControllerNode(StoppableNode):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('pwm_force_controller', **kwargs)
+        self._config = declare_table(self, PWM_FORCE_CONTROLLER_PARAMETERS, _build_config,
+                                     self._apply_config)
+        self._controller = PwmForceController(self._config.law)
+        self._reference = self._parameter_reference(self._config)
+        self._last_sequence = 0
+        self._samples = 0
+        self._command = ValveCommand(unit=ValveCommand.UNIT_AMPERE, current=[0.0])
+        self._status = ControllerStatus(reference=[0.0], measured=[0.0], error=[0.0],
+                                        command=[0.0])
+        self._command_pub = self.create_publisher(ValveCommand, 'valve_command',
+                                                  STREAM_PUBLISHER_QOS)
+        self._status_pub = self.create_publisher(ControllerStatus, '~/status', STATUS_QOS)
+        self.create_subscription(ForceSensorState, 'force_sensor_state', self._on_state,
+                                 CONTROL_SUBSCRIBER_QOS)
+        self.create_subscription(Reference, '~/reference', self._on_reference, STATUS_QOS)
+
+    @staticmethod
+    def _parameter_reference(config: PwmForceControllerConfig) -> float:
+        return config.reference_force_n if config.law.feedback == 'deflection' \
+            else config.reference_position_m
+
+    def _apply_config(self, config: PwmForceControllerConfig, changed: frozenset[str]) -> None:
+        # Runs between callbacks of this single-threaded node: a sample sees all or none.
+        if changed & {'reference_force_n', 'reference_position_m', 'feedback'}:
+            self._reference = self._parameter_reference(config)
+        if 'feedback' in changed:
+            self._controller.reset()
+        self._controller.config = config.law
+        self._config = config
+
+    def _on_reference(self, message: Reference) -> None:
+        if len(message.value) != 1 or not math.isfinite(message.value[0]):
+            self.get_logger().warn(
+                f'reference rejected: need one finite value, got {list(message.value)}',
+                throttle_duration_sec=1.0)
+            return
+        self._reference = float(message.value[0])
+
+    def _on_state(self, message: ForceSensorState) -> None:
+        law = self._config.law
+        measured = message.deflection if law.feedback == 'deflection' \
+            else message.control_position
+        current, instant = self._controller.update(
+            stamp_to_seconds(message.header.stamp), self._reference, measured,
+            message.disturbance_position)
+        if not math.isfinite(measured):
+            state = 'invalid_sensor'
+            self.get_logger().warn(f'non-finite {law.feedback} {measured}: commanding 0 A',
+                                   throttle_duration_sec=1.0)
+        else:
+            state = 'running' if instant else 'holding'
+        self._publish(message.header.stamp, message.sequence, current)
+        status = self._status
+        status.header.stamp = message.header.stamp
+        status.sensor_sequence = message.sequence
+        status.strategy = law.strategy
+        status.state = state
+        if law.feedback == 'deflection':   # force units: N
+            status.reference[0] = self._reference
+            status.measured[0] = law.spring_rate_n_per_m * measured
+        else:                              # position units: m
+            status.reference[0] = self._reference
+            status.measured[0] = measured
+        status.error[0] = status.reference[0] - status.measured[0]
+        status.command[0] = current
+        self._status_pub.publish(status)
+        self._samples += 1
+
+    def _publish(self, stamp, sequence: int, current_a: float) -> None:
+        command = self._command
+        command.header.stamp = stamp
+        command.sensor_sequence = sequence
+        command.current[0] = current_a
+        self._command_pub.publish(command)
+        self._last_sequence = sequence
+
+    def on_shutdown(self) -> None:
+        # A controller that stops leaves its valve at zero mean current, not at the last one.
+        if self._samples:
+            self._publish(self.get_clock().now().to_msg(), self._last_sequence, 0.0)
+        self.get_logger().info(
+            f'answered {self._samples} samples at {self._controller.control_instants} control '
+            f'instants; final command 0 A')
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(PwmForceControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
