@@ -42,6 +42,8 @@ plant_sim:
     pwm_enabled: true
     # pwm_force_sensor: PWM carrier (pulse) frequency; a change starts a new period at once. [Hz]
     pwm_frequency_hz: 200.0
+    # pwm_force_sensor: two_level (the paper: +-H/2) or three_level (beyond the paper: one pulse of +-H/2 per period, 0 A for the rest).
+    pwm_mode: two_level
     # pwm_force_sensor: half pulse height H/2 (coil switches between +-this; default the rated current, so the full duty range spans +-rated). [A]
     pwm_amplitude_a: 0.01325
     # pwm_force_sensor: spring rate (1 kgf/mm, Fig. 5; 0 decouples the pistons, Table 1 K3 = 0). [N/m]

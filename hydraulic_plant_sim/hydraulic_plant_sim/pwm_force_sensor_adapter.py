@@ -13,7 +13,7 @@ from hydraulic_common.core.yaman import YamanParameters
 from hydraulic_common.parameters import ParameterSpec
 from hydraulic_interfaces.msg import ForceSensorState
 
-from hydraulic_plant_sim.core.pwm import PwmConfig
+from hydraulic_plant_sim.core.pwm import PWM_MODES, PwmConfig
 from hydraulic_plant_sim.core.pwm_force_sensor import (PwmForceSensorConfig,
                                                        PwmForceSensorMeasurement)
 
@@ -29,6 +29,10 @@ PARAMETERS = (
     ParameterSpec('pwm_frequency_hz', 200.0,
                   'pwm_force_sensor: PWM carrier (pulse) frequency; a change starts a new '
                   'period at once.', 'Hz', 1.0, 2000.0),
+    ParameterSpec('pwm_mode', 'two_level',
+                  'pwm_force_sensor: two_level (the paper: +-H/2) or three_level (beyond the '
+                  'paper: one pulse of +-H/2 per period, 0 A for the rest).',
+                  choices=PWM_MODES),
     ParameterSpec('pwm_amplitude_a', _Y.rated_current_a,
                   'pwm_force_sensor: half pulse height H/2 (coil switches between +-this; '
                   'default the rated current, so the full duty range spans +-rated).', 'A',
@@ -63,7 +67,8 @@ def build_config(values: Mapping[str, Any]) -> PwmForceSensorConfig:
         params=params,
         pwm=PwmConfig(enabled=bool(values['pwm_enabled']),
                       frequency_hz=float(values['pwm_frequency_hz']),
-                      amplitude_a=float(values['pwm_amplitude_a'])),
+                      amplitude_a=float(values['pwm_amplitude_a']),
+                      mode=str(values['pwm_mode'])),
         lvdt_resolution_m=float(values['lvdt_resolution_m']),
         disturbance_enabled=bool(values['disturbance_piston_enabled']),
         disturbance_amplitude_m=float(values['disturbance_piston_amplitude_m']),

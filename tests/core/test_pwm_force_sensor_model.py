@@ -68,6 +68,19 @@ def test_pwm_latches_the_duty_at_the_start_of_each_period():
     assert all(lv > 0 for _, _, lv in second)    # 100 % duty from the next period on
 
 
+@pytest.mark.parametrize('fraction', [-0.7, 0.0, 0.3])
+def test_three_level_pwm_has_one_pulse_of_the_right_width_and_rests_at_zero(fraction):
+    config = PwmConfig(frequency_hz=37.0, mode='three_level')
+    pieces = _pieces_over(PwmModulator(config), 1e-3, 100, [fraction * RATED] * 100)
+    area = sum(d * lv for s, d, lv in pieces if s + d <= 2 / 37.0 + 1e-12)
+    assert area * 37.0 / 2 == pytest.approx(fraction * RATED, abs=1e-15)
+    assert {lv for _, _, lv in pieces} <= {0.0, math.copysign(RATED, fraction or 1.0)}
+    pulses = [(s, d) for s, d, lv in pieces if lv != 0.0]
+    for k, (start, duration) in enumerate(pulses[:2]):
+        assert start == pytest.approx(k / 37.0, abs=1e-12)
+        assert duration == pytest.approx(abs(fraction) / 37.0, abs=1e-12)
+
+
 def test_pwm_off_passes_the_clamped_mean_current():
     modulator = PwmModulator(PwmConfig(enabled=False))
     assert modulator.pieces(0.0, 1e-3, 2 * RATED) == [(1e-3, RATED)]
@@ -79,6 +92,8 @@ def test_pwm_config_names_the_bad_field():
         PwmConfig(frequency_hz=0.0)
     with pytest.raises(ValueError, match='amplitude_a'):
         PwmConfig(amplitude_a=math.nan)
+    with pytest.raises(ValueError, match='mode'):
+        PwmConfig(mode='sigma_delta')
 
 
 # --- plant ----------------------------------------------------------------------------------

@@ -12,6 +12,11 @@ natural ``H`` is twice the rated current (the coil switches between +-rated curr
 full command range maps onto the full duty range). Our reading of "centre shift": the switch
 from ``+H/2`` to ``-H/2`` sits at the centre of the period for ``i = 0`` and moves by ``a``.
 
+Beyond the paper, ``mode = 'three_level'``: each period carries one pulse of ``sign(i) H/2``
+and width ``T |i| / (H/2)`` from the period start, and 0 A for the rest (an H-bridge that can
+also short the coil). Same mean, but no carrier ripple at zero command, where the two-level
+drive has its largest.
+
 Timing (what a hardware PWM timer does): the duty of a period is latched at the start of the
 period from the commanded mean current at that instant ("regular sampling"); a new command
 takes effect at the next carrier period. Pulse edges generally fall inside the simulator's
@@ -26,7 +31,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ['PwmConfig', 'PwmModulator', 'pulse_train_level']
+__all__ = ['PWM_MODES', 'PwmConfig', 'PwmModulator', 'pulse_train_level']
+
+PWM_MODES = ('two_level', 'three_level')
 
 #: Two instants closer than this are one instant [s] (far below any pulse, far above the
 #: rounding of model time accumulated over hours of 1 ms steps).
@@ -46,11 +53,14 @@ class PwmConfig:
     amplitude_a : float
         Half the pulse height, ``H/2`` [A]: the coil switches between ``+amplitude_a`` and
         ``-amplitude_a``. Mean commands beyond it are clamped to it (100 % duty).
+    mode : str
+        ``'two_level'`` (the paper's, +-H/2) or ``'three_level'`` (pulse or 0, see above).
     """
 
     enabled: bool = True
     frequency_hz: float = 200.0
     amplitude_a: float = 13.25e-3
+    mode: str = 'two_level'
 
     def __post_init__(self) -> None:
         if not isinstance(self.enabled, bool):
@@ -59,6 +69,8 @@ class PwmConfig:
             raise ValueError(f'frequency_hz must be finite and > 0, got {self.frequency_hz!r}')
         if not (math.isfinite(self.amplitude_a) and self.amplitude_a > 0.0):
             raise ValueError(f'amplitude_a must be finite and > 0, got {self.amplitude_a!r}')
+        if self.mode not in PWM_MODES:
+            raise ValueError(f'mode must be one of {PWM_MODES}, got {self.mode!r}')
 
     @property
     def period_s(self) -> float:
@@ -70,13 +82,21 @@ class PwmConfig:
         period = self.period_s
         return 0.5 * period + 0.5 * period * ratio                        # T/2 + T i / H
 
+    def pulse(self, mean_current_a: float) -> tuple[float, float, float]:
+        """One period: ``(first level [A], its duration [s], level for the rest [A])``."""
+        amplitude = self.amplitude_a
+        if self.mode == 'two_level':
+            return amplitude, self.high_time_s(mean_current_a), -amplitude
+        ratio = max(-1.0, min(1.0, mean_current_a / amplitude))
+        return math.copysign(amplitude, ratio), abs(ratio) * self.period_s, 0.0
+
 
 def pulse_train_level(config: PwmConfig, mean_current_a: float, t_s: float,
                       origin_s: float = 0.0) -> float:
     """Analytic coil current at ``t_s`` for a constant mean current (reference for tests)."""
     phase = (t_s - origin_s) % config.period_s
-    return config.amplitude_a if phase < config.high_time_s(mean_current_a) \
-        else -config.amplitude_a
+    first, duration, rest = config.pulse(mean_current_a)
+    return first if phase < duration else rest
 
 
 class PwmModulator:
@@ -93,7 +113,9 @@ class PwmModulator:
     def __init__(self, config: PwmConfig, origin_s: float = 0.0) -> None:
         self._config = config
         self._period_start_s = origin_s      # start of the current carrier period
-        self._high_end_s = origin_s          # end of its +H/2 part (latched duty)
+        self._first_end_s = origin_s         # end of its first part (latched duty)
+        self._first_level_a = 0.0
+        self._rest_level_a = 0.0
         self._latched = False                # duty of the current period latched yet?
         self.latched_mean_a = 0.0            # mean current of the current period [A]
 
@@ -104,7 +126,8 @@ class PwmModulator:
     def reconfigure(self, config: PwmConfig, now_s: float) -> None:
         """Take a new carrier; if its frequency changed, a new period starts at ``now_s``."""
         if config.frequency_hz != self._config.frequency_hz or \
-                config.amplitude_a != self._config.amplitude_a:
+                config.amplitude_a != self._config.amplitude_a or \
+                config.mode != self._config.mode:
             self._period_start_s = now_s
             self._latched = False
         self._config = config
@@ -115,13 +138,15 @@ class PwmModulator:
         if not config.enabled:
             return max(-config.amplitude_a, min(config.amplitude_a, mean_current_a))
         period = config.period_s
-        start, high_end, latched = self._period_start_s, self._high_end_s, self._latched
+        start, latched = self._period_start_s, self._latched
+        first_end, first, rest = self._first_end_s, self._first_level_a, self._rest_level_a
         if t_s >= start + period - EDGE_TOLERANCE_S:
             start += max(1, math.floor((t_s - start) / period + EDGE_TOLERANCE_S)) * period
             latched = False
         if not latched:
-            high_end = start + config.high_time_s(mean_current_a)
-        return config.amplitude_a if t_s < high_end - EDGE_TOLERANCE_S else -config.amplitude_a
+            first, duration, rest = config.pulse(mean_current_a)
+            first_end = start + duration
+        return first if t_s < first_end - EDGE_TOLERANCE_S else rest
 
     def pieces(self, start_s: float, end_s: float,
                mean_current_a: float) -> list[tuple[float, float]]:
@@ -150,12 +175,13 @@ class PwmModulator:
                 continue
             if not self._latched:
                 self.latched_mean_a = mean_current_a
-                self._high_end_s = self._period_start_s + config.high_time_s(mean_current_a)
+                self._first_level_a, duration, self._rest_level_a = config.pulse(mean_current_a)
+                self._first_end_s = self._period_start_s + duration
                 self._latched = True
-            if t < self._high_end_s - EDGE_TOLERANCE_S:
-                boundary, level = self._high_end_s, config.amplitude_a
+            if t < self._first_end_s - EDGE_TOLERANCE_S:
+                boundary, level = self._first_end_s, self._first_level_a
             else:
-                boundary, level = next_period_s, -config.amplitude_a
+                boundary, level = next_period_s, self._rest_level_a
             piece_end = min(boundary, end_s)
             if piece_end - t > EDGE_TOLERANCE_S:
                 if result and result[-1][1] == level:
