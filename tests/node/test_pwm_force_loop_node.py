@@ -150,3 +150,21 @@ def test_reference_message_in_newtons_becomes_the_deflection_reference(loop, spi
     listener.reference_pub.publish(Reference(value=[math.nan]))
     spin_until(lambda: False, timeout_s=0.2)
     assert listener.statuses[-1].reference[0] == -30.0
+
+
+def test_pulse_frequency_change_at_runtime_reaches_the_running_model(loop, spin_until):
+    plant, _controller, listener = loop(plant_parameters={'pwm_frequency_hz': 10.0})
+    _start(plant, listener, spin_until)
+    assert spin_until(lambda: len(listener.states) >= 30, timeout_s=60.0)
+    assert plant.set_parameters([Parameter('pwm_frequency_hz', value=200.0)])[0].successful
+    rejected = plant.set_parameters([Parameter('pwm_frequency_hz', value=0.0)])[0]
+    assert not rejected.successful and plant.get_parameter('pwm_frequency_hz').value == 200.0
+    changed_at = max(_by_sequence(listener.states, 'sequence')) + 2
+    assert spin_until(lambda: max(_by_sequence(listener.states, 'sequence')) >= changed_at + 40,
+                      timeout_s=60.0)
+    states = _by_sequence(listener.states, 'sequence')
+    levels = [states[k].valve_current for k in range(changed_at, changed_at + 40)]
+    # A 200 Hz carrier switches the coil at least once every 5 ms; at 10 Hz (50 ms halves
+    # around zero command) 40 ms could pass without a single switch.
+    switches = sum(1 for a, b in zip(levels, levels[1:]) if a != b)
+    assert switches >= 8

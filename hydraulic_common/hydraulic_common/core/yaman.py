@@ -17,9 +17,9 @@ Readings of garbled or contradictory values (each chosen, with the reason):
 * Spring rate: Fig. 5 (the only measurement) gives about 1 kgf/mm; the text's "60 um of
   displacement ~ 1 kgf" would be 16.7 kgf/mm. We take **1 kgf/mm = 9806.65 N/m**: a coil
   spring of 3 mm wire on a 52 mm diameter has ``k = G d^4 / (8 D^3 n) ~ 6.8 kN/m / n``
-  (G = 79 GPa, D = 49 mm mean, n active coils), so 1 kgf/mm already needs barely one
-  active coil and 16.7 kgf/mm is out of reach for that spring; the "60 um ~ 1 kgf" most
-  likely belongs to the display coefficient of Fig. 14, not to this spring.
+  (G = 79 GPa, D = 49 mm mean, n active coils): even 1 kgf/mm needs n = 0.7 (the stated
+  wire or coil size is probably off too), but 16.7 kgf/mm would need n = 0.04. The measured
+  Fig. 5 wins; the "60 um ~ 1 kgf" most likely belongs to the display coefficient of Fig. 14.
 * Rated current ``Imax = 13.25 mA`` (manufacturer); the text's "flow constant from 13.6 mA"
   is the measured saturation - within 3 %; we saturate at 13.25 mA.
 * LVDT resolution: HBM W20, 2.5 V/cm, read by a 12-bit +-10 V channel (4.883 mV/count):
