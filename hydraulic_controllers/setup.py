@@ -25,6 +25,7 @@ setup(
         'console_scripts': [
             'force_controller = hydraulic_controllers.force_controller_node:main',
             'crane_controller = hydraulic_controllers.crane_controller_node:main',
+            'pwm_force_controller = hydraulic_controllers.pwm_force_controller_node:main',
         ],
     },
 )

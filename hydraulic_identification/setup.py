@@ -29,6 +29,7 @@ setup(
             'identify_bag = hydraulic_identification.identify_bag:main',
             'identifier = hydraulic_identification.identifier_node:main',
             'crane_scenario = hydraulic_identification.crane_scenario:main',
+            'pwm_scenario = hydraulic_identification.pwm_scenario:main',
         ],
     },
 )

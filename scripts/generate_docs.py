@@ -25,6 +25,7 @@ def node_tables():
     from hydraulic_identification.bag_recorder_node import RECORDER_PARAMETERS
     from hydraulic_plant_sim.plant_sim_node import SIM_PARAMETERS
     from hydraulic_plant_sim.plants import PLANTS
+    from hydraulic_controllers.pwm_force_controller_node import PWM_FORCE_CONTROLLER_PARAMETERS
 
     plant_rows = list(SIM_PARAMETERS)
     for plant in PLANTS.values():
@@ -36,6 +37,7 @@ def node_tables():
         ('hydraulic_controllers', 'crane_controller', list(CRANE_CONTROLLER_PARAMETERS)),
         ('hydraulic_identification', 'excitation', list(EXCITATION_PARAMETERS)),
         ('hydraulic_identification', 'identifier', list(IDENTIFIER_PARAMETERS)),
+        ('hydraulic_controllers', 'pwm_force_controller', list(PWM_FORCE_CONTROLLER_PARAMETERS)),
     ]
 
 

@@ -90,8 +90,14 @@ class ForceRun:
 
 def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = True,
                        during_run: Callable[[GraphProbe, float], None] | None = None,
-                       connect_timeout_s: float = 60.0) -> ForceRun:
-    """Run the scenario through the ROS graph; ``during_run(probe, sim_time_s)`` is polled."""
+                       connect_timeout_s: float = 60.0,
+                       before_start: Callable[[GraphProbe], None] | None = None) -> ForceRun:
+    """Run the scenario through the ROS graph.
+
+    ``before_start(probe)`` runs once everything is connected and before the plant's first
+    step (e.g. to discover a service: that takes seconds of wall time, during which a running
+    lockstep loop would simulate on); ``during_run(probe, sim_time_s)`` is polled while it runs.
+    """
     out_dir = Path(out_dir)
     bag_path = out_dir / 'bag'
     if bag_path.exists():
@@ -125,6 +131,8 @@ def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = 
             # matched on, every topic; then nothing of the run can be missed.
             probe.wait_until(probe.latched_flag('/bag_recorder/ready'), connect_timeout_s,
                              'the recorder to be ready', group)
+            if before_start is not None:
+                before_start(probe)
             probe.call_trigger('/plant_sim/start', connect_timeout_s)
             bar = ProgressBar(scenario.duration_s, 'simulating') if progress else None
 

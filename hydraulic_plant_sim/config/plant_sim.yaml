@@ -60,6 +60,28 @@ plant_sim:
     stewart_noise_seed: 0
     # Stewart platform: largest internal integration step (halving it moves the posture by < 0.3 mm / mrad in a violent random run). [s]
     stewart_max_substep_s: 0.0001
+    # pwm_force_sensor: drive the valve coil with the PWM pulse train (false: the mean current itself, an analog amplifier).
+    pwm_enabled: true
+    # pwm_force_sensor: PWM carrier (pulse) frequency; a change starts a new period at once. [Hz]
+    pwm_frequency_hz: 200.0
+    # pwm_force_sensor: two_level (the paper: +-H/2) or three_level (beyond the paper: one pulse of +-H/2 per period, 0 A for the rest).
+    pwm_mode: two_level
+    # pwm_force_sensor: half pulse height H/2 (coil switches between +-this; default the rated current, so the full duty range spans +-rated). [A]
+    pwm_amplitude_a: 0.01325
+    # pwm_force_sensor: spring rate (1 kgf/mm, Fig. 5; 0 decouples the pistons, Table 1 K3 = 0). [N/m]
+    spring_rate_n_per_m: 9806.65
+    # pwm_force_sensor: deflection per LVDT count (12 bits over +-10 V at 2.5 V/cm; 0 = no quantisation). [m]
+    lvdt_resolution_m: 1.953125e-05
+    # pwm_force_sensor: disturbance piston follows r = amplitude sin(2 pi f (t - start)) from start on (else holds 0).
+    disturbance_piston_enabled: false
+    # pwm_force_sensor: amplitude of the disturbance piston reference. [m]
+    disturbance_piston_amplitude_m: 0.0005
+    # pwm_force_sensor: frequency of the disturbance piston reference. [Hz]
+    disturbance_piston_frequency_hz: 1.0
+    # pwm_force_sensor: simulated time at which the disturbance starts. [s]
+    disturbance_piston_start_s: 0.0
+    # pwm_force_sensor: disturbance position loop gain (default: 200 1/s loop bandwidth; plus velocity feed-forward). [A/m]
+    disturbance_piston_gain_a_per_m: 21.693548387096772
     # K0: stroke velocity per unit dead-zone output without load pressure (true K = K0 sqrt(1 - pL/ps) = 0.0333 m/s at the default load). [m/s]
     crane_no_load_gain_m_per_s: 0.04
     # W: total dead-zone width on the normalised spool position (true value).

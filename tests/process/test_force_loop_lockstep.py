@@ -70,11 +70,15 @@ def test_gain_changed_through_set_parameters_changes_the_response_mid_run(tmp_pa
     request_at_s = 0.5
     sent = {}
 
+    def discover(probe) -> None:
+        client = probe.node.create_client(SetParameters, '/force_controller/set_parameters')
+        probe.wait_until(client.service_is_ready, 30.0, 'the controller\'s parameter service')
+        sent['client'] = client
+
     def change_gain(probe, sim_time_s: float) -> None:
         if sim_time_s < request_at_s or 'future' in sent:
             return
-        client = probe.node.create_client(SetParameters, '/force_controller/set_parameters')
-        assert client.wait_for_service(timeout_sec=10.0)
+        client = sent['client']
         request = SetParameters.Request(parameters=[Parameter(
             name='proportional_gain_a_per_n',
             value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=1.5 * KP))])
@@ -82,7 +86,7 @@ def test_gain_changed_through_set_parameters_changes_the_response_mid_run(tmp_pa
         sent['sim_time_s'] = sim_time_s
 
     run = load_force_run(run_force_scenario(scenario, tmp_path, progress=False,
-                                            during_run=change_gain).bag_path)
+                                            during_run=change_gain, before_start=discover).bag_path)
     result = sent['future'].result()
     assert result is not None and result.results[0].successful, result
     t, force = run['time_s'], run['force_n']

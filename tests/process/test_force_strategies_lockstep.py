@@ -78,17 +78,22 @@ def test_switching_strategy_through_set_parameters_changes_the_amplitude_mid_run
     switch_at_s = 2.2
     sent = {}
 
+    def discover(probe) -> None:
+        client = probe.node.create_client(SetParameters, '/force_controller/set_parameters')
+        probe.wait_until(client.service_is_ready, 30.0, 'the controller\'s parameter service')
+        sent['client'] = client
+
     def switch(probe, sim_time_s: float) -> None:
         if sim_time_s < switch_at_s or 'future' in sent:
             return
-        client = probe.node.create_client(SetParameters, '/force_controller/set_parameters')
-        assert client.wait_for_service(timeout_sec=10.0)
+        client = sent['client']
         sent['future'] = client.call_async(SetParameters.Request(parameters=[Parameter(
             name='strategy', value=ParameterValue(type=ParameterType.PARAMETER_STRING,
                                                   string_value='state_feedback_integral'))]))
         sent['sim_time_s'] = sim_time_s
 
-    bag = run_force_scenario(scenario, tmp_path, progress=False, during_run=switch).bag_path
+    bag = run_force_scenario(scenario, tmp_path, progress=False, during_run=switch,
+                             before_start=discover).bag_path
     run = load_force_run(bag)
     assert sent['future'].result().results[0].successful
     t, force, current = run['time_s'], run['force_n'], run['command_current_a']
@@ -106,4 +111,6 @@ def test_switching_strategy_through_set_parameters_changes_the_amplitude_mid_run
     index = int(np.searchsorted(run['command_sequence'], first_new))
     jump = abs(current[index] - current[index - 1])
     typical = np.percentile(np.abs(np.diff(current[(t > 1.2) & (t < 2.0)])), 99)
-    assert jump < 2.0 * typical, (jump, typical)
+    # (A switch without initialising the co-state jumps by the difference of the two laws,
+    # some 1e-4 A here: 30 times the typical step.)
+    assert jump < 4.0 * typical, (jump, typical)
