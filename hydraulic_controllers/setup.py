@@ -24,6 +24,7 @@ setup(
     entry_points={
         'console_scripts': [
             'force_controller = hydraulic_controllers.force_controller_node:main',
+            'stewart_controller = hydraulic_controllers.stewart_controller_node:main',
         ],
     },
 )

@@ -25,6 +25,7 @@ setup(
         'console_scripts': [
             'bag_recorder = hydraulic_identification.bag_recorder_node:main',
             'force_scenario = hydraulic_identification.force_scenario:main',
+            'stewart_scenario = hydraulic_identification.stewart_scenario:main',
         ],
     },
 )

@@ -19,9 +19,11 @@ REPO = Path(__file__).resolve().parents[1]
 
 def node_tables():
     from hydraulic_controllers.force_controller_node import FORCE_CONTROLLER_PARAMETERS
+    from hydraulic_controllers.stewart_controller_node import STEWART_CONTROLLER_PARAMETERS
     from hydraulic_identification.bag_recorder_node import RECORDER_PARAMETERS
     from hydraulic_plant_sim.plant_sim_node import SIM_PARAMETERS
     from hydraulic_plant_sim.plants import PLANTS
+    from stewart_observer.pose_observer_node import POSE_OBSERVER_PARAMETERS
 
     plant_rows = list(SIM_PARAMETERS)
     for plant in PLANTS.values():
@@ -30,6 +32,8 @@ def node_tables():
         ('hydraulic_plant_sim', 'plant_sim', plant_rows),
         ('hydraulic_controllers', 'force_controller', list(FORCE_CONTROLLER_PARAMETERS)),
         ('hydraulic_identification', 'bag_recorder', list(RECORDER_PARAMETERS)),
+        ('stewart_observer', 'pose_observer', list(POSE_OBSERVER_PARAMETERS)),
+        ('hydraulic_controllers', 'stewart_controller', list(STEWART_CONTROLLER_PARAMETERS)),
     ]
 
 

@@ -22,7 +22,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'pose_observer = stewart_observer.pose_observer_node:main',
         ],
     },
 )

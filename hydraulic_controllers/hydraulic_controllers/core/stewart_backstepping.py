@@ -43,7 +43,8 @@ from stewart_observer.core.hydraulics import StewartActuatorParameters, signed_r
 from stewart_observer.core.kinematics import jacobian
 
 __all__ = ['BacksteppingConfig', 'BacksteppingController', 'BacksteppingOutput',
-           'ReferenceSample', 'blended_reference', 'default_gains', 'table_4_2_reference']
+           'ReferenceSample', 'blended_reference', 'default_gains', 'pitch_oscillation_reference',
+           'table_4_2_reference']
 
 
 class ReferenceSample(NamedTuple):
@@ -113,6 +114,10 @@ class BacksteppingConfig:
     geometry, actuator : the model the controller uses.
     current_limit_a : float
         Largest commanded current [A] (default the rated current).
+    leg_rate_filter_hz : float
+        Cut-off of a first-order low-pass on the differenced leg lengths (0: none) [Hz].
+        The f_A term multiplies the leg rate by the oil-column stiffness (about 1.8e7 N/m at
+        the bottom of the stroke), so LVDT noise reaches the valve amplified.
     """
 
     kp: tuple = tuple(default_gains(StewartGeometry())[0])
@@ -122,10 +127,13 @@ class BacksteppingConfig:
     geometry: StewartGeometry = field(default_factory=StewartGeometry)
     actuator: StewartActuatorParameters = field(default_factory=StewartActuatorParameters)
     current_limit_a: float = 0.01
+    leg_rate_filter_hz: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ('kp', 'kd', 'lam', 'k_tau'):
             _vector(name, getattr(self, name))
+        if not (math.isfinite(self.leg_rate_filter_hz) and self.leg_rate_filter_hz >= 0.0):
+            raise ValueError(f'leg_rate_filter_hz must be >= 0, got {self.leg_rate_filter_hz!r}')
         if not (math.isfinite(self.current_limit_a) and self.current_limit_a > 0.0):
             raise ValueError(f'current_limit_a must be > 0, got {self.current_limit_a!r}')
 
@@ -212,6 +220,10 @@ class BacksteppingController:
             leg_rate = jac @ np.asarray(rate, float)
         else:
             leg_rate = (lengths - self._previous_lengths) / dt_s
+            if config.leg_rate_filter_hz > 0.0:
+                weight = 1.0 - math.exp(-2.0 * math.pi * config.leg_rate_filter_hz * dt_s)
+                leg_rate = self._filtered_rate + weight * (leg_rate - self._filtered_rate)
+        self._filtered_rate = leg_rate
         self._previous_lengths = lengths
         p1 = np.asarray(pressure_cap_pa, float)
         p2 = np.asarray(pressure_rod_pa, float)
@@ -239,3 +251,26 @@ class BacksteppingController:
         saturated = int(np.count_nonzero(np.abs(current) > limit))
         current = np.clip(current, -limit, limit)
         return BacksteppingOutput(current, desired, error, saturated)
+
+
+def pitch_oscillation_reference(time_s: float, start_posture, lift_m: float = 0.1,
+                                amplitude_rad: float = 0.0873, omega_rad_s: float = 2.0,
+                                blend_s: float = 1.0) -> ReferenceSample:
+    """The thesis' observer experiment (sections 3.4, 4.4.1): heave up by ``lift_m`` (quintic
+    over ``blend_s``), then pitch ``amplitude sin(omega (t - blend_s))``, its amplitude ramped
+    in by a quintic over one ``blend_s`` so the reference stays smooth."""
+    start = np.asarray(start_posture, dtype=float)
+    target = start.copy()
+    target[2] += lift_m
+    lifted = blended_reference(ReferenceSample(target, np.zeros(6), np.zeros(6)), start,
+                               time_s, blend_s)
+    tau = time_s - blend_s
+    if tau <= 0.0:
+        return lifted
+    wave = ReferenceSample(np.zeros(6), np.zeros(6), np.zeros(6))
+    wave.value[4] = amplitude_rad * math.sin(omega_rad_s * tau)
+    wave.rate[4] = amplitude_rad * omega_rad_s * math.cos(omega_rad_s * tau)
+    wave.acceleration[4] = -amplitude_rad * omega_rad_s ** 2 * math.sin(omega_rad_s * tau)
+    ramped = blended_reference(wave, np.zeros(6), tau, blend_s)
+    return ReferenceSample(lifted.value + ramped.value, lifted.rate + ramped.rate,
+                           lifted.acceleration + ramped.acceleration)

@@ -1,0 +1,283 @@
+"""``stewart_controller``: observer-based task-space backstepping of the hydraulic Stewart platform.
+
+Answers every ``stewart_sensors`` sample with one ``valve_command`` (six currents,
+``sensor_sequence`` = the sample's). The pose observer (4.16) runs *in-process* on the same
+sample (no extra message hop, no extra sample of delay; its cost is part of this node's cycle,
+logged at shutdown), then the platform law (4.14) and the actuator law (4.15) solved through
+the orifice equation (:mod:`hydraulic_controllers.core.stewart_backstepping`).
+
+Until the observer has converged (``start_when_converged``) the valves are held at 0 A (the
+platform rests on its closed valves); control then starts, the reference is blended from the
+estimate at that instant to the chosen reference over ``blend_s`` and the reference's time
+starts there. References (``reference_source``): ``table_4_2`` (the thesis' simulation),
+``pitch_oscillation`` (its observer experiment: up 0.1 m, then 0.0873 rad at 2 rad/s in pitch),
+``topic`` (``~/reference``: 6 values x y z roll pitch yaw, optional first/second derivatives;
+held if older than ``reference_timeout_s``), ``hold`` (stay at the start posture).
+
+Outputs besides the command: ``~/status`` (ControllerStatus: reference, estimate, error per
+axis; currents), ``~/estimate`` (PlatformPoseEstimate of the in-process observer) and
+``~/desired_force`` (Reference: ``tau_d`` per leg [N]). Any non-finite sensor value or an
+unhealthy estimate gives 0 A on all six valves. On SIGINT/SIGTERM a final 0 A command.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from hydraulic_common.conversions import stamp_to_seconds
+from hydraulic_common.node_runtime import StoppableNode, run_node
+from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
+from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS, STREAM_PUBLISHER_QOS
+from hydraulic_interfaces.msg import (ControllerStatus, PlatformPoseEstimate, Reference,
+                                      StewartSensors, ValveCommand)
+from stewart_observer.conversions import fill_pose_estimate
+from stewart_observer.core.geometry import StewartGeometry
+from stewart_observer.core.kinematics import angular_velocity_matrix
+from stewart_observer.core.observer import ObserverConfig, PoseObserver
+from stewart_observer.pose_observer_node import build_observer_config, observer_parameter_rows
+
+from hydraulic_controllers.core.stewart_backstepping import (BacksteppingConfig,
+                                                             BacksteppingController,
+                                                             ReferenceSample,
+                                                             blended_reference, default_gains,
+                                                             pitch_oscillation_reference,
+                                                             table_4_2_reference)
+
+__all__ = ['STEWART_CONTROLLER_PARAMETERS', 'StewartControllerNode', 'main']
+
+REFERENCES = ('table_4_2', 'pitch_oscillation', 'topic', 'hold')
+_KP, _KD, _LAM = (list(map(float, gains)) for gains in default_gains(StewartGeometry()))
+
+STEWART_CONTROLLER_PARAMETERS = ParameterTable([
+    ParameterSpec('reference_source', 'table_4_2', 'Posture reference.', choices=REFERENCES),
+    ParameterSpec('blend_s', 1.0,
+                  'Quintic blend from the posture at control start to the reference (0: jump).',
+                  's', 0.0, 60.0),
+    ParameterSpec('start_when_converged', True,
+                  'Hold the valves at 0 A until the observer has converged (false: control '
+                  'from the first sample, as the thesis\' simulation).', read_only=True),
+    ParameterSpec('kp', _KP, 'Kp of (4.14), x y z roll pitch yaw (default: double pole at '
+                  '-40 rad/s with lam = 20/s, home inertia).', 'N/m, N m/rad'),
+    ParameterSpec('kd', _KD, 'Kd of (4.14) on s = e\' + lam e.', 'N s/m, N m s/rad'),
+    ParameterSpec('lam', _LAM, 'Lambda of s = e\' + lam e (not printed in the source).', '1/s'),
+    ParameterSpec('k_tau', 150.0, 'K_tau of (4.15): rate of the force loop.', '1/s', 1.0, 5000.0),
+    ParameterSpec('current_limit_a', 0.01, 'Largest valve current commanded.', 'A', 1e-5, 0.01),
+    ParameterSpec('leg_rate_filter_hz', 0.0,
+                  'Low-pass on the differenced LVDT lengths used by (4.15) (0: none; a filter '
+                  'lags the oil-column compensation: 100 Hz doubled the tracking error in our '
+                  'noisy runs).', 'Hz', 0.0, 1000.0),
+    ParameterSpec('reference_timeout_s', 0.1,
+                  'Topic reference older than this is held (rates zeroed).', 's', 1e-3, 60.0),
+    ParameterSpec('pitch_lift_m', 0.1, 'pitch_oscillation: heave lift before oscillating.', 'm',
+                  0.0, 0.5),
+    ParameterSpec('pitch_amplitude_rad', 0.0873, 'pitch_oscillation: amplitude.', 'rad',
+                  0.0, 0.3),
+    ParameterSpec('pitch_frequency_rad_s', 2.0, 'pitch_oscillation: angular frequency.',
+                  'rad/s', 0.0, 50.0),
+] + observer_parameter_rows('observer_'))
+
+
+@dataclass(frozen=True)
+class StewartControllerConfig:
+    reference_source: str
+    blend_s: float
+    start_when_converged: bool
+    reference_timeout_s: float
+    pitch: tuple
+    backstepping: BacksteppingConfig
+    observer: ObserverConfig
+    initial_posture: tuple
+    max_sample_interval_s: float
+
+
+def _six(name: str, values) -> tuple:
+    if len(values) != 6:
+        raise ValueError(f'{name} needs 6 values (x y z roll pitch yaw), got {len(values)}')
+    return tuple(float(v) for v in values)
+
+
+def _build(values: Mapping[str, Any]) -> StewartControllerConfig:
+    backstepping = BacksteppingConfig(
+        kp=_six('kp', values['kp']), kd=_six('kd', values['kd']), lam=_six('lam', values['lam']),
+        k_tau=float(values['k_tau']), current_limit_a=float(values['current_limit_a']),
+        leg_rate_filter_hz=float(values['leg_rate_filter_hz']))
+    return StewartControllerConfig(
+        reference_source=values['reference_source'], blend_s=float(values['blend_s']),
+        start_when_converged=bool(values['start_when_converged']),
+        reference_timeout_s=float(values['reference_timeout_s']),
+        pitch=(float(values['pitch_lift_m']), float(values['pitch_amplitude_rad']),
+               float(values['pitch_frequency_rad_s'])),
+        backstepping=backstepping,
+        observer=build_observer_config(values, 'observer_'),
+        initial_posture=_six('observer_initial_posture', values['observer_initial_posture']),
+        max_sample_interval_s=float(values['observer_max_sample_interval_s']))
+
+
+class StewartControllerNode(StoppableNode):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('stewart_controller', **kwargs)
+        self._config = declare_table(self, STEWART_CONTROLLER_PARAMETERS, _build, self._apply)
+        self._observer = PoseObserver(self._config.observer, self._config.initial_posture)
+        self._controller = BacksteppingController(self._config.backstepping)
+        self._last_stamp_s: float | None = None
+        self._start: tuple[float, np.ndarray] | None = None
+        self._topic_reference: tuple[float, ReferenceSample] | None = None
+        self._last_sequence = 0
+        self._samples = 0
+        self._cycle_time_s = 0.0
+        self._cycle_time_max_s = 0.0
+        self._command = ValveCommand(unit=ValveCommand.UNIT_AMPERE, current=[0.0] * 6)
+        self._command_pub = self.create_publisher(ValveCommand, 'valve_command',
+                                                  STREAM_PUBLISHER_QOS)
+        self._status_pub = self.create_publisher(ControllerStatus, '~/status',
+                                                 STREAM_PUBLISHER_QOS)
+        self._estimate_pub = self.create_publisher(PlatformPoseEstimate, '~/estimate',
+                                                   STREAM_PUBLISHER_QOS)
+        self._desired_pub = self.create_publisher(Reference, '~/desired_force',
+                                                  STREAM_PUBLISHER_QOS)
+        self.create_subscription(StewartSensors, 'stewart_sensors', self._on_sensors,
+                                 CONTROL_SUBSCRIBER_QOS)
+        self.create_subscription(Reference, '~/reference', self._on_reference, STATUS_QOS)
+
+    def _apply(self, config: StewartControllerConfig, changed: frozenset[str]) -> None:
+        # Between two cycles of this single-threaded node: a cycle sees all of it or none.
+        self._controller.reconfigure(config.backstepping)
+        self._observer.reconfigure(config.observer)
+        self._config = config
+
+    def _on_reference(self, message: Reference) -> None:
+        arrays = [np.array(message.value, float), np.array(message.first_derivative, float),
+                  np.array(message.second_derivative, float)]
+        arrays = [a if a.size else np.zeros(6) for a in arrays]
+        if any(a.shape != (6,) or not np.all(np.isfinite(a)) for a in arrays):
+            self.get_logger().warn('reference rejected: need 6 finite values (and optionally '
+                                   '6 first and 6 second derivatives)', throttle_duration_sec=1.0)
+            return
+        now_s = self.get_clock().now().nanoseconds * 1e-9
+        self._topic_reference = (now_s, ReferenceSample(*arrays))
+
+    def _reference(self, stamp_s: float) -> ReferenceSample:
+        config = self._config
+        start_s, start_posture = self._start
+        elapsed = stamp_s - start_s
+        if config.reference_source == 'table_4_2':
+            return blended_reference(table_4_2_reference(elapsed), start_posture, elapsed,
+                                     config.blend_s)
+        if config.reference_source == 'pitch_oscillation':
+            lift, amplitude, omega = config.pitch
+            return pitch_oscillation_reference(elapsed, start_posture, lift, amplitude, omega,
+                                               max(config.blend_s, 1e-3))
+        hold = ReferenceSample(start_posture, np.zeros(6), np.zeros(6))
+        if config.reference_source == 'topic' and self._topic_reference is not None:
+            received_s, sample = self._topic_reference
+            if stamp_s - received_s > config.reference_timeout_s:
+                return ReferenceSample(sample.value, np.zeros(6), np.zeros(6))
+            return sample
+        return hold
+
+    def _on_sensors(self, message: StewartSensors) -> None:
+        started = time.perf_counter()
+        stamp_s = stamp_to_seconds(message.header.stamp)
+        if self._last_stamp_s is not None and stamp_s <= self._last_stamp_s:
+            self._publish(message.header.stamp, message.sequence, self._command.current)
+            return                                      # a repeated sample: same answer
+        lengths = np.array(message.leg_length, float)
+        forces = np.array(message.actuator_force, float)
+        cap = np.array(message.pressure_cap, float)
+        rod = np.array(message.pressure_rod, float)
+        if self._last_stamp_s is None:
+            estimate = self._observer.estimate(lengths)
+        else:
+            dt_s = min(stamp_s - self._last_stamp_s, self._config.max_sample_interval_s)
+            estimate = self._observer.step(lengths, forces, dt_s)
+        dt_s = 1e-3 if self._last_stamp_s is None else stamp_s - self._last_stamp_s
+        self._last_stamp_s = stamp_s
+        current = np.zeros(6)
+        reference = None
+        desired = np.zeros(6)
+        finite = all(np.all(np.isfinite(a)) for a in (lengths, forces, cap, rod))
+        if not finite:
+            state = 'invalid_sensor'
+            self.get_logger().warn('non-finite sensor values: commanding 0 A',
+                                   throttle_duration_sec=1.0)
+        elif not estimate.healthy:
+            state = 'estimate_unhealthy'
+            self._controller.reset()
+        elif self._start is None and self._config.start_when_converged \
+                and not estimate.converged:
+            state = 'waiting_for_observer'
+        else:
+            if self._start is None:
+                self._start = (stamp_s, estimate.posture.copy())
+                self.get_logger().info(
+                    f'control starts at t = {stamp_s:.3f} s from the estimate '
+                    f'{np.round(estimate.posture, 4).tolist()}')
+            state = 'running'
+            reference = self._reference(stamp_s)
+            output = self._controller.step(estimate.posture, estimate.posture_rate, reference,
+                                           lengths, forces, cap, rod, max(dt_s, 1e-6))
+            current, desired = output.current_a, output.desired_force_n
+        self._publish(message.header.stamp, message.sequence, current.tolist())
+        self._publish_outputs(message, estimate, reference, desired, current, state)
+        self._samples += 1
+        elapsed = time.perf_counter() - started
+        self._cycle_time_s += elapsed
+        self._cycle_time_max_s = max(self._cycle_time_max_s, elapsed)
+
+    def _publish_outputs(self, message, estimate, reference, desired, current, state) -> None:
+        stamp = message.header.stamp
+        status = ControllerStatus()
+        status.header.stamp = stamp
+        status.sensor_sequence = message.sequence
+        status.strategy = 'backstepping'
+        status.state = state
+        status.measured = estimate.posture.tolist()
+        if reference is not None:
+            status.reference = reference.value.tolist()
+            status.error = (reference.value - estimate.posture).tolist()
+        status.command = list(current)
+        self._status_pub.publish(status)
+        out = PlatformPoseEstimate()
+        out.header.stamp = stamp
+        out.header.frame_id = 'base'
+        out.sensor_sequence = message.sequence
+        out.method = PlatformPoseEstimate.METHOD_OBSERVER
+        fill_pose_estimate(out, estimate.posture, estimate.posture_rate,
+                           angular_velocity_matrix(estimate.posture[4], estimate.posture[5])
+                           @ estimate.posture_rate[3:])
+        out.valid = bool(estimate.healthy and estimate.converged)
+        out.residual = float(estimate.innovation_m)
+        self._estimate_pub.publish(out)
+        force = Reference()
+        force.header.stamp = stamp
+        force.value = [float(v) for v in desired]
+        self._desired_pub.publish(force)
+
+    def _publish(self, stamp, sequence: int, current) -> None:
+        command = self._command
+        command.header.stamp = stamp
+        command.sensor_sequence = sequence
+        command.current = [float(v) for v in current]
+        self._command_pub.publish(command)
+        self._last_sequence = sequence
+
+    def on_shutdown(self) -> None:
+        if self._samples:
+            self._publish(self.get_clock().now().to_msg(), self._last_sequence, [0.0] * 6)
+        samples = max(self._samples, 1)
+        self.get_logger().info(
+            f'answered {self._samples} samples; cycle (observer + control) '
+            f'{self._cycle_time_s / samples * 1e6:.0f} us mean, '
+            f'{self._cycle_time_max_s * 1e6:.0f} us max; final command 0 A')
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(StewartControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,266 @@
+"""``stewart_scenario``: the thesis' Stewart platform runs through the ROS graph, analysed offline.
+
+Starts ``bag_recorder``, ``pose_observer`` (observer + Newton-Raphson), ``stewart_controller``
+and ``plant_sim`` (model ``stewart_platform``, lockstep, 1 kHz) as separate processes, as
+``ros2 run`` would. Two experiments (``--experiment``):
+
+* ``tracking`` - Table 4.2 tracking from q(0) = [0, 0, 0.55, 0, 0, 0] with the observers
+  started 0.1 m off in x and z (thesis section 4.3, Figs. 4.5, 4.6);
+* ``pitch`` - up 0.1 m, then a 0.0873 rad, 2 rad/s pitch oscillation: observer vs
+  Newton-Raphson (section 4.4.1, Fig. 4.8), with LVDT and force noise by default.
+
+The figures are computed from the bag alone (:mod:`.core.stewart_run_analysis`); output under
+``--out``: ``metrics.json``, ``tracking_errors.png``, ``estimation_errors.png``,
+``leg_force.png``, ``observer_vs_newton_raphson.png``, the bag and one log per node.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hydraulic_common.launch_free import GraphProbe, ProcessGroup, ProgressBar, ros_args
+from hydraulic_identification.core.stewart_run_analysis import (AXES, TOPICS,
+                                                                analyse_stewart_run,
+                                                                load_stewart_run, report,
+                                                                time_estimators)
+
+__all__ = ['StewartScenario', 'run_stewart_scenario', 'plot_stewart_run', 'main']
+
+EXPERIMENTS = ('tracking', 'pitch')
+
+
+@dataclass(frozen=True)
+class StewartScenario:
+    experiment: str = 'tracking'
+    duration_s: float = 4.0
+    initial_estimate_error: tuple = (0.1, 0.0, 0.1, 0.0, 0.0, 0.0)   # x y z roll pitch yaw
+    leg_length_noise_m: float = 0.0
+    force_noise_n: float = 0.0
+    lockstep_command_delay_s: float = 0.001
+    controller_parameters: dict = field(default_factory=dict)
+    plant_parameters: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.experiment not in EXPERIMENTS:
+            raise ValueError(f'experiment must be one of {EXPERIMENTS}, got {self.experiment!r}')
+        if not self.duration_s > 0.0:
+            raise ValueError('duration_s must be > 0')
+        if len(self.initial_estimate_error) != 6:
+            raise ValueError('initial_estimate_error needs 6 values')
+
+    @property
+    def initial_estimate(self) -> list[float]:
+        return [h + e for h, e in zip((0.0, 0.0, 0.55, 0.0, 0.0, 0.0),
+                                      self.initial_estimate_error)]
+
+
+@dataclass
+class StewartRun:
+    out_dir: Path
+    bag_path: Path
+    exit_codes: dict[str, int]
+    wall_time_s: float
+
+
+def run_stewart_scenario(scenario: StewartScenario, out_dir: Path, progress: bool = True,
+                         connect_timeout_s: float = 60.0) -> StewartRun:
+    out_dir = Path(out_dir)
+    bag_path = out_dir / 'bag'
+    if bag_path.exists():
+        shutil.rmtree(bag_path)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    started = time.monotonic()
+    probe = GraphProbe()
+    reference = 'table_4_2' if scenario.experiment == 'tracking' else 'pitch_oscillation'
+    latest = {'sequence': -1}
+
+    def on_newton_raphson(message) -> None:
+        latest['sequence'] = max(latest['sequence'], int(message.sensor_sequence))
+
+    from hydraulic_interfaces.msg import PlatformPoseEstimate
+    from hydraulic_common.qos import STREAM_PUBLISHER_QOS
+    probe.node.create_subscription(PlatformPoseEstimate, TOPICS['newton_raphson'],
+                                   on_newton_raphson, STREAM_PUBLISHER_QOS)
+    try:
+        with ProcessGroup(out_dir / 'logs') as group:
+            group.start('bag_recorder', 'hydraulic_identification', 'bag_recorder', ros_args({
+                'topics': list(TOPICS.values()) + ['/plant_status'],
+                'output_path': str(bag_path), 'use_sim_time': True}))
+            group.start('pose_observer', 'stewart_observer', 'pose_observer', ros_args({
+                'initial_posture': scenario.initial_estimate, 'publish_newton_raphson': True,
+                'sensor_queue_depth': 100000, 'use_sim_time': True}))
+            group.start('stewart_controller', 'hydraulic_controllers', 'stewart_controller',
+                        ros_args({'reference_source': reference,
+                                  'observer_initial_posture': scenario.initial_estimate,
+                                  'use_sim_time': True, **scenario.controller_parameters}))
+            plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim', ros_args({
+                'model': 'stewart_platform', 'mode': 'lockstep',
+                'duration_s': scenario.duration_s,
+                'lockstep_command_delay_s': scenario.lockstep_command_delay_s,
+                'lockstep_wait_for_subscribers': 3,
+                'start_paused': True,
+                'stewart_leg_length_noise_m': scenario.leg_length_noise_m,
+                'stewart_force_noise_n': scenario.force_noise_n,
+                **scenario.plant_parameters}))
+            probe.wait_until(probe.latched_flag('/bag_recorder/ready'), connect_timeout_s,
+                             'the recorder to be ready', group)
+            probe.call_trigger('/plant_sim/start', connect_timeout_s)
+            bar = ProgressBar(scenario.duration_s, 'simulating') if progress else None
+
+            def poll() -> None:
+                probe.spin_for(0.05)
+                if bar is not None:
+                    bar.show(probe.clock_s)
+
+            group.wait(plant, 100.0 * scenario.duration_s + 60.0, poll)
+            # pose_observer is not what the lockstep plant waits for: let it catch up (its
+            # queue is deep enough to hold the whole run) before stopping everything.
+            last_sample = round(scenario.duration_s * 1000.0)
+            probe.wait_until(lambda: latest['sequence'] >= last_sample,
+                             60.0 + 10.0 * scenario.duration_s,
+                             'pose_observer to answer the last sample', group)
+            if bar is not None:
+                bar.show(scenario.duration_s)
+                bar.close()
+            exit_codes = group.stop_all()
+    finally:
+        probe.close()
+    bad = {name: code for name, code in exit_codes.items() if code != 0}
+    if bad:
+        raise RuntimeError(f'nodes exited with errors {bad}; logs in {out_dir / "logs"}')
+    return StewartRun(out_dir, bag_path, exit_codes, time.monotonic() - started)
+
+
+def plot_stewart_run(run: dict, metrics: dict, out_dir: Path) -> list[Path]:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    t = run['time_s']
+    paths = []
+    figure, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    error = run['posture_true'] - run['reference']
+    limits = metrics.get('tracking', {}).get('thesis_limit', {})
+    for i, axis in enumerate(AXES):
+        ax = axes[i % 3, i // 3]
+        scale, unit = (1e3, 'mm') if i < 3 else (1.0, 'rad')
+        ax.plot(t, error[:, i] * scale, lw=0.8)
+        limit = limits.get(axis)
+        if limit:
+            ax.axhline(limit * scale, color='r', ls='--', lw=0.7)
+            ax.axhline(-limit * scale, color='r', ls='--', lw=0.7, label='thesis band')
+            ax.legend(fontsize=7, loc='upper right')
+        ax.set_ylabel(f'{axis} error [{unit}]')
+        ax.grid(True, alpha=0.3)
+    axes[2, 0].set_xlabel('simulated time [s]')
+    axes[2, 1].set_xlabel('simulated time [s]')
+    figure.suptitle('Tracking error (true posture - reference), cf. thesis Fig. 4.5', fontsize=10)
+    figure.tight_layout()
+    paths.append(out_dir / 'tracking_errors.png')
+    figure.savefig(paths[-1], dpi=100)
+    plt.close(figure)
+
+    figure, ax = plt.subplots(figsize=(9, 4))
+    estimate_error = run['posture_estimate'] - run['posture_true']
+    ax.plot(t, estimate_error[:, 0], label='x')
+    ax.plot(t, estimate_error[:, 2], label='z')
+    ax.axhline(1e-3, color='k', ls=':', lw=0.7)
+    ax.axhline(-1e-3, color='k', ls=':', lw=0.7, label='+-1 mm')
+    ax.set_xlim(0, min(0.5, t[-1]))
+    ax.set_xlabel('simulated time [s]')
+    ax.set_ylabel('estimation error [m]')
+    settle = metrics['estimation']['below_1mm_xz_from_s']
+    ax.set_title(f'Observer estimation error, cf. thesis Fig. 4.6: below 1 mm from {settle} s',
+                 fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    figure.tight_layout()
+    paths.append(out_dir / 'estimation_errors.png')
+    figure.savefig(paths[-1], dpi=100)
+    plt.close(figure)
+
+    figure, ax = plt.subplots(figsize=(9, 4))
+    ax.plot(t, run['desired_force_n'][:, 0], label='desired tau_d (4.14)')
+    ax.plot(t, run['actuator_force_n'][:, 0], label='actual F_L1', lw=0.8)
+    ax.set_xlabel('simulated time [s]')
+    ax.set_ylabel('leg 1 force [N]')
+    ax.set_title('Desired vs actual force of actuator 1, cf. thesis Fig. 4.9(c)', fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    figure.tight_layout()
+    paths.append(out_dir / 'leg_force.png')
+    figure.savefig(paths[-1], dpi=100)
+    plt.close(figure)
+
+    if 'posture_newton_raphson' in run:
+        figure, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+        axes[0].plot(t, run['posture_true'][:, 4], 'k', lw=1.2, label='truth')
+        axes[0].plot(t, run['posture_observer'][:, 4], ':', label='observer')
+        nr = np.where(run['newton_raphson_valid'], run['posture_newton_raphson'][:, 4], np.nan)
+        axes[0].plot(t, nr, '--', lw=0.8, label='Newton-Raphson')
+        axes[0].set_ylabel('pitch [rad]')
+        axes[0].legend(fontsize=8)
+        axes[1].plot(t, run['posture_observer'][:, 4] - nr, label='observer - NR')
+        axes[1].plot(t, run['posture_observer'][:, 4] - run['posture_true'][:, 4], lw=0.8,
+                     label='observer - truth')
+        axes[1].set_ylabel('pitch difference [rad]')
+        axes[1].set_xlabel('simulated time [s]')
+        axes[1].legend(fontsize=8)
+        for ax in axes:
+            ax.grid(True, alpha=0.3)
+        axes[0].set_title('Observer vs Newton-Raphson forward kinematics, cf. thesis Fig. 4.8',
+                          fontsize=10)
+        figure.tight_layout()
+        paths.append(out_dir / 'observer_vs_newton_raphson.png')
+        figure.savefig(paths[-1], dpi=100)
+        plt.close(figure)
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--experiment', choices=EXPERIMENTS, default='tracking')
+    parser.add_argument('--out', type=Path, default=None,
+                        help='output directory (default out/stewart_<experiment>)')
+    parser.add_argument('--duration', type=float, default=None,
+                        help='simulated time [s] (default 4 for tracking, 6 for pitch)')
+    parser.add_argument('--leg-noise', type=float, default=None,
+                        help='LVDT noise std [m] (default 0 tracking, 1e-5 pitch)')
+    parser.add_argument('--force-noise', type=float, default=None,
+                        help='force noise std [N] (default 0 tracking, 5 pitch)')
+    parser.add_argument('--no-progress', action='store_true')
+    args = parser.parse_args(argv)
+    pitch = args.experiment == 'pitch'
+    scenario = StewartScenario(
+        experiment=args.experiment,
+        duration_s=args.duration or (6.0 if pitch else 4.0),
+        initial_estimate_error=(0.0,) * 6 if pitch else (0.1, 0.0, 0.1, 0.0, 0.0, 0.0),
+        leg_length_noise_m=args.leg_noise if args.leg_noise is not None else (
+            1e-5 if pitch else 0.0),
+        force_noise_n=args.force_noise if args.force_noise is not None else (
+            5.0 if pitch else 0.0))
+    out = args.out or Path(f'out/stewart_{args.experiment}')
+    run_info = run_stewart_scenario(scenario, out, progress=not args.no_progress)
+    data = load_stewart_run(run_info.bag_path)
+    metrics = analyse_stewart_run(data, transient_s=2.0 if not pitch else 1.0)
+    metrics['timing'] = time_estimators(data)
+    metrics['scenario'] = asdict(scenario)
+    metrics['wall_time_s'] = run_info.wall_time_s
+    (out / 'metrics.json').write_text(json.dumps(metrics, indent=2) + '\n')
+    paths = plot_stewart_run(data, metrics, out)
+    print(report(metrics))
+    print(f'wrote {out / "metrics.json"}, {", ".join(p.name for p in paths)}, bag '
+          f'{run_info.bag_path} ({run_info.wall_time_s:.1f} s wall time)')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,209 @@
+"""``pose_observer``: real-time posture of the Stewart platform from its leg lengths and forces.
+
+Subscribes ``stewart_sensors`` (hydraulic_interfaces/StewartSensors); for every sample runs the
+nonlinear observer (4.16) (:mod:`stewart_observer.core.observer`) and publishes
+``platform_pose_estimate`` (PlatformPoseEstimate, ``method = OBSERVER``; ``valid`` = healthy
+and converged, ``residual`` the leg-length innovation). With ``publish_newton_raphson`` it
+also solves Newton-Raphson forward kinematics from the same leg lengths (warm-started from its
+previous solution) and publishes ``platform_pose_newton_raphson`` (``method =
+NEWTON_RAPHSON``, ``iterations``, ``residual``; ``valid = false`` on non-convergence or a
+near-singular posture - never a silent wrong answer; its rate is the backward difference of
+successive valid solutions). Compute time per step of both is logged at shutdown.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+from rclpy.qos import HistoryPolicy, QoSProfile
+
+from hydraulic_common.conversions import stamp_to_seconds
+from hydraulic_common.node_runtime import StoppableNode, run_node
+from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
+from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STREAM_PUBLISHER_QOS
+from hydraulic_interfaces.msg import PlatformPoseEstimate, StewartSensors
+
+from stewart_observer.conversions import fill_pose_estimate
+from stewart_observer.core.geometry import HOME_POSTURE, StewartGeometry
+from stewart_observer.core.kinematics import angular_velocity_matrix, forward_kinematics
+from stewart_observer.core.observer import INTEGRATORS, ObserverConfig, PoseObserver
+
+__all__ = ['POSE_OBSERVER_PARAMETERS', 'PoseObserverNode', 'observer_parameter_rows',
+           'build_observer_config', 'main']
+
+
+def observer_parameter_rows(prefix: str = '') -> list[ParameterSpec]:
+    """The observer's rows (shared with stewart_controller, which runs it in-process)."""
+    return [
+        ParameterSpec(f'{prefix}eigenvalues_per_s', [-45.0, -96.0],
+                      'Observer error eigenvalues of each leg\'s 2x2 block (the thesis prints '
+                      '"-[15 3 32]", garbled; read as -3 x [15, 32]).', '1/s'),
+        ParameterSpec(f'{prefix}integrator', 'heun', 'Observer integration over a sample.',
+                      choices=INTEGRATORS),
+        ParameterSpec(f'{prefix}initial_posture', list(HOME_POSTURE),
+                      'Observer initial estimate x y z roll pitch yaw.', 'm, rad',
+                      read_only=True),
+        ParameterSpec(f'{prefix}converged_innovation_m', 1e-3,
+                      'Estimate counts as converged once the leg-length innovation stayed '
+                      'below this for 20 samples.', 'm', 1e-6, 0.1),
+        ParameterSpec(f'{prefix}max_sample_interval_s', 0.01,
+                      'A longer gap between sensor samples is integrated as this long.', 's',
+                      1e-4, 1.0),
+    ]
+
+
+POSE_OBSERVER_PARAMETERS = ParameterTable(observer_parameter_rows() + [
+    ParameterSpec('publish_newton_raphson', True,
+                  'Also publish Newton-Raphson forward kinematics for comparison.'),
+    ParameterSpec('newton_raphson_tolerance_m', 1e-10,
+                  'Newton-Raphson converged below this leg-length residual (2-norm).', 'm',
+                  1e-14, 1e-3),
+    ParameterSpec('sensor_queue_depth', 5,
+                  'Depth of the sensor subscription: keep it short when running in real time '
+                  '(a late estimate is a wrong one); deep (e.g. 10000) in lockstep, where this '
+                  'node is not what the plant waits for and must not drop samples.', '',
+                  1, 100000, read_only=True),
+    ParameterSpec('newton_raphson_max_iterations', 10,
+                  'Newton-Raphson gives up (valid = false) after this many iterations.', '',
+                  1, 100),
+])
+
+
+@dataclass(frozen=True)
+class PoseObserverConfig:
+    observer: ObserverConfig
+    initial_posture: tuple
+    max_sample_interval_s: float
+    publish_newton_raphson: bool
+    newton_raphson_tolerance_m: float
+    newton_raphson_max_iterations: int
+    sensor_queue_depth: int
+
+
+def build_observer_config(values: Mapping[str, Any], prefix: str = '',
+                          geometry: StewartGeometry | None = None) -> ObserverConfig:
+    eigenvalues = tuple(float(v) for v in values[f'{prefix}eigenvalues_per_s'])
+    if len(values[f'{prefix}initial_posture']) != 6:
+        raise ValueError(f'{prefix}initial_posture needs 6 values')
+    return ObserverConfig(geometry=geometry or StewartGeometry(), eigenvalues_per_s=eigenvalues,
+                          integrator=values[f'{prefix}integrator'],
+                          converged_innovation_m=float(values[f'{prefix}converged_innovation_m']))
+
+
+def _build(values: Mapping[str, Any]) -> PoseObserverConfig:
+    return PoseObserverConfig(
+        observer=build_observer_config(values),
+        initial_posture=tuple(float(v) for v in values['initial_posture']),
+        max_sample_interval_s=float(values['max_sample_interval_s']),
+        publish_newton_raphson=bool(values['publish_newton_raphson']),
+        newton_raphson_tolerance_m=float(values['newton_raphson_tolerance_m']),
+        newton_raphson_max_iterations=int(values['newton_raphson_max_iterations']),
+        sensor_queue_depth=int(values['sensor_queue_depth']))
+
+
+class PoseObserverNode(StoppableNode):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('pose_observer', **kwargs)
+        self._config = declare_table(self, POSE_OBSERVER_PARAMETERS, _build, self._apply)
+        self._observer = PoseObserver(self._config.observer, self._config.initial_posture)
+        self._geometry = self._config.observer.geometry
+        self._last_stamp_s: float | None = None
+        self._nr_posture = np.array(self._config.initial_posture)
+        self._nr_previous: tuple[float, np.ndarray] | None = None
+        self._samples = self._nr_failures = self._unhealthy = 0
+        self._observer_time_s = self._nr_time_s = 0.0
+        self._estimate_pub = self.create_publisher(PlatformPoseEstimate, 'platform_pose_estimate',
+                                                   STREAM_PUBLISHER_QOS)
+        self._nr_pub = self.create_publisher(PlatformPoseEstimate, 'platform_pose_newton_raphson',
+                                             STREAM_PUBLISHER_QOS)
+        queue = QoSProfile(history=HistoryPolicy.KEEP_LAST,
+                           depth=self._config.sensor_queue_depth,
+                           reliability=CONTROL_SUBSCRIBER_QOS.reliability,
+                           durability=CONTROL_SUBSCRIBER_QOS.durability)
+        self.create_subscription(StewartSensors, 'stewart_sensors', self._on_sensors, queue)
+
+    def _apply(self, config: PoseObserverConfig, changed: frozenset[str]) -> None:
+        self._observer.reconfigure(config.observer)
+        self._config = config
+
+    def _on_sensors(self, message: StewartSensors) -> None:
+        stamp_s = stamp_to_seconds(message.header.stamp)
+        lengths = np.array(message.leg_length, dtype=float)
+        forces = np.array(message.actuator_force, dtype=float)
+        started = time.perf_counter()
+        if self._last_stamp_s is None:
+            estimate = self._observer.estimate(lengths)
+        else:
+            dt_s = min(stamp_s - self._last_stamp_s, self._config.max_sample_interval_s)
+            if dt_s <= 0.0:
+                return                                  # a repeated sample: answered already
+            estimate = self._observer.step(lengths, forces, dt_s)
+        self._observer_time_s += time.perf_counter() - started
+        self._last_stamp_s = stamp_s
+        self._samples += 1
+        if not estimate.healthy:
+            self._unhealthy += 1
+            self.get_logger().warn(f'observer: {estimate.message}', throttle_duration_sec=1.0)
+        out = PlatformPoseEstimate()
+        out.header.stamp = message.header.stamp
+        out.header.frame_id = 'base'
+        out.sensor_sequence = message.sequence
+        out.method = PlatformPoseEstimate.METHOD_OBSERVER
+        fill_pose_estimate(out, estimate.posture, estimate.posture_rate,
+                           angular_velocity_matrix(estimate.posture[4], estimate.posture[5])
+                           @ estimate.posture_rate[3:])
+        out.valid = bool(estimate.healthy and estimate.converged)
+        out.iterations = 0
+        out.residual = float(estimate.innovation_m) if math.isfinite(estimate.innovation_m) \
+            else float('nan')
+        self._estimate_pub.publish(out)
+        if self._config.publish_newton_raphson:
+            self._publish_newton_raphson(message, stamp_s, lengths)
+
+    def _publish_newton_raphson(self, message: StewartSensors, stamp_s: float,
+                                lengths: np.ndarray) -> None:
+        started = time.perf_counter()
+        result = forward_kinematics(self._geometry, lengths, self._nr_posture,
+                                    tolerance_m=self._config.newton_raphson_tolerance_m,
+                                    max_iterations=self._config.newton_raphson_max_iterations)
+        self._nr_time_s += time.perf_counter() - started
+        out = PlatformPoseEstimate()
+        out.header.stamp = message.header.stamp
+        out.header.frame_id = 'base'
+        out.sensor_sequence = message.sequence
+        out.method = PlatformPoseEstimate.METHOD_NEWTON_RAPHSON
+        out.iterations = int(result.iterations)
+        out.residual = float(result.residual_m)
+        out.valid = bool(result.success)
+        rate = np.zeros(6)
+        if result.success:
+            if self._nr_previous is not None and stamp_s > self._nr_previous[0]:
+                rate = (result.posture - self._nr_previous[1]) / (stamp_s - self._nr_previous[0])
+            self._nr_previous = (stamp_s, result.posture)
+            self._nr_posture = result.posture          # warm start of the next solve
+        else:
+            self._nr_failures += 1
+            self.get_logger().warn(f'Newton-Raphson: {result.message}', throttle_duration_sec=1.0)
+        fill_pose_estimate(out, result.posture, rate,
+                           angular_velocity_matrix(result.posture[4], result.posture[5])
+                           @ rate[3:])
+        self._nr_pub.publish(out)
+
+    def on_shutdown(self) -> None:
+        samples = max(self._samples, 1)
+        self.get_logger().info(
+            f'{self._samples} samples; observer {self._observer_time_s / samples * 1e6:.0f} us '
+            f'per step, {self._unhealthy} unhealthy; Newton-Raphson '
+            f'{self._nr_time_s / samples * 1e6:.0f} us per step, {self._nr_failures} failures')
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(PoseObserverNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
