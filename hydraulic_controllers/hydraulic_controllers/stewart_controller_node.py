@@ -157,8 +157,10 @@ class StewartControllerNode(StoppableNode):
             self.get_logger().warn('reference rejected: need 6 finite values (and optionally '
                                    '6 first and 6 second derivatives)', throttle_duration_sec=1.0)
             return
-        now_s = self.get_clock().now().nanoseconds * 1e-9
-        self._topic_reference = (now_s, ReferenceSample(*arrays))
+        # Its age is counted in sensor time (the stamp of the latest sample when it arrived),
+        # the clock every cycle runs on, whether or not the node uses sim time.
+        received_s = self._last_stamp_s if self._last_stamp_s is not None else 0.0
+        self._topic_reference = (received_s, ReferenceSample(*arrays))
 
     def _reference(self, stamp_s: float) -> ReferenceSample:
         config = self._config

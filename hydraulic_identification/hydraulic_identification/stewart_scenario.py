@@ -178,8 +178,9 @@ def plot_stewart_run(run: dict, metrics: dict, out_dir: Path) -> list[Path]:
     ax.set_xlabel('simulated time [s]')
     ax.set_ylabel('estimation error [m]')
     settle = metrics['estimation']['below_1mm_xz_from_s']
-    ax.set_title(f'Observer estimation error, cf. thesis Fig. 4.6: below 1 mm from {settle} s',
-                 fontsize=10)
+    settle_text = 'never' if settle is None else f'{settle:.3f} s'
+    ax.set_title(f'Observer estimation error, cf. thesis Fig. 4.6: below 1 mm from '
+                 f'{settle_text}', fontsize=10)
     ax.legend(fontsize=8)
     ax.grid(True, alpha=0.3)
     figure.tight_layout()

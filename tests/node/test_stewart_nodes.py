@@ -142,3 +142,40 @@ def test_controller_gains_change_at_runtime_and_bad_ones_are_rejected(graph):
     assert not result.successful
     assert not node.set_parameters([Parameter('k_tau', value=math.nan)])[0].successful
     assert np.all(np.asarray(node._controller.config.kd) > 0)
+
+
+def test_controller_follows_a_topic_reference_and_rejects_a_malformed_one(graph, spin_until):
+    from hydraulic_interfaces.msg import Reference
+
+    node, plant = graph(StewartControllerNode, reference_source='topic',
+                        start_when_converged=False)
+    publisher = plant.node.create_publisher(Reference, '/stewart_controller/reference', TEST_QOS)
+    target = [0.0, 0.0, 0.56, 0.0, 0.01, 0.0]
+    assert spin_until(lambda: publisher.get_subscription_count() > 0)
+    publisher.publish(Reference(value=[1.0, 2.0]))                  # wrong size: ignored
+    publisher.publish(Reference(value=target))
+    statuses = plant.received['/stewart_controller/status']
+    for sequence in range(30):
+        plant.publish(sequence)
+        assert spin_until(lambda: statuses and statuses[-1].sensor_sequence == sequence)
+        if list(statuses[-1].reference) == pytest.approx(target):
+            break
+    assert list(statuses[-1].reference) == pytest.approx(target)
+    # 1 cm above: the legs are told to extend.
+    assert min(plant.received['valve_command'][-1].current) > 0.0
+
+
+def test_a_stale_topic_reference_is_held_with_zero_rates(graph, spin_until):
+    from hydraulic_interfaces.msg import Reference
+
+    node, plant = graph(StewartControllerNode, reference_source='topic',
+                        start_when_converged=False, reference_timeout_s=0.005)
+    publisher = plant.node.create_publisher(Reference, '/stewart_controller/reference', TEST_QOS)
+    assert spin_until(lambda: publisher.get_subscription_count() > 0)
+    _feed(plant, spin_until, 'valve_command', 2)
+    publisher.publish(Reference(value=[0.0, 0.0, 0.55, 0.0, 0.0, 0.0],
+                                first_derivative=[0.0, 0.0, 0.1, 0.0, 0.0, 0.0]))
+    assert spin_until(lambda: node._topic_reference is not None)
+    assert node._reference(0.002).rate[2] == pytest.approx(0.1)
+    assert node._reference(0.5).rate[2] == 0.0                # 0.5 s later: stale
+    assert node._reference(0.5).value[2] == pytest.approx(0.55)

@@ -237,10 +237,13 @@ def report(metrics: dict) -> str:
     lines = [f'{metrics["samples"]} samples, {metrics["missing_samples"]} missing, '
              f'{metrics["unanswered_samples"]} unanswered']
     estimation = metrics['estimation']
+    settle = estimation['below_1mm_xz_from_s']
+    started = estimation['control_started_at_s']
     lines.append(f'  estimation: initial |x|, |z| error {estimation["initial_error"]["x"]:.3f}, '
                  f'{estimation["initial_error"]["z"]:.3f} m; below 1 mm (x and z) from '
-                 f'{estimation["below_1mm_xz_from_s"]} s (thesis: about 0.1 s); control '
-                 f'started at {estimation["control_started_at_s"]} s')
+                 + ('never' if settle is None else f'{settle:.3f} s') + ' (thesis: about 0.1 s);'
+                 ' control started at '
+                 + ('never' if started is None else f'{started:.3f} s'))
     if 'tracking' in metrics:
         tracking = metrics['tracking']
         parts = []
