@@ -237,6 +237,10 @@ def main(argv: list[str] | None = None) -> int:
                         help='LVDT noise std [m] (default 0 tracking, 1e-5 pitch)')
     parser.add_argument('--force-noise', type=float, default=None,
                         help='force noise std [N] (default 0 tracking, 5 pitch)')
+    parser.add_argument('--thesis-start', action='store_true',
+                        help='control from the first sample on the unconverged estimate, '
+                             'reference applied as a jump (start_when_converged:=false, '
+                             'blend_s:=0), as the thesis\' simulation')
     parser.add_argument('--no-progress', action='store_true')
     args = parser.parse_args(argv)
     pitch = args.experiment == 'pitch'
@@ -247,7 +251,9 @@ def main(argv: list[str] | None = None) -> int:
         leg_length_noise_m=args.leg_noise if args.leg_noise is not None else (
             1e-5 if pitch else 0.0),
         force_noise_n=args.force_noise if args.force_noise is not None else (
-            5.0 if pitch else 0.0))
+            5.0 if pitch else 0.0),
+        controller_parameters={'start_when_converged': False, 'blend_s': 0.0}
+        if args.thesis_start else {})
     out = args.out or Path(f'out/stewart_{args.experiment}')
     run_info = run_stewart_scenario(scenario, out, progress=not args.no_progress)
     data = load_stewart_run(run_info.bag_path)
