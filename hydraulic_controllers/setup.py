@@ -26,6 +26,7 @@ setup(
             'force_controller = hydraulic_controllers.force_controller_node:main',
             'crane_controller = hydraulic_controllers.crane_controller_node:main',
             'pwm_force_controller = hydraulic_controllers.pwm_force_controller_node:main',
+            'stewart_controller = hydraulic_controllers.stewart_controller_node:main',
         ],
     },
 )

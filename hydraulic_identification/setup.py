@@ -30,6 +30,7 @@ setup(
             'identifier = hydraulic_identification.identifier_node:main',
             'crane_scenario = hydraulic_identification.crane_scenario:main',
             'pwm_scenario = hydraulic_identification.pwm_scenario:main',
+            'stewart_scenario = hydraulic_identification.stewart_scenario:main',
         ],
     },
 )

@@ -26,6 +26,8 @@ def node_tables():
     from hydraulic_plant_sim.plant_sim_node import SIM_PARAMETERS
     from hydraulic_plant_sim.plants import PLANTS
     from hydraulic_controllers.pwm_force_controller_node import PWM_FORCE_CONTROLLER_PARAMETERS
+    from hydraulic_controllers.stewart_controller_node import STEWART_CONTROLLER_PARAMETERS
+    from stewart_observer.pose_observer_node import POSE_OBSERVER_PARAMETERS
 
     plant_rows = list(SIM_PARAMETERS)
     for plant in PLANTS.values():
@@ -38,6 +40,8 @@ def node_tables():
         ('hydraulic_identification', 'excitation', list(EXCITATION_PARAMETERS)),
         ('hydraulic_identification', 'identifier', list(IDENTIFIER_PARAMETERS)),
         ('hydraulic_controllers', 'pwm_force_controller', list(PWM_FORCE_CONTROLLER_PARAMETERS)),
+        ('stewart_observer', 'pose_observer', list(POSE_OBSERVER_PARAMETERS)),
+        ('hydraulic_controllers', 'stewart_controller', list(STEWART_CONTROLLER_PARAMETERS)),
     ]
 
 

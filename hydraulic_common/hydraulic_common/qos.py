@@ -17,7 +17,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 __all__ = ['STREAM_HISTORY', 'STREAM_PUBLISHER_QOS', 'CONTROL_SUBSCRIBER_QOS', 'RECORDER_QOS',
            'STATUS_QOS', 'LATCHED_QOS']
 
-STREAM_HISTORY = 1000  # samples: one second at 1 kHz
+STREAM_HISTORY = 10000  # samples: ten seconds at 1 kHz (a recorder on a loaded machine lags)
 
 STREAM_PUBLISHER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_HISTORY,
                                   reliability=ReliabilityPolicy.RELIABLE,

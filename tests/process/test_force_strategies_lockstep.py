@@ -108,9 +108,11 @@ def test_switching_strategy_through_set_parameters_changes_the_amplitude_mid_run
     first_new = min(status.sensor_sequence for _, status in statuses
                     if status.strategy == 'state_feedback_integral')
     assert first_new / 1000.0 >= sent['sim_time_s']
+    command_t = run['command_sequence'] / 1000.0
     index = int(np.searchsorted(run['command_sequence'], first_new))
     jump = abs(current[index] - current[index - 1])
-    typical = np.percentile(np.abs(np.diff(current[(t > 1.2) & (t < 2.0)])), 99)
+    typical = np.percentile(np.abs(np.diff(current[(command_t > 1.2) & (command_t < 2.0)])),
+                            99)
     # (A switch without initialising the co-state jumps by the difference of the two laws,
     # some 1e-4 A here: 30 times the typical step.)
     assert jump < 4.0 * typical, (jump, typical)
