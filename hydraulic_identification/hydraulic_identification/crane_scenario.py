@@ -93,11 +93,12 @@ def _start_recorder(group: ProcessGroup, bag_path: Path, topics: list[str]) -> N
 
 
 def _run_plant(group: ProcessGroup, probe: GraphProbe, duration_s: float, delay_s: float,
-               plant_parameters: dict, progress: bool, label: str,
+               plant_parameters: dict, progress: bool, label: str, subscribers: int,
                connect_timeout_s: float = 60.0) -> None:
+    """Start the lockstep plant once ``subscribers`` read its measurement; run it to the end."""
     plant = group.start(f'plant_sim_{label}', 'hydraulic_plant_sim', 'plant_sim', ros_args({
         'model': 'crane_joint', 'mode': 'lockstep', 'duration_s': duration_s,
-        'lockstep_command_delay_s': delay_s, 'lockstep_wait_for_subscribers': 2,
+        'lockstep_command_delay_s': delay_s, 'lockstep_wait_for_subscribers': subscribers,
         'start_paused': True, **plant_parameters}))
     probe.wait_until(probe.latched_flag('/bag_recorder/ready'), connect_timeout_s,
                      'the recorder to be ready', group)
@@ -131,13 +132,15 @@ def record_identification(run: IdentificationRun, out_dir: Path, progress: bool 
     probe = GraphProbe('crane_scenario_probe')
     try:
         with ProcessGroup(out_dir / 'logs') as group:
-            _start_recorder(group, bag_path, [MEASUREMENT_TOPIC, COMMAND_TOPIC, TRUTH_TOPIC,
+            # Only what identification needs: every 1 kHz topic more is load on the recorder,
+            # which drops messages when it falls more than the publishers' history behind.
+            _start_recorder(group, bag_path, [MEASUREMENT_TOPIC, COMMAND_TOPIC,
                                               PLANT_STATUS_TOPIC])
             group.start('excitation', 'hydraulic_identification', 'excitation', ros_args({
                 'amplitude': run.amplitude, 'frequency_hz': run.frequency_hz,
                 'duration_s': run.duration_s, 'use_sim_time': True}))
             _run_plant(group, probe, run.duration_s, run.lockstep_command_delay_s,
-                       run.plant_parameters, progress, 'excite')
+                       run.plant_parameters, progress, 'excite', subscribers=2)
             excitation = next(n for n in group.nodes if n.name == 'excitation')
             group.wait(excitation, 30.0)
             codes = group.stop_all()
@@ -174,15 +177,16 @@ def record_tracking(run: TrackingRun, out_dir: Path, progress: bool = True,
     probe = GraphProbe('crane_scenario_probe')
     try:
         with ProcessGroup(out_dir / 'logs') as group:
-            _start_recorder(group, bag_path, [MEASUREMENT_TOPIC, COMMAND_TOPIC, TRUTH_TOPIC,
-                                              CONTROLLER_STATUS_TOPIC, PLANT_STATUS_TOPIC])
+            # The controller's status carries reference, measured stroke and command.
+            _start_recorder(group, bag_path, [CONTROLLER_STATUS_TOPIC, TRUTH_TOPIC,
+                                              PLANT_STATUS_TOPIC])
             if start_controller:
                 group.start('crane_controller', 'hydraulic_controllers', 'crane_controller',
                             ros_args({'trajectory': run.trajectory,
                                       'feedforward_enabled': run.feedforward_enabled,
                                       'use_sim_time': True, **run.controller_parameters}))
             _run_plant(group, probe, run.duration_s, run.lockstep_command_delay_s,
-                       run.plant_parameters, progress, 'track')
+                       run.plant_parameters, progress, 'track', subscribers=1)
             codes = group.stop_all()
     finally:
         probe.close()

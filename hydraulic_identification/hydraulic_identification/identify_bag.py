@@ -74,6 +74,7 @@ def plot_identification(fit: MinimalModelFit, out_dir: Path, title: str = '') ->
         axis.set_ylabel(label)
         axis.grid(True, alpha=0.3)
     axes[-1].set_xlabel('iteration')
+    axes[-1].xaxis.get_major_locator().set_params(integer=True)
     axes[0].set_title('parameter convergence' + (f' ({title})' if title else ''), fontsize=10)
     figure.tight_layout()
     paths.append(out_dir / 'fig4_convergence.png')
@@ -109,6 +110,10 @@ def main(argv: list[str] | None = None) -> int:
                         help='window start, s after the first message')
     parser.add_argument('--end', type=float, default=0.0, help='window end (0: to the end)')
     parser.add_argument('--method', choices=('trf', 'lm'), default='trf')
+    parser.add_argument('--initial-guess', type=float, nargs=3, metavar=('K', 'TD', 'W'),
+                        help='start the iteration here instead of the data-derived guess '
+                             '(the initial stroke is the first sample); shows a longer '
+                             'convergence in Fig. 4')
     parser.add_argument('--frequency', type=float, default=None,
                         help='excitation frequency [Hz] to print the paper\'s column beside '
                              'the result (0.2 or 0.1)')
@@ -120,7 +125,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         data = load_crane_experiment(args.bag, args.command_topic, args.measurement_topic,
                                      args.valve_index, args.start, args.end)
-        fit = identify_minimal_model(data, method=args.method)
+        guess = None if args.initial_guess is None else (*args.initial_guess,
+                                                          float(data.stroke_m[0]))
+        fit = identify_minimal_model(data, method=args.method, initial_guess=guess)
     except (BagError, IdentificationError) as error:
         print(f'identify_bag: {error}', file=sys.stderr)
         return 2

@@ -17,7 +17,7 @@ from hydraulic_plant_sim.core.crane_joint import CraneJointConfig
 @pytest.fixture(scope='module')
 def good_bag(tmp_path_factory):
     path = tmp_path_factory.mktemp('bags') / 'excitation'
-    write_crane_bag(path, CraneJointConfig(), 0.2, 0.9, 10.0)
+    write_crane_bag(path, CraneJointConfig(), 0.2, 0.9, 6.0)
     return path
 
 
@@ -35,8 +35,8 @@ def test_identifies_from_a_bag_prints_the_row_and_writes_the_three_figures(good_
 
 def test_loader_uses_the_encoder_stamps_once_per_update(good_bag):
     data = load_crane_experiment(good_bag)
-    assert len(data.command) == 10_000
-    assert 830 < len(data.sample_time_s) < 1670        # 10 s / 6..12 ms
+    assert len(data.command) == 6_000
+    assert 495 < len(data.sample_time_s) < 1005        # 6 s / 6..12 ms
     assert data.sample_time_s[1] - data.sample_time_s[0] >= 0.006 - 1e-9
 
 

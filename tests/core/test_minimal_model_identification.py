@@ -128,3 +128,29 @@ def test_unknown_method_is_refused():
     data = open_loop(CraneJointConfig(), 0.2, 1.0, 2.0)
     with pytest.raises(IdentificationError, match='method'):
         identify_minimal_model(data, method='nelder-mead')
+
+
+def test_lost_commands_start_a_new_segment_instead_of_biasing_the_fit():
+    from hydraulic_identification.core.minimal_model import segment_by_command_gaps
+
+    config = CraneJointConfig()
+    full = open_loop(config, 0.2, 0.9, 20.0)
+    # A recorder that fell behind lost 1 s of commands around a zero crossing of the input.
+    lost = (full.command_time_s > 7.0) & (full.command_time_s < 8.0)
+    commands, times = full.command[~lost], full.command_time_s[~lost]
+    segment, usable, gaps = segment_by_command_gaps(times, full.sample_time_s)
+    assert gaps == 1
+    assert not usable[(full.sample_time_s > 7.001) & (full.sample_time_s < 9.0)].any()
+    assert usable[full.sample_time_s > 9.0].all() and usable[full.sample_time_s < 7.0].all()
+    naive = identify_minimal_model(IdentificationData(times, commands, full.sample_time_s,
+                                                      full.stroke_m))
+    segmented = identify_minimal_model(IdentificationData(
+        times, commands, full.sample_time_s[usable], full.stroke_m[usable],
+        segment=segment[usable]))
+    reference = identify_minimal_model(full)
+    assert segmented.segment_count == 2
+    # Holding the last input over the gap misleads the fit.
+    assert max(abs(naive.gain / reference.gain - 1.0),
+               abs(naive.dead_zone_width / reference.dead_zone_width - 1.0)) > 0.05
+    for name in ('gain', 'dead_time_s', 'dead_zone_width'):
+        assert getattr(segmented, name) == pytest.approx(getattr(reference, name), rel=0.02)

@@ -19,10 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from hydraulic_identification.core.bag_io import BagError
-from hydraulic_identification.core.minimal_model import IdentificationData, IdentificationError
+from hydraulic_identification.core.minimal_model import (IdentificationData, IdentificationError,
+                                                         segment_by_command_gaps)
 
-__all__ = ['DEFAULT_COMMAND_TOPIC', 'DEFAULT_MEASUREMENT_TOPIC', 'load_crane_experiment',
-           'read_bag']
+__all__ = ['DEFAULT_COMMAND_TOPIC', 'DEFAULT_MEASUREMENT_TOPIC', 'compact_bag',
+           'load_crane_experiment', 'read_bag']
 
 DEFAULT_COMMAND_TOPIC = '/valve_command'
 DEFAULT_MEASUREMENT_TOPIC = '/crane_joint_measurement'
@@ -128,6 +129,10 @@ def load_crane_experiment(path: Path | str, command_topic: str = DEFAULT_COMMAND
     # node stopped): only samples up to one encoder interval after it are used.
     covered = sample_time <= command_time[-1] + 0.012
     sample_time, stroke = sample_time[covered], stroke[covered]
+    # Where commands are missing (a recorder that fell behind drops messages), the input is
+    # unknown: samples that depend on it are left out, and those later than the longest dead
+    # time after the gap start a new segment with a stroke offset of its own.
+    segment, usable, gaps = segment_by_command_gaps(command_time, sample_time)
     # Window relative to the bag's first message (bag time = the recorder's clock, which is
     # the simulated time under use_sim_time, as are the stamps).
     origin_s = start_ns * 1e-9
@@ -135,11 +140,51 @@ def load_crane_experiment(path: Path | str, command_topic: str = DEFAULT_COMMAND
     inside = relative >= start_s
     if end_s:
         inside &= relative <= end_s
+    inside &= usable
     if np.count_nonzero(inside) < 10:
         raise IdentificationError(
             f'only {np.count_nonzero(inside)} encoder samples in the window [{start_s:g}, '
             f'{end_s or relative[-1]:g}] s of {path} (it holds {relative[0]:.3g} .. '
             f'{relative[-1]:.3g} s)')
+    kept = segment[inside]
+    kept = np.concatenate([[0], np.cumsum(np.diff(kept) > 0)])   # renumber 0, 1, ...
+    note = f'; {gaps} gap(s) in the commands' if gaps else ''
     return IdentificationData(command_time, command, sample_time[inside], stroke[inside],
                               source=f'{path} ({command_topic}[{valve_index}], '
-                                     f'{measurement_topic})')
+                                     f'{measurement_topic}{note})', segment=kept)
+
+
+def compact_bag(source: Path | str, target: Path | str, topics: list[str]) -> Path:
+    """Copy ``topics`` of ``source`` into a new MCAP bag ``target``, zstd-compressed (file mode).
+
+    For the small sample bags in ``bags/``: the messages (serialised bytes, timestamps,
+    definitions, QoS) are copied unchanged; ``ros2 bag`` and ``rosbags`` read the result.
+    """
+    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+    from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+
+    source, target = Path(source), Path(target)
+    if target.exists():
+        raise BagError(f'{target} exists already, not overwriting.')
+    with Reader(source) as reader:
+        present = {c.topic for c in reader.connections}
+        missing = [topic for topic in topics if topic not in present]
+        if missing:
+            raise BagError(f'{source} has no topic {", ".join(missing)}')
+        writer = Writer(target, version=9, storage_plugin=StoragePlugin.MCAP)
+        writer.set_compression(CompressionMode.FILE, CompressionFormat.ZSTD)
+        writer.open()
+        try:
+            connections = {}
+            for connection in reader.connections:
+                if connection.topic in topics:
+                    connections[connection.id] = writer.add_connection(
+                        connection.topic, connection.msgtype, msgdef=connection.msgdef.data,
+                        rihs01=connection.digest, serialization_format='cdr',
+                        offered_qos_profiles=connection.ext.offered_qos_profiles)
+            chosen = [c for c in reader.connections if c.id in connections]
+            for connection, timestamp, rawdata in reader.messages(connections=chosen):
+                writer.write(connections[connection.id], timestamp, rawdata)
+        finally:
+            writer.close()
+    return target

@@ -13,7 +13,8 @@ experiment by Levenberg-Marquardt. This module does that:
   at the 1 kHz publish times: the encoder holds its value for 6-12 ms, and fitting the held
   value at the publish time would add an average 4.5 ms of false dead time.
 * the unknowns are ``K, Td, W`` and the stroke ``x0`` at the first sample (a nuisance
-  parameter). The Jacobian is analytic: ``dx/dK = C(t - Td) - C(t_ref - Td)``,
+  parameter; one per segment when a recording gap leaves the input unknown for a while).
+  The Jacobian is analytic: ``dx/dK = C(t - Td) - C(t_ref - Td)``,
   ``dx/dTd = -K [Phi(u(t - Td)) - Phi(u(t_ref - Td))]``, ``dx/dW = K [D(t - Td) - D(t_ref - Td)]``
   with ``D`` the running integral of ``dPhi/dW = -sign(u)/2`` outside the band, ``dx/dx0 = 1``.
 * bounds ``K > 0``, ``0 <= Td < 1 s``, ``0 <= W < min(2, 2 max|u|)``. ``method='trf'``
@@ -39,7 +40,7 @@ from scipy.optimize import least_squares
 
 __all__ = ['IdentificationData', 'IdentificationError', 'InsufficientExcitationError',
            'MinimalModelFit', 'identify_minimal_model', 'simulate_minimal_model',
-           'dead_zone_array', 'MAX_DEAD_TIME_S', 'PARAMETER_NAMES']
+           'dead_zone_array', 'segment_by_command_gaps', 'MAX_DEAD_TIME_S', 'PARAMETER_NAMES']
 
 MAX_DEAD_TIME_S = 1.0          # upper bound of Td [s] (the issue's 0 <= Td < 1 s)
 MAX_DEAD_ZONE_WIDTH = 2.0      # W < 2: a wider band would swallow the whole input range
@@ -80,6 +81,11 @@ class IdentificationData:
         Encoder values [m].
     source : str
         Where the data came from (for reports).
+    segment : ndarray of int, shape (n,), optional
+        Segment of each sample, non-decreasing from 0 (default: all 0). Where the input is
+        unknown for a while (a recording gap), the samples after it form a new segment with
+        a stroke offset of its own: the model integrates the input only from each segment's
+        first sample on.
     """
 
     command_time_s: np.ndarray
@@ -87,6 +93,7 @@ class IdentificationData:
     sample_time_s: np.ndarray
     stroke_m: np.ndarray
     source: str = ''
+    segment: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         arrays = {}
@@ -110,6 +117,22 @@ class IdentificationData:
         for name in ('command_time_s', 'sample_time_s'):
             if np.any(np.diff(arrays[name]) <= 0.0):
                 raise IdentificationError(f'{name} must be strictly increasing')
+        segment = (np.zeros(len(self.stroke_m), dtype=np.int64) if self.segment is None
+                   else np.asarray(self.segment, dtype=np.int64))
+        if segment.shape != self.stroke_m.shape or segment[0] != 0 \
+                or np.any(np.diff(segment) < 0) or np.any(np.diff(segment) > 1):
+            raise IdentificationError('segment must number the samples 0, 1, ... in order')
+        object.__setattr__(self, 'segment', segment)
+
+    @property
+    def segment_count(self) -> int:
+        return int(self.segment[-1]) + 1
+
+    @property
+    def segment_start_s(self) -> np.ndarray:
+        """Time of each segment's first sample [s]."""
+        first = np.concatenate([[True], np.diff(self.segment) > 0])
+        return self.sample_time_s[first]
 
     @property
     def duration_s(self) -> float:
@@ -144,24 +167,65 @@ class _Integrals:
 
 
 def _model(data: IdentificationData, theta: np.ndarray, integrals: _Integrals | None = None):
-    gain, dead_time_s, width, x0 = theta
+    """Prediction and Jacobian; ``theta = [K, Td, W, x0 of each segment]``."""
+    gain, dead_time_s, width = theta[:3]
+    offsets = theta[3:]
     integrals = integrals or _Integrals(data, width)
-    times = np.concatenate([[data.sample_time_s[0]], data.sample_time_s]) - dead_time_s
-    c, d, phi, dphi = integrals.at(times)
-    prediction = x0 + gain * (c[1:] - c[0])
-    jacobian = np.empty((len(data.sample_time_s), 4))
-    jacobian[:, 0] = c[1:] - c[0]
-    jacobian[:, 1] = -gain * (phi[1:] - phi[0])
-    jacobian[:, 2] = gain * (d[1:] - d[0])
-    jacobian[:, 3] = 1.0
+    segment = data.segment
+    c, d, phi, _ = integrals.at(data.sample_time_s - dead_time_s)
+    c_ref, d_ref, phi_ref, _ = integrals.at(data.segment_start_s - dead_time_s)
+    regressor = c - c_ref[segment]
+    prediction = offsets[segment] + gain * regressor
+    jacobian = np.zeros((len(data.sample_time_s), 3 + data.segment_count))
+    jacobian[:, 0] = regressor
+    jacobian[:, 1] = -gain * (phi - phi_ref[segment])
+    jacobian[:, 2] = gain * (d - d_ref[segment])
+    jacobian[np.arange(len(segment)), 3 + segment] = 1.0
     return prediction, jacobian
+
+
+def segment_by_command_gaps(command_time_s: np.ndarray, sample_time_s: np.ndarray):
+    """Segments of the samples around gaps in the commands (lost messages).
+
+    A gap is a step between command times longer than 1.5 x their median. The input is unknown
+    from one period after the last command before it until the first after it; samples whose
+    model needs that input - those in the gap and up to :data:`MAX_DEAD_TIME_S` after it - are
+    not usable, and the samples after that start a new segment.
+
+    Returns
+    -------
+    segment : ndarray of int, shape (n,)
+        Segment of each sample (0 up to the first gap, +1 after each).
+    usable : ndarray of bool, shape (n,)
+    gaps : int
+        Number of gaps found.
+    """
+    command_time_s = np.asarray(command_time_s, dtype=float)
+    sample_time_s = np.asarray(sample_time_s, dtype=float)
+    segment = np.zeros(len(sample_time_s), dtype=np.int64)
+    usable = np.ones(len(sample_time_s), dtype=bool)
+    if len(command_time_s) < 3:
+        return segment, usable, 0
+    steps = np.diff(command_time_s)
+    period_s = float(np.median(steps))
+    gaps = np.flatnonzero(steps > 1.5 * period_s)
+    for index in gaps:
+        unknown_from_s = command_time_s[index] + period_s
+        known_again_s = command_time_s[index + 1] + MAX_DEAD_TIME_S
+        usable &= ~((sample_time_s > unknown_from_s) & (sample_time_s < known_again_s))
+        segment += sample_time_s >= known_again_s
+    return segment, usable, len(gaps)
 
 
 def simulate_minimal_model(data: IdentificationData, gain: float, dead_time_s: float,
                            dead_zone_width: float, initial_stroke_m: float) -> np.ndarray:
-    """Model stroke at ``data.sample_time_s`` [m] (``initial_stroke_m`` at the first sample)."""
-    prediction, _ = _model(data, np.array([gain, dead_time_s, dead_zone_width,
-                                           initial_stroke_m]))
+    """Model stroke at ``data.sample_time_s`` [m] (``initial_stroke_m`` at the first sample).
+
+    ``initial_stroke_m`` may be one value per segment of ``data``.
+    """
+    offsets = np.broadcast_to(np.asarray(initial_stroke_m, dtype=float), (data.segment_count,))
+    prediction, _ = _model(data, np.concatenate([[gain, dead_time_s, dead_zone_width],
+                                                  offsets]))
     return prediction
 
 
@@ -169,7 +233,8 @@ def simulate_minimal_model(data: IdentificationData, gain: float, dead_time_s: f
 class MinimalModelFit:
     """Result of :func:`identify_minimal_model` (like scipy's ``OptimizeResult``).
 
-    ``history`` has one row per iteration (the start first), columns :data:`PARAMETER_NAMES`.
+    ``history`` has one row per iteration (the start first), columns :data:`PARAMETER_NAMES`
+    (the initial stroke of the first segment).
     ``gain_stderr`` etc. are standard errors (see the module notes on what they assume).
     """
 
@@ -193,6 +258,7 @@ class MinimalModelFit:
     fitted_m: np.ndarray = field(repr=False)
     compute_time_s: float = 0.0       # wall time of the fit (informative only)
     source: str = ''
+    segment_count: int = 1            # stretches of known input (see IdentificationData)
 
     @property
     def residuals_m(self) -> np.ndarray:
@@ -212,6 +278,7 @@ class MinimalModelFit:
             'function_evaluations': self.function_evaluations, 'success': self.success,
             'message': self.message, 'method': self.method, 'sample_count': self.sample_count,
             'compute_time_s': self.compute_time_s, 'source': self.source,
+            'segment_count': self.segment_count,
         }
 
 
@@ -220,27 +287,30 @@ def _width_limit(data: IdentificationData) -> float:
 
 
 def _initial_guess(data: IdentificationData) -> tuple[np.ndarray, float]:
-    """Best (K, Td, W, x0) of a coarse (Td, W) grid, K and x0 by linear least squares.
+    """Best (K, Td, W, x0...) of a coarse (Td, W) grid, K and the x0 by linear least squares.
 
     Returns the guess and the fraction of the stroke's variance it explains.
     """
     stroke = data.stroke_m
-    total = float(np.sum((stroke - stroke.mean()) ** 2))
+    segment = data.segment
+    indicators = np.zeros((len(stroke), data.segment_count))
+    indicators[np.arange(len(stroke)), segment] = 1.0
+    means = (indicators.T @ stroke) / indicators.sum(axis=0)
+    total = float(np.sum((stroke - means[segment]) ** 2))
     width_limit = _width_limit(data)
     best = (math.inf, None)
     for width in np.linspace(0.0, 0.9 * width_limit, 10):
         integrals = _Integrals(data, width)
         for dead_time_s in np.linspace(0.0, 0.5, 11):
-            times = np.concatenate([[data.sample_time_s[0]], data.sample_time_s]) - dead_time_s
-            c = integrals.at(times)[0]
-            regressor = c[1:] - c[0]
-            basis = np.column_stack([regressor, np.ones_like(regressor)])
-            (gain, x0), *_ = np.linalg.lstsq(basis, stroke, rcond=None)
-            if not gain > 0.0:
+            c = integrals.at(data.sample_time_s - dead_time_s)[0]
+            c_ref = integrals.at(data.segment_start_s - dead_time_s)[0]
+            basis = np.column_stack([c - c_ref[segment], indicators])
+            solution, *_ = np.linalg.lstsq(basis, stroke, rcond=None)
+            if not solution[0] > 0.0:
                 continue
-            ssr = float(np.sum((stroke - basis @ np.array([gain, x0])) ** 2))
+            ssr = float(np.sum((stroke - basis @ solution) ** 2))
             if ssr < best[0]:
-                best = (ssr, np.array([gain, dead_time_s, width, x0]))
+                best = (ssr, np.concatenate([[solution[0], dead_time_s, width], solution[1:]]))
     if best[1] is None:
         raise InsufficientExcitationError(
             'the stroke does not move with the input (no positive gain fits); check that '
@@ -294,11 +364,16 @@ def identify_minimal_model(data: IdentificationData, method: str = 'trf',
                 f'{peak_input:.3g}) hardly leaves the dead zone, or the data is only noise; '
                 f'excite with a larger amplitude')
     else:
-        guess = np.array(initial_guess, dtype=float)
-        if guess.shape != (4,) or not np.all(np.isfinite(guess)):
+        given = np.array(initial_guess, dtype=float)
+        if given.shape != (4,) or not np.all(np.isfinite(given)):
             raise IdentificationError('initial_guess must be four finite numbers (K, Td, W, x0)')
-    lower = np.array([_MIN_GAIN, 0.0, 0.0, -np.inf])
-    upper = np.array([np.inf, MAX_DEAD_TIME_S, width_limit, np.inf])
+        # Later segments start from their first sample.
+        first = np.concatenate([[True], np.diff(data.segment) > 0])
+        guess = np.concatenate([given, data.stroke_m[first][1:]])
+    parameter_count = 3 + data.segment_count
+    lower = np.concatenate([[_MIN_GAIN, 0.0, 0.0], np.full(data.segment_count, -np.inf)])
+    upper = np.concatenate([[np.inf, MAX_DEAD_TIME_S, width_limit],
+                            np.full(data.segment_count, np.inf)])
     span = upper[:3] - lower[:3]
     guess[:3] = np.clip(guess[:3], lower[:3] + _BOUND_MARGIN * np.minimum(span, 1.0),
                         upper[:3] - _BOUND_MARGIN * np.minimum(span, 1.0))
@@ -318,7 +393,7 @@ def identify_minimal_model(data: IdentificationData, method: str = 'trf',
             return evaluate(theta)[0] - stroke
 
         def jacobian(theta):
-            history.append(theta.copy())     # trf evaluates J once per accepted iterate
+            history.append(theta[:4].copy())  # trf evaluates J once per accepted iterate
             return evaluate(theta)[1]
 
         result = least_squares(residual, guess, jac=jacobian, bounds=(lower, upper),
@@ -326,25 +401,26 @@ def identify_minimal_model(data: IdentificationData, method: str = 'trf',
         theta = result.x
     else:
         def to_theta(z):
-            return np.array([math.exp(z[0]), MAX_DEAD_TIME_S / (1.0 + math.exp(-z[1])),
-                             width_limit / (1.0 + math.exp(-z[2])), z[3]])
+            return np.concatenate([[math.exp(z[0]), MAX_DEAD_TIME_S / (1.0 + math.exp(-z[1])),
+                                    width_limit / (1.0 + math.exp(-z[2]))], z[3:]])
 
         def from_theta(theta):
             def logit(x, top):
                 ratio = min(max(x / top, 1e-9), 1.0 - 1e-9)
                 return math.log(ratio / (1.0 - ratio))
-            return np.array([math.log(theta[0]), logit(theta[1], MAX_DEAD_TIME_S),
-                             logit(theta[2], width_limit), theta[3]])
+            return np.concatenate([[math.log(theta[0]), logit(theta[1], MAX_DEAD_TIME_S),
+                                    logit(theta[2], width_limit)], theta[3:]])
 
         def residual(z):
             return evaluate(to_theta(z))[0] - stroke
 
         def jacobian(z):
             theta = to_theta(z)
-            history.append(theta)
-            chain = np.array([theta[0],
-                              theta[1] * (1.0 - theta[1] / MAX_DEAD_TIME_S),
-                              theta[2] * (1.0 - theta[2] / width_limit), 1.0])
+            history.append(theta[:4].copy())
+            chain = np.concatenate([[theta[0],
+                                     theta[1] * (1.0 - theta[1] / MAX_DEAD_TIME_S),
+                                     theta[2] * (1.0 - theta[2] / width_limit)],
+                                    np.ones(data.segment_count)])
             return evaluate(theta)[1] * chain
 
         result = least_squares(residual, from_theta(guess), jac=jacobian, method='lm',
@@ -352,19 +428,19 @@ def identify_minimal_model(data: IdentificationData, method: str = 'trf',
         theta = to_theta(result.x)
     fitted, jac = _model(data, theta)
     residuals = stroke - fitted
-    dof = max(1, len(stroke) - 4)
+    dof = max(1, len(stroke) - parameter_count)
     ssr = float(residuals @ residuals)
     try:
         covariance = np.linalg.inv(jac.T @ jac) * ssr / dof
         stderr = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     except np.linalg.LinAlgError:
-        stderr = np.full(4, np.nan)
+        stderr = np.full(parameter_count, np.nan)
     if theta[2] / 2.0 >= 0.99 * peak_input:
         raise InsufficientExcitationError(
             f'the fit puts the whole input inside the dead zone (W/2 = {theta[2] / 2:.3g} '
             f'>= max |u| = {peak_input:.3g}): excite with a larger amplitude')
-    if not history or not np.array_equal(history[-1], theta):
-        history.append(theta.copy())
+    if not history or not np.array_equal(history[-1], theta[:4]):
+        history.append(theta[:4].copy())
     return MinimalModelFit(
         gain=float(theta[0]), dead_time_s=float(theta[1]), dead_zone_width=float(theta[2]),
         initial_stroke_m=float(theta[3]), gain_stderr=float(stderr[0]),
@@ -374,4 +450,5 @@ def identify_minimal_model(data: IdentificationData, method: str = 'trf',
         message=str(result.message), method=method,
         history=np.array(history), initial_guess=np.array(guess),
         sample_time_s=data.sample_time_s, measured_m=stroke, fitted_m=fitted,
-        compute_time_s=time.perf_counter() - started, source=data.source)
+        compute_time_s=time.perf_counter() - started, source=data.source,
+        segment_count=data.segment_count)
