@@ -74,3 +74,12 @@ def test_normalised_and_ampere_commands_are_the_same_input(crane, spin_until):
     drive(publisher, samples, spin_until, 3, 1.7, ValveCommand.UNIT_AMPERE)
     # Rated "current" 1.0: 1.7 A is clamped to u = 1.
     assert samples[-1].valve_command == 1.0
+
+
+def test_realtime_crane_plant_stamps_encoder_values_on_the_ros_clock(crane, spin_until):
+    _publisher, samples, _truths = crane(mode='realtime', command_timeout_s=0.05)
+    assert spin_until(lambda: len(samples) >= 100)
+    for sample in samples[5:100]:
+        age_s = stamp_to_seconds(sample.header.stamp) - stamp_to_seconds(sample.stroke_stamp)
+        assert -1e-9 <= age_s <= 0.012 + 1e-6
+    assert samples[99].stroke_update_count >= 5
