@@ -8,7 +8,12 @@ cd "$(dirname "$0")/.."
 source scripts/env.sh
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID_OVERRIDE:-$(( ($$ % 90) + 5 ))}
-work=${CRANE_WORK_DIR:-$(mktemp -d)}
+if [[ -n "${CRANE_WORK_DIR:-}" ]]; then
+    work=$CRANE_WORK_DIR      # keep the full runs (figures, logs) there
+else
+    work=$(mktemp -d)
+    trap 'rm -rf "$work"' EXIT
+fi
 install/hydraulic_identification/lib/hydraulic_identification/crane_scenario table1 \
     --out "$work" --no-progress
 python - "$work" <<'PY'

@@ -37,8 +37,9 @@ def table_row(fit: MinimalModelFit, label: str = 'identified') -> str:
     return (f'{label:<14} K = {fit.gain:.4f} +- {fit.gain_stderr:.4f} m/s   '
             f'Td = {fit.dead_time_s:.3f} +- {fit.dead_time_stderr_s:.3f} s   '
             f'W = {fit.dead_zone_width:.3f} +- {fit.dead_zone_width_stderr:.3f}   '
-            f'(rms {fit.residual_rms_m * 1e3:.2f} mm, {fit.sample_count} encoder samples, '
-            f'{fit.iterations} iterations, {fit.method}, '
+            f'(rms {fit.residual_rms_m * 1e3:.2f} mm, {fit.sample_count} encoder samples'
+            + (f' in {fit.segment_count} segments' if fit.segment_count > 1 else '')
+            + f', {fit.iterations} iterations, {fit.method}, '
             f'{"converged" if fit.success else "NOT converged"})')
 
 

@@ -36,6 +36,7 @@ from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_t
 from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS, STREAM_PUBLISHER_QOS
 from hydraulic_common.valve_command import CommandRejected, sanitize_valve_command
 from hydraulic_interfaces.msg import PlantStatus, ValveCommand
+from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
@@ -325,6 +326,10 @@ class PlantSimNode(StoppableNode):
         self._answered.set()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout=2.0)
+        # A destroyed reliable writer drops what its readers have not acknowledged yet: a
+        # recorder a few ms behind would lose the run's last samples.
+        for publisher in [self._state_pub, self._status_pub] + [p for _o, _m, p in self._extra]:
+            publisher.wait_for_all_acked(Duration(seconds=5.0))
         self.get_logger().info(
             f'stopped at step {self._step}: {self._commands_accepted} commands accepted, '
             f'{self._commands_rejected} rejected, {self._overruns} overruns, '
