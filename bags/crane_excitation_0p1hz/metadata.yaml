@@ -7,11 +7,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 50000000000
-    message_count: 99828
+    message_count: 100003
     path: crane_excitation_0p1hz.mcap.zstd
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 99828
+  message_count: 100003
   relative_file_paths:
   - crane_excitation_0p1hz.mcap.zstd
   ros_distro: rosbags
@@ -19,7 +19,7 @@ rosbag2_bagfile_information:
     nanoseconds_since_epoch: 0
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 49913
+  - message_count: 50001
     topic_metadata:
       name: /crane_joint_measurement
       offered_qos_profiles: []
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
       type: hydraulic_interfaces/msg/CraneJointMeasurement
       type_description_hash: 
         RIHS01_a4a864788ef76c2d2422351f738854eef18490568eee6f15aa0fe7aa91f54ee5
-  - message_count: 49915
+  - message_count: 50002
     topic_metadata:
       name: /valve_command
       offered_qos_profiles: []

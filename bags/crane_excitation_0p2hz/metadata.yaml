@@ -3,23 +3,23 @@ rosbag2_bagfile_information:
   compression_mode: file
   custom_data: null
   duration:
-    nanoseconds: 24956000000
+    nanoseconds: 25000000000
   files:
   - duration:
-      nanoseconds: 24956000000
-    message_count: 50000
+      nanoseconds: 25000000000
+    message_count: 50003
     path: crane_excitation_0p2hz.mcap.zstd
     starting_time:
-      nanoseconds_since_epoch: 41000000
-  message_count: 50000
+      nanoseconds_since_epoch: 0
+  message_count: 50003
   relative_file_paths:
   - crane_excitation_0p2hz.mcap.zstd
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 41000000
+    nanoseconds_since_epoch: 0
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 24998
+  - message_count: 25001
     topic_metadata:
       name: /crane_joint_measurement
       offered_qos_profiles: []

@@ -31,8 +31,9 @@ def test_sample_bag_is_small_and_holds_the_identification_topics(name):
     assert sum(path.stat().st_size for path in bag.iterdir()) < 3_000_000
     data = loaded(name)                  # both topics present, with the expected types
     duration_s = INDEX[name]['run']['duration_s']
-    assert len(data.command) >= 0.99 * (duration_s * 1000 + 1)
-    assert len(data.sample_time_s) >= 0.99 * duration_s / 0.012
+    assert len(data.command) == round(duration_s * 1000) + 1     # complete: every answer
+    assert data.segment_count == 1                                # no gap anywhere
+    assert duration_s / 0.012 <= len(data.sample_time_s) <= duration_s / 0.006
 
 
 @pytest.mark.parametrize('name', sorted(FREQUENCY_HZ))
