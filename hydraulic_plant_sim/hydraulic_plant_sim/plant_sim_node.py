@@ -326,10 +326,10 @@ class PlantSimNode(StoppableNode):
         self._answered.set()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout=2.0)
-        # Reliable delivery of the last samples (a recorder must get the final one too)
-        # before the process goes away.
-        for publisher in [self._state_pub, self._status_pub] + [p for _, _, p in self._extra]:
-            publisher.wait_for_all_acked(Duration(seconds=1.0))
+        # A destroyed reliable writer drops what its readers have not acknowledged yet: a
+        # recorder a few ms behind would lose the run's last samples.
+        for publisher in [self._state_pub, self._status_pub] + [p for _o, _m, p in self._extra]:
+            publisher.wait_for_all_acked(Duration(seconds=5.0))
         self.get_logger().info(
             f'stopped at step {self._step}: {self._commands_accepted} commands accepted, '
             f'{self._commands_rejected} rejected, {self._overruns} overruns, '
