@@ -26,10 +26,10 @@ from typing import Any, Mapping
 from hydraulic_common.conversions import stamp_to_seconds
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
-from hydraulic_common.qos import (CONTROL_SUBSCRIBER_QOS, LATCHED_QOS, STATUS_QOS,
-                                  STREAM_PUBLISHER_QOS)
+from hydraulic_common.valve_output import ValveCommandOutput
+from hydraulic_common.qos import (CONTROL_SUBSCRIBER_QOS, LATCHED_QOS, STATUS_QOS)
 from hydraulic_interfaces.msg import (ActuatorState, ControllerStatus, ForceControllerDesign,
-                                      Reference, ValveCommand)
+                                      Reference)
 
 from hydraulic_controllers.core.conrad_jensen_force import (FEEDFORWARD_MODELS, STRATEGIES,
                                                             ConradJensenForceController,
@@ -115,13 +115,10 @@ class ForceControllerNode(StoppableNode):
                                                        config.feedback, config.feedforward_model)
         self._reference_n = config.reference_force_n
         self._last_stamp_s: float | None = None
-        self._last_sequence = 0
         self._samples = 0
-        self._command = ValveCommand(unit=ValveCommand.UNIT_AMPERE, current=[0.0])
         self._status = ControllerStatus(reference=[0.0], measured=[0.0], error=[0.0],
                                         command=[0.0])
-        self._command_pub = self.create_publisher(ValveCommand, 'valve_command',
-                                                  STREAM_PUBLISHER_QOS)
+        self._output = ValveCommandOutput(self, valve_count=1)
         self._status_pub = self.create_publisher(ControllerStatus, '~/status', STATUS_QOS)
         self._design_pub = self.create_publisher(ForceControllerDesign, '~/design', LATCHED_QOS)
         self.create_subscription(ActuatorState, 'actuator_state', self._on_state,
@@ -189,7 +186,7 @@ class ForceControllerNode(StoppableNode):
             state = 'invalid_sensor'
             self.get_logger().warn(f'non-finite sensor value in {inputs}: commanding 0 A',
                                    throttle_duration_sec=1.0)
-        self._publish(message.header.stamp, message.sequence, current)
+        self._output.send(message.header.stamp, message.sequence, (current,))
         status = self._status
         status.header.stamp = message.header.stamp
         status.sensor_sequence = message.sequence
@@ -202,18 +199,9 @@ class ForceControllerNode(StoppableNode):
         self._status_pub.publish(status)
         self._samples += 1
 
-    def _publish(self, stamp, sequence: int, current_a: float) -> None:
-        command = self._command
-        command.header.stamp = stamp
-        command.sensor_sequence = sequence
-        command.current[0] = current_a
-        self._command_pub.publish(command)
-        self._last_sequence = sequence
-
     def on_shutdown(self) -> None:
         # A controller that stops leaves its valve closed, not at the last current.
-        if self._samples:
-            self._publish(self.get_clock().now().to_msg(), self._last_sequence, 0.0)
+        self._output.close_valves()
         self.get_logger().info(f'answered {self._samples} samples; final command 0 A')
 
 

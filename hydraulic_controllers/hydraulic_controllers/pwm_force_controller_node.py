@@ -25,8 +25,9 @@ from hydraulic_common.conversions import stamp_to_seconds
 from hydraulic_common.core.yaman import YamanParameters, identified_amplifier_gain_a_per_v
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
-from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS, STREAM_PUBLISHER_QOS
-from hydraulic_interfaces.msg import ControllerStatus, ForceSensorState, Reference, ValveCommand
+from hydraulic_common.valve_output import ValveCommandOutput
+from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS
+from hydraulic_interfaces.msg import ControllerStatus, ForceSensorState, Reference
 
 from hydraulic_controllers.core.pwm_force_control import (FEEDBACKS, STRATEGIES,
                                                           PwmForceControlConfig,
@@ -98,13 +99,10 @@ class PwmForceControllerNode(StoppableNode):
                                      self._apply_config)
         self._controller = PwmForceController(self._config.law)
         self._reference = self._parameter_reference(self._config)
-        self._last_sequence = 0
         self._samples = 0
-        self._command = ValveCommand(unit=ValveCommand.UNIT_AMPERE, current=[0.0])
         self._status = ControllerStatus(reference=[0.0], measured=[0.0], error=[0.0],
                                         command=[0.0])
-        self._command_pub = self.create_publisher(ValveCommand, 'valve_command',
-                                                  STREAM_PUBLISHER_QOS)
+        self._output = ValveCommandOutput(self, valve_count=1)
         self._status_pub = self.create_publisher(ControllerStatus, '~/status', STATUS_QOS)
         self.create_subscription(ForceSensorState, 'force_sensor_state', self._on_state,
                                  CONTROL_SUBSCRIBER_QOS)
@@ -145,7 +143,7 @@ class PwmForceControllerNode(StoppableNode):
                                    throttle_duration_sec=1.0)
         else:
             state = 'running' if instant else 'holding'
-        self._publish(message.header.stamp, message.sequence, current)
+        self._output.send(message.header.stamp, message.sequence, (current,))
         status = self._status
         status.header.stamp = message.header.stamp
         status.sensor_sequence = message.sequence
@@ -162,18 +160,9 @@ class PwmForceControllerNode(StoppableNode):
         self._status_pub.publish(status)
         self._samples += 1
 
-    def _publish(self, stamp, sequence: int, current_a: float) -> None:
-        command = self._command
-        command.header.stamp = stamp
-        command.sensor_sequence = sequence
-        command.current[0] = current_a
-        self._command_pub.publish(command)
-        self._last_sequence = sequence
-
     def on_shutdown(self) -> None:
         # A controller that stops leaves its valve at zero mean current, not at the last one.
-        if self._samples:
-            self._publish(self.get_clock().now().to_msg(), self._last_sequence, 0.0)
+        self._output.close_valves()
         self.get_logger().info(
             f'answered {self._samples} samples at {self._controller.control_instants} control '
             f'instants; final command 0 A')

@@ -31,9 +31,10 @@ import numpy as np
 from hydraulic_common.conversions import stamp_to_seconds
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
+from hydraulic_common.valve_output import ValveCommandOutput
 from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS, STREAM_PUBLISHER_QOS
 from hydraulic_interfaces.msg import (ControllerStatus, PlatformPoseEstimate, Reference,
-                                      StewartSensors, ValveCommand)
+                                      StewartSensors)
 from stewart_observer.conversions import fill_pose_estimate
 from stewart_observer.core.geometry import StewartGeometry
 from stewart_observer.core.kinematics import angular_velocity_matrix
@@ -126,13 +127,10 @@ class StewartControllerNode(StoppableNode):
         self._last_stamp_s: float | None = None
         self._start: tuple[float, np.ndarray] | None = None
         self._topic_reference: tuple[float, ReferenceSample] | None = None
-        self._last_sequence = 0
         self._samples = 0
         self._cycle_time_s = 0.0
         self._cycle_time_max_s = 0.0
-        self._command = ValveCommand(unit=ValveCommand.UNIT_AMPERE, current=[0.0] * 6)
-        self._command_pub = self.create_publisher(ValveCommand, 'valve_command',
-                                                  STREAM_PUBLISHER_QOS)
+        self._output = ValveCommandOutput(self, valve_count=6)
         self._status_pub = self.create_publisher(ControllerStatus, '~/status',
                                                  STREAM_PUBLISHER_QOS)
         self._estimate_pub = self.create_publisher(PlatformPoseEstimate, '~/estimate',
@@ -185,7 +183,8 @@ class StewartControllerNode(StoppableNode):
         started = time.perf_counter()
         stamp_s = stamp_to_seconds(message.header.stamp)
         if self._last_stamp_s is not None and stamp_s <= self._last_stamp_s:
-            self._publish(message.header.stamp, message.sequence, self._command.current)
+            self._output.send(message.header.stamp, message.sequence,
+                              self._output.last_current)
             return                                      # a repeated sample: same answer
         lengths = np.array(message.leg_length, float)
         forces = np.array(message.actuator_force, float)
@@ -223,7 +222,7 @@ class StewartControllerNode(StoppableNode):
             output = self._controller.step(estimate.posture, estimate.posture_rate, reference,
                                            lengths, forces, cap, rod, max(dt_s, 1e-6))
             current, desired = output.current_a, output.desired_force_n
-        self._publish(message.header.stamp, message.sequence, current.tolist())
+        self._output.send(message.header.stamp, message.sequence, current.tolist())
         self._publish_outputs(message, estimate, reference, desired, current, state)
         self._samples += 1
         elapsed = time.perf_counter() - started
@@ -259,17 +258,8 @@ class StewartControllerNode(StoppableNode):
         force.value = [float(v) for v in desired]
         self._desired_pub.publish(force)
 
-    def _publish(self, stamp, sequence: int, current) -> None:
-        command = self._command
-        command.header.stamp = stamp
-        command.sensor_sequence = sequence
-        command.current = [float(v) for v in current]
-        self._command_pub.publish(command)
-        self._last_sequence = sequence
-
     def on_shutdown(self) -> None:
-        if self._samples:
-            self._publish(self.get_clock().now().to_msg(), self._last_sequence, [0.0] * 6)
+        self._output.close_valves()
         samples = max(self._samples, 1)
         self.get_logger().info(
             f'answered {self._samples} samples; cycle (observer + control) '

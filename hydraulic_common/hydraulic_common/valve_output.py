@@ -1,0 +1,55 @@
+"""The one way a controller sends valve commands: answer a sample, close the valves at the end.
+
+Every controller answers each sensor sample with one ``ValveCommand`` carrying the sample's
+``sequence`` (so a lockstep plant knows the answer has arrived), and when it stops it sends a
+final command of 0 for every valve, answering the last sample it saw, and waits until the plant
+has it: a controller that stops leaves its valves closed, never at the last current.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from hydraulic_interfaces.msg import ValveCommand
+from rclpy.duration import Duration
+from rclpy.node import Node
+
+from hydraulic_common.qos import STREAM_PUBLISHER_QOS
+
+__all__ = ['ValveCommandOutput']
+
+
+class ValveCommandOutput:
+    """Publisher of ``valve_command`` for ``valve_count`` valves in ``unit``."""
+
+    def __init__(self, node: Node, valve_count: int, unit: int = ValveCommand.UNIT_AMPERE,
+                 topic: str = 'valve_command') -> None:
+        self._node = node
+        self._valve_count = valve_count
+        self._message = ValveCommand(unit=unit, current=[0.0] * valve_count)
+        self.publisher = node.create_publisher(ValveCommand, topic, STREAM_PUBLISHER_QOS)
+        self.last_sequence = 0
+        self.sent = 0
+
+    @property
+    def last_current(self) -> list[float]:
+        """The currents of the latest command sent (0 before any)."""
+        return list(self._message.current)
+
+    def send(self, stamp, sequence: int, current: Sequence[float]) -> None:
+        """Answer sample ``sequence`` (stamp: the sample's) with one current per valve."""
+        message = self._message
+        message.header.stamp = stamp
+        message.sensor_sequence = sequence
+        message.current = [float(value) for value in current]
+        self.publisher.publish(message)
+        self.last_sequence = sequence
+        self.sent += 1
+
+    def close_valves(self, timeout_s: float = 1.0) -> bool:
+        """The final 0 command (if anything was sent); True once the plant acknowledged it."""
+        if not self.sent:
+            return True
+        self.send(self._node.get_clock().now().to_msg(), self.last_sequence,
+                  [0.0] * self._valve_count)
+        return self.publisher.wait_for_all_acked(Duration(seconds=timeout_s))
