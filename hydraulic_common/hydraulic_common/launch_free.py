@@ -243,16 +243,33 @@ class GraphProbe:
         self.node.create_subscription(Bool, topic, on_flag, qos)
         return lambda: state['value']
 
-    def call_trigger(self, service: str, timeout_s: float) -> str:
-        """Call a std_srvs/Trigger service and return its message; raise if it fails."""
+    def call_trigger(self, service: str, timeout_s: float, retry_s: float = 1.0,
+                     already_done: str = 'already running') -> str:
+        """Call a std_srvs/Trigger service and return its message; raise if it refuses.
+
+        A client can see the service before its response reader is matched, and then the
+        first answer is lost: the request is repeated every ``retry_s`` until one answer
+        arrives. An answer ``already_done`` to a repeat means an earlier request got through.
+        """
         from std_srvs.srv import Trigger
 
         client = self.node.create_client(Trigger, service)
         self.wait_until(client.service_is_ready, timeout_s, f'service {service}')
-        future = client.call_async(Trigger.Request())
-        self.wait_until(future.done, timeout_s, f'the answer of {service}')
+        deadline = time.monotonic() + timeout_s
+        attempts = 0
+        while True:
+            future = client.call_async(Trigger.Request())
+            attempts += 1
+            try:
+                self.wait_until(future.done, min(retry_s, max(0.0, deadline - time.monotonic())),
+                                f'the answer of {service}')
+                break
+            except LaunchError:
+                if time.monotonic() >= deadline:
+                    raise LaunchError(f'no answer from {service} after {attempts} requests '
+                                      f'in {timeout_s:g} s') from None
         response = future.result()
-        if not response.success:
+        if not response.success and not (attempts > 1 and response.message == already_done):
             raise LaunchError(f'{service} refused: {response.message}')
         return response.message
 
