@@ -26,10 +26,11 @@ input of :func:`linear_state_space` is the valve current ``i`` [A] and ``B`` has
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, fields
 
 import numpy as np
+
+from hydraulic_common.core.validation import require_real as _require_real
 import numpy.typing as npt
 
 __all__ = [
@@ -43,14 +44,6 @@ __all__ = [
 _DEFAULT_WORKING_FORCE_N = 500.0
 
 
-def _require_real(name: str, value: object) -> float:
-    """Return ``value`` as float, raising ValueError naming ``name`` if it is not a finite real."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f'{name} must be a real number, got {value!r}')
-    number = float(value)
-    if not math.isfinite(number):
-        raise ValueError(f'{name} must be finite, got {number!r}')
-    return number
 
 
 @dataclass(frozen=True)

@@ -42,6 +42,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+from hydraulic_common.core.validation import require_real as _require_real
 
 __all__ = ['CraneJointConfig', 'CraneJointMeasurement', 'CraneJointModel', 'dead_zone',
            'GRAVITY_M_S2']
@@ -52,13 +53,6 @@ GRAVITY_M_S2 = 9.81
 _TIME_TOLERANCE_S = 1e-9
 
 
-def _require_real(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f'{name} must be a real number, got {value!r}')
-    number = float(value)
-    if not math.isfinite(number):
-        raise ValueError(f'{name} must be finite, got {number!r}')
-    return number
 
 
 def dead_zone(u: float, width: float) -> float:

@@ -29,11 +29,11 @@ from __future__ import annotations
 
 import bisect
 import math
-import numbers
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 from hydraulic_common.core.conrad_jensen import ConradJensenParameters
+from hydraulic_common.core.validation import require_real as _require_real
 
 __all__ = [
     'ForceActuatorConfig',
@@ -51,14 +51,6 @@ _RK4_REAL_STABILITY_LIMIT = 2.785
 _TIME_TOLERANCE_S = 1e-9
 
 
-def _require_real(name: str, value: object) -> float:
-    """Return ``value`` as float, raising ValueError naming ``name`` if it is not a finite real."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f'{name} must be a real number, got {value!r}')
-    number = float(value)
-    if not math.isfinite(number):
-        raise ValueError(f'{name} must be finite, got {number!r}')
-    return number
 
 
 def _signed_root(pressure_drop_pa: float, transition_pa: float) -> float:
