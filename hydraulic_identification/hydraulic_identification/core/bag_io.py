@@ -21,7 +21,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 __all__ = ['BagError', 'BagSink', 'TopicCount', 'read_messages', 'register_type',
-           'default_typestore']
+           'default_typestore', 'read_samples_and_answers']
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 _BASE_TYPES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
@@ -140,3 +140,19 @@ def read_messages(path: Path | str, topics: Sequence[str]) -> dict[str, list[tup
             out[connection.topic].append((timestamp, reader.deserialize(rawdata,
                                                                         connection.msgtype)))
     return out
+
+
+def read_samples_and_answers(path: Path | str, state_topic: str,
+                             command_topic: str) -> tuple[list, list]:
+    """A closed-loop run: its sensor samples and the commands answering them, each in sequence
+    order with one message per sequence number (the plant may repeat its first sample while it
+    waits for the controller, and the controller answers each repetition)."""
+    messages = read_messages(path, [state_topic, command_topic])
+    states: dict[int, object] = {}
+    for _stamp, state in messages[state_topic]:
+        states.setdefault(state.sequence, state)
+    commands: dict[int, object] = {}
+    for _stamp, command in messages[command_topic]:
+        commands.setdefault(command.sensor_sequence, command)
+    return ([states[key] for key in sorted(states)],
+            [commands[key] for key in sorted(commands)])

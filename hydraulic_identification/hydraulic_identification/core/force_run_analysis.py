@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hydraulic_identification.core.bag_io import read_messages
+from hydraulic_identification.core.bag_io import read_samples_and_answers
 from hydraulic_identification.core.response_metrics import fit_sinusoid, step_metrics, window
 
 __all__ = ['PAPER_DISTURBANCE_PCT', 'PAPER_SETTLING_S', 'STATE_TOPIC', 'COMMAND_TOPIC',
@@ -32,14 +32,7 @@ COMMAND_TOPIC = '/valve_command'
 
 def load_force_run(bag_path: Path) -> dict[str, np.ndarray]:
     """Arrays of the recorded run, one entry per sample (duplicates of a sample dropped)."""
-    messages = read_messages(bag_path, [STATE_TOPIC, COMMAND_TOPIC])
-    states = {}
-    for _stamp, state in messages[STATE_TOPIC]:
-        states.setdefault(state.sequence, state)  # the plant may repeat sample 0 at start-up
-    ordered = [states[key] for key in sorted(states)]
-    commands = {}
-    for _stamp, command in messages[COMMAND_TOPIC]:
-        commands.setdefault(command.sensor_sequence, command)
+    ordered, answers = read_samples_and_answers(bag_path, STATE_TOPIC, COMMAND_TOPIC)
     return {
         'sequence': np.array([s.sequence for s in ordered], dtype=np.int64),
         'time_s': np.array([s.header.stamp.sec + s.header.stamp.nanosec * 1e-9
@@ -49,8 +42,8 @@ def load_force_run(bag_path: Path) -> dict[str, np.ndarray]:
         'valve_current_a': np.array([s.valve_current for s in ordered]),
         'pressure_a_pa': np.array([s.pressure_a for s in ordered]),
         'pressure_b_pa': np.array([s.pressure_b for s in ordered]),
-        'command_sequence': np.array(sorted(commands), dtype=np.int64),
-        'command_current_a': np.array([commands[k].current[0] for k in sorted(commands)]),
+        'command_sequence': np.array([c.sensor_sequence for c in answers], dtype=np.int64),
+        'command_current_a': np.array([c.current[0] for c in answers]),
     }
 
 

@@ -21,7 +21,7 @@ from typing import Sequence
 
 import numpy as np
 
-from hydraulic_identification.core.bag_io import read_messages
+from hydraulic_identification.core.bag_io import read_samples_and_answers
 from hydraulic_identification.core.response_metrics import fit_sinusoid, window
 
 __all__ = ['STATE_TOPIC', 'COMMAND_TOPIC', 'PAPER_BAND_UM', 'PAPER_PISTON_BAND_MM',
@@ -45,14 +45,7 @@ PAPER_REJECTION_BREAKDOWN_HZ = (8.0, 10.0)
 
 def load_pwm_run(bag_path: Path) -> dict[str, np.ndarray]:
     """Arrays of one recorded run, one entry per sample (a repeated first sample dropped)."""
-    messages = read_messages(bag_path, [STATE_TOPIC, COMMAND_TOPIC])
-    states = {}
-    for _stamp, state in messages[STATE_TOPIC]:
-        states.setdefault(state.sequence, state)
-    ordered = [states[key] for key in sorted(states)]
-    commands = {}
-    for _stamp, command in messages[COMMAND_TOPIC]:
-        commands.setdefault(command.sensor_sequence, command)
+    ordered, answers = read_samples_and_answers(bag_path, STATE_TOPIC, COMMAND_TOPIC)
     return {
         'sequence': np.array([s.sequence for s in ordered], dtype=np.int64),
         'time_s': np.array([s.header.stamp.sec + s.header.stamp.nanosec * 1e-9
@@ -63,8 +56,8 @@ def load_pwm_run(bag_path: Path) -> dict[str, np.ndarray]:
         'disturbance_position_m': np.array([s.disturbance_position for s in ordered]),
         'valve_current_a': np.array([s.valve_current for s in ordered]),
         'valve_current_mean_a': np.array([s.valve_current_mean for s in ordered]),
-        'command_sequence': np.array(sorted(commands), dtype=np.int64),
-        'command_current_a': np.array([commands[k].current[0] for k in sorted(commands)]),
+        'command_sequence': np.array([c.sensor_sequence for c in answers], dtype=np.int64),
+        'command_current_a': np.array([c.current[0] for c in answers]),
     }
 
 
