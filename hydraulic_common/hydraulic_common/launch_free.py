@@ -11,6 +11,10 @@ A scenario (a script, a test, a CI job) uses this module instead of launch files
   each exit code.
 * :class:`GraphProbe` is a small node of the scenario's own that waits until the graph is
   connected (publishers/subscribers matched), never a fixed sleep, and can follow ``/clock``.
+* :func:`run_lockstep_scenario` is the one orchestration every scenario shares: recorder, the
+  scenario's nodes and a paused lockstep plant as processes; wait for the recorder's latched
+  ``~/ready``; release the plant (``~/start``); follow it to its end; stop the others; check
+  every exit code. A scenario declares its :class:`NodeSpec` list and analyses the bag.
 
 Every child inherits ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` from :func:`child_environment`.
 """
@@ -25,15 +29,19 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence, TextIO
 
-__all__ = ['LaunchError', 'NodeProcess', 'ProcessGroup', 'GraphProbe', 'ProgressBar',
-           'executable_command',
-           'child_environment', 'ros_args']
+__all__ = ['LaunchError', 'WaitTimeout', 'NodeProcess', 'ProcessGroup', 'GraphProbe',
+           'ProgressBar', 'NodeSpec', 'ScenarioRun', 'BAG_RECORDER', 'run_lockstep_scenario',
+           'check_exit_codes', 'executable_command', 'child_environment', 'ros_args']
 
 
 class LaunchError(RuntimeError):
     """A node could not be found, started, connected or stopped as asked."""
+
+
+class WaitTimeout(LaunchError):
+    """What :meth:`GraphProbe.wait_until` waited for did not happen in time."""
 
 
 def child_environment(extra: dict[str, str] | None = None) -> dict[str, str]:
@@ -87,6 +95,16 @@ def _yaml_scalar(value: object) -> str:
     if isinstance(value, str):
         return "'" + value.replace("'", "''") + "'"
     return str(value)
+
+
+def _exit_text(code: int | None) -> str:
+    """``exited with 3`` / ``was killed by SIGKILL`` (a negative Popen code is a signal)."""
+    if code is not None and code < 0:
+        try:
+            return f'was killed by {signal.Signals(-code).name} ({code})'
+        except ValueError:
+            pass
+    return f'exited with {code}'
 
 
 @dataclass
@@ -144,8 +162,8 @@ class ProcessGroup:
                     and node.returncode is None:
                 node.returncode = node.process.returncode
                 if node.returncode != 0:
-                    raise LaunchError(f'{node.name} exited with {node.returncode}:\n'
-                                      f'{node.log_tail()}')
+                    raise LaunchError(f'{node.name} {_exit_text(node.returncode)} '
+                                      f'(log {node.log_path}):\n{node.log_tail()}')
 
     def wait(self, node: NodeProcess, timeout_s: float,
              while_waiting: Callable[[], None] | None = None) -> int:
@@ -223,7 +241,7 @@ class GraphProbe:
         deadline = time.monotonic() + timeout_s
         while not condition():
             if time.monotonic() > deadline:
-                raise LaunchError(f'timed out after {timeout_s:g} s waiting for {what}')
+                raise WaitTimeout(f'timed out after {timeout_s:g} s waiting for {what}')
             if group is not None:
                 group.check_alive()
             self.spin_for(0.05)
@@ -244,17 +262,19 @@ class GraphProbe:
         return lambda: state['value']
 
     def call_trigger(self, service: str, timeout_s: float, retry_s: float = 1.0,
-                     already_done: str = 'already running') -> str:
+                     already_done: str = 'already running',
+                     group: ProcessGroup | None = None) -> str:
         """Call a std_srvs/Trigger service and return its message; raise if it refuses.
 
         A client can see the service before its response reader is matched, and then the
         first answer is lost: the request is repeated every ``retry_s`` until one answer
         arrives. An answer ``already_done`` to a repeat means an earlier request got through.
+        With ``group``, a node of it that dies meanwhile is reported at once.
         """
         from std_srvs.srv import Trigger
 
         client = self.node.create_client(Trigger, service)
-        self.wait_until(client.service_is_ready, timeout_s, f'service {service}')
+        self.wait_until(client.service_is_ready, timeout_s, f'service {service}', group)
         deadline = time.monotonic() + timeout_s
         attempts = 0
         while True:
@@ -262,9 +282,9 @@ class GraphProbe:
             attempts += 1
             try:
                 self.wait_until(future.done, min(retry_s, max(0.0, deadline - time.monotonic())),
-                                f'the answer of {service}')
+                                f'the answer of {service}', group)
                 break
-            except LaunchError:
+            except WaitTimeout:             # (a node of ``group`` that died is not retried)
                 if time.monotonic() >= deadline:
                     raise LaunchError(f'no answer from {service} after {attempts} requests '
                                       f'in {timeout_s:g} s') from None
@@ -309,3 +329,148 @@ class ProgressBar:
         if self._tty:
             self.stream.write('\n')
             self.stream.flush()
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node of a scenario: ``ros2 run package executable --ros-args -p ...``.
+
+    ``name`` names the process and its log (``logs/<name>.log``), not the ROS node.
+    ``exits_by_itself``: the node ends on its own once the plant is done (e.g. ``excitation``
+    with ``exit_when_done``); the runner waits for it instead of stopping it.
+    """
+
+    name: str
+    package: str
+    executable: str
+    parameters: Mapping[str, object] = field(default_factory=dict)
+    remappings: Mapping[str, str] = field(default_factory=dict)
+    exits_by_itself: bool = False
+
+    def start(self, group: ProcessGroup, defaults: Mapping[str, object] | None = None,
+              overrides: Mapping[str, object] | None = None) -> NodeProcess:
+        """Start this node in ``group``: its parameters over ``defaults``, under ``overrides``."""
+        parameters = {**(defaults or {}), **self.parameters, **(overrides or {})}
+        return group.start(self.name, self.package, self.executable,
+                           ros_args(parameters, dict(self.remappings)))
+
+
+#: The recorder every scenario uses; the runner adds ``topics`` and ``output_path``.
+BAG_RECORDER = NodeSpec('bag_recorder', 'hydraulic_identification', 'bag_recorder')
+
+
+@dataclass
+class ScenarioRun:
+    """What one run left behind: the bag, one log per node, every node's exit code."""
+
+    out_dir: Path
+    bag_path: Path
+    exit_codes: dict[str, int]
+    wall_time_s: float
+
+    @property
+    def log_dir(self) -> Path:
+        return self.out_dir / 'logs'
+
+
+def check_exit_codes(exit_codes: Mapping[str, int], log_dir: Path) -> None:
+    """Raise :class:`LaunchError` naming every node that did not exit with 0."""
+    bad = {name: code for name, code in exit_codes.items() if code != 0}
+    if bad:
+        detail = ', '.join(f'{name} {_exit_text(code)}' for name, code in bad.items())
+        raise LaunchError(f'nodes exited with errors {bad} ({detail}); logs in {log_dir}')
+
+
+def run_lockstep_scenario(
+        out_dir: Path, plant: NodeSpec, duration_s: float, record_topics: Sequence[str],
+        nodes: Sequence[NodeSpec] = (), *, recorder: NodeSpec = BAG_RECORDER,
+        progress: bool = True, label: str = 'simulating', progress_stream: TextIO | None = None,
+        connect_timeout_s: float = 60.0, run_timeout_s: float | None = None,
+        exit_timeout_s: float = 30.0, drain_s: float = 0.0, probe_name: str = 'scenario_probe',
+        ready_topic: str = '/bag_recorder/ready', start_service: str = '/plant_sim/start',
+        on_probe: Callable[[GraphProbe], None] | None = None,
+        before_start: Callable[[GraphProbe], None] | None = None,
+        during_run: Callable[[GraphProbe, float], None] | None = None,
+        after_plant: Callable[[GraphProbe, ProcessGroup], None] | None = None) -> ScenarioRun:
+    """Run one lockstep experiment through the ROS graph and return where its bag is.
+
+    In order: ``recorder`` (bag ``out_dir/bag``, replaced if there; ``record_topics``), each of
+    ``nodes`` (with ``use_sim_time:=true`` unless they set it), then ``plant`` with
+    ``mode:=lockstep``, ``start_paused:=true`` and ``duration_s``, each a process with its log
+    in ``out_dir/logs``. The plant is released (``start_service``) only once the recorder's
+    latched ``ready_topic`` is true, so the bag misses nothing; the run then lasts until the
+    plant exits by itself (at most ``run_timeout_s``, default 60 x ``duration_s`` + 60 s: lockstep
+    runs at whatever speed the machine manages), then the nodes that exit by themselves are
+    waited for (``exit_timeout_s``), then ``drain_s`` of wall time lets the recorder take what
+    it still holds, and everything else is stopped with SIGINT (last started first).
+
+    Any node that dies on the way is reported at once by name, exit code and log tail, and the
+    others are stopped; so is a recorder that is not ready within ``connect_timeout_s``. Every
+    node must exit with 0, or :class:`LaunchError` names each that did not.
+
+    With ``progress`` the simulated time (``/clock``) is shown as a :class:`ProgressBar`
+    named ``label`` on ``progress_stream`` (default stderr).
+
+    Hooks: ``on_probe(probe)`` before any process starts (e.g. a subscription of the probe's
+    own, matched before the run); ``before_start(probe)`` once connected, before the plant's
+    first step; ``during_run(probe, sim_time_s)`` polled while it runs; ``after_plant(probe,
+    group)`` when the plant has finished, before the others are stopped.
+    """
+    out_dir = Path(out_dir)
+    bag_path = out_dir / 'bag'
+    if bag_path.exists():
+        shutil.rmtree(bag_path)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    started = time.monotonic()
+    probe = GraphProbe(probe_name)
+    try:
+        if on_probe is not None:
+            on_probe(probe)
+        with ProcessGroup(out_dir / 'logs') as group:
+            sim_time = {'use_sim_time': True}
+            recorder_process = recorder.start(group, sim_time, {
+                'topics': list(record_topics), 'output_path': str(bag_path)})
+            waited_for = []
+            for node in nodes:
+                process = node.start(group, sim_time)
+                if node.exits_by_itself:
+                    waited_for.append(process)
+            plant_process = plant.start(group, overrides={
+                'mode': 'lockstep', 'start_paused': True, 'duration_s': duration_s})
+            try:
+                probe.wait_until(probe.latched_flag(ready_topic), connect_timeout_s,
+                                 f'{recorder.name} to be ready ({ready_topic} true)', group)
+            except WaitTimeout as error:
+                raise WaitTimeout(f'{error}; {recorder.name} log '
+                                  f'{recorder_process.log_path}:\n'
+                                  f'{recorder_process.log_tail()}') from None
+            if before_start is not None:
+                before_start(probe)
+            probe.call_trigger(start_service, connect_timeout_s, group=group)
+            bar = ProgressBar(duration_s, label, progress_stream or sys.stderr) \
+                if progress else None
+
+            def poll() -> None:
+                probe.spin_for(0.05)
+                if bar is not None:
+                    bar.show(probe.clock_s)
+                if during_run is not None:
+                    during_run(probe, probe.clock_s)
+
+            group.wait(plant_process,
+                       60.0 * duration_s + 60.0 if run_timeout_s is None else run_timeout_s,
+                       poll)
+            for process in waited_for:
+                group.wait(process, exit_timeout_s)
+            if after_plant is not None:
+                after_plant(probe, group)
+            if bar is not None:
+                bar.show(duration_s)
+                bar.close()
+            if drain_s > 0.0:
+                probe.spin_for(drain_s)          # let the recorder write what it holds
+            exit_codes = group.stop_all()
+    finally:
+        probe.close()
+    check_exit_codes(exit_codes, out_dir / 'logs')
+    return ScenarioRun(out_dir, bag_path, exit_codes, time.monotonic() - started)

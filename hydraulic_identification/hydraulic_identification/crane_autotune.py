@@ -22,7 +22,8 @@ from pathlib import Path
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 
-from hydraulic_common.launch_free import GraphProbe, LaunchError, ProcessGroup, ros_args
+from hydraulic_common.launch_free import (GraphProbe, LaunchError, ProcessGroup, check_exit_codes,
+                                          ros_args)
 from hydraulic_identification.crane_scenario import (IdentificationRun, TrackingRun,
                                                      analyse_tracking, load_tracking,
                                                      plot_tracking, record_identification,
@@ -90,9 +91,7 @@ def run_autotune(out_dir: Path, identification: IdentificationRun, tracking: Tra
             codes = group.stop_all()
     finally:
         probe.close()
-    bad = {name: code for name, code in codes.items() if code != 0}
-    if bad:
-        raise LaunchError(f'nodes exited with errors {bad}; logs in {out_dir / "logs"}')
+    check_exit_codes(codes, out_dir / 'logs')
     data = load_tracking(track_bag)
     metrics = analyse_tracking(data, tracking)
     plot_tracking([(tracking, data)], out_dir / 'tracking.png',

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
 import time
 from dataclasses import dataclass, field
@@ -29,8 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hydraulic_common.launch_free import GraphProbe, LaunchError, ProcessGroup, ProgressBar, \
-    ros_args
+from hydraulic_common.launch_free import LaunchError, NodeSpec, run_lockstep_scenario
 from hydraulic_identification.core.bag_io import BagError
 from hydraulic_identification.core.crane_bag import load_crane_experiment, read_bag
 from hydraulic_identification.core.minimal_model import IdentificationError, identify_minimal_model
@@ -87,67 +85,27 @@ class TrackingRun:
         return self.periods / self.frequency_hz
 
 
-def _start_recorder(group: ProcessGroup, bag_path: Path, topics: list[str]) -> None:
-    group.start('bag_recorder', 'hydraulic_identification', 'bag_recorder', ros_args({
-        'topics': topics, 'output_path': str(bag_path), 'use_sim_time': True}))
-
-
-def _run_plant(group: ProcessGroup, probe: GraphProbe, duration_s: float, delay_s: float,
-               plant_parameters: dict, progress: bool, label: str, subscribers: int,
-               connect_timeout_s: float = 60.0) -> None:
-    """Start the lockstep plant once ``subscribers`` read its measurement; run it to the end."""
-    plant = group.start(f'plant_sim_{label}', 'hydraulic_plant_sim', 'plant_sim', ros_args({
-        'model': 'crane_joint', 'mode': 'lockstep', 'duration_s': duration_s,
-        'lockstep_command_delay_s': delay_s, 'lockstep_wait_for_subscribers': subscribers,
-        'start_paused': True, **plant_parameters}))
-    probe.wait_until(probe.latched_flag('/bag_recorder/ready'), connect_timeout_s,
-                     'the recorder to be ready', group)
-    probe.call_trigger('/plant_sim/start', connect_timeout_s)
-    bar = ProgressBar(duration_s, label) if progress else None
-
-    def poll() -> None:
-        probe.spin_for(0.05)
-        if bar is not None:
-            bar.show(probe.clock_s)
-
-    group.wait(plant, 60.0 * duration_s + 60.0, poll)
-    if bar is not None:
-        bar.show(duration_s)
-        bar.close()
-
-
-def _check_exit_codes(codes: dict[str, int], out_dir: Path) -> None:
-    bad = {name: code for name, code in codes.items() if code != 0}
-    if bad:
-        raise LaunchError(f'nodes exited with errors {bad}; logs in {out_dir / "logs"}')
+def _record(run: IdentificationRun | TrackingRun, out_dir: Path, topics: list[str],
+            nodes: list[NodeSpec], label: str, subscribers: int, progress: bool) -> Path:
+    """One lockstep run of the crane joint, recorded; the plant starts once ``subscribers``
+    read its measurement. Returns the bag path."""
+    plant = NodeSpec(f'plant_sim_{label}', 'hydraulic_plant_sim', 'plant_sim', {
+        'model': 'crane_joint', 'lockstep_command_delay_s': run.lockstep_command_delay_s,
+        'lockstep_wait_for_subscribers': subscribers, **run.plant_parameters})
+    return run_lockstep_scenario(out_dir, plant, run.duration_s, topics, nodes,
+                                 progress=progress, label=label,
+                                 probe_name='crane_scenario_probe').bag_path
 
 
 def record_identification(run: IdentificationRun, out_dir: Path, progress: bool = True) -> Path:
     """Excite the plant open loop and record; returns the bag path."""
-    out_dir = Path(out_dir)
-    bag_path = out_dir / 'bag'
-    if bag_path.exists():
-        shutil.rmtree(bag_path)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    probe = GraphProbe('crane_scenario_probe')
-    try:
-        with ProcessGroup(out_dir / 'logs') as group:
-            # Only what identification needs: every 1 kHz topic more is load on the recorder,
-            # which drops messages when it falls more than the publishers' history behind.
-            _start_recorder(group, bag_path, [MEASUREMENT_TOPIC, COMMAND_TOPIC,
-                                              PLANT_STATUS_TOPIC])
-            group.start('excitation', 'hydraulic_identification', 'excitation', ros_args({
-                'amplitude': run.amplitude, 'frequency_hz': run.frequency_hz,
-                'duration_s': run.duration_s, 'use_sim_time': True}))
-            _run_plant(group, probe, run.duration_s, run.lockstep_command_delay_s,
-                       run.plant_parameters, progress, 'excite', subscribers=2)
-            excitation = next(n for n in group.nodes if n.name == 'excitation')
-            group.wait(excitation, 30.0)
-            codes = group.stop_all()
-    finally:
-        probe.close()
-    _check_exit_codes(codes, out_dir)
-    return bag_path
+    excitation = NodeSpec('excitation', 'hydraulic_identification', 'excitation', {
+        'amplitude': run.amplitude, 'frequency_hz': run.frequency_hz,
+        'duration_s': run.duration_s}, exits_by_itself=True)
+    # Only what identification needs: every 1 kHz topic more is load on the recorder, which
+    # drops messages when it falls more than the publishers' history behind.
+    return _record(run, out_dir, [MEASUREMENT_TOPIC, COMMAND_TOPIC, PLANT_STATUS_TOPIC],
+                   [excitation], 'excite', subscribers=2, progress=progress)
 
 
 def run_identification(run: IdentificationRun, out_dir: Path, progress: bool = True) -> dict:
@@ -169,29 +127,13 @@ def run_identification(run: IdentificationRun, out_dir: Path, progress: bool = T
 def record_tracking(run: TrackingRun, out_dir: Path, progress: bool = True,
                     start_controller: bool = True) -> Path:
     """Track ``run.trajectory`` and record; ``start_controller=False``: one runs already."""
-    out_dir = Path(out_dir)
-    bag_path = out_dir / 'bag'
-    if bag_path.exists():
-        shutil.rmtree(bag_path)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    probe = GraphProbe('crane_scenario_probe')
-    try:
-        with ProcessGroup(out_dir / 'logs') as group:
-            # The controller's status carries reference, measured stroke and command.
-            _start_recorder(group, bag_path, [CONTROLLER_STATUS_TOPIC, TRUTH_TOPIC,
-                                              PLANT_STATUS_TOPIC])
-            if start_controller:
-                group.start('crane_controller', 'hydraulic_controllers', 'crane_controller',
-                            ros_args({'trajectory': run.trajectory,
-                                      'feedforward_enabled': run.feedforward_enabled,
-                                      'use_sim_time': True, **run.controller_parameters}))
-            _run_plant(group, probe, run.duration_s, run.lockstep_command_delay_s,
-                       run.plant_parameters, progress, 'track', subscribers=1)
-            codes = group.stop_all()
-    finally:
-        probe.close()
-    _check_exit_codes(codes, out_dir)
-    return bag_path
+    controller = NodeSpec('crane_controller', 'hydraulic_controllers', 'crane_controller', {
+        'trajectory': run.trajectory, 'feedforward_enabled': run.feedforward_enabled,
+        **run.controller_parameters})
+    # The controller's status carries reference, measured stroke and command.
+    return _record(run, out_dir, [CONTROLLER_STATUS_TOPIC, TRUTH_TOPIC, PLANT_STATUS_TOPIC],
+                   [controller] if start_controller else [], 'track', subscribers=1,
+                   progress=progress)
 
 
 def load_tracking(bag_path: Path) -> dict[str, np.ndarray]:

@@ -22,16 +22,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
-import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from hydraulic_common.launch_free import GraphProbe, ProcessGroup, ProgressBar, ros_args
+from hydraulic_common.launch_free import GraphProbe, NodeSpec, ScenarioRun, run_lockstep_scenario
 from hydraulic_identification.core.force_run_analysis import (COMMAND_TOPIC,
                                                                PAPER_DISTURBANCE_PCT,
                                                                PAPER_SETTLING_S, STATE_TOPIC,
@@ -78,14 +76,8 @@ class ForceScenario:
                                                     'strategy': strategy})
 
 
-@dataclass
-class ForceRun:
-    """What one run left behind."""
-
-    out_dir: Path
-    bag_path: Path
-    exit_codes: dict[str, int]
-    wall_time_s: float
+#: What one run left behind (the bag, one log per node, exit codes, wall time).
+ForceRun = ScenarioRun
 
 
 def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = True,
@@ -98,63 +90,25 @@ def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = 
     step (e.g. to discover a service: that takes seconds of wall time, during which a running
     lockstep loop would simulate on); ``during_run(probe, sim_time_s)`` is polled while it runs.
     """
-    out_dir = Path(out_dir)
-    bag_path = out_dir / 'bag'
-    if bag_path.exists():
-        shutil.rmtree(bag_path)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    started = time.monotonic()
-    probe = GraphProbe()
-    try:
-        with ProcessGroup(out_dir / 'logs') as group:
-            group.start('bag_recorder', 'hydraulic_identification', 'bag_recorder', ros_args({
-                'topics': [STATE_TOPIC, COMMAND_TOPIC, STATUS_TOPIC, PLANT_STATUS_TOPIC],
-                'output_path': str(bag_path), 'use_sim_time': True}))
-            group.start('force_controller', 'hydraulic_controllers', 'force_controller',
-                        ros_args({'reference_force_n': scenario.reference_force_n,
-                                  'command_delay_s': scenario.lockstep_command_delay_s,
-                                  'sample_rate_hz': scenario.sample_rate_hz,
-                                  'use_sim_time': True, **scenario.controller_parameters}))
-            plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim', ros_args({
-                'model': 'force_actuator', 'mode': 'lockstep',
-                'duration_s': scenario.duration_s,
-                'lockstep_command_delay_s': scenario.lockstep_command_delay_s,
-                'sample_rate_hz': scenario.sample_rate_hz,
-                'lockstep_wait_for_subscribers': 2,
-                'start_paused': True,
-                'disturbance_enabled': scenario.disturbance_periods > 0,
-                'disturbance_amplitude_m': scenario.disturbance_amplitude_m,
-                'disturbance_frequency_hz': scenario.disturbance_frequency_hz or 1.0,
-                'disturbance_start_s': scenario.step_duration_s,
-                **scenario.plant_parameters}))
-            # The plant holds before its first step until the recorder is subscribed to, and
-            # matched on, every topic; then nothing of the run can be missed.
-            probe.wait_until(probe.latched_flag('/bag_recorder/ready'), connect_timeout_s,
-                             'the recorder to be ready', group)
-            if before_start is not None:
-                before_start(probe)
-            probe.call_trigger('/plant_sim/start', connect_timeout_s)
-            bar = ProgressBar(scenario.duration_s, 'simulating') if progress else None
-
-            def poll() -> None:
-                probe.spin_for(0.05)
-                if bar is not None:
-                    bar.show(probe.clock_s)
-                if during_run is not None:
-                    during_run(probe, probe.clock_s)
-
-            # Lockstep runs at whatever speed the loop manages; allow a slow machine 60x.
-            group.wait(plant, 60.0 * scenario.duration_s + 60.0, poll)
-            if bar is not None:
-                bar.show(scenario.duration_s)
-                bar.close()
-            exit_codes = group.stop_all()
-    finally:
-        probe.close()
-    bad = {name: code for name, code in exit_codes.items() if code != 0}
-    if bad:
-        raise RuntimeError(f'nodes exited with errors {bad}; logs in {out_dir / "logs"}')
-    return ForceRun(out_dir, bag_path, exit_codes, time.monotonic() - started)
+    controller = NodeSpec('force_controller', 'hydraulic_controllers', 'force_controller', {
+        'reference_force_n': scenario.reference_force_n,
+        'command_delay_s': scenario.lockstep_command_delay_s,
+        'sample_rate_hz': scenario.sample_rate_hz, **scenario.controller_parameters})
+    plant = NodeSpec('plant_sim', 'hydraulic_plant_sim', 'plant_sim', {
+        'model': 'force_actuator',
+        'lockstep_command_delay_s': scenario.lockstep_command_delay_s,
+        'sample_rate_hz': scenario.sample_rate_hz,
+        'lockstep_wait_for_subscribers': 2,          # the recorder and the controller
+        'disturbance_enabled': scenario.disturbance_periods > 0,
+        'disturbance_amplitude_m': scenario.disturbance_amplitude_m,
+        'disturbance_frequency_hz': scenario.disturbance_frequency_hz or 1.0,
+        'disturbance_start_s': scenario.step_duration_s,
+        **scenario.plant_parameters})
+    return run_lockstep_scenario(
+        out_dir, plant, scenario.duration_s,
+        [STATE_TOPIC, COMMAND_TOPIC, STATUS_TOPIC, PLANT_STATUS_TOPIC], [controller],
+        progress=progress, connect_timeout_s=connect_timeout_s, before_start=before_start,
+        during_run=during_run)
 
 
 def plot_force_run(run: dict[str, np.ndarray], metrics: dict, scenario: ForceScenario,

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
 import time
 from dataclasses import dataclass, field
@@ -35,7 +34,7 @@ from pathlib import Path
 
 
 from hydraulic_common.core.yaman import KGF_N, YamanParameters
-from hydraulic_common.launch_free import GraphProbe, ProcessGroup, ProgressBar, ros_args
+from hydraulic_common.launch_free import NodeSpec, run_lockstep_scenario
 from hydraulic_identification.core.pwm_run_analysis import (
     COMMAND_TOPIC, PAPER_BAND_UM, PAPER_PISTON_BAND_MM, PAPER_REJECTION_BREAKDOWN_HZ,
     PAPER_TIME_CONSTANT_S, STATE_TOPIC, answered_fraction, breakdown_frequency, load_pwm_run,
@@ -82,47 +81,16 @@ class PwmRunSpec:
 def run_pwm_graph(spec: PwmRunSpec, out_dir: Path, progress: bool = True,
                   connect_timeout_s: float = 60.0, drain_s: float = 1.0) -> Path:
     """Run ``spec`` through the ROS graph in lockstep; return the bag's path."""
-    out_dir = Path(out_dir)
-    bag_path = out_dir / 'bag'
-    if bag_path.exists():
-        shutil.rmtree(bag_path)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    probe = GraphProbe()
-    try:
-        with ProcessGroup(out_dir / 'logs') as group:
-            group.start('bag_recorder', 'hydraulic_identification', 'bag_recorder', ros_args({
-                'topics': [STATE_TOPIC, COMMAND_TOPIC, PLANT_STATUS_TOPIC],
-                'output_path': str(bag_path), 'use_sim_time': True}))
-            group.start('pwm_force_controller', 'hydraulic_controllers', 'pwm_force_controller',
-                        ros_args({'use_sim_time': True, **spec.controller_parameters}))
-            plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim', ros_args({
-                'model': 'pwm_force_sensor', 'mode': 'lockstep',
-                'duration_s': spec.duration_s + spec.tail_s,
-                'lockstep_command_delay_s': spec.lockstep_command_delay_s,
-                'lockstep_wait_for_subscribers': 2, 'start_paused': True,
-                **spec.plant_parameters}))
-            probe.wait_until(probe.latched_flag('/bag_recorder/ready'), connect_timeout_s,
-                             'the recorder to be ready', group)
-            probe.call_trigger('/plant_sim/start', connect_timeout_s)
-            bar = ProgressBar(spec.duration_s + spec.tail_s, spec.name) if progress else None
-
-            def poll() -> None:
-                probe.spin_for(0.05)
-                if bar is not None:
-                    bar.show(probe.clock_s)
-
-            group.wait(plant, 60.0 * spec.duration_s + 60.0, poll)
-            if bar is not None:
-                bar.show(spec.duration_s + spec.tail_s)
-                bar.close()
-            probe.spin_for(drain_s)               # let the recorder write what it holds
-            exit_codes = group.stop_all()
-    finally:
-        probe.close()
-    bad = {name: code for name, code in exit_codes.items() if code != 0}
-    if bad:
-        raise RuntimeError(f'nodes exited with errors {bad}; logs in {out_dir / "logs"}')
-    return bag_path
+    controller = NodeSpec('pwm_force_controller', 'hydraulic_controllers',
+                          'pwm_force_controller', spec.controller_parameters)
+    plant = NodeSpec('plant_sim', 'hydraulic_plant_sim', 'plant_sim', {
+        'model': 'pwm_force_sensor',
+        'lockstep_command_delay_s': spec.lockstep_command_delay_s,
+        'lockstep_wait_for_subscribers': 2, **spec.plant_parameters})
+    return run_lockstep_scenario(
+        out_dir, plant, spec.duration_s + spec.tail_s,
+        [STATE_TOPIC, COMMAND_TOPIC, PLANT_STATUS_TOPIC], [controller], progress=progress,
+        label=spec.name, connect_timeout_s=connect_timeout_s, drain_s=drain_s).bag_path
 
 
 def load_run(bag: Path, duration_s: float) -> dict:

@@ -18,15 +18,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
-import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from hydraulic_common.launch_free import GraphProbe, ProcessGroup, ProgressBar, ros_args
+from hydraulic_common.launch_free import (GraphProbe, NodeSpec, ProcessGroup, ScenarioRun,
+                                          run_lockstep_scenario)
 from hydraulic_identification.core.stewart_run_analysis import (AXES, TOPICS,
                                                                 analyse_stewart_run,
                                                                 load_stewart_run, report,
@@ -62,81 +61,53 @@ class StewartScenario:
                                       self.initial_estimate_error)]
 
 
-@dataclass
-class StewartRun:
-    out_dir: Path
-    bag_path: Path
-    exit_codes: dict[str, int]
-    wall_time_s: float
+#: What one run left behind (the bag, one log per node, exit codes, wall time).
+StewartRun = ScenarioRun
 
 
 def run_stewart_scenario(scenario: StewartScenario, out_dir: Path, progress: bool = True,
                          connect_timeout_s: float = 60.0) -> StewartRun:
-    out_dir = Path(out_dir)
-    bag_path = out_dir / 'bag'
-    if bag_path.exists():
-        shutil.rmtree(bag_path)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    started = time.monotonic()
-    probe = GraphProbe()
     reference = 'table_4_2' if scenario.experiment == 'tracking' else 'pitch_oscillation'
     latest = {'sequence': -1}
 
-    def on_newton_raphson(message) -> None:
-        latest['sequence'] = max(latest['sequence'], int(message.sensor_sequence))
+    def follow_newton_raphson(probe: GraphProbe) -> None:
+        from hydraulic_common.qos import STREAM_PUBLISHER_QOS
+        from hydraulic_interfaces.msg import PlatformPoseEstimate
 
-    from hydraulic_interfaces.msg import PlatformPoseEstimate
-    from hydraulic_common.qos import STREAM_PUBLISHER_QOS
-    probe.node.create_subscription(PlatformPoseEstimate, TOPICS['newton_raphson'],
-                                   on_newton_raphson, STREAM_PUBLISHER_QOS)
-    try:
-        with ProcessGroup(out_dir / 'logs') as group:
-            group.start('bag_recorder', 'hydraulic_identification', 'bag_recorder', ros_args({
-                'topics': list(TOPICS.values()) + ['/plant_status'],
-                'output_path': str(bag_path), 'use_sim_time': True}))
-            group.start('pose_observer', 'stewart_observer', 'pose_observer', ros_args({
-                'initial_posture': scenario.initial_estimate, 'publish_newton_raphson': True,
-                'sensor_queue_depth': 100000, 'use_sim_time': True}))
-            group.start('stewart_controller', 'hydraulic_controllers', 'stewart_controller',
-                        ros_args({'reference_source': reference,
-                                  'observer_initial_posture': scenario.initial_estimate,
-                                  'use_sim_time': True, **scenario.controller_parameters}))
-            plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim', ros_args({
-                'model': 'stewart_platform', 'mode': 'lockstep',
-                'duration_s': scenario.duration_s,
-                'lockstep_command_delay_s': scenario.lockstep_command_delay_s,
-                'lockstep_wait_for_subscribers': 3,
-                'start_paused': True,
-                'stewart_leg_length_noise_m': scenario.leg_length_noise_m,
-                'stewart_force_noise_n': scenario.force_noise_n,
-                **scenario.plant_parameters}))
-            probe.wait_until(probe.latched_flag('/bag_recorder/ready'), connect_timeout_s,
-                             'the recorder to be ready', group)
-            probe.call_trigger('/plant_sim/start', connect_timeout_s)
-            bar = ProgressBar(scenario.duration_s, 'simulating') if progress else None
+        def on_newton_raphson(message) -> None:
+            latest['sequence'] = max(latest['sequence'], int(message.sensor_sequence))
 
-            def poll() -> None:
-                probe.spin_for(0.05)
-                if bar is not None:
-                    bar.show(probe.clock_s)
+        probe.node.create_subscription(PlatformPoseEstimate, TOPICS['newton_raphson'],
+                                       on_newton_raphson, STREAM_PUBLISHER_QOS)
 
-            group.wait(plant, 100.0 * scenario.duration_s + 60.0, poll)
-            # pose_observer is not what the lockstep plant waits for: let it catch up (its
-            # queue is deep enough to hold the whole run) before stopping everything.
-            last_sample = round(scenario.duration_s * 1000.0)
-            probe.wait_until(lambda: latest['sequence'] >= last_sample,
-                             60.0 + 10.0 * scenario.duration_s,
-                             'pose_observer to answer the last sample', group)
-            if bar is not None:
-                bar.show(scenario.duration_s)
-                bar.close()
-            exit_codes = group.stop_all()
-    finally:
-        probe.close()
-    bad = {name: code for name, code in exit_codes.items() if code != 0}
-    if bad:
-        raise RuntimeError(f'nodes exited with errors {bad}; logs in {out_dir / "logs"}')
-    return StewartRun(out_dir, bag_path, exit_codes, time.monotonic() - started)
+    def wait_for_observer(probe: GraphProbe, group: ProcessGroup) -> None:
+        # pose_observer is not what the lockstep plant waits for: let it catch up (its
+        # queue is deep enough to hold the whole run) before stopping everything.
+        last_sample = round(scenario.duration_s * 1000.0)
+        probe.wait_until(lambda: latest['sequence'] >= last_sample,
+                         60.0 + 10.0 * scenario.duration_s,
+                         'pose_observer to answer the last sample', group)
+
+    nodes = [
+        NodeSpec('pose_observer', 'stewart_observer', 'pose_observer', {
+            'initial_posture': scenario.initial_estimate, 'publish_newton_raphson': True,
+            'sensor_queue_depth': 100000}),
+        NodeSpec('stewart_controller', 'hydraulic_controllers', 'stewart_controller', {
+            'reference_source': reference,
+            'observer_initial_posture': scenario.initial_estimate,
+            **scenario.controller_parameters})]
+    plant = NodeSpec('plant_sim', 'hydraulic_plant_sim', 'plant_sim', {
+        'model': 'stewart_platform',
+        'lockstep_command_delay_s': scenario.lockstep_command_delay_s,
+        'lockstep_wait_for_subscribers': 3,
+        'stewart_leg_length_noise_m': scenario.leg_length_noise_m,
+        'stewart_force_noise_n': scenario.force_noise_n,
+        **scenario.plant_parameters})
+    return run_lockstep_scenario(
+        out_dir, plant, scenario.duration_s, list(TOPICS.values()) + ['/plant_status'], nodes,
+        progress=progress, connect_timeout_s=connect_timeout_s,
+        run_timeout_s=100.0 * scenario.duration_s + 60.0, on_probe=follow_newton_raphson,
+        after_plant=wait_for_observer)
 
 
 def plot_stewart_run(run: dict, metrics: dict, out_dir: Path) -> list[Path]:
