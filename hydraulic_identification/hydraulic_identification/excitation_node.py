@@ -16,12 +16,11 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from rclpy.duration import Duration
-
 from hydraulic_common.conversions import stamp_to_seconds
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
-from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STREAM_PUBLISHER_QOS
+from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS
+from hydraulic_common.valve_output import ValveCommandOutput
 from hydraulic_interfaces.msg import CraneJointMeasurement, ValveCommand
 
 __all__ = ['EXCITATION_PARAMETERS', 'ExcitationConfig', 'ExcitationNode', 'main']
@@ -83,13 +82,9 @@ class ExcitationNode(StoppableNode):
         super().__init__('excitation', **kwargs)
         self._config = declare_table(self, EXCITATION_PARAMETERS, _build, self._apply)
         self._start_s: float | None = None
-        self._last_sequence = 0
-        self._answered = 0
         self._done = False
-        self._command = ValveCommand(unit=ValveCommand.UNIT_NORMALIZED,
-                                     current=[0.0] * self._config.valve_count)
-        self._publisher = self.create_publisher(ValveCommand, 'valve_command',
-                                                STREAM_PUBLISHER_QOS)
+        self._output = ValveCommandOutput(self, self._config.valve_count,
+                                          unit=ValveCommand.UNIT_NORMALIZED)
         self.create_subscription(CraneJointMeasurement, 'crane_joint_measurement',
                                  self._on_sample, CONTROL_SUBSCRIBER_QOS)
         config = self._config
@@ -105,32 +100,24 @@ class ExcitationNode(StoppableNode):
         if self._start_s is None:
             self._start_s = stamp_s
         t_s = stamp_s - self._start_s
-        u = self._config.input_at(t_s)
-        self._publish(message.header.stamp, message.sequence, u)
-        self._answered += 1
+        command = [0.0] * self._config.valve_count
+        command[self._config.valve_index] = self._config.input_at(t_s)
+        self._output.send(message.header.stamp, message.sequence, command)
         if t_s >= self._config.duration_s and not self._done:
             self._done = True
             self.get_logger().info(f'excitation finished at t = {t_s:g} s; input 0')
             if self._config.exit_when_done:
                 self.finish(0)
 
-    def _publish(self, stamp, sequence: int, u: float) -> None:
-        command = self._command
-        command.header.stamp = stamp
-        command.sensor_sequence = sequence
-        command.current[self._config.valve_index] = u
-        self._publisher.publish(command)
-        self._last_sequence = sequence
-
     def on_shutdown(self) -> None:
-        if self._answered:
-            self._publish(self.get_clock().now().to_msg(), self._last_sequence, 0.0)
         # A reliable writer that is destroyed drops what its readers have not acknowledged:
-        # a recorder a few hundred samples behind would lose the end of the excitation.
-        if not self._publisher.wait_for_all_acked(Duration(seconds=_ACK_TIMEOUT_S)):
+        # wait long enough for a recorder a few hundred samples behind to take the end of the
+        # excitation and the final 0.
+        answered = self._output.sent
+        if not self._output.close_valves(timeout_s=_ACK_TIMEOUT_S):
             self.get_logger().warn(f'not every command was acknowledged within '
                                    f'{_ACK_TIMEOUT_S:g} s')
-        self.get_logger().info(f'answered {self._answered} samples; final input 0')
+        self.get_logger().info(f'answered {answered} samples; final input 0')
 
 
 def main(args: list[str] | None = None) -> int:
