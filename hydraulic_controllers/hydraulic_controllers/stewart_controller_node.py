@@ -35,9 +35,8 @@ from hydraulic_common.valve_output import ValveCommandOutput
 from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS, STREAM_PUBLISHER_QOS
 from hydraulic_interfaces.msg import (ControllerStatus, PlatformPoseEstimate, Reference,
                                       StewartSensors)
-from stewart_observer.conversions import fill_pose_estimate
+from stewart_observer.conversions import observer_estimate_message
 from stewart_observer.core.geometry import StewartGeometry
-from stewart_observer.core.kinematics import angular_velocity_matrix
 from stewart_observer.core.observer import ObserverConfig, PoseObserver
 from stewart_observer.pose_observer_node import build_observer_config, observer_parameter_rows
 
@@ -242,17 +241,7 @@ class StewartControllerNode(StoppableNode):
             status.error = (reference.value - estimate.posture).tolist()
         status.command = list(current)
         self._status_pub.publish(status)
-        out = PlatformPoseEstimate()
-        out.header.stamp = stamp
-        out.header.frame_id = 'base'
-        out.sensor_sequence = message.sequence
-        out.method = PlatformPoseEstimate.METHOD_OBSERVER
-        fill_pose_estimate(out, estimate.posture, estimate.posture_rate,
-                           angular_velocity_matrix(estimate.posture[4], estimate.posture[5])
-                           @ estimate.posture_rate[3:])
-        out.valid = bool(estimate.healthy and estimate.converged)
-        out.residual = float(estimate.innovation_m)
-        self._estimate_pub.publish(out)
+        self._estimate_pub.publish(observer_estimate_message(stamp, message.sequence, estimate))
         force = Reference()
         force.header.stamp = stamp
         force.value = [float(v) for v in desired]

@@ -4,9 +4,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from hydraulic_interfaces.msg import PlatformPoseEstimate
 
-__all__ = ['fill_pose_estimate', 'quaternion_from_posture']
+from stewart_observer.core.kinematics import angular_velocity_matrix
+
+__all__ = ['fill_pose_estimate', 'pose_estimate_message', 'observer_estimate_message',
+           'quaternion_from_posture']
 
 
 def quaternion_from_posture(roll: float, pitch: float, yaw: float):
@@ -30,3 +34,33 @@ def fill_pose_estimate(message: PlatformPoseEstimate, posture, posture_rate,
     twist = message.twist.twist
     twist.linear.x, twist.linear.y, twist.linear.z = (float(v) for v in posture_rate[:3])
     twist.angular.x, twist.angular.y, twist.angular.z = (float(v) for v in angular_velocity)
+
+
+def pose_estimate_message(stamp, sequence: int, method: int, posture, posture_rate,
+                          valid: bool, residual: float, iterations: int = 0
+                          ) -> PlatformPoseEstimate:
+    """A PlatformPoseEstimate (frame ``base``) answering sensor sample ``sequence``.
+
+    ``posture`` x y z [m] roll pitch yaw [rad] and its rate; the twist's angular velocity is
+    the Euler rates mapped to base axes. A non-finite ``residual`` is sent as NaN.
+    """
+    message = PlatformPoseEstimate()
+    message.header.stamp = stamp
+    message.header.frame_id = 'base'
+    message.sensor_sequence = sequence
+    message.method = method
+    posture_rate = np.asarray(posture_rate, dtype=float)
+    fill_pose_estimate(message, posture, posture_rate,
+                       angular_velocity_matrix(posture[4], posture[5]) @ posture_rate[3:])
+    message.valid = bool(valid)
+    message.iterations = int(iterations)
+    message.residual = float(residual) if math.isfinite(residual) else float('nan')
+    return message
+
+
+def observer_estimate_message(stamp, sequence: int, estimate) -> PlatformPoseEstimate:
+    """The message of one nonlinear-observer estimate (``valid``: healthy and converged;
+    ``residual``: the leg-length innovation [m])."""
+    return pose_estimate_message(stamp, sequence, PlatformPoseEstimate.METHOD_OBSERVER,
+                                 estimate.posture, estimate.posture_rate,
+                                 estimate.healthy and estimate.converged, estimate.innovation_m)

@@ -13,7 +13,6 @@ successive valid solutions). Compute time per step of both is logged at shutdown
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from typing import Any, Mapping
@@ -27,9 +26,9 @@ from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_t
 from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STREAM_PUBLISHER_QOS
 from hydraulic_interfaces.msg import PlatformPoseEstimate, StewartSensors
 
-from stewart_observer.conversions import fill_pose_estimate
+from stewart_observer.conversions import observer_estimate_message, pose_estimate_message
 from stewart_observer.core.geometry import HOME_POSTURE, StewartGeometry
-from stewart_observer.core.kinematics import angular_velocity_matrix, forward_kinematics
+from stewart_observer.core.kinematics import forward_kinematics
 from stewart_observer.core.observer import INTEGRATORS, ObserverConfig, PoseObserver
 
 __all__ = ['POSE_OBSERVER_PARAMETERS', 'PoseObserverNode', 'observer_parameter_rows',
@@ -148,19 +147,8 @@ class PoseObserverNode(StoppableNode):
         if not estimate.healthy:
             self._unhealthy += 1
             self.get_logger().warn(f'observer: {estimate.message}', throttle_duration_sec=1.0)
-        out = PlatformPoseEstimate()
-        out.header.stamp = message.header.stamp
-        out.header.frame_id = 'base'
-        out.sensor_sequence = message.sequence
-        out.method = PlatformPoseEstimate.METHOD_OBSERVER
-        fill_pose_estimate(out, estimate.posture, estimate.posture_rate,
-                           angular_velocity_matrix(estimate.posture[4], estimate.posture[5])
-                           @ estimate.posture_rate[3:])
-        out.valid = bool(estimate.healthy and estimate.converged)
-        out.iterations = 0
-        out.residual = float(estimate.innovation_m) if math.isfinite(estimate.innovation_m) \
-            else float('nan')
-        self._estimate_pub.publish(out)
+        self._estimate_pub.publish(observer_estimate_message(message.header.stamp,
+                                                             message.sequence, estimate))
         if self._config.publish_newton_raphson:
             self._publish_newton_raphson(message, stamp_s, lengths)
 
@@ -171,14 +159,6 @@ class PoseObserverNode(StoppableNode):
                                     tolerance_m=self._config.newton_raphson_tolerance_m,
                                     max_iterations=self._config.newton_raphson_max_iterations)
         self._nr_time_s += time.perf_counter() - started
-        out = PlatformPoseEstimate()
-        out.header.stamp = message.header.stamp
-        out.header.frame_id = 'base'
-        out.sensor_sequence = message.sequence
-        out.method = PlatformPoseEstimate.METHOD_NEWTON_RAPHSON
-        out.iterations = int(result.iterations)
-        out.residual = float(result.residual_m)
-        out.valid = bool(result.success)
         rate = np.zeros(6)
         if result.success:
             if self._nr_previous is not None and stamp_s > self._nr_previous[0]:
@@ -188,10 +168,9 @@ class PoseObserverNode(StoppableNode):
         else:
             self._nr_failures += 1
             self.get_logger().warn(f'Newton-Raphson: {result.message}', throttle_duration_sec=1.0)
-        fill_pose_estimate(out, result.posture, rate,
-                           angular_velocity_matrix(result.posture[4], result.posture[5])
-                           @ rate[3:])
-        self._nr_pub.publish(out)
+        self._nr_pub.publish(pose_estimate_message(
+            message.header.stamp, message.sequence, PlatformPoseEstimate.METHOD_NEWTON_RAPHSON,
+            result.posture, rate, result.success, result.residual_m, result.iterations))
 
     def on_shutdown(self) -> None:
         samples = max(self._samples, 1)
