@@ -123,8 +123,9 @@ class ProcessGroup:
         self.log_dir.mkdir(parents=True, exist_ok=True)
 
     def start(self, name: str, package: str, executable: str,
-              arguments: Sequence[str] = ()) -> NodeProcess:
-        command = executable_command(package, executable) + list(arguments)
+              arguments: Sequence[str] = (), prefix: Sequence[str] = ()) -> NodeProcess:
+        """Start a node; ``prefix`` is a command that execs it (e.g. ``ip netns exec NS``)."""
+        command = list(prefix) + executable_command(package, executable) + list(arguments)
         node = NodeProcess(name, command, self.log_dir / f'{name}.log')
         log = open(node.log_path, 'wb')
         log.write(('$ ' + ' '.join(command) + '\n').encode())

@@ -1,0 +1,260 @@
+"""Dead and signalled processes (issue 8, part 3), in realtime mode as on a rig.
+
+* SIGINT/SIGTERM to any node: exit code 0, and a final all-zero valve command from every node
+  that owns a valve.
+* ``kill -9`` of the controller mid-run: the plant's watchdog puts the valve at 0 A within
+  ``command_timeout_s`` + 1 ms, the plant keeps publishing, the recorder keeps recording; a
+  restarted controller resumes the loop.
+* ``kill -9`` of the plant: every controller notices (state ``stale_sensor``) and stops
+  commanding after one zero command.
+
+Realtime on a loaded machine is late by tens of ms at times, so no assertion is on wall-clock
+latency. The watchdog counts simulated time from the last command the plant took, which is
+what the bound uses (hydraulic_identification.core.watchdog_analysis); the wall-clock figure,
+kill -> 0 A, is printed (and measured by ``make bench``).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+
+from hydraulic_common.launch_free import GraphProbe, ProcessGroup, ros_args
+from hydraulic_identification.core.bag_io import read_messages
+from hydraulic_identification.core.watchdog_analysis import valve_release
+
+PERIOD_S = 1e-3              # plant sample period (1 kHz default)
+COMMAND_TIMEOUT_S = 0.02     # plant watchdog default
+STARTUP_TIMEOUT_S = 60.0     # discovery on a loaded 2-core machine
+
+
+@dataclass(frozen=True)
+class Loop:
+    """A plant model and the node that drives its valves."""
+
+    name: str
+    package: str
+    executable: str
+    model: str
+    state_topic: str
+    parameters: dict = field(default_factory=dict)
+    has_status: bool = True
+
+    def __str__(self) -> str:
+        return self.name
+
+
+LOOPS = [
+    Loop('force', 'hydraulic_controllers', 'force_controller', 'force_actuator',
+         'actuator_state', {'reference_force_n': 500.0}),
+    Loop('pwm', 'hydraulic_controllers', 'pwm_force_controller', 'pwm_force_sensor',
+         'force_sensor_state', {}),
+    Loop('stewart', 'hydraulic_controllers', 'stewart_controller', 'stewart_platform',
+         'stewart_sensors', {}),
+    Loop('crane', 'hydraulic_controllers', 'crane_controller', 'crane_joint',
+         'crane_joint_measurement', {}),
+    Loop('excitation', 'hydraulic_identification', 'excitation', 'crane_joint',
+         'crane_joint_measurement', {'exit_when_done': False, 'duration_s': 600.0},
+         has_status=False),
+]
+
+
+class CommandTap:
+    """Every ValveCommand the probe sees, with the probe's wall-clock receive time."""
+
+    def __init__(self, probe: GraphProbe, topic: str = '/valve_command') -> None:
+        from hydraulic_common.qos import RECORDER_QOS
+        from hydraulic_interfaces.msg import ValveCommand
+
+        self.received: list[tuple[float, tuple[float, ...]]] = []
+        probe.node.create_subscription(
+            ValveCommand, topic,
+            lambda message: self.received.append((time.time(), tuple(message.current))),
+            RECORDER_QOS)
+
+    def count(self) -> int:
+        return len(self.received)
+
+    def nonzero(self) -> int:
+        return sum(1 for _t, current in self.received if any(current))
+
+
+class StatusTap:
+    """The ``state`` of every ControllerStatus on ``topic``, with receive times."""
+
+    def __init__(self, probe: GraphProbe, topic: str) -> None:
+        from hydraulic_common.qos import RECORDER_QOS
+        from hydraulic_interfaces.msg import ControllerStatus
+
+        self.states: list[tuple[float, str]] = []
+        probe.node.create_subscription(
+            ControllerStatus, topic,
+            lambda message: self.states.append((time.time(), message.state)), RECORDER_QOS)
+
+
+def _start_loop(group: ProcessGroup, loop: Loop, name: str | None = None):
+    # A restart keeps the node's name (``name`` only labels the process and its log).
+    return group.start(name or loop.executable, loop.package, loop.executable,
+                       ros_args(loop.parameters))
+
+
+def _start_plant(group: ProcessGroup, model: str, **parameters):
+    return group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
+                       ros_args({'model': model, 'mode': 'realtime', **parameters}))
+
+
+def _kill_9(node) -> None:
+    """SIGKILL ``node`` and wait; its exit is expected, so the group does not report it."""
+    os.kill(node.process.pid, signal.SIGKILL)
+    node.returncode = node.process.wait()
+    assert node.returncode == -signal.SIGKILL
+
+
+# --- SIGINT / SIGTERM ----------------------------------------------------------------------
+
+@pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGTERM],
+                         ids=['SIGINT', 'SIGTERM'])
+@pytest.mark.parametrize('loop', LOOPS, ids=str)
+def test_a_signal_stops_a_valve_owner_with_a_final_zero_command(tmp_path, loop, stop_signal):
+    probe = GraphProbe()
+    try:
+        tap = CommandTap(probe)
+        with ProcessGroup(tmp_path / 'logs') as group:
+            plant = _start_plant(group, loop.model)
+            node = _start_loop(group, loop)
+            probe.wait_until(lambda: tap.count() >= 300, STARTUP_TIMEOUT_S,
+                             f'300 commands from {loop.executable}', group)
+            assert group.stop(node, stop_signal) == 0, node.log_tail()
+            probe.spin_for(0.5)  # deliver what is still queued for the probe
+            assert group.stop(plant, signal.SIGINT) == 0, plant.log_tail()
+        assert tap.received[-1][1] == (0.0,) * len(tap.received[-1][1]), \
+            f'last command of {loop.executable} was {tap.received[-1][1]}, not 0'
+        if loop.name in ('force', 'pwm', 'excitation'):
+            # These drive the valve off zero during the run: the final 0 is a real change.
+            assert tap.nonzero() > 100
+    finally:
+        probe.close()
+
+
+@pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGTERM],
+                         ids=['SIGINT', 'SIGTERM'])
+@pytest.mark.parametrize('package, executable, parameters', [
+    ('hydraulic_identification', 'bag_recorder', {'topics': ['/actuator_state']}),
+    ('hydraulic_identification', 'identifier', {}),
+    ('stewart_observer', 'pose_observer', {}),
+], ids=['bag_recorder', 'identifier', 'pose_observer'])
+def test_a_signal_stops_every_other_node_with_exit_code_0(tmp_path, package, executable,
+                                                          parameters, stop_signal):
+    # plant_sim and force_controller alone: tests/process/test_recording_and_signals.py.
+    if executable == 'bag_recorder':
+        parameters = {**parameters, 'output_path': str(tmp_path / 'bag')}
+    probe = GraphProbe()
+    try:
+        with ProcessGroup(tmp_path / 'logs') as group:
+            node = group.start(executable, package, executable, ros_args(parameters))
+            probe.wait_until(lambda: executable in probe.node.get_node_names(),
+                             STARTUP_TIMEOUT_S, f'{executable} to appear', group)
+            assert group.stop(node, stop_signal) == 0, node.log_tail()
+        if executable == 'bag_recorder':
+            assert (tmp_path / 'bag' / 'metadata.yaml').is_file()
+    finally:
+        probe.close()
+
+
+# --- kill -9 of the controller ---------------------------------------------------------------
+
+def test_kill_9_of_the_controller_closes_the_valve_and_a_restart_resumes(tmp_path):
+    bag = tmp_path / 'bag'
+    loop = LOOPS[0]
+    probe = GraphProbe()
+    try:
+        tap = CommandTap(probe)
+        with ProcessGroup(tmp_path / 'logs') as group:
+            recorder = group.start('bag_recorder', 'hydraulic_identification', 'bag_recorder',
+                                   ros_args({'topics': ['/actuator_state', '/valve_command',
+                                                        '/plant_status'],
+                                             'output_path': str(bag)}))
+            plant = _start_plant(group, loop.model, start_paused=True)
+            controller = _start_loop(group, loop)
+            probe.wait_until(probe.latched_flag('/bag_recorder/ready'), STARTUP_TIMEOUT_S,
+                             'the recorder to be ready', group)
+            probe.call_trigger('/plant_sim/start', 30.0)
+            probe.wait_until(lambda: tap.count() >= 1500, STARTUP_TIMEOUT_S,
+                             '1.5 s of commands', group)
+            killed_at = time.time()
+            _kill_9(controller)
+            probe.spin_for(1.0)
+            before_restart = tap.count()
+            restarted_at = time.time()
+            restarted = _start_loop(group, loop, name='force_controller_restarted')
+            probe.wait_until(lambda: tap.count() >= before_restart + 1500, STARTUP_TIMEOUT_S,
+                             '1.5 s of commands from the restarted controller', group)
+            restart_stopped_at = time.time()
+            assert group.stop(restarted, signal.SIGINT) == 0, restarted.log_tail()
+            assert group.stop(plant, signal.SIGINT) == 0, plant.log_tail()
+            assert group.stop(recorder, signal.SIGINT) == 0, recorder.log_tail()
+    finally:
+        probe.close()
+
+    samples = [message for _t, message in read_messages(bag, ['/actuator_state'])
+               ['/actuator_state']]
+    sequences = np.array([m.sequence for m in samples])
+    stamps_s = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in samples])
+    current_a = np.array([m.valve_current for m in samples])
+    timed_out = np.array([m.command_timed_out for m in samples])
+    forces_n = np.array([m.force for m in samples])
+    # The plant kept publishing and the recorder kept recording: no sample missing at all.
+    assert np.array_equal(sequences, np.arange(sequences[0], sequences[0] + len(sequences)))
+
+    release = valve_release(current_a, timed_out, stamps_s, killed_at, PERIOD_S)
+    print(f'kill -9 -> 0 A: {release.latency_s * 1e3:.1f} ms simulated after the last command '
+          f'taken, {release.wall_latency_s * 1e3:.1f} ms wall clock after the kill')
+    assert release.latency_s <= COMMAND_TIMEOUT_S + PERIOD_S + 1e-9
+    k_zero = release.zero_index
+    # From then on the valve stays at 0 until the restarted controller answers, and the
+    # plant keeps publishing meanwhile.
+    dead = (np.arange(len(samples)) >= k_zero) & (stamps_s < restarted_at)
+    assert np.all(current_a[dead] == 0.0) and np.all(timed_out[dead])
+    assert dead.sum() > 200, 'the plant stopped publishing while the controller was dead'
+    # The restarted controller took over: its commands are applied and release the watchdog.
+    resumed = (stamps_s > restarted_at) & (stamps_s < restart_stopped_at)
+    assert np.any(resumed & ~timed_out & (current_a != 0.0))
+    print(f'after the restart: mean force {np.mean(forces_n[resumed]):.0f} N, '
+          f'watchdog active in {np.mean(timed_out[resumed]) * 100:.1f} % of the samples')
+
+
+# --- kill -9 of the plant -------------------------------------------------------------------
+
+@pytest.mark.parametrize('loop', LOOPS, ids=str)
+def test_kill_9_of_the_plant_stops_the_commands(tmp_path, loop):
+    probe = GraphProbe()
+    try:
+        tap = CommandTap(probe)
+        status = StatusTap(probe, f'/{loop.executable}/status') if loop.has_status else None
+        with ProcessGroup(tmp_path / 'logs') as group:
+            plant = _start_plant(group, loop.model)
+            node = _start_loop(group, loop)
+            probe.wait_until(lambda: tap.count() >= 300, STARTUP_TIMEOUT_S,
+                             f'300 commands from {loop.executable}', group)
+            killed_at = time.time()
+            _kill_9(plant)
+            probe.spin_for(2.0)
+            assert node.running(), f'{loop.executable} died with the plant:\n{node.log_tail()}'
+            assert group.stop(node, signal.SIGINT) == 0, node.log_tail()
+    finally:
+        probe.close()
+    after = [current for t, current in tap.received if t > killed_at]
+    # At most the commands in flight at the kill, then one zero, then silence (the final
+    # zero of the SIGINT stop, if any, is zero too).
+    late = [current for t, current in tap.received if t > killed_at + 1.0]
+    assert all(not any(current) for current in late), late[:3]
+    assert after and not any(after[-1]), f'no final zero after the plant died: {after[-3:]}'
+    if status is not None:
+        stale = [t for t, state in status.states if state == 'stale_sensor' and t > killed_at]
+        assert stale, f'{loop.executable} never reported stale_sensor: ' \
+                      f'{sorted({state for _t, state in status.states})}'
