@@ -97,7 +97,8 @@ def write_crane_bag(path, config: CraneJointConfig, frequency_hz: float, amplitu
         sample = types[sample_type](header=header, sequence=k, stroke=m.stroke_m,
                                     stroke_stamp=stamp(m.stroke_time_s),
                                     stroke_update_count=m.stroke_update_count,
-                                    valve_command=m.valve_input, command_timed_out=False)
+                                    valve_command=m.valve_input, command_timed_out=False,
+                                    limits_active=m.limits_active)
         sink.write(samples, k * 1_000_000, bytes(store.serialize_cdr(sample, sample_type)))
         if k == steps:
             break

@@ -40,6 +40,10 @@ plant_sim:
     disturbance_ramp_velocity_m_s: 0.0
     # Largest internal integration step (convergence-tested at 1e-4 s). [s]
     max_substep_s: 0.0001
+    # Relief valves of the chambers: cracking pressure / supply pressure (1: no chamber exceeds supply; the floor is 0 Pa, tank, by anti-cavitation check valves).
+    relief_pressure_ratio: 1.0
+    # End stops at +-this from mid stroke (not in the paper: our choice); at a stop the piston rests and the load cell sees the stop's spring-damper reaction. [m]
+    half_stroke_m: 0.1
     # Stewart platform: supply pressure Ps (Table 4.1). [Pa]
     stewart_supply_pressure_pa: 6500000.0
     # Stewart platform: dead volume added to each chamber (the source's V10 = 0 is singular; our choice). [m^3]
@@ -58,6 +62,10 @@ plant_sim:
     stewart_pressure_noise_pa: 0.0
     # Stewart platform: seed of the sensor noise. (read-only)
     stewart_noise_seed: 0
+    # Stewart platform: relief valves of the chambers, cracking pressure / Ps (1: no chamber exceeds Ps; the floor is 0 Pa, tank).
+    stewart_relief_pressure_ratio: 1.0
+    # Stewart platform: piston stroke of the plant's legs, end stops at 0 and this (the thesis' V20 = A2 l0 makes it l0; observer and controller keep their own geometry). [m] (read-only)
+    stewart_stroke_m: 0.6079
     # Stewart platform: largest internal integration step (halving it moves the posture by < 0.3 mm / mrad in a violent random run). [s]
     stewart_max_substep_s: 0.0001
     # pwm_force_sensor: drive the valve coil with the PWM pulse train (false: the mean current itself, an analog amplifier).
@@ -82,6 +90,10 @@ plant_sim:
     disturbance_piston_start_s: 0.0
     # pwm_force_sensor: disturbance position loop gain (default: 200 1/s loop bandwidth; plus velocity feed-forward). [A/m]
     disturbance_piston_gain_a_per_m: 21.693548387096772
+    # pwm_force_sensor: stroke of each cylinder (71.2 mm, the source's cylinder data; position 0 at mid stroke, end stops at +-half of it). [m]
+    pwm_cylinder_stroke_m: 0.0712
+    # pwm_force_sensor: spool position (as equivalent current) of full opening, beyond which the flow saturates (the source: 13.6 mA). [A]
+    pwm_flow_saturation_current_a: 0.0136
     # K0: stroke velocity per unit dead-zone output without load pressure (true K = K0 sqrt(1 - pL/ps) = 0.0333 m/s at the default load). [m/s]
     crane_no_load_gain_m_per_s: 0.04
     # W: total dead-zone width on the normalised spool position (true value).
@@ -118,5 +130,11 @@ plant_sim:
     crane_encoder_vibration_amplitude_m: 0.0003
     # Frequency of the encoder wire vibration. [Hz]
     crane_encoder_vibration_frequency_hz: 4.0
+    # Retracted end stop (not in the paper: our choice, the default start at mid stroke). [m]
+    crane_stroke_min_m: 0.0
+    # Extended end stop (not in the paper: our choice). [m]
+    crane_stroke_max_m: 0.6
+    # Relief valve cracking pressure / supply pressure (1: the chamber never exceeds ps; the floor is 0 Pa, tank).
+    crane_relief_pressure_ratio: 1.0
     # Seed of every random source (encoder update times, noise, vibration phase).
     crane_seed: 1

@@ -66,6 +66,14 @@ _ROWS = (
      'Amplitude of the encoder wire vibration.', 'm', 0.0, 0.1),
     ('crane_encoder_vibration_frequency_hz', 'encoder_vibration_frequency_hz',
      'Frequency of the encoder wire vibration.', 'Hz', 0.0, 100.0),
+    ('crane_stroke_min_m', 'stroke_min_m',
+     'Retracted end stop (not in the paper: our choice, the default start at mid stroke).',
+     'm', -10.0, 10.0),
+    ('crane_stroke_max_m', 'stroke_max_m',
+     'Extended end stop (not in the paper: our choice).', 'm', -10.0, 10.0),
+    ('crane_relief_pressure_ratio', 'relief_pressure_ratio',
+     'Relief valve cracking pressure / supply pressure (1: the chamber never exceeds ps; the '
+     'floor is 0 Pa, tank).', '', 1.0, 2.0),
     ('crane_seed', 'seed',
      'Seed of every random source (encoder update times, noise, vibration phase).', '',
      0, 2**31 - 1),
@@ -103,6 +111,7 @@ def _fill_measurement(message: CraneJointMeasurement, measurement) -> None:
     message.stroke = measurement.stroke_m
     message.stroke_update_count = measurement.stroke_update_count
     message.valve_command = measurement.valve_input
+    message.limits_active = measurement.limits_active
 
 
 def _fill_truth(message: ActuatorState, measurement) -> None:
@@ -112,6 +121,7 @@ def _fill_truth(message: ActuatorState, measurement) -> None:
     message.pressure_b = 0.0
     message.force = measurement.net_force_n
     message.valve_current = measurement.spool_position
+    message.limits_active = measurement.limits_active
 
 
 CRANE_JOINT_PLANT = PlantAdapter(

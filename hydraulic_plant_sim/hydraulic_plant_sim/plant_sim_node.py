@@ -41,6 +41,7 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from hydraulic_plant_sim.core.command_schedule import CommandSchedule
+from hydraulic_plant_sim.core.limits import combined_mask, limit_names
 from hydraulic_plant_sim.plants import PLANTS
 
 __all__ = ['PlantSimNode', 'SIM_PARAMETERS', 'main']
@@ -297,6 +298,11 @@ class PlantSimNode(StoppableNode):
         message.sequence = self._step
         measurement = self._model.measurement()
         self._plant.fill_state(message, measurement)
+        limits = combined_mask(measurement.limits_active)
+        if limits:   # physical limits of the model: logged rate-limited, counted in the model
+            self.get_logger().warn(f'physical limits active: {", ".join(limit_names(limits))} '
+                                   f'(steps so far: {self._model.limit_counter.active()})',
+                                   throttle_duration_sec=1.0)
         message.command_timed_out = self._schedule.watchdog_active
         for output, extra_message, publisher in self._extra:
             extra_message.header.stamp = message.header.stamp

@@ -61,6 +61,7 @@ class PlantAdapter:
 # --- force_actuator: Conrad & Jensen (1987) -----------------------------------------------
 
 _CJ = ConradJensenParameters()
+_FA = ForceActuatorConfig()
 
 FORCE_ACTUATOR_PARAMETERS = (
     ParameterSpec('supply_pressure_pa', _CJ.supply_pressure_pa,
@@ -85,6 +86,14 @@ FORCE_ACTUATOR_PARAMETERS = (
     ParameterSpec('max_substep_s', 1e-4,
                   'Largest internal integration step (convergence-tested at 1e-4 s).', 's',
                   1e-6, 1e-3),
+    ParameterSpec('relief_pressure_ratio', _FA.relief_pressure_ratio,
+                  'Relief valves of the chambers: cracking pressure / supply pressure (1: no '
+                  'chamber exceeds supply; the floor is 0 Pa, tank, by anti-cavitation check '
+                  'valves).', '', 1.0, 2.0),
+    ParameterSpec('half_stroke_m', _FA.half_stroke_m,
+                  'End stops at +-this from mid stroke (not in the paper: our choice); at a stop '
+                  'the piston rests and the load cell sees the stop\'s spring-damper reaction.',
+                  'm', 0.01, 0.25),
 )
 
 
@@ -101,7 +110,9 @@ def _force_actuator_config(values: Mapping[str, Any]) -> ForceActuatorConfig:
         disturbance_amplitude_m=float(values['disturbance_amplitude_m']),
         disturbance_frequency_hz=float(values['disturbance_frequency_hz']),
         disturbance_start_s=float(values['disturbance_start_s']),
-        disturbance_ramp_velocity_m_s=float(values['disturbance_ramp_velocity_m_s']))
+        disturbance_ramp_velocity_m_s=float(values['disturbance_ramp_velocity_m_s']),
+        relief_pressure_ratio=float(values['relief_pressure_ratio']),
+        half_stroke_m=float(values['half_stroke_m']))
 
 
 def _fill_actuator_state(message: ActuatorState, measurement) -> None:
@@ -111,6 +122,7 @@ def _fill_actuator_state(message: ActuatorState, measurement) -> None:
     message.pressure_b = measurement.pressure_b_pa
     message.force = measurement.force_n
     message.valve_current = measurement.valve_current_a
+    message.limits_active = measurement.limits_active
 
 
 PLANTS: dict[str, PlantAdapter] = {

@@ -58,6 +58,12 @@ PARAMETERS = (
     ParameterSpec('disturbance_piston_gain_a_per_m', _DEFAULTS.disturbance_gain_a_per_m,
                   'pwm_force_sensor: disturbance position loop gain (default: 200 1/s loop '
                   'bandwidth; plus velocity feed-forward).', 'A/m', 0.0, 1e4),
+    ParameterSpec('pwm_cylinder_stroke_m', _DEFAULTS.cylinder_stroke_m,
+                  'pwm_force_sensor: stroke of each cylinder (71.2 mm, the source\'s cylinder '
+                  'data; position 0 at mid stroke, end stops at +-half of it).', 'm', 1e-3, 1.0),
+    ParameterSpec('pwm_flow_saturation_current_a', _DEFAULTS.flow_saturation_current_a,
+                  'pwm_force_sensor: spool position (as equivalent current) of full opening, '
+                  'beyond which the flow saturates (the source: 13.6 mA).', 'A', 1e-4, 0.1),
 )
 
 
@@ -74,7 +80,9 @@ def build_config(values: Mapping[str, Any]) -> PwmForceSensorConfig:
         disturbance_amplitude_m=float(values['disturbance_piston_amplitude_m']),
         disturbance_frequency_hz=float(values['disturbance_piston_frequency_hz']),
         disturbance_start_s=float(values['disturbance_piston_start_s']),
-        disturbance_gain_a_per_m=float(values['disturbance_piston_gain_a_per_m']))
+        disturbance_gain_a_per_m=float(values['disturbance_piston_gain_a_per_m']),
+        cylinder_stroke_m=float(values['pwm_cylinder_stroke_m']),
+        flow_saturation_current_a=float(values['pwm_flow_saturation_current_a']))
 
 
 def fill_state(message: ForceSensorState, measurement: PwmForceSensorMeasurement) -> None:
@@ -84,3 +92,4 @@ def fill_state(message: ForceSensorState, measurement: PwmForceSensorMeasurement
     message.disturbance_position = measurement.disturbance_position_m
     message.valve_current = measurement.valve_current_a
     message.valve_current_mean = measurement.valve_current_mean_a
+    message.limits_active = measurement.limits_active

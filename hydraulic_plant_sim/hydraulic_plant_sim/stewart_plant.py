@@ -52,6 +52,13 @@ STEWART_PLATFORM_PARAMETERS = (
                   0.0, 1e6),
     ParameterSpec('stewart_noise_seed', 0, 'Stewart platform: seed of the sensor noise.', '',
                   0, 2**31 - 1, read_only=True),
+    ParameterSpec('stewart_relief_pressure_ratio', _DEFAULT.relief_pressure_ratio,
+                  'Stewart platform: relief valves of the chambers, cracking pressure / Ps (1: no '
+                  'chamber exceeds Ps; the floor is 0 Pa, tank).', '', 1.0, 2.0),
+    ParameterSpec('stewart_stroke_m', _DEFAULT.geometry.stroke_m,
+                  'Stewart platform: piston stroke of the plant\'s legs, end stops at 0 and '
+                  'this (the thesis\' V20 = A2 l0 makes it l0; observer and controller keep '
+                  'their own geometry).', 'm', 0.05, 2.0, read_only=True),
     ParameterSpec('stewart_max_substep_s', _DEFAULT.max_substep_s,
                   'Stewart platform: largest internal integration step (halving it moves the '
                   'posture by < 0.3 mm / mrad in a violent random run).', 's', 1e-6, 1e-3),
@@ -64,9 +71,11 @@ def stewart_platform_config(values: Mapping[str, Any]) -> StewartPlatformConfig:
         _DEFAULT.actuator,
         supply_pressure_pa=float(values['stewart_supply_pressure_pa']),
         dead_volume_m3=float(values['stewart_dead_volume_m3']),
-        internal_leakage_m3_per_s_pa=float(values['stewart_internal_leakage_m3_per_s_pa']))
+        internal_leakage_m3_per_s_pa=float(values['stewart_internal_leakage_m3_per_s_pa']),
+        stroke_m=float(values['stewart_stroke_m']))
     geometry = dataclasses.replace(_DEFAULT.geometry,
-                                   mass_kg=float(values['stewart_platform_mass_kg']))
+                                   mass_kg=float(values['stewart_platform_mass_kg']),
+                                   stroke_m=float(values['stewart_stroke_m']))
     return StewartPlatformConfig(
         geometry=geometry, actuator=actuator,
         max_substep_s=float(values['stewart_max_substep_s']),
@@ -74,7 +83,8 @@ def stewart_platform_config(values: Mapping[str, Any]) -> StewartPlatformConfig:
         leg_length_noise_m=float(values['stewart_leg_length_noise_m']),
         force_noise_n=float(values['stewart_force_noise_n']),
         pressure_noise_pa=float(values['stewart_pressure_noise_pa']),
-        noise_seed=int(values['stewart_noise_seed']))
+        noise_seed=int(values['stewart_noise_seed']),
+        relief_pressure_ratio=float(values['stewart_relief_pressure_ratio']))
 
 
 def fill_stewart_sensors(message: StewartSensors, measurement) -> None:
@@ -84,6 +94,7 @@ def fill_stewart_sensors(message: StewartSensors, measurement) -> None:
     message.valve_current = measurement.valve_current_a.tolist()
     message.pressure_cap = measurement.pressure_cap_pa.tolist()
     message.pressure_rod = measurement.pressure_rod_pa.tolist()
+    message.limits_active = list(measurement.limits_active)
 
 
 def fill_ground_truth(message: PlatformPoseEstimate, measurement) -> None:

@@ -37,7 +37,8 @@ def _actuator_state(store, sequence: int):
     return types[ACTUATOR_STATE](
         header=header, sequence=sequence, position=0.001 * sequence, velocity=-0.5 * sequence,
         pressure_a=70e5 - sequence, pressure_b=1e5 + sequence, force=500.0 + 0.25 * sequence,
-        valve_current=1e-4 * sequence, command_timed_out=sequence % 2 == 1)
+        valve_current=1e-4 * sequence, command_timed_out=sequence % 2 == 1,
+        limits_active=sequence % 64)
 
 
 def _write_bag(path: Path, storage: str, count: int) -> BagSink:
@@ -112,6 +113,7 @@ def test_sink_writes_a_bag_that_read_messages_gives_back_in_order(tmp_path: Path
         assert message.force == 500.0 + 0.25 * sequence
         assert message.valve_current == 1e-4 * sequence
         assert message.command_timed_out is (sequence % 2 == 1)
+        assert message.limits_active == sequence % 64
 
 
 def test_bag_of_our_type_reads_back_without_registering_it_again(tmp_path: Path) -> None:

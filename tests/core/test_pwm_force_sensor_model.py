@@ -136,7 +136,10 @@ def _reference_run(config: PwmForceSensorConfig, mean: float, duration_s: float)
 @pytest.mark.parametrize('step_s', [1e-3, 0.37e-3, 2.5e-3])
 def test_integration_across_pwm_edges_is_exact_whatever_the_step(step_s):
     # Edges off the grid; disturbance loop gain 0 so its valve stays at 0 A like the reference.
-    config = PwmForceSensorConfig(pwm=PwmConfig(frequency_hz=73.0), disturbance_gain_a_per_m=0.0)
+    # The reference is the linear model: no flow saturation (the +-13.25 mA pulses make the
+    # spool overshoot the 13.6 mA of full opening; test_pwm_limits covers that).
+    config = PwmForceSensorConfig(pwm=PwmConfig(frequency_hz=73.0), disturbance_gain_a_per_m=0.0,
+                                  flow_saturation_current_a=1.0)
     mean, duration = 0.35 * RATED, 0.1
     model = PwmForceSensorModel(config)
     steps = round(duration / step_s)

@@ -27,8 +27,25 @@ real test, this simulator has the residual dynamics the minimal model aggregates
 
 With ``residual_dynamics=False`` the plant *is* the minimal model: ``dx/dt = K Phi(u(t - Tt))``
 (no spool, no compliance), the case in which identification must recover ``K`` and ``W``
-exactly (up to noise). Not modelled: end stops, Coulomb friction and stiction, cross-coupling
-with the other joints, the velocity dependence of the orifice pressure drop.
+exactly (up to noise). Not modelled: Coulomb friction and stiction, cross-coupling with the
+other joints, the velocity dependence of the orifice pressure drop.
+
+Physical limits (:mod:`hydraulic_plant_sim.core.limits`; each reported per step and counted):
+
+* end stops at ``stroke_min_m`` and ``stroke_max_m`` (the paper gives no stroke: our choice,
+  0 .. 0.6 m, the default start 0.3 m at mid stroke; trajectory A spans 0.18 .. 0.42 m). The
+  contact is a stiff one-sided spring-damper ``k e + c de/dt`` (penetration ``e``, only
+  pushing) on the boom mass; the sub-step is shortened while a stop is in reach so that
+  ``omega_c h <= 0.5`` (``omega_c = sqrt(k / m) + c / (2 m)``), which keeps RK4 accurate and
+  stable in the contact. With ``residual_dynamics=False`` (no mass) the stop is inelastic:
+  the stroke stays on it;
+* chamber pressure kept in ``[0, relief]``: 0 Pa is tank pressure (anti-cavitation check
+  valve); ``relief = relief_pressure_ratio * ps`` the relief valve's cracking pressure
+  (ideal: the valve's flow escapes above it). The valve meters flow without pressure feedback
+  (``K`` fixed by the static load), so against a stop the pressure rises to the relief;
+* spool travel: full opening at ``|y| = 1``; the spool lag may overshoot beyond (a step to
+  ``|u| = 1`` by 4.6 % at ``zeta_v = 0.7``), but the flow saturates there: ``Phi(sat(y))``.
+  The input clamp ``|u| <= 1`` is the valve saturation.
 
 The class holds state but no clock: the caller passes each step's length.
 """
@@ -43,6 +60,11 @@ from typing import NamedTuple
 
 import numpy as np
 from hydraulic_common.core.validation import require_real as _require_real
+
+from hydraulic_plant_sim.core.limits import (LIMIT_CAVITATION, LIMIT_END_STOP_EXTENDED,
+                                             LIMIT_END_STOP_RETRACTED, LIMIT_RELIEF,
+                                             LIMIT_SPOOL_SATURATED, LIMIT_VALVE_SATURATED,
+                                             LimitCounter)
 
 __all__ = ['CraneJointConfig', 'CraneJointMeasurement', 'CraneJointModel', 'dead_zone',
            'GRAVITY_M_S2']
@@ -128,6 +150,13 @@ class CraneJointConfig:
         Seed of every random source (encoder timing, noise, vibration phase).
     max_substep_s : float
         Longest RK4 sub-step [s]; the fastest mode (spool, 31 rad/s) is resolved well at 1 ms.
+    stroke_min_m, stroke_max_m : float
+        End stops: the stroke's range [m] (our choice, 0 .. 0.6 m; the paper gives none).
+    end_stop_stiffness_n_per_m, end_stop_damping_n_s_per_m : float
+        Contact of the end stops (1e9 N/m and 5e6 N s/m: damping ratio 0.65 on the 15 t boom;
+        the full 196 kN the relief pressure makes presses a stop in by 0.2 mm).
+    relief_pressure_ratio : float
+        Relief valve cracking pressure as a multiple of ``ps`` (>= 1; default 1.0: 250 bar).
     """
 
     no_load_gain_m_per_s: float = 0.040
@@ -154,6 +183,11 @@ class CraneJointConfig:
     encoder_vibration_phase_walk_rad: float = 1.0
     seed: int = 1
     max_substep_s: float = 1e-3
+    stroke_min_m: float = 0.0
+    stroke_max_m: float = 0.6
+    end_stop_stiffness_n_per_m: float = 1e9
+    end_stop_damping_n_s_per_m: float = 5e6
+    relief_pressure_ratio: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ('no_load_gain_m_per_s', 'valve_natural_frequency_hz', 'valve_damping',
@@ -168,7 +202,20 @@ class CraneJointConfig:
                      'encoder_vibration_phase_walk_rad'):
             if _require_real(name, getattr(self, name)) < 0.0:
                 raise ValueError(f'{name} must be >= 0, got {getattr(self, name)!r}')
-        _require_real('initial_stroke_m', self.initial_stroke_m)
+        for name in ('end_stop_stiffness_n_per_m', 'end_stop_damping_n_s_per_m'):
+            if _require_real(name, getattr(self, name)) < 0.0:
+                raise ValueError(f'{name} must be >= 0, got {getattr(self, name)!r}')
+        if _require_real('relief_pressure_ratio', self.relief_pressure_ratio) < 1.0:
+            raise ValueError(f'relief_pressure_ratio must be >= 1, got '
+                             f'{self.relief_pressure_ratio!r}')
+        if _require_real('stroke_min_m', self.stroke_min_m) >= \
+                _require_real('stroke_max_m', self.stroke_max_m):
+            raise ValueError(f'stroke_min_m ({self.stroke_min_m!r}) must be below stroke_max_m '
+                             f'({self.stroke_max_m!r})')
+        if not self.stroke_min_m <= _require_real('initial_stroke_m', self.initial_stroke_m) \
+                <= self.stroke_max_m:
+            raise ValueError(f'initial_stroke_m ({self.initial_stroke_m!r}) must be within the '
+                             f'stroke [{self.stroke_min_m!r}, {self.stroke_max_m!r}]')
         if not 0.0 <= _require_real('dead_zone_width', self.dead_zone_width) < 2.0:
             raise ValueError(f'dead_zone_width must be in [0, 2), got {self.dead_zone_width!r}')
         if _require_real('encoder_max_interval_s', self.encoder_max_interval_s) \
@@ -270,7 +317,10 @@ class CraneJointMeasurement(NamedTuple):
     spool_position : float
         Normalised spool position ``y`` now [1] (the delayed input without spool dynamics).
     net_force_n : float
-        ``A p - F_load`` now [N]: what accelerates the boom (plus friction).
+        ``A p - F_load`` now [N]: what accelerates the boom (plus friction and end stops).
+    limits_active : int
+        Physical limits active at any instant of the step that ended here (bitmask of
+        :mod:`hydraulic_plant_sim.core.limits`).
     """
 
     time_s: float
@@ -283,6 +333,7 @@ class CraneJointMeasurement(NamedTuple):
     pressure_pa: float
     spool_position: float
     net_force_n: float
+    limits_active: int = 0
 
 
 class CraneJointModel:
@@ -295,6 +346,7 @@ class CraneJointModel:
 
     def __init__(self, config: CraneJointConfig) -> None:
         self._load_config(config)
+        self.limit_counter = LimitCounter()
         self.reset()
 
     @property
@@ -331,6 +383,15 @@ class CraneJointModel:
         self._load_n = config.load_force_n
         self._friction = config.viscous_friction_n_s_per_m
         self._residual = config.residual_dynamics
+        self._stroke_min = config.stroke_min_m
+        self._stroke_max = config.stroke_max_m
+        self._stop_stiffness = config.end_stop_stiffness_n_per_m
+        self._stop_damping = config.end_stop_damping_n_s_per_m
+        self._relief = config.relief_pressure_ratio * config.supply_pressure_pa
+        # Sub-step in reach of a stop: omega_c h <= 0.5 (RK4 accurate in the contact).
+        contact_rate = math.sqrt(self._stop_stiffness / self._mass) \
+            + 0.5 * self._stop_damping / self._mass
+        self._contact_substep_s = 0.5 / contact_rate if contact_rate > 0.0 else math.inf
 
     def _seed_streams(self) -> None:
         timing, noise = np.random.SeedSequence(self._config.seed).spawn(2)
@@ -350,6 +411,7 @@ class CraneJointModel:
         self._valve_input = 0.0    # delayed input now at the valve
         self._pending_times_s: list[float] = []
         self._pending_inputs: list[float] = []
+        self._limits_active = 0
         self._seed_streams()
         self._vibration_phase = float(self._noise_rng.uniform(0.0, 2.0 * math.pi))
         self._update_count = -1
@@ -395,6 +457,7 @@ class CraneJointModel:
             raise ValueError(f'dt_s must be > 0, got {length_s!r}')
         command = min(max(command, -1.0), 1.0)   # the valve saturates at |u| = 1
         self._input = command
+        self._limits_active = 0
         start_s = self._time_s
         end_s = start_s + length_s
         if self._delay_s > 0.0:
@@ -428,6 +491,9 @@ class CraneJointModel:
             self._integrate(end_s - time_s)
         self._time_s = end_s
         self._apply_arrived_inputs(end_s)
+        if abs(self._valve_input) >= 1.0:
+            self._limits_active |= LIMIT_VALVE_SATURATED
+        self.limit_counter.record(self._limits_active)
 
     def _apply_arrived_inputs(self, time_s: float) -> None:
         arrived = bisect.bisect_right(self._pending_times_s, time_s + _TIME_TOLERANCE_S)
@@ -441,22 +507,46 @@ class CraneJointModel:
         omega_v = self._omega_v
         spool_accel = omega_v * omega_v * (self._valve_input - spool) \
             - 2.0 * self._zeta_v * omega_v * spool_rate
-        flow = self._area * self._gain * dead_zone(spool, self._width)
+        # Full opening at |y| = 1: an overshooting spool adds no flow.
+        opening = 1.0 if spool > 1.0 else (-1.0 if spool < -1.0 else spool)
+        flow = self._area * self._gain * dead_zone(opening, self._width)
         pressure_rate = (flow - self._area * velocity) / self._compliance
-        accel = (self._area * pressure - self._load_n - self._friction * velocity) / self._mass
-        return spool_rate, spool_accel, pressure_rate, velocity, accel
+        force = self._area * pressure - self._load_n - self._friction * velocity
+        if _stroke < self._stroke_min:       # one-sided spring-damper: pushes, never pulls
+            force += max(self._stop_stiffness * (self._stroke_min - _stroke)
+                         - self._stop_damping * velocity, 0.0)
+        elif _stroke > self._stroke_max:
+            force -= max(self._stop_stiffness * (_stroke - self._stroke_max)
+                         + self._stop_damping * velocity, 0.0)
+        return spool_rate, spool_accel, pressure_rate, velocity, force / self._mass
 
     def _integrate(self, length_s: float) -> None:
         if not self._residual:
-            # Minimal model: exact, the input is constant over the piece.
+            # Minimal model: exact, the input is constant over the piece; the stops are
+            # inelastic (no mass to bounce).
             self._spool = self._valve_input
             self._velocity = self._gain * dead_zone(self._valve_input, self._width)
-            self._stroke += self._velocity * length_s
+            stroke = self._stroke + self._velocity * length_s
+            if stroke >= self._stroke_max and self._velocity > 0.0:
+                stroke, self._velocity = self._stroke_max, 0.0
+                self._limits_active |= LIMIT_END_STOP_EXTENDED
+            elif stroke <= self._stroke_min and self._velocity < 0.0:
+                stroke, self._velocity = self._stroke_min, 0.0
+                self._limits_active |= LIMIT_END_STOP_RETRACTED
+            self._stroke = stroke
             return
-        pieces = max(1, math.ceil(length_s / self._config.max_substep_s - 1e-9))
+        substep_s = self._config.max_substep_s
+        # A stop within reach of this piece (at up to 1 m/s more than the present speed):
+        # resolve the contact's stiffness.
+        reach_m = (abs(self._velocity) + 1.0) * length_s
+        if self._stroke - reach_m < self._stroke_min or self._stroke + reach_m > self._stroke_max:
+            substep_s = min(substep_s, self._contact_substep_s)
+        pieces = max(1, math.ceil(length_s / substep_s - 1e-9))
         h = length_s / pieces
         state = (self._spool, self._spool_rate, self._pressure, self._stroke, self._velocity)
         derivative = self._derivative
+        relief = self._relief
+        limits = 0
         for _ in range(pieces):
             k1 = derivative(state)
             k2 = derivative(tuple(s + 0.5 * h * k for s, k in zip(state, k1)))
@@ -464,6 +554,20 @@ class CraneJointModel:
             k4 = derivative(tuple(s + h * k for s, k in zip(state, k3)))
             state = tuple(s + h / 6.0 * (a + 2.0 * b + 2.0 * c + d)
                           for s, a, b, c, d in zip(state, k1, k2, k3, k4))
+            spool, spool_rate, pressure, stroke, velocity = state
+            if pressure < 0.0:          # cavitation floor (anti-cavitation check valve)
+                state = (spool, spool_rate, 0.0, stroke, velocity)
+                limits |= LIMIT_CAVITATION
+            elif pressure > relief:     # ideal relief valve
+                state = (spool, spool_rate, relief, stroke, velocity)
+                limits |= LIMIT_RELIEF
+            if stroke < self._stroke_min:
+                limits |= LIMIT_END_STOP_RETRACTED
+            elif stroke > self._stroke_max:
+                limits |= LIMIT_END_STOP_EXTENDED
+            if spool > 1.0 or spool < -1.0:
+                limits |= LIMIT_SPOOL_SATURATED
+        self._limits_active |= limits
         self._spool, self._spool_rate, self._pressure, self._stroke, self._velocity = state
 
     def measurement(self) -> CraneJointMeasurement:
@@ -478,4 +582,5 @@ class CraneJointModel:
             pressure_pa=self._pressure,
             spool_position=self._spool,
             net_force_n=self._area * self._pressure - self._load_n,
+            limits_active=self._limits_active,
         )

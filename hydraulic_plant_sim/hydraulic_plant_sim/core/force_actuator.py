@@ -22,6 +22,22 @@ servovalve and cylinder. This module is our version of that nonlinear model:
 * the rod position ``v(t)`` is prescribed (the environment moves it): ``A sin(2 pi f t)``;
 * output force ``F = a (p1 - p2) - m d2v/dt2 - b dv/dt`` (eq. (4) plus viscous friction).
 
+Physical limits (:mod:`hydraulic_plant_sim.core.limits`; each reported per step and counted):
+
+* chamber pressures kept in ``[0, relief]``: 0 Pa is tank pressure, below which an
+  anti-cavitation check valve refills the chamber (the cavitation floor); ``relief =
+  relief_pressure_ratio * ps`` is the cracking pressure of the chambers' relief valves, an
+  ideal relief (any flow above the setting escapes). Default ratio 1.0: never above supply;
+* end stops at ``+-half_stroke_m`` (the paper gives no stroke: our choice, 0.1 m either side of
+  mid stroke, the largest disturbance amplitude plant_sim accepts; each chamber keeps 61 % of
+  ``V0`` as dead volume there). The rod motion is prescribed, so at a stop the piston rests on
+  it (an inelastic stop: zero velocity, the chambers' volumes frozen) while the environment
+  presses the rod on into the stop: a stiff spring-damper ``k e + c de/dt`` (e the prescribed
+  motion beyond the stop, only pushing) whose reaction the load cell sees, opposing the
+  motion into the stop;
+* valve saturation: the current clamp at the rated current (the two lags cannot overshoot it,
+  so the spool never passes full opening).
+
 The class holds state but no clock: the caller passes each step's length.
 """
 
@@ -34,6 +50,10 @@ from typing import NamedTuple
 
 from hydraulic_common.core.conrad_jensen import ConradJensenParameters
 from hydraulic_common.core.validation import require_real as _require_real
+
+from hydraulic_plant_sim.core.limits import (LIMIT_CAVITATION, LIMIT_END_STOP_EXTENDED,
+                                             LIMIT_END_STOP_RETRACTED, LIMIT_RELIEF,
+                                             LIMIT_VALVE_SATURATED, LimitCounter)
 
 __all__ = [
     'ForceActuatorConfig',
@@ -115,6 +135,16 @@ class ForceActuatorConfig:
         Force of the working point at which the model's linearisation must reproduce the
         paper's total ``ct`` [N]; the paper's set point, 500 N. Fixes
         :attr:`internal_leakage_m3_per_s_pa`.
+    relief_pressure_ratio : float
+        Cracking pressure of the chambers' relief valves as a multiple of the supply pressure
+        (>= 1; 1.0, the default: no chamber ever exceeds ``ps``, 70 bar).
+    half_stroke_m : float
+        End stops at ``+-half_stroke_m`` from mid stroke [m] (our choice, 0.1 m: the paper
+        gives no stroke). ``a * half_stroke_m`` must stay below ``V0``.
+    end_stop_stiffness_n_per_m, end_stop_damping_n_s_per_m : float
+        The end stop's contact, ``k e + c de/dt`` for a penetration ``e`` of the prescribed
+        motion beyond the stop (only pushing). 1e8 N/m: about ``E A / L`` of a 16 mm steel rod
+        0.4 m long; 2.3e4 N s/m critically damps the 1.3 kg piston on it.
     """
 
     params: ConradJensenParameters = field(default_factory=ConradJensenParameters)
@@ -127,6 +157,10 @@ class ForceActuatorConfig:
     laminar_transition_pa: float = 1e5
     stiffness_limit: float = 2.0
     working_force_n: float = 500.0
+    relief_pressure_ratio: float = 1.0
+    half_stroke_m: float = 0.1
+    end_stop_stiffness_n_per_m: float = 1e8
+    end_stop_damping_n_s_per_m: float = 2.3e4
 
     def __post_init__(self) -> None:
         """Validate the fields.
@@ -172,6 +206,19 @@ class ForceActuatorConfig:
                 f'working_force_n must be in [0, a (ps - pr)) = '
                 f'[0, {params.piston_area_m2 * available_pa!r}), got {force!r}'
             )
+        if _require_real('relief_pressure_ratio', self.relief_pressure_ratio) < 1.0:
+            raise ValueError(
+                f'relief_pressure_ratio must be >= 1 (a relief valve below the supply pressure '
+                f'would vent the supply), got {self.relief_pressure_ratio!r}')
+        half_stroke = _require_real('half_stroke_m', self.half_stroke_m)
+        if not 0.0 < half_stroke or params.piston_area_m2 * half_stroke >= \
+                0.5 * params.total_volume_m3:
+            raise ValueError(
+                f'half_stroke_m must be > 0 and a * half_stroke_m below V0 = '
+                f'{0.5 * params.total_volume_m3!r} m^3, got {half_stroke!r}')
+        for name in ('end_stop_stiffness_n_per_m', 'end_stop_damping_n_s_per_m'):
+            if _require_real(name, getattr(self, name)) < 0.0:
+                raise ValueError(f'{name} must be >= 0, got {getattr(self, name)!r}')
         transition = _require_real('laminar_transition_pa', self.laminar_transition_pa)
         # The orifices must be turbulent at the working point, or the linearisation there
         # (and with it internal_leakage_m3_per_s_pa) would not be the paper's.
@@ -236,6 +283,9 @@ class ForceActuatorMeasurement(NamedTuple):
         after clipping to the rated current [A].
     spool_current_a : float
         Effective spool current ``i_s``, output of both valve lags [A].
+    limits_active : int
+        Physical limits active at any instant of the step that ended here (bitmask of
+        :mod:`hydraulic_plant_sim.core.limits`).
     """
 
     time_s: float
@@ -246,6 +296,7 @@ class ForceActuatorMeasurement(NamedTuple):
     force_n: float
     valve_current_a: float
     spool_current_a: float
+    limits_active: int = 0
 
 
 class ForceActuatorOperatingPoint(NamedTuple):
@@ -348,11 +399,12 @@ class ForceActuatorModel:
     so a chamber pushed beyond supply (or below return) pressure by the rod flows back
     through the open orifice instead of leaving the range. What remains (valve nearly
     closed while the rod compresses a chamber) is cut by clipping each pressure to
-    ``[0, ps]`` after every sub-step, standing for the relief valve and for cavitation.
+    ``[0, relief]`` after every sub-step, standing for the relief valve and for cavitation.
     """
 
     def __init__(self, config: ForceActuatorConfig) -> None:
         self._load_config(config)
+        self.limit_counter = LimitCounter()
         self.reset()
 
     def reconfigure(self, config: ForceActuatorConfig) -> None:
@@ -375,6 +427,10 @@ class ForceActuatorModel:
         self._internal_leakage = config.internal_leakage_m3_per_s_pa
         self._supply_pa = params.supply_pressure_pa
         self._return_pa = params.return_pressure_pa
+        self._relief_pa = config.relief_pressure_ratio * params.supply_pressure_pa
+        self._half_stroke_m = config.half_stroke_m
+        self._stop_stiffness = config.end_stop_stiffness_n_per_m
+        self._stop_damping = config.end_stop_damping_n_s_per_m
         self._transition_pa = config.laminar_transition_pa
         self._inverse_t1_per_s = 1.0 / params.valve_time_constant_1_s
         self._inverse_t2_per_s = 1.0 / params.valve_time_constant_2_s
@@ -390,7 +446,8 @@ class ForceActuatorModel:
         # Gershgorin bound on the pressure Jacobian: per ampere of spool current (largest
         # orifice slope 1.25 / sqrt(pt) of _signed_root, smallest chamber volume), plus the
         # leakage part; the valve lags are triangular and add their own rates 1/T1, 1/T2.
-        smallest_volume_m3 = self._half_volume_m3 - self._area_m2 * self._amplitude_m
+        smallest_volume_m3 = self._half_volume_m3 - self._area_m2 * min(
+            self._amplitude_m, self._half_stroke_m)
         stiffness_pa_per_m3 = self._bulk_modulus_pa / smallest_volume_m3
         self._stiffness_per_s_a = (
             stiffness_pa_per_m3 * self._orifice_coefficient * 1.25 / math.sqrt(self._transition_pa)
@@ -422,7 +479,7 @@ class ForceActuatorModel:
         ------
         ValueError
             If the operating point has a non-finite value, a current beyond the rated
-            current or a pressure outside ``[0, ps]``.
+            current or a pressure outside ``[0, relief]``.
         """
         if operating_point is None:
             mean_pa = 0.5 * (self._supply_pa + self._return_pa)
@@ -436,8 +493,8 @@ class ForceActuatorModel:
         pressures = []
         for name in ('pressure_a_pa', 'pressure_b_pa'):
             pressure = _require_real(name, getattr(operating_point, name))
-            if not 0.0 <= pressure <= self._supply_pa:
-                raise ValueError(f'{name} ({pressure!r}) must be in [0, {self._supply_pa!r}]')
+            if not 0.0 <= pressure <= self._relief_pa:
+                raise ValueError(f'{name} ({pressure!r}) must be in [0, {self._relief_pa!r}]')
             pressures.append(pressure)
         self._time_s = 0.0
         self._lag_current_a = current_a  # i1, output of the T1 lag
@@ -447,6 +504,7 @@ class ForceActuatorModel:
         # Pending commands: arrival times [s] (ascending) and currents [A].
         self._pending_times_s: list[float] = []
         self._pending_currents_a: list[float] = []
+        self._limits_active = 0
 
     def step(self, valve_current_a: float, dt_s: float) -> None:
         """Advance the model by ``dt_s`` with the commanded current held.
@@ -479,6 +537,7 @@ class ForceActuatorModel:
 
         start_s = self._time_s
         end_s = start_s + length_s
+        self._limits_active = 0
         if self._delay_s > 0.0:
             arrival_s = start_s + self._delay_s
             pending = self._pending_currents_a
@@ -510,6 +569,10 @@ class ForceActuatorModel:
             time_s = segment_end_s
         self._time_s = end_s
         self._apply_arrived_commands(end_s)
+        if abs(self._valve_input_a) >= rated_a:
+            self._limits_active |= LIMIT_VALVE_SATURATED
+        self._limits_active |= self._stop_bits(self._rod_motion(end_s)[0])
+        self.limit_counter.record(self._limits_active)
 
     def measurement(self) -> ForceActuatorMeasurement:
         """The actuator's outputs at the current model time.
@@ -521,10 +584,21 @@ class ForceActuatorModel:
         """
         time_s = self._time_s
         position_m, velocity_m_s, acceleration_m_s2 = self._rod_motion(time_s)
+        stop_force_n = 0.0
+        if abs(position_m) > self._half_stroke_m:
+            # On the stop: the piston rests there; the environment presses on (penetration
+            # e = |v| - s, rate de/dt), and the stop's push opposes that motion.
+            side = 1.0 if position_m > 0.0 else -1.0
+            penetration_m = abs(position_m) - self._half_stroke_m
+            stop_force_n = -side * max(
+                self._stop_stiffness * penetration_m
+                + self._stop_damping * side * velocity_m_s, 0.0)
+            position_m, velocity_m_s, acceleration_m_s2 = side * self._half_stroke_m, 0.0, 0.0
         force_n = (
             self._area_m2 * (self._pressure_a_pa - self._pressure_b_pa)
             - self._mass_kg * acceleration_m_s2
             - self._friction_n_s_per_m * velocity_m_s
+            + stop_force_n
         )
         return ForceActuatorMeasurement(
             time_s=time_s,
@@ -535,7 +609,15 @@ class ForceActuatorModel:
             force_n=force_n,
             valve_current_a=self._valve_input_a,
             spool_current_a=self._spool_current_a,
+            limits_active=self._limits_active,
         )
+
+    def _stop_bits(self, position_m: float) -> int:
+        if position_m > self._half_stroke_m:
+            return LIMIT_END_STOP_EXTENDED
+        if position_m < -self._half_stroke_m:
+            return LIMIT_END_STOP_RETRACTED
+        return 0
 
     def _rod_motion(self, time_s: float) -> tuple[float, float, float]:
         """Prescribed rod position [m], velocity [m/s] and acceleration [m/s^2] at ``time_s``."""
@@ -596,6 +678,7 @@ class ForceActuatorModel:
         kc = self._orifice_coefficient
         leakage = self._internal_leakage
         supply = self._supply_pa
+        relief = self._relief_pa
         ret = self._return_pa
         transition = self._transition_pa
         cubic_scale = 0.25 * math.sqrt(transition)
@@ -637,10 +720,14 @@ class ForceActuatorModel:
         sin = math.sin
         cos = math.cos
         x0 = v0 = xm = vm = x1 = v1 = 0.0
+        stroke = self._half_stroke_m
+        limits = 0
         if moving:
             phase = omega * (start_s - phase_origin)
             x1 = amplitude * sin(phase) + ramp * (start_s - phase_origin)
             v1 = amplitude * omega * cos(phase) + ramp
+            if x1 > stroke or x1 < -stroke:
+                x1, v1 = (stroke if x1 > 0.0 else -stroke), 0.0
 
         for index in range(count):
             if moving:
@@ -652,6 +739,12 @@ class ForceActuatorModel:
                 vm = amplitude * omega * cos(phase + omega * half_h) + ramp
                 x1 = amplitude * sin(phase + omega * h) + ramp * (elapsed + h)
                 v1 = amplitude * omega * cos(phase + omega * h) + ramp
+                # End stops: the piston rests on a stop while the prescribed motion is beyond.
+                if xm > stroke or xm < -stroke:
+                    xm, vm = (stroke if xm > 0.0 else -stroke), 0.0
+                if x1 > stroke or x1 < -stroke:
+                    limits |= LIMIT_END_STOP_EXTENDED if x1 > 0.0 else LIMIT_END_STOP_RETRACTED
+                    x1, v1 = (stroke if x1 > 0.0 else -stroke), 0.0
 
             # Stage 1
             k1_lag = (valve_input_a - lag_a) * inverse_t1
@@ -686,17 +779,22 @@ class ForceActuatorModel:
             spool_a += sixth_h * (k1_spool + 2.0 * (k2_spool + k3_spool) + k4_spool)
             pressure_a += sixth_h * (k1_pa + 2.0 * (k2_pa + k3_pa) + k4_pa)
             pressure_b += sixth_h * (k1_pb + 2.0 * (k2_pb + k3_pb) + k4_pb)
-            # Physical range (relief valve at ps, cavitation at 0); rarely active because
+            # Physical range (relief valve, cavitation floor at 0); rarely active because
             # the signed orifice flows already push back towards the range.
             if pressure_a < 0.0:
                 pressure_a = 0.0
-            elif pressure_a > supply:
-                pressure_a = supply
+                limits |= LIMIT_CAVITATION
+            elif pressure_a > relief:
+                pressure_a = relief
+                limits |= LIMIT_RELIEF
             if pressure_b < 0.0:
                 pressure_b = 0.0
-            elif pressure_b > supply:
-                pressure_b = supply
+                limits |= LIMIT_CAVITATION
+            elif pressure_b > relief:
+                pressure_b = relief
+                limits |= LIMIT_RELIEF
 
+        self._limits_active |= limits
         self._lag_current_a = lag_a
         self._spool_current_a = spool_a
         self._pressure_a_pa = pressure_a

@@ -76,6 +76,10 @@ class PwmConfig:
     def period_s(self) -> float:
         return 1.0 / self.frequency_hz
 
+    def saturates(self, mean_current_a: float) -> bool:
+        """Whether a mean current is at or beyond what the drive delivers (100 % duty)."""
+        return abs(mean_current_a) >= self.amplitude_a
+
     def high_time_s(self, mean_current_a: float) -> float:
         """Time at ``+H/2`` in one period for a mean current: ``T/2 + a``, ``a = T i / H``."""
         ratio = max(-1.0, min(1.0, mean_current_a / self.amplitude_a))   # i / (H/2)

@@ -26,11 +26,34 @@ zeta = 0.7).
 * LVDT: the deflection read by a 12-bit channel, rounded to ``lvdt_resolution_m`` (19.53 um)
   and limited to the +-20 mm stroke. Force = spring rate x *measured* deflection.
 
+Physical limits (:mod:`hydraulic_plant_sim.core.limits`; reported per step for either unit,
+and counted):
+
+* end stops: the cylinders' 71.2 mm stroke (the source's cylinder data), read as
+  ``y = 0`` at mid stroke, so each piston is free in ``+-35.6 mm``; beyond, a stiff one-sided
+  spring-damper ``k e + c de/dt`` on the piston (1e7 N/m, 5.8e3 N s/m: critically damped for
+  the 0.85 kg piston);
+* flow saturation: the text's "flow constant from 13.6 mA" read as the spool's full opening:
+  the spool (as equivalent current) may overshoot it, the flow ``Kh sat(x)`` does not;
+* pressures: with the model's symmetric chambers ``p1,2 = (ps +- PL) / 2`` both stay in
+  ``[0, ps]`` while ``|PL| <= ps``. At that bound the low chamber is at the cavitation floor
+  (0 Pa, tank) and the high one at supply, so the load pressure is clamped to ``+-ps``
+  (flagged as cavitation). A relief valve set at or above supply cannot act before that in
+  this linear model (the high chamber reaches ``ps`` only with the low one at 0), so this
+  model has no relief parameter;
+* valve saturation: the coil current clamp at the rated current and, with PWM, a mean
+  command at 100 % duty (:meth:`PwmConfig.saturates`).
+
 Integration: the model is linear time-invariant with inputs piecewise constant between
 events (PWM edges, carrier period starts, disturbance-loop samples, command changes), so each
 constant piece is advanced *exactly* with the matrix exponential of the augmented system
 ``[[A, B], [0, 0]]`` - no sub-step error, whatever the edge times. Pieces of common lengths
-(whole steps) reuse cached exponentials.
+(whole steps) reuse cached exponentials. A piece that starts or ends beyond a limit is
+redone in exact sub-pieces of at most ``limit_substep_s`` with the limits applied between
+them (operator splitting: first order in the sub-piece, converged at the 20 us default, see
+the core tests); so wherever no limit is active the result is the exact one, unchanged.
+(Limits are detected at piece ends, at most one simulator step apart and closer at every PWM
+edge.)
 """
 
 from __future__ import annotations
@@ -44,6 +67,9 @@ from scipy.linalg import expm
 
 from hydraulic_common.core.yaman import YamanParameters
 
+from hydraulic_plant_sim.core.limits import (LIMIT_CAVITATION, LIMIT_END_STOP_EXTENDED,
+                                             LIMIT_END_STOP_RETRACTED, LIMIT_SPOOL_SATURATED,
+                                             LIMIT_VALVE_SATURATED, LimitCounter)
 from hydraulic_plant_sim.core.pwm import EDGE_TOLERANCE_S, PwmConfig, PwmModulator
 
 __all__ = ['PwmForceSensorConfig', 'PwmForceSensorMeasurement', 'PwmForceSensorModel',
@@ -85,6 +111,14 @@ class PwmForceSensorConfig:
         Its position loop gain [A/m]; default: loop bandwidth 200 1/s (21.7 A/m).
     disturbance_loop_rate_hz : float
         Rate of its digital loop [Hz].
+    cylinder_stroke_m : float
+        Stroke of each cylinder [m] (source: 71.2 mm); ``y = 0`` is mid stroke.
+    end_stop_stiffness_n_per_m, end_stop_damping_n_s_per_m : float
+        Contact of the end stops.
+    flow_saturation_current_a : float
+        Spool position (as equivalent current) of full opening [A] (source: 13.6 mA).
+    limit_substep_s : float
+        Longest sub-piece while a limit is active [s].
     """
 
     params: YamanParameters = field(default_factory=YamanParameters)
@@ -96,6 +130,11 @@ class PwmForceSensorConfig:
     disturbance_start_s: float = 0.0
     disturbance_gain_a_per_m: float = 200.0 / YamanParameters().piston_speed_per_current_m_s_a
     disturbance_loop_rate_hz: float = 1000.0
+    cylinder_stroke_m: float = 0.0712
+    end_stop_stiffness_n_per_m: float = 1e7
+    end_stop_damping_n_s_per_m: float = 5.8e3
+    flow_saturation_current_a: float = 13.6e-3
+    limit_substep_s: float = 2e-5
 
     def __post_init__(self) -> None:
         if not isinstance(self.params, YamanParameters):
@@ -120,6 +159,12 @@ class PwmForceSensorConfig:
         _finite('disturbance_gain_a_per_m', self.disturbance_gain_a_per_m, 0.0)
         _finite('disturbance_loop_rate_hz', self.disturbance_loop_rate_hz, 0.0, 1e5,
                 low_open=True)
+        _finite('cylinder_stroke_m', self.cylinder_stroke_m, 0.0, 10.0, low_open=True)
+        _finite('end_stop_stiffness_n_per_m', self.end_stop_stiffness_n_per_m, 0.0)
+        _finite('end_stop_damping_n_s_per_m', self.end_stop_damping_n_s_per_m, 0.0)
+        _finite('flow_saturation_current_a', self.flow_saturation_current_a, 0.0,
+                low_open=True)
+        _finite('limit_substep_s', self.limit_substep_s, 0.0, 1e-3, low_open=True)
 
 
 class PwmForceSensorMeasurement(NamedTuple):
@@ -134,6 +179,7 @@ class PwmForceSensorMeasurement(NamedTuple):
     valve_current_mean_a: float      # commanded mean current [A]
     disturbance_current_a: float     # disturbance valve current [A]
     pressure_c_pa: float             # load pressure of the controlled unit [Pa]
+    limits_active: int = 0           # either unit, over the last step (core.limits bits)
 
 
 def state_matrices(params: YamanParameters) -> tuple[np.ndarray, np.ndarray]:
@@ -174,12 +220,21 @@ class PwmForceSensorModel:
         self._next_disturbance_sample_s = 0.0
         self._config = config
         self._pwm = PwmModulator(config.pwm, 0.0)
+        self._limits_active = 0
+        self.limit_counter = LimitCounter()
         self._build(config)
 
     # --- configuration -------------------------------------------------------------------
     def _build(self, config: PwmForceSensorConfig) -> None:
         self._a, self._b = state_matrices(config.params)
         self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        params = config.params
+        self._half_stroke_m = 0.5 * config.cylinder_stroke_m
+        self._spool_limit_a = config.flow_saturation_current_a
+        self._pressure_limit_pa = params.supply_pressure_pa
+        # Per unit of spool excess [A] the load pressure rate the saturated flow lacks.
+        self._flow_pressure_gain = 2.0 * params.bulk_modulus_pa / params.half_volume_m3 \
+            * params.valve_flow_gain_m3_per_s_a
 
     @property
     def config(self) -> PwmForceSensorConfig:
@@ -187,7 +242,9 @@ class PwmForceSensorModel:
 
     def reconfigure(self, config: PwmForceSensorConfig) -> None:
         """New parameters, same state; a new carrier frequency starts a period now."""
-        if config.params != self._config.params:
+        if config.params != self._config.params or \
+                config.cylinder_stroke_m != self._config.cylinder_stroke_m or \
+                config.flow_saturation_current_a != self._config.flow_saturation_current_a:
             self._build(config)
         self._pwm.reconfigure(config.pwm, self.time_s)
         if config.disturbance_loop_rate_hz != self._config.disturbance_loop_rate_hz:
@@ -213,6 +270,8 @@ class PwmForceSensorModel:
             + feed_forward
         limit = params.rated_current_a
         self._disturbance_current_a = max(-limit, min(limit, current))
+        if abs(current) >= limit:
+            self._limits_active |= LIMIT_VALVE_SATURATED
 
     # --- integration -------------------------------------------------------------------------
     def _transition(self, duration_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -233,8 +292,65 @@ class PwmForceSensorModel:
         limit = self._config.params.rated_current_a
         u = np.array([max(-limit, min(limit, coil_current_a)), self._disturbance_current_a])
         phi, gamma = self._transition(duration_s)
-        self.state = phi @ self.state + gamma @ u
+        start = self.state
+        state = phi @ start + gamma @ u
+        if self._beyond_limits(start) or self._beyond_limits(state):
+            state = self._advance_limited(start, duration_s, u)
+        self.state = state
         self.time_s += duration_s
+
+    def _beyond_limits(self, state: np.ndarray) -> bool:
+        """Whether a state is at or past a limit (then the exact linear step is not valid)."""
+        stroke, spool, pressure = self._half_stroke_m, self._spool_limit_a, \
+            self._pressure_limit_pa
+        return (abs(state[_Y]) > stroke or abs(state[_D + _Y]) > stroke
+                or abs(state[_X]) > spool or abs(state[_D + _X]) > spool
+                or abs(state[_P]) >= pressure or abs(state[_D + _P]) >= pressure)
+
+    def _advance_limited(self, state: np.ndarray, duration_s: float,
+                         u: np.ndarray) -> np.ndarray:
+        """Exact linear sub-pieces with the limits applied between them (operator splitting).
+
+        After each sub-piece of length ``h``: the load pressure loses what the flow beyond
+        full opening would have added (``2 beta Kh / V (x - sat(x)) h``, the spool taken at
+        the sub-piece's mean), the end stop's spring-damper pushes the piston back (its impulse
+        on the velocity, then semi-implicit on the position: stable for ``omega_c h < 2``,
+        here 0.07) and the load pressure is kept in ``+-ps``.
+        """
+        config = self._config
+        count = max(1, math.ceil(duration_s / config.limit_substep_s - 1e-9))
+        h = duration_s / count
+        phi, gamma = self._transition(h)
+        forced = gamma @ u
+        stroke, spool_limit = self._half_stroke_m, self._spool_limit_a
+        pressure_limit = self._pressure_limit_pa
+        flow_gain = self._flow_pressure_gain * h
+        stiffness = config.end_stop_stiffness_n_per_m
+        damping = config.end_stop_damping_n_s_per_m
+        inverse_mass_h = h / config.params.piston_mass_kg
+        limits = 0
+        for _ in range(count):
+            previous = state
+            state = phi @ state + forced
+            for offset in (0, _D):
+                spool = 0.5 * (previous[offset + _X] + state[offset + _X])
+                if abs(spool) > spool_limit:
+                    limits |= LIMIT_SPOOL_SATURATED
+                    state[offset + _P] -= flow_gain * (spool - math.copysign(spool_limit, spool))
+                position = state[offset + _Y]
+                if abs(position) > stroke:
+                    side = 1.0 if position > 0.0 else -1.0
+                    limits |= LIMIT_END_STOP_EXTENDED if side > 0.0 else LIMIT_END_STOP_RETRACTED
+                    push = max(stiffness * (abs(position) - stroke)
+                               + damping * side * state[offset + _V], 0.0)
+                    state[offset + _V] -= side * push * inverse_mass_h
+                    state[offset + _Y] -= side * push * inverse_mass_h * h
+                pressure = state[offset + _P]
+                if abs(pressure) > pressure_limit:
+                    limits |= LIMIT_CAVITATION
+                    state[offset + _P] = math.copysign(pressure_limit, pressure)
+        self._limits_active |= limits
+        return state
 
     def step(self, mean_current_a: float, dt_s: float) -> None:
         """Advance by ``dt_s`` with the commanded mean current held (sanitised, in A)."""
@@ -243,6 +359,11 @@ class PwmForceSensorModel:
         if not math.isfinite(mean_current_a):
             raise ValueError(f'mean_current_a must be finite, got {mean_current_a!r}')
         self._mean_current_a = mean_current_a
+        self._limits_active = 0
+        pwm = self._config.pwm
+        if (pwm.enabled and pwm.saturates(mean_current_a)) or \
+                abs(mean_current_a) >= self._config.params.rated_current_a:
+            self._limits_active |= LIMIT_VALVE_SATURATED
         end_s = self.time_s + dt_s
         sample_period_s = 1.0 / self._config.disturbance_loop_rate_hz
         while end_s - self.time_s > EDGE_TOLERANCE_S:
@@ -258,6 +379,7 @@ class PwmForceSensorModel:
                 self._advance(duration_s, coil_a)
             self.time_s = chunk_end_s     # absorb rounding: events land on their instants
         self.time_s = end_s
+        self.limit_counter.record(self._limits_active)
 
     # --- output -------------------------------------------------------------------------------
     def coil_current_now(self) -> float:
@@ -287,4 +409,5 @@ class PwmForceSensorModel:
             valve_current_a=self.coil_current_now(),
             valve_current_mean_a=self._mean_current_a,
             disturbance_current_a=self._disturbance_current_a,
-            pressure_c_pa=float(self.state[_P]))
+            pressure_c_pa=float(self.state[_P]),
+            limits_active=self._limits_active)

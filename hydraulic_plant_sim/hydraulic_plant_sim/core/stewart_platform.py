@@ -6,8 +6,14 @@ and controller):
 
 * actuators: :mod:`stewart_observer.core.hydraulics` (Table 4.1, the source's orifice sign
   logic, pressure build-up over volumes with a documented dead volume, pressures kept in
-  ``[0, Ps]`` - relief valve and cavitation);
-* stroke limits: one-sided spring-dampers at ``xL = 0`` and ``xL = stroke``;
+  ``[0, relief]``: 0 Pa tank pressure as the cavitation floor (anti-cavitation check valve),
+  ``relief = relief_pressure_ratio * Ps`` the chambers' relief valves, default ratio 1.0);
+* stroke limits: one-sided spring-dampers at ``xL = 0`` and ``xL = stroke`` (the stroke is
+  the geometry's ``stroke_m``, 0.6079 m: the thesis' ``V20 = A2 l0``);
+* valve saturation: the current clamp at the rated current (valve dynamics neglected, spool
+  ``xv = ka i``, so the spool cannot pass full opening);
+* every limit is reported per leg and per step (:mod:`hydraulic_plant_sim.core.limits`) and
+  counted;
 * platform: Newton-Euler in base coordinates (position, linear velocity, fixed-axis X-Y-Z
   angles, body angular velocity) - deliberately *not* the ``M, C, G`` form the observer and
   the controller use, so the plant checks that form instead of sharing its mistakes;
@@ -37,6 +43,10 @@ import numpy as np
 from stewart_observer.core.geometry import StewartGeometry
 from stewart_observer.core.hydraulics import StewartActuatorParameters
 from stewart_observer.core.kinematics import rotation_matrix
+
+from hydraulic_plant_sim.core.limits import (LIMIT_CAVITATION, LIMIT_END_STOP_EXTENDED,
+                                             LIMIT_END_STOP_RETRACTED, LIMIT_RELIEF,
+                                             LIMIT_VALVE_SATURATED, LimitCounter)
 
 __all__ = ['StewartPlatformConfig', 'StewartPlatformMeasurement', 'StewartPlatformModel',
            'holding_pressures']
@@ -71,6 +81,9 @@ class StewartPlatformConfig:
         Standard deviations of the Gaussian sensor noise (0: exact sensors).
     noise_seed : int
         Seed of the sensor noise.
+    relief_pressure_ratio : float
+        Cracking pressure of the chambers' relief valves as a multiple of ``Ps`` (>= 1;
+        default 1.0: 6.5 MPa).
     """
 
     geometry: StewartGeometry = field(default_factory=StewartGeometry)
@@ -83,6 +96,7 @@ class StewartPlatformConfig:
     force_noise_n: float = 0.0
     pressure_noise_pa: float = 0.0
     noise_seed: int = 0
+    relief_pressure_ratio: float = 1.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.geometry, StewartGeometry):
@@ -95,6 +109,9 @@ class StewartPlatformConfig:
         _finite('end_stop_damping_n_s_per_m', self.end_stop_damping_n_s_per_m, 0.0)
         for name in ('leg_length_noise_m', 'force_noise_n', 'pressure_noise_pa'):
             _finite(name, getattr(self, name), 0.0)
+        if _finite('relief_pressure_ratio', self.relief_pressure_ratio) < 1.0:
+            raise ValueError(f'relief_pressure_ratio must be >= 1, got '
+                             f'{self.relief_pressure_ratio!r}')
         rod = _finite('initial_rod_pressure_pa', self.initial_rod_pressure_pa, 0.0)
         if rod > self.actuator.supply_pressure_pa:
             raise ValueError('initial_rod_pressure_pa must not exceed the supply pressure')
@@ -153,6 +170,7 @@ class StewartPlatformMeasurement(NamedTuple):
     angular_velocity_rad_s: np.ndarray   # base axes
     leg_velocity_m_s: np.ndarray
     end_stop_contacts: int
+    limits_active: tuple = (0,) * 6   # per leg, over the last step (core.limits bits)
 
 
 class StewartPlatformModel:
@@ -160,6 +178,7 @@ class StewartPlatformModel:
 
     def __init__(self, config: StewartPlatformConfig) -> None:
         self._load_config(config)
+        self.limit_counter = LimitCounter()
         self.reset()
 
     def reconfigure(self, config: StewartPlatformConfig) -> None:
@@ -183,6 +202,7 @@ class StewartPlatformModel:
         self._a1, self._a2 = a.cap_area_m2, a.rod_area_m2
         self._beta = a.bulk_modulus_pa
         self._ps, self._pr = a.supply_pressure_pa, a.return_pressure_pa
+        self._relief = config.relief_pressure_ratio * a.supply_pressure_pa
         self._vd = a.dead_volume_m3
         self._orifice = a.orifice_coefficient
         self._ka = a.servo_gain_m_per_a
@@ -216,6 +236,7 @@ class StewartPlatformModel:
         self._current = np.zeros(6)
         self._time_s = 0.0
         self._contacts = 0
+        self._leg_limits = [0] * 6
         self._noise_cache = None
         self._evaluate()
 
@@ -229,6 +250,8 @@ class StewartPlatformModel:
         if dt_s == 0.0:
             return
         self._current = np.clip(current, -self._rated, self._rated)
+        self._leg_limits = [LIMIT_VALVE_SATURATED if abs(value) >= self._rated else 0
+                            for value in self._current.tolist()]
         count = max(1, math.ceil(dt_s / self._config.max_substep_s - 1e-9))
         h = dt_s / count
         spool = [self._ka * value for value in self._current.tolist()]
@@ -238,6 +261,7 @@ class StewartPlatformModel:
             self._substep(h, spool, None, opening)
         self._p1, self._p2 = np.array(self._p1), np.array(self._p2)
         self._time_s += dt_s
+        self.limit_counter.record(self._leg_limits)
         self._evaluate()
 
     def _kinematics(self):
@@ -273,6 +297,8 @@ class StewartPlatformModel:
         wy = r10 * bx + r11 * by + r12 * bz
         wz = r20 * bx + r21 * by + r22 * bz
         a1, a2, beta, ps, pr = self._a1, self._a2, self._beta, self._ps, self._pr
+        relief = self._relief
+        leg_limits = self._leg_limits
         vd, stroke, l0, leak = self._vd, self._stroke, self._l0, self._leak
         k_stop, c_stop = self._k_stop, self._c_stop
         pt = self._transition
@@ -311,15 +337,23 @@ class StewartPlatformModel:
             # Linearly implicit Euler on each chamber's own stiffness dP'/dP <= 0.
             p1 += h * dp1 / (1.0 + h * stiff1 * (gain * slope1 + leak))
             p2 += h * dp2 / (1.0 + h * stiff2 * (gain * slope2 + leak))
-            p1 = ps if p1 > ps else (0.0 if p1 < 0.0 else p1)
-            p2 = ps if p2 > ps else (0.0 if p2 < 0.0 else p2)
+            if p1 > relief or p2 > relief:
+                leg_limits[i] |= LIMIT_RELIEF
+                p1 = relief if p1 > relief else p1
+                p2 = relief if p2 > relief else p2
+            if p1 < 0.0 or p2 < 0.0:
+                leg_limits[i] |= LIMIT_CAVITATION
+                p1 = 0.0 if p1 < 0.0 else p1
+                p2 = 0.0 if p2 < 0.0 else p2
             p1s[i], p2s[i] = p1, p2
             force = a1 * p1 - a2 * p2
             if displacement < 0.0:
                 contacts += 1
+                leg_limits[i] |= LIMIT_END_STOP_RETRACTED
                 force += max(-k_stop * displacement - c_stop * rate, 0.0)
             elif displacement > stroke:
                 contacts += 1
+                leg_limits[i] |= LIMIT_END_STOP_EXTENDED
                 force -= max(k_stop * (displacement - stroke) + c_stop * rate, 0.0)
             ex, ey, ez = nx * force, ny * force, nz * force
             fx += ex
@@ -387,4 +421,5 @@ class StewartPlatformModel:
             angular_velocity_rad_s=self._rotation @ np.asarray(self._body_rate),
             leg_velocity_m_s=self._rates.copy(),
             end_stop_contacts=self._contacts,
+            limits_active=tuple(self._leg_limits),
         )
