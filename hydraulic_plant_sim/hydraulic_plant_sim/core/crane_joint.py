@@ -74,6 +74,10 @@ GRAVITY_M_S2 = 9.81
 #: Two instants closer than this are the same instant [s].
 _TIME_TOLERANCE_S = 1e-9
 
+#: Spool position above which the flow saturation is reported [1]: a spool settled at
+#: ``u = 1`` lands on 1 only to rounding, which is no overshoot.
+_FULL_OPENING_REPORTED = 1.0 + 1e-6
+
 
 
 
@@ -565,7 +569,7 @@ class CraneJointModel:
                 limits |= LIMIT_END_STOP_RETRACTED
             elif stroke > self._stroke_max:
                 limits |= LIMIT_END_STOP_EXTENDED
-            if spool > 1.0 or spool < -1.0:
+            if abs(spool) > _FULL_OPENING_REPORTED:
                 limits |= LIMIT_SPOOL_SATURATED
         self._limits_active |= limits
         self._spool, self._spool_rate, self._pressure, self._stroke, self._velocity = state

@@ -314,8 +314,9 @@ class PwmForceSensorModel:
         After each sub-piece of length ``h``: the load pressure loses what the flow beyond
         full opening would have added (``2 beta Kh / V (x - sat(x)) h``, the spool taken at
         the sub-piece's mean), the end stop's spring-damper pushes the piston back (its impulse
-        on the velocity, then semi-implicit on the position: stable for ``omega_c h < 2``,
-        here 0.07) and the load pressure is kept in ``+-ps``.
+        on the velocity, and the position advanced with that new velocity: semi-implicit
+        Euler, stable for ``omega_c h < 2``, here 0.07) and the load pressure is kept in
+        ``+-ps``.
         """
         config = self._config
         count = max(1, math.ceil(duration_s / config.limit_substep_s - 1e-9))
@@ -344,7 +345,9 @@ class PwmForceSensorModel:
                     push = max(stiffness * (abs(position) - stroke)
                                + damping * side * state[offset + _V], 0.0)
                     state[offset + _V] -= side * push * inverse_mass_h
-                    state[offset + _Y] -= side * push * inverse_mass_h * h
+                    # Semi-implicit Euler in the contact: the position moves with the new
+                    # velocity (the exact step's own advance would leave a phantom creep).
+                    state[offset + _Y] = previous[offset + _Y] + h * state[offset + _V]
                 pressure = state[offset + _P]
                 if abs(pressure) > pressure_limit:
                     limits |= LIMIT_CAVITATION
