@@ -43,6 +43,10 @@ class PlantAdapter:
     tuple of floats for several; in A, already sanitised and clamped), ``measurement()``,
     ``reconfigure(config)`` (keep the state, take new parameters) and may be given any
     parameters it declares in ``parameters``; seeds of random sources belong there too.
+    Its measurement carries ``limits_active`` (a :mod:`hydraulic_plant_sim.core.limits`
+    bitmask, or one per actuator) and the model a ``limit_counter``
+    (:class:`~hydraulic_plant_sim.core.limits.LimitCounter`): plant_sim logs active limits
+    from them, and ``fill_state`` copies the mask into the message.
     """
 
     name: str

@@ -269,15 +269,17 @@ class ForceActuatorMeasurement(NamedTuple):
     time_s : float
         Model time [s].
     position_m : float
-        Rod position ``v`` [m] (positive enlarges chamber A).
+        Piston (rod) position [m] (positive enlarges chamber A): the prescribed ``v``, or the
+        end stop it rests on while ``v`` is beyond it.
     velocity_m_s : float
-        Rod velocity ``dv/dt`` [m/s].
+        Piston velocity [m/s] (``dv/dt``; 0 on a stop).
     pressure_a_pa : float
         Chamber A (chamber 1, ``V1 = V0 + a v``) pressure [Pa].
     pressure_b_pa : float
         Chamber B (chamber 2, ``V2 = V0 - a v``) pressure [Pa].
     force_n : float
-        Rod force ``a (p1 - p2) - m d2v/dt2 - b dv/dt`` [N].
+        Rod force ``a (p1 - p2) - m d2v/dt2 - b dv/dt`` [N], plus the end stop's reaction
+        while the environment presses the rod into a stop.
     valve_current_a : float
         Commanded current now arriving at the valve, i.e. after the transport delay and
         after clipping to the rated current [A].
