@@ -377,17 +377,19 @@ def _decoupled(**changes) -> PwmForceSensorConfig:
     return PwmForceSensorConfig(params=params, pwm=PwmConfig(enabled=False), **changes)
 
 
-def test_pwm_piston_driven_out_stops_at_half_stroke_with_bounded_pressure():
+@pytest.mark.parametrize('side, bit', [(1.0, LIMIT_END_STOP_EXTENDED),
+                                       (-1.0, LIMIT_END_STOP_RETRACTED)])
+def test_pwm_piston_driven_to_a_stop_stays_at_half_stroke_with_bounded_pressure(side, bit):
     config = _decoupled()
-    model, out = _pwm_run(config, 600, RATED_A)
+    _model, out = _pwm_run(config, 600, side * RATED_A)
     half = 0.5 * config.cylinder_stroke_m
     supply = config.params.supply_pressure_pa
     static_penetration = config.params.piston_area_m2 * supply / config.end_stop_stiffness_n_per_m
     for state, _m in out:
-        assert state[2] <= half + 1.1 * static_penetration
+        assert side * state[2] <= half + 1.1 * static_penetration
         assert abs(state[4]) <= supply
     state, last = out[-1]
-    assert last.limits_active & LIMIT_END_STOP_EXTENDED
+    assert last.limits_active & bit and not last.limits_active & (STOP_BITS & ~bit)
     assert last.limits_active & LIMIT_CAVITATION          # |PL| at ps: low chamber at 0 Pa
     assert last.limits_active & LIMIT_VALVE_SATURATED
     assert abs(state[3]) < 1e-6 and abs(state[4]) == supply
