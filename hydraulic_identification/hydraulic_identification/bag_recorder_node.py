@@ -5,7 +5,14 @@ from the graph, as ``ros2 bag record`` does) and writes the serialised messages 
 the receive time of the node's clock (simulated time under ``use_sim_time``). On SIGINT or
 SIGTERM the recorder first writes what is still arriving (until its topics have been quiet for
 0.2 s, 2 s at most), then closes the bag properly - index and ``metadata.yaml`` written - and
-prints, per topic, how many messages it received and wrote.
+prints, per topic, how many messages it received and wrote (also in ``metadata.yaml``,
+``custom_data.recorder_counts``, and in the sidecar ``recorder_counts.json``).
+
+Killed (SIGKILL, OOM): what was written up to ``flush_period_s`` before the kill is in the bag
+file (:meth:`~hydraulic_identification.core.bag_io.BagSink.flush`; the sidecar then holds the
+counts of the last flush), and ``salvage_bag BAG`` turns it into a complete bag. A message the
+writer fails on (disk full) is counted as received, not written, and logged at most once per
+second; the recorder keeps running.
 
 ``~/ready`` (std_msgs/Bool, latched) turns true once every topic is subscribed *and* matched
 with at least one publisher: a scenario waits for it before it lets data flow, so that nothing
@@ -27,7 +34,7 @@ from hydraulic_common.qos import LATCHED_QOS, RECORDER_QOS
 from rclpy.clock import Clock, ClockType
 from std_msgs.msg import Bool
 
-from hydraulic_identification.core.bag_io import STORAGES, BagSink, register_type
+from hydraulic_identification.core.bag_io import STORAGES, BagError, BagSink, register_type
 
 __all__ = ['BagRecorderNode', 'RECORDER_PARAMETERS', 'main']
 
@@ -39,6 +46,9 @@ RECORDER_PARAMETERS = ParameterTable([
                   'Bag directory to create ("": bags/recording_<date>_<time>).', read_only=True),
     ParameterSpec('storage', 'mcap', 'rosbag2 storage format.', choices=tuple(STORAGES),
                   read_only=True),
+    ParameterSpec('flush_period_s', 0.5,
+                  'Longest time recorded messages stay in memory before they are in the bag '
+                  'file (what a kill -9 can lose).', 's', 0.05, 60.0, read_only=True),
     ParameterSpec('missing_topic_report_s', 5.0,
                   'Log the topics not yet seen in the graph this often.', 's', 0.1, 3600.0),
 ])
@@ -49,6 +59,7 @@ class RecorderConfig:
     topics: tuple[str, ...]
     output_path: str
     storage: str
+    flush_period_s: float
     missing_topic_report_s: float
 
 
@@ -57,7 +68,7 @@ def _build_config(values: Mapping[str, Any]) -> RecorderConfig:
     if not topics or any(not topic for topic in topics):
         raise ValueError(f'topics must be a non-empty list of names, got {list(topics)}')
     return RecorderConfig(topics, values['output_path'], values['storage'],
-                          float(values['missing_topic_report_s']))
+                          float(values['flush_period_s']), float(values['missing_topic_report_s']))
 
 
 def _message_definition(msgtype: str) -> str:
@@ -77,9 +88,16 @@ class BagRecorderNode(StoppableNode):
         self._config = declare_table(self, RECORDER_PARAMETERS, _build_config,
                                      self._apply_config)
         path = self._config.output_path or time.strftime('bags/recording_%Y%m%d_%H%M%S')
-        self._sink = BagSink(Path(path), self._config.storage)
+        try:
+            self._sink = BagSink(Path(path), self._config.storage,
+                                 flush_period_s=self._config.flush_period_s)
+        except BagError as error:   # e.g. the bag exists already: a start-up error, exit 2
+            raise ValueError(str(error)) from None
         self._wanted = {self.resolve_topic_name(topic) for topic in self._config.topics}
-        self._received: dict[str, int] = {}
+        self._handles: dict[str, int] = {}   # topic -> sink handle
+        self._unrecordable: set[str] = set()
+        self._write_failures = 0
+        self._last_failure_log_s = -1e9
         self._recordings = []
         self._last_report_s = time.monotonic()
         self._ready = False
@@ -88,7 +106,12 @@ class BagRecorderNode(StoppableNode):
         self._ready_pub.publish(Bool(data=False))
         # Graph discovery runs on the steady clock: under use_sim_time, a ROS-time timer would
         # wait for /clock, which a lockstep plant only publishes once the recorder is subscribed.
-        self.create_timer(0.05, self._discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.05, self._discover, clock=steady)
+        # Flushes also while no message arrives (the last ones before a pause must not wait
+        # in memory for the next).
+        self.create_timer(min(0.1, self._config.flush_period_s / 2), self._sink.flush_if_due,
+                          clock=steady)
         self.get_logger().info(
             f'recording {", ".join(sorted(self._wanted))} into {self._sink.path} '
             f'({self._config.storage})')
@@ -97,7 +120,7 @@ class BagRecorderNode(StoppableNode):
         self._config = config
 
     def _discover(self) -> None:
-        missing = self._wanted - set(self._received)
+        missing = self._wanted - set(self._handles)
         if not missing:
             if not self._ready and all(sub.get_publisher_count() > 0
                                        for sub in self._recordings):
@@ -106,28 +129,43 @@ class BagRecorderNode(StoppableNode):
                 self.get_logger().info('ready: every topic subscribed and matched')
             return
         for topic, types in self.get_topic_names_and_types():
-            if topic in missing:
-                self._subscribe(topic, types[0])
-        still_missing = self._wanted - set(self._received)
+            if topic in missing and topic not in self._unrecordable:
+                try:
+                    self._subscribe(topic, types[0])
+                except (BagError, ImportError, AttributeError, ValueError) as error:
+                    # A type this machine does not know: say so once, record the others.
+                    self._unrecordable.add(topic)
+                    self.get_logger().error(f'cannot record {topic} [{types[0]}]: {error}')
+        still_missing = self._wanted - set(self._handles)
         now = time.monotonic()
         if still_missing and now - self._last_report_s > self._config.missing_topic_report_s:
             self._last_report_s = now
             self.get_logger().info(f'waiting for topics: {", ".join(sorted(still_missing))}')
 
     def _subscribe(self, topic: str, msgtype: str) -> None:
+        message_class = _message_class(msgtype)
         register_type(self._sink.typestore, msgtype, _message_definition)
         handle = self._sink.add_topic(topic, msgtype)
-        self._received[topic] = 0
+        self._handles[topic] = handle
         clock = self.get_clock()
 
         def write(rawdata: bytes) -> None:
             self._last_receive_s = time.monotonic()
-            self._received[topic] += 1
-            self._sink.write(handle, clock.now().nanoseconds, rawdata)
+            try:
+                self._sink.write(handle, clock.now().nanoseconds, rawdata)
+            except BagError as error:
+                self._write_failed(error)
 
         self._recordings.append(self.create_subscription(
-            _message_class(msgtype), topic, write, RECORDER_QOS, raw=True))
+            message_class, topic, write, RECORDER_QOS, raw=True))
         self.get_logger().info(f'subscribed to {topic} [{msgtype}]')
+
+    def _write_failed(self, error: BagError) -> None:
+        self._write_failures += 1
+        now = time.monotonic()
+        if now - self._last_failure_log_s >= 1.0:
+            self._last_failure_log_s = now
+            self.get_logger().error(f'{error} ({self._write_failures} message(s) lost so far)')
 
     def still_receiving(self) -> bool:
         # Drain: messages sent before the stop may still be on their way (a controller's answer
@@ -139,9 +177,9 @@ class BagRecorderNode(StoppableNode):
             self.destroy_subscription(subscription)
         self._recordings.clear()
         counts = self._sink.close()
-        lines = [f'  {count.topic} [{count.msgtype}]: received {self._received[count.topic]}, '
+        lines = [f'  {count.topic} [{count.msgtype}]: received {count.received}, '
                  f'written {count.written}' for count in counts]
-        never = sorted(self._wanted - set(self._received))
+        never = sorted(self._wanted - set(self._handles))
         if never:
             lines.append(f'  never seen: {", ".join(never)}')
         self.get_logger().info(f'bag {self._sink.path} closed\n' + '\n'.join(lines))

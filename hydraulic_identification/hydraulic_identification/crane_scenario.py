@@ -31,8 +31,8 @@ import numpy as np
 
 from hydraulic_common.launch_free import GraphProbe, LaunchError, ProcessGroup, ProgressBar, \
     ros_args
-from hydraulic_identification.core.bag_io import BagError
-from hydraulic_identification.core.crane_bag import load_crane_experiment, read_bag
+from hydraulic_identification.core.bag_io import BagError, read_bag
+from hydraulic_identification.core.crane_bag import load_crane_experiment
 from hydraulic_identification.core.minimal_model import IdentificationError, identify_minimal_model
 from hydraulic_identification.identify_bag import PAPER_TABLE_I, plot_identification, table_row
 
@@ -196,9 +196,9 @@ def record_tracking(run: TrackingRun, out_dir: Path, progress: bool = True,
 
 def load_tracking(bag_path: Path) -> dict[str, np.ndarray]:
     """Per sample: time, reference, measured stroke, true stroke, command (from the bag)."""
-    messages, _start = read_bag(bag_path, {
+    messages = read_bag(bag_path, {
         CONTROLLER_STATUS_TOPIC: 'hydraulic_interfaces/msg/ControllerStatus',
-        TRUTH_TOPIC: 'hydraulic_interfaces/msg/ActuatorState'})
+        TRUTH_TOPIC: 'hydraulic_interfaces/msg/ActuatorState'}).messages
     status = {}
     for message in messages[CONTROLLER_STATUS_TOPIC]:
         if message.state == 'running':

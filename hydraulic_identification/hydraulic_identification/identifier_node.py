@@ -3,8 +3,9 @@
 Service ``~/identify`` (hydraulic_interfaces/IdentifyMinimalModel): reads the bag at
 ``bag_path`` (topics from the request, ``""`` = this node's defaults), fits K, Td, W
 (:mod:`hydraulic_identification.core.minimal_model`) over the requested window and answers
-with the model. Every failure (missing/truncated/corrupt bag, missing topic, too little
-excitation) is an answer with ``success = false`` and the reason - the node keeps running.
+with the model. Every failure (missing, never closed, truncated or corrupt bag, missing, empty
+or mistyped topic, too little excitation) is an answer with ``success = false`` and the reason
+naming the bag - the node keeps running.
 
 With ``apply`` and a successful fit the model is also published on ``~/model``
 (hydraulic_interfaces/MinimalModel, latched) and, if ``controller_node`` is set, pushed into
@@ -110,6 +111,12 @@ class IdentifierNode(StoppableNode):
             response.success = False
             response.message = str(error)
             self.get_logger().warn(f'identification failed: {error}')
+            return response
+        except Exception as error:  # noqa: BLE001 - a bad bag must never take the node down
+            response.success = False
+            response.message = (f'{request.bag_path}: identification failed unexpectedly: '
+                                f'{type(error).__name__}: {error}')
+            self.get_logger().error(response.message)
             return response
         model = response.model
         model.header.stamp = self.get_clock().now().to_msg()

@@ -6,8 +6,10 @@ Prints a Table-I-like row (with standard errors) and writes the paper's three fi
 into ``--out``: measured vs fitted stroke (Fig. 3, ``fig3_stroke_fit.png``), parameter
 convergence over the iterations (Fig. 4, ``fig4_convergence.png``), residual histogram
 (Fig. 5, ``fig5_residuals.png``), and ``identification.json``. Needs no ROS (reads the bag
-with ``rosbags``). A missing, truncated or corrupt bag, a missing topic or too little
-excitation gives one line on stderr and exit code 2.
+with ``rosbags``). A missing, truncated or corrupt bag, one that was never closed (see
+``salvage_bag``), a missing, empty or mistyped topic or too little excitation gives one line on
+stderr and exit code 2, and writes nothing. Every output is written to a temporary file and
+renamed into place, so none is ever half-written.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hydraulic_identification.core.bag_io import BagError
+from hydraulic_identification.core.bag_io import BagError, atomic_output, write_atomically
 from hydraulic_identification.core.crane_bag import (DEFAULT_COMMAND_TOPIC,
                                                      DEFAULT_MEASUREMENT_TOPIC,
                                                      load_crane_experiment)
@@ -65,7 +67,8 @@ def plot_identification(fit: MinimalModelFit, out_dir: Path, title: str = '') ->
     axis.grid(True, alpha=0.3)
     figure.tight_layout()
     paths.append(out_dir / 'fig3_stroke_fit.png')
-    figure.savefig(paths[-1], dpi=110)
+    with atomic_output(paths[-1]) as tmp:
+        figure.savefig(tmp, dpi=110)
     plt.close(figure)
 
     figure, axes = plt.subplots(3, 1, figsize=(6, 6), sharex=True)
@@ -79,7 +82,8 @@ def plot_identification(fit: MinimalModelFit, out_dir: Path, title: str = '') ->
     axes[0].set_title('parameter convergence' + (f' ({title})' if title else ''), fontsize=10)
     figure.tight_layout()
     paths.append(out_dir / 'fig4_convergence.png')
-    figure.savefig(paths[-1], dpi=110)
+    with atomic_output(paths[-1]) as tmp:
+        figure.savefig(tmp, dpi=110)
     plt.close(figure)
 
     figure, axis = plt.subplots(figsize=(6, 4))
@@ -96,7 +100,8 @@ def plot_identification(fit: MinimalModelFit, out_dir: Path, title: str = '') ->
     axis.legend(fontsize=8)
     figure.tight_layout()
     paths.append(out_dir / 'fig5_residuals.png')
-    figure.savefig(paths[-1], dpi=110)
+    with atomic_output(paths[-1]) as tmp:
+        figure.savefig(tmp, dpi=110)
     plt.close(figure)
     return paths
 
@@ -140,11 +145,15 @@ def main(argv: list[str] | None = None) -> int:
     print(table_row(fit))
     print(f'fit time {fit.compute_time_s:.2f} s for {data.duration_s:.1f} s of data')
     out = args.out or Path('out/identify_bag') / args.bag.resolve().name
-    out.mkdir(parents=True, exist_ok=True)
-    (out / 'identification.json').write_text(json.dumps(fit.as_dict(), indent=2) + '\n')
-    if not args.no_figures:
-        paths = plot_identification(fit, out, args.bag.name)
-        print('wrote ' + ', '.join(str(p) for p in paths))
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        write_atomically(out / 'identification.json', json.dumps(fit.as_dict(), indent=2) + '\n')
+        if not args.no_figures:
+            paths = plot_identification(fit, out, args.bag.name)
+            print('wrote ' + ', '.join(str(p) for p in paths))
+    except OSError as error:
+        print(f'identify_bag: cannot write into {out}: {error}', file=sys.stderr)
+        return 2
     return 0
 
 

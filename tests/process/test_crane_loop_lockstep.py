@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hydraulic_identification.core.crane_bag import read_bag
+from hydraulic_identification.core.bag_io import read_bag
 from hydraulic_identification.crane_scenario import (IdentificationRun, TrackingRun,
                                                      run_identification, run_tracking)
 from hydraulic_plant_sim.core.crane_joint import CraneJointConfig
@@ -24,9 +24,9 @@ def test_excitation_recorded_in_lockstep_identifies_the_plant(tmp_path):
     assert fit['dead_time_s'] == pytest.approx(truth.aggregated_lag_s(0.25) + 0.001, abs=0.015)
     for name in ('fig3_stroke_fit.png', 'fig4_convergence.png', 'fig5_residuals.png'):
         assert (tmp_path / name).is_file()
-    messages, _ = read_bag(tmp_path / 'bag', {
+    messages = read_bag(tmp_path / 'bag', {
         '/valve_command': 'hydraulic_interfaces/msg/ValveCommand',
-        '/crane_joint_measurement': 'hydraulic_interfaces/msg/CraneJointMeasurement'})
+        '/crane_joint_measurement': 'hydraulic_interfaces/msg/CraneJointMeasurement'}).messages
     sequences = sorted({m.sequence for m in messages['/crane_joint_measurement']})
     assert len(sequences) >= 7200 and sequences[0] == 0   # see the recorder note below
     answered = {}

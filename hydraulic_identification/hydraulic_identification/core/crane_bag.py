@@ -6,8 +6,9 @@ the loop's own answer delay, which the identification then counts into ``Td`` as
 the machine. The stroke comes from ``CraneJointMeasurement``: one sample per encoder update
 (``stroke_update_count``), timed by the encoder's own ``stroke_stamp``.
 
-Every way a bag can be unusable ends in one :class:`BagError` (missing, not a bag, truncated,
-corrupt, topic missing - listing the topics present, wrong type) or
+Every way a bag can be unusable ends in one :class:`BagError` from the shared reader
+:func:`~hydraulic_identification.core.bag_io.read_bag` (missing, not a bag, never closed,
+truncated, corrupt, topic missing - listing the topics present, wrong type, empty) or
 :class:`~hydraulic_identification.core.minimal_model.IdentificationError` (too little data in
 the window), with a message that says what to do.
 """
@@ -18,63 +19,17 @@ from pathlib import Path
 
 import numpy as np
 
-from hydraulic_identification.core.bag_io import BagError
+from hydraulic_identification.core.bag_io import BagError, read_bag, require_finite, stamp_s
 from hydraulic_identification.core.minimal_model import (IdentificationData, IdentificationError,
                                                          segment_by_command_gaps)
 
 __all__ = ['DEFAULT_COMMAND_TOPIC', 'DEFAULT_MEASUREMENT_TOPIC', 'compact_bag',
-           'load_crane_experiment', 'read_bag']
+           'load_crane_experiment']
 
 DEFAULT_COMMAND_TOPIC = '/valve_command'
 DEFAULT_MEASUREMENT_TOPIC = '/crane_joint_measurement'
 _COMMAND_TYPE = 'hydraulic_interfaces/msg/ValveCommand'
 _MEASUREMENT_TYPE = 'hydraulic_interfaces/msg/CraneJointMeasurement'
-
-
-def _stamp_s(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
-def read_bag(path: Path | str, topics: dict[str, str]) -> tuple[dict[str, list], int]:
-    """``{topic: [message, ...]}`` for ``topics`` (name -> expected type) and the bag's start [ns].
-
-    Raises
-    ------
-    BagError
-        Naming the defect: missing path, no bag, unreadable (truncated/corrupt), a topic
-        missing (with the list of those present) or of the wrong type.
-    """
-    from rosbags.highlevel import AnyReader
-
-    from hydraulic_identification.core.bag_io import default_typestore
-
-    path = Path(path)
-    if not path.exists():
-        raise BagError(f'{path}: no such bag')
-    if path.is_dir() and not (path / 'metadata.yaml').exists():
-        raise BagError(f'{path} is not a rosbag2 bag (no metadata.yaml)')
-    out: dict[str, list] = {topic: [] for topic in topics}
-    try:
-        with AnyReader([path], default_typestore=default_typestore()) as reader:
-            present = {c.topic: c.msgtype for c in reader.connections}
-            missing = [topic for topic in topics if topic not in present]
-            if missing:
-                raise BagError(f'{path} has no topic {", ".join(missing)}; it has '
-                               f'{", ".join(sorted(present)) or "no topics"}')
-            for topic, msgtype in topics.items():
-                if present[topic] != msgtype:
-                    raise BagError(f'{path}: topic {topic} is {present[topic]}, expected '
-                                   f'{msgtype}')
-            connections = [c for c in reader.connections if c.topic in out]
-            for connection, _timestamp, rawdata in reader.messages(connections=connections):
-                out[connection.topic].append(reader.deserialize(rawdata, connection.msgtype))
-            start_ns = reader.start_time
-    except BagError:
-        raise
-    except Exception as error:  # noqa: BLE001 - rosbags raises many types for a damaged file
-        raise BagError(f'{path} cannot be read (truncated or corrupt?): '
-                       f'{type(error).__name__}: {error}') from None
-    return out, start_ns
 
 
 def load_crane_experiment(path: Path | str, command_topic: str = DEFAULT_COMMAND_TOPIC,
@@ -99,9 +54,11 @@ def load_crane_experiment(path: Path | str, command_topic: str = DEFAULT_COMMAND
     measurement_topic = measurement_topic or DEFAULT_MEASUREMENT_TOPIC
     if start_s < 0.0 or end_s < 0.0 or (end_s and end_s <= start_s):
         raise IdentificationError(f'window [{start_s:g}, {end_s:g}] s is empty or negative')
-    messages, start_ns = read_bag(path, {command_topic: _COMMAND_TYPE,
-                                         measurement_topic: _MEASUREMENT_TYPE})
+    messages, _timestamps, start_ns = read_bag(path, {command_topic: _COMMAND_TYPE,
+                                                      measurement_topic: _MEASUREMENT_TYPE})
     commands: dict[int, tuple[float, float]] = {}
+    if valve_index < 0:
+        raise IdentificationError(f'valve_index must be >= 0, got {valve_index}')
     for command in messages[command_topic]:
         if valve_index >= len(command.current):
             raise IdentificationError(
@@ -109,17 +66,15 @@ def load_crane_experiment(path: Path | str, command_topic: str = DEFAULT_COMMAND
                 f'{command_topic}')
         # The first answer to a sample counts (a node's final 0 repeats the last sequence).
         commands.setdefault(command.sensor_sequence,
-                            (_stamp_s(command.header.stamp), float(command.current[valve_index])))
+                            (stamp_s(command.header.stamp), float(command.current[valve_index])))
     samples: dict[int, tuple[float, float]] = {}
     for sample in messages[measurement_topic]:
         samples.setdefault(sample.stroke_update_count,
-                           (_stamp_s(sample.stroke_stamp), float(sample.stroke)))
-    if not commands:
-        raise IdentificationError(f'{path}: {command_topic} has no messages')
-    if not samples:
-        raise IdentificationError(f'{path}: {measurement_topic} has no messages')
-    command_time, command = (np.array(v) for v in zip(*sorted(commands.values())))
-    sample_time, stroke = (np.array(v) for v in zip(*sorted(samples.values())))
+                           (stamp_s(sample.stroke_stamp), float(sample.stroke)))
+    command_time, command = (require_finite(path, f'{command_topic} (stamp, current)', v)
+                             for v in zip(*sorted(commands.values())))
+    sample_time, stroke = (require_finite(path, f'{measurement_topic} (stroke_stamp, stroke)', v)
+                           for v in zip(*sorted(samples.values())))
     # Repeated stamps (a restarted plant, a duplicated answer): keep the first of each.
     command_keep = np.concatenate([[True], np.diff(command_time) > 0.0])
     sample_keep = np.concatenate([[True], np.diff(sample_time) > 0.0])

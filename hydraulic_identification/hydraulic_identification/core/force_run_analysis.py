@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hydraulic_identification.core.bag_io import read_samples_and_answers
+from hydraulic_identification.core.bag_io import closed_loop_arrays
 from hydraulic_identification.core.response_metrics import fit_sinusoid, step_metrics, window
 
 __all__ = ['PAPER_DISTURBANCE_PCT', 'PAPER_SETTLING_S', 'STATE_TOPIC', 'COMMAND_TOPIC',
@@ -28,23 +28,17 @@ PAPER_SETTLING_S = {'state_feedback': 0.015, 'state_feedback_integral': 0.020,
 
 STATE_TOPIC = '/actuator_state'
 COMMAND_TOPIC = '/valve_command'
+STATE_TYPE = 'hydraulic_interfaces/msg/ActuatorState'
 
 
 def load_force_run(bag_path: Path) -> dict[str, np.ndarray]:
-    """Arrays of the recorded run, one entry per sample (duplicates of a sample dropped)."""
-    ordered, answers = read_samples_and_answers(bag_path, STATE_TOPIC, COMMAND_TOPIC)
-    return {
-        'sequence': np.array([s.sequence for s in ordered], dtype=np.int64),
-        'time_s': np.array([s.header.stamp.sec + s.header.stamp.nanosec * 1e-9
-                            for s in ordered]),
-        'force_n': np.array([s.force for s in ordered]),
-        'position_m': np.array([s.position for s in ordered]),
-        'valve_current_a': np.array([s.valve_current for s in ordered]),
-        'pressure_a_pa': np.array([s.pressure_a for s in ordered]),
-        'pressure_b_pa': np.array([s.pressure_b for s in ordered]),
-        'command_sequence': np.array([c.sensor_sequence for c in answers], dtype=np.int64),
-        'command_current_a': np.array([c.current[0] for c in answers]),
-    }
+    """Arrays of the recorded run, one entry per sample (duplicates of a sample dropped).
+
+    Raises :class:`~hydraulic_identification.core.bag_io.BagError` for any unusable bag.
+    """
+    return closed_loop_arrays(bag_path, STATE_TOPIC, STATE_TYPE, {
+        'force_n': 'force', 'position_m': 'position', 'valve_current_a': 'valve_current',
+        'pressure_a_pa': 'pressure_a', 'pressure_b_pa': 'pressure_b'}, COMMAND_TOPIC)
 
 
 def analyse_force_run(run: dict[str, np.ndarray], scenario) -> dict:

@@ -21,7 +21,7 @@ from typing import Sequence
 
 import numpy as np
 
-from hydraulic_identification.core.bag_io import read_samples_and_answers
+from hydraulic_identification.core.bag_io import closed_loop_arrays
 from hydraulic_identification.core.response_metrics import fit_sinusoid, window
 
 __all__ = ['STATE_TOPIC', 'COMMAND_TOPIC', 'PAPER_BAND_UM', 'PAPER_PISTON_BAND_MM',
@@ -31,6 +31,7 @@ __all__ = ['STATE_TOPIC', 'COMMAND_TOPIC', 'PAPER_BAND_UM', 'PAPER_PISTON_BAND_M
 
 STATE_TOPIC = '/force_sensor_state'
 COMMAND_TOPIC = '/valve_command'
+STATE_TYPE = 'hydraulic_interfaces/msg/ForceSensorState'
 
 #: Fig. 14: oscillation band of the measured deflection per pulse frequency [um]; at 10 Hz
 #: (and 10-15 Hz) the text reports no equilibrium at all.
@@ -44,21 +45,14 @@ PAPER_REJECTION_BREAKDOWN_HZ = (8.0, 10.0)
 
 
 def load_pwm_run(bag_path: Path) -> dict[str, np.ndarray]:
-    """Arrays of one recorded run, one entry per sample (a repeated first sample dropped)."""
-    ordered, answers = read_samples_and_answers(bag_path, STATE_TOPIC, COMMAND_TOPIC)
-    return {
-        'sequence': np.array([s.sequence for s in ordered], dtype=np.int64),
-        'time_s': np.array([s.header.stamp.sec + s.header.stamp.nanosec * 1e-9
-                            for s in ordered]),
-        'deflection_m': np.array([s.deflection for s in ordered]),
-        'force_n': np.array([s.force for s in ordered]),
-        'control_position_m': np.array([s.control_position for s in ordered]),
-        'disturbance_position_m': np.array([s.disturbance_position for s in ordered]),
-        'valve_current_a': np.array([s.valve_current for s in ordered]),
-        'valve_current_mean_a': np.array([s.valve_current_mean for s in ordered]),
-        'command_sequence': np.array([c.sensor_sequence for c in answers], dtype=np.int64),
-        'command_current_a': np.array([c.current[0] for c in answers]),
-    }
+    """Arrays of one recorded run, one entry per sample (a repeated first sample dropped).
+
+    Raises :class:`~hydraulic_identification.core.bag_io.BagError` for any unusable bag.
+    """
+    return closed_loop_arrays(bag_path, STATE_TOPIC, STATE_TYPE, {
+        'deflection_m': 'deflection', 'force_n': 'force', 'control_position_m': 'control_position',
+        'disturbance_position_m': 'disturbance_position', 'valve_current_a': 'valve_current',
+        'valve_current_mean_a': 'valve_current_mean'}, COMMAND_TOPIC)
 
 
 def answered_fraction(run: dict[str, np.ndarray]) -> tuple[int, int, int]:

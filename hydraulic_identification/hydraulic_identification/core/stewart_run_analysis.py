@@ -24,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from hydraulic_identification.core.bag_io import read_messages
+from hydraulic_identification.core.bag_io import BagError, read_messages, require_finite
 
 __all__ = ['AXES', 'THESIS_TRACKING_LIMITS', 'analyse_stewart_run', 'load_stewart_run',
-           'time_estimators', 'TOPICS']
+           'time_estimators', 'TOPICS', 'TOPIC_TYPES']
 
 AXES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
 #: Fig. 4.5 steady tracking errors (z: "converges to zero"; no band printed) [m, rad].
@@ -43,6 +43,14 @@ TOPICS = {
     'desired_force': '/stewart_controller/desired_force',
     'observer': '/platform_pose_estimate',
     'newton_raphson': '/platform_pose_newton_raphson',
+}
+_POSE = 'hydraulic_interfaces/msg/PlatformPoseEstimate'
+TOPIC_TYPES = {
+    'sensors': 'hydraulic_interfaces/msg/StewartSensors', 'truth': _POSE,
+    'command': 'hydraulic_interfaces/msg/ValveCommand',
+    'status': 'hydraulic_interfaces/msg/ControllerStatus', 'estimate': _POSE,
+    'desired_force': 'hydraulic_interfaces/msg/Reference', 'observer': _POSE,
+    'newton_raphson': _POSE,
 }
 
 
@@ -62,7 +70,7 @@ def load_stewart_run(bag_path: Path, with_pose_observer: bool = True) -> dict[st
     wanted = ['sensors', 'truth', 'command', 'status', 'estimate', 'desired_force']
     if with_pose_observer:
         wanted += ['observer', 'newton_raphson']
-    raw = read_messages(bag_path, [TOPICS[key] for key in wanted])
+    raw = read_messages(bag_path, {TOPICS[key]: TOPIC_TYPES[key] for key in wanted})
     indexed = {key: _by_stamp(raw[TOPICS[key]]) for key in wanted}
     stamps = sorted(indexed['sensors'])
     sensors = [indexed['sensors'][s] for s in stamps]
@@ -87,12 +95,19 @@ def load_stewart_run(bag_path: Path, with_pose_observer: bool = True) -> dict[st
         return np.array([float(getattr(indexed[key][s], attribute)) if s in indexed[key]
                          else np.nan for s in stamps])
 
+    def legs(attribute):
+        rows = [getattr(s, attribute) for s in sensors]
+        if any(len(row) != 6 for row in rows):
+            raise BagError(f'{bag_path}: a {TOPICS["sensors"]} message has a {attribute} of '
+                           f'other than 6 entries')
+        return require_finite(bag_path, f'{TOPICS["sensors"]}.{attribute}', rows)
+
     run = {
         'time_s': np.array(stamps, dtype=float) * 1e-9,
         'sequence': np.array([s.sequence for s in sensors], dtype=np.int64),
-        'leg_length_m': np.array([s.leg_length for s in sensors], float),
-        'actuator_force_n': np.array([s.actuator_force for s in sensors], float),
-        'valve_current_a': np.array([s.valve_current for s in sensors], float),
+        'leg_length_m': legs('leg_length'),
+        'actuator_force_n': legs('actuator_force'),
+        'valve_current_a': legs('valve_current'),
         'posture_true': column('truth', 'posture'),
         'posture_estimate': column('estimate', 'posture'),
         'estimate_valid': flag('estimate', 'valid'),

@@ -1,0 +1,43 @@
+"""``salvage_bag``: make a complete bag out of a recording that was never closed.
+
+    ros2 run hydraulic_identification salvage_bag BAG [--out NEW_BAG]
+
+A recorder that was killed (SIGKILL, OOM killer, a power cut) leaves its bag directory without
+``metadata.yaml`` and its MCAP file without the summary, so no reader opens it. This copies
+every complete chunk of the MCAP file (every committed message of a sqlite3 file) into a new
+MCAP bag (default ``BAG_salvaged``) that ``ros2 bag``, ``rosbags`` and the analyses read. The
+recording itself is left as it is. Prints per topic the messages recovered and where reading
+stopped; a bag that cannot be salvaged gives one line on stderr and exit code 2. Needs no ROS.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from hydraulic_identification.core.bag_io import BagError, salvage_bag
+
+__all__ = ['main']
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('bag', type=Path, help='bag directory (or its .mcap / .db3 file)')
+    parser.add_argument('--out', type=Path, default=None,
+                        help='new bag directory (default: BAG_salvaged beside BAG)')
+    args = parser.parse_args(argv)
+    try:
+        report = salvage_bag(args.bag, args.out)
+    except (BagError, OSError) as error:
+        print(f'salvage_bag: {error}', file=sys.stderr)
+        return 2
+    for topic, count in sorted(report.messages.items()):
+        print(f'  {topic}: {count} messages')
+    print(f'salvaged {report.total} messages into {report.target} (reading stopped: '
+          f'{report.stopped})')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
