@@ -202,7 +202,7 @@ class BagSink:
             self._writer.write(self._connections[handle], timestamp_ns, rawdata)
         except Exception as error:  # noqa: BLE001 - disk full, I/O error: reported, counted
             raise BagError(f'{self.path}: writing a message on {count.topic} failed: '
-                           f'{type(error).__name__}: {error}') from error
+                           f'{_one_line(error)}') from error
         count.written += 1
         self._unflushed += 1
         self.flush_if_due()
@@ -269,6 +269,12 @@ class BagContents(NamedTuple):
     start_ns: int                     # bag time of the bag's first message [ns]
 
 
+def _one_line(error: BaseException, limit: int = 300) -> str:
+    """``Type: message`` on one line, at most ``limit`` characters (YAML errors span many)."""
+    text = ' '.join(f'{type(error).__name__}: {error}'.split())
+    return text if len(text) <= limit else text[:limit - 3] + '...'
+
+
 def _storage_files(path: Path) -> list[Path]:
     return sorted(p for p in path.iterdir() if p.suffix in _STORAGE_SUFFIXES and p.is_file())
 
@@ -328,7 +334,7 @@ def read_bag(path: Path | str, topics: Mapping[str, str | None] | Sequence[str],
         raise
     except Exception as error:  # noqa: BLE001 - rosbags raises many types for a damaged file
         raise BagError(f'{path} cannot be read (truncated or corrupt?): '
-                       f'{type(error).__name__}: {error}') from None
+                       f'{_one_line(error)}') from None
     if require_messages:
         empty = [topic for topic in expected if not messages[topic]]
         if empty:
@@ -483,7 +489,7 @@ def _salvage_mcap(storage: Path, out: _SalvageWriter) -> str:
                     out.write(channel.id, record.log_time, record.data)
         except Exception as error:  # noqa: BLE001 - where the damage starts, reading stops
             name = type(error).__name__
-            return 'end of the complete chunks' if name == 'EndOfFile' else f'{name}: {error}'
+            return 'end of the complete chunks' if name == 'EndOfFile' else _one_line(error)
     return 'end of file'
 
 
@@ -507,7 +513,7 @@ def _salvage_sqlite3(storage: Path, out: _SalvageWriter) -> str:
                     'SELECT topic_id, timestamp, data FROM messages ORDER BY id'):
                 out.write(topic_id, timestamp, data)
         except (sqlite3.Error, KeyError) as error:
-            return f'{type(error).__name__}: {error}'
+            return _one_line(error)
         finally:
             connection.close()
     return 'end of file'

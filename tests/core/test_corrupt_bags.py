@@ -1,0 +1,158 @@
+"""Broken bags: every reader path gives one BagError naming the file, never a traceback or a
+half-written result (corpus: tests/bag_corpus.py)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from bag_corpus import MAY_READ, broken_bags, content_variants, write_run_bag
+
+from hydraulic_identification import identify_bag, salvage_bag
+from hydraulic_identification.core.bag_io import (BagError, atomic_output, read_bag,
+                                                   write_atomically)
+from hydraulic_identification.core.crane_bag import load_crane_experiment
+from hydraulic_identification.core.force_run_analysis import load_force_run
+from hydraulic_identification.core.pwm_run_analysis import load_pwm_run
+from hydraulic_identification.core.stewart_run_analysis import analyse_stewart_run, \
+    load_stewart_run
+
+LOADERS = {
+    'force': load_force_run,
+    'pwm': load_pwm_run,
+    'stewart': lambda path: analyse_stewart_run(load_stewart_run(path)),
+    'crane': load_crane_experiment,
+}
+STRUCTURAL = ['truncated_half', 'truncated_tail', 'truncated_to_magic', 'head_zeroed',
+              'summary_flipped', 'storage_file_empty', 'storage_file_missing', 'no_metadata',
+              'metadata_empty', 'metadata_garbage', 'metadata_truncated', 'metadata_flipped',
+              'empty_dir', 'empty_file', 'text_file', 'missing_path', *sorted(MAY_READ)]
+CONTENT = ['wrong_topic_type', 'missing_topic', 'empty_topic', 'non_finite']
+
+
+@pytest.fixture(scope='module')
+def corpus(tmp_path_factory):
+    """analysis -> {'good': bag, damage name: bag}."""
+    out = {}
+    for analysis in LOADERS:
+        root = tmp_path_factory.mktemp(analysis)
+        good = write_run_bag(root / 'good', analysis)
+        out[analysis] = {'good': good, **broken_bags(good, root / 'broken'),
+                         **content_variants(analysis, root / 'content')}
+    return out
+
+
+def _assert_names_the_file(error: BagError, path) -> None:
+    assert str(path) in str(error), str(error)
+    assert '\n' not in str(error)
+
+
+@pytest.mark.parametrize('analysis', list(LOADERS))
+def test_the_good_bag_of_the_corpus_loads(corpus, analysis):
+    # The damage, not the generated run, is what the other tests see failing.
+    assert LOADERS[analysis](corpus[analysis]['good'])
+
+
+@pytest.mark.parametrize('damage', STRUCTURAL + CONTENT)
+@pytest.mark.parametrize('analysis', list(LOADERS))
+def test_every_loader_gives_one_bag_error_naming_the_file(corpus, analysis, damage):
+    path = corpus[analysis][damage]
+    if damage in MAY_READ:
+        try:
+            LOADERS[analysis](path)
+        except BagError as error:
+            _assert_names_the_file(error, path)
+        return
+    with pytest.raises(BagError) as caught:
+        LOADERS[analysis](path)
+    _assert_names_the_file(caught.value, path)
+
+
+def test_the_errors_say_what_is_wrong(corpus):
+    bags = corpus['force']
+    expected = {'missing_path': 'no such bag', 'empty_dir': 'no metadata.yaml',
+                'no_metadata': 'salvage_bag', 'truncated_half': 'truncated or corrupt',
+                'wrong_topic_type': 'expected hydraulic_interfaces/msg/ActuatorState',
+                'missing_topic': 'has no topic /valve_command',
+                'empty_topic': 'no messages on /actuator_state',
+                'non_finite': 'non-finite value(s) in /actuator_state.force',
+                'text_file': 'not a rosbag2 bag'}
+    for damage, phrase in expected.items():
+        with pytest.raises(BagError) as caught:
+            load_force_run(bags[damage])
+        assert phrase in str(caught.value), (damage, str(caught.value))
+
+
+def test_read_bag_without_types_accepts_any_type_but_not_a_missing_topic(corpus):
+    bag = corpus['force']['wrong_topic_type']
+    contents = read_bag(bag, ['/actuator_state'])
+    assert contents.messages['/actuator_state'][0].data == 'sample 0'
+    assert contents.timestamps['/actuator_state'][:2] == [0, 1_000_000]
+    assert read_bag(corpus['force']['empty_topic'], ['/actuator_state'],
+                    require_messages=False).messages['/actuator_state'] == []
+
+
+def _one_line(capsys, program: str) -> str:
+    captured = capsys.readouterr()
+    lines = [line for line in captured.err.splitlines() if line.strip()]
+    assert len(lines) == 1, captured.err
+    assert 'Traceback' not in captured.err
+    assert lines[0].startswith(f'{program}: ')
+    return lines[0]
+
+
+@pytest.mark.parametrize('damage', STRUCTURAL + CONTENT)
+def test_identify_bag_exits_2_with_one_line_and_writes_nothing(corpus, damage, tmp_path,
+                                                                 capsys):
+    path = corpus['crane'][damage]
+    out = tmp_path / 'out'
+    code = identify_bag.main([str(path), '--out', str(out), '--no-figures'])
+    if damage in MAY_READ and code == 0:
+        assert json.loads((out / 'identification.json').read_text())
+        return
+    assert code == 2
+    assert str(path) in _one_line(capsys, 'identify_bag')
+    assert not out.exists()
+
+
+@pytest.mark.parametrize('damage', STRUCTURAL)
+def test_salvage_bag_recovers_or_refuses_in_one_line(corpus, damage, tmp_path, capsys):
+    path = corpus['force'][damage]
+    target = tmp_path / 'salvaged'
+    code = salvage_bag.main([str(path), '--out', str(target)])
+    if code == 0:
+        # What it recovered is a complete bag; messages damaged inside a chunk (no CRC) stay
+        # damaged, and reading them is again the typed error.
+        assert (target / 'metadata.yaml').is_file()
+        try:
+            read_bag(target, ['/actuator_state'], require_messages=False)
+        except BagError as error:
+            _assert_names_the_file(error, target)
+        return
+    assert code == 2
+    assert _one_line(capsys, 'salvage_bag')
+    assert not target.exists()
+
+
+def test_salvage_of_a_truncated_mcap_keeps_the_complete_chunks(corpus, tmp_path):
+    target = tmp_path / 'salvaged'
+    assert salvage_bag.main([str(corpus['force']['truncated_tail']), '--out', str(target)]) == 0
+    messages = read_bag(target, ['/actuator_state', '/valve_command']).messages
+    # The good bag's 400 samples went into one chunk, which is cut: with it goes everything.
+    # (Recorder bags are flushed in chunks of flush_period_s: see test_bag_salvage.py.)
+    assert len(messages['/actuator_state']) <= 400
+
+
+def test_atomic_output_leaves_no_half_written_file(tmp_path):
+    path = tmp_path / 'result.json'
+    write_atomically(path, '{"old": true}\n')
+    with pytest.raises(RuntimeError):
+        with atomic_output(path) as tmp:
+            tmp.write_text('{"half": ')
+            raise RuntimeError('crashed half-way')
+    assert path.read_text() == '{"old": true}\n'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['result.json']
+    with atomic_output(path) as tmp:
+        tmp.write_text('{"new": true}\n')
+    assert path.read_text() == '{"new": true}\n'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['result.json']
