@@ -8,5 +8,7 @@ bag_recorder:
     output_path: ''
     # rosbag2 storage format. (read-only)
     storage: mcap
+    # Longest time recorded messages stay in memory before they are in the bag file (what a kill -9 can lose). [s] (read-only)
+    flush_period_s: 0.5
     # Log the topics not yet seen in the graph this often. [s]
     missing_topic_report_s: 5.0

@@ -90,6 +90,8 @@ def test_read_bag_without_types_accepts_any_type_but_not_a_missing_topic(corpus)
     assert contents.timestamps['/actuator_state'][:2] == [0, 1_000_000]
     assert read_bag(corpus['force']['empty_topic'], ['/actuator_state'],
                     require_messages=False).messages['/actuator_state'] == []
+    # No topics asked for: the bag is opened (and so checked), no message read.
+    assert read_bag(bag, []).messages == {}
 
 
 def _one_line(capsys, program: str) -> str:

@@ -325,7 +325,9 @@ def read_bag(path: Path | str, topics: Mapping[str, str | None] | Sequence[str],
                     raise BagError(f'{path}: topic {topic} is {present[topic]}, expected '
                                    f'{msgtype}')
             connections = [c for c in reader.connections if c.topic in expected]
-            for connection, timestamp, rawdata in reader.messages(connections=connections):
+            # (rosbags reads every connection when given none)
+            for connection, timestamp, rawdata in (reader.messages(connections=connections)
+                                                   if connections else ()):
                 messages[connection.topic].append(reader.deserialize(rawdata,
                                                                      connection.msgtype))
                 timestamps[connection.topic].append(timestamp)

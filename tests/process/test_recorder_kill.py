@@ -1,0 +1,151 @@
+"""bag_recorder as a process: SIGINT/SIGTERM at any moment leave a complete bag (many trials);
+SIGKILL loses at most about one flush period (0.5 s), and salvage_bag makes the rest readable.
+
+Loss is measured against a live subscriber in this process: the samples it had received when
+the recorder was killed that the salvaged bag lacks (what the recorder itself had not yet taken
+from DDS is the same for both, so the figure is the recorder's own loss).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from ruamel.yaml import YAML
+
+from hydraulic_common.launch_free import (GraphProbe, ProcessGroup, child_environment,
+                                          executable_command, ros_args)
+from hydraulic_identification.core.bag_io import COUNTS_FILE, BagError, read_bag
+
+STATE = '/actuator_state'
+FLUSH_PERIOD_S = 0.5
+RATE_HZ = 1000.0   # plant_sim's default sample rate
+
+
+def _follow(probe: GraphProbe) -> list[int]:
+    """Sequence numbers of the plant's samples as a live subscriber receives them."""
+    from hydraulic_common.qos import RECORDER_QOS
+    from hydraulic_interfaces.msg import ActuatorState
+
+    seen: list[int] = []
+    probe.node.create_subscription(ActuatorState, STATE, lambda m: seen.append(m.sequence),
+                                   RECORDER_QOS)
+    return seen
+
+
+def _recorder(group: ProcessGroup, name: str, bag: Path, storage: str):
+    return group.start(name, 'hydraulic_identification', 'bag_recorder', ros_args({
+        'topics': [STATE, '/plant_status'], 'output_path': str(bag), 'storage': storage,
+        'flush_period_s': FLUSH_PERIOD_S}) + ['-r', f'__node:={name}'])
+
+
+def _sequences(bag: Path) -> np.ndarray:
+    return np.array([m.sequence for m in read_bag(bag, [STATE]).messages[STATE]])
+
+
+@pytest.mark.parametrize('storage, seed', [('mcap', 1), ('sqlite3', 2), ('mcap', 3)])
+def test_sigkill_loses_at_most_about_one_flush_period(tmp_path, storage, seed):
+    bag = tmp_path / 'bag'
+    with ProcessGroup(tmp_path / 'logs') as group:
+        probe = GraphProbe()
+        try:
+            seen = _follow(probe)
+            recorder = _recorder(group, 'bag_recorder', bag, storage)
+            group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
+                        ros_args({'mode': 'realtime'}))
+            probe.wait_until(probe.latched_flag('/bag_recorder/ready'), 60.0,
+                             'the recorder to be ready', group)
+            probe.spin_for(random.Random(seed).uniform(1.6, 2.6))
+            seen_at_kill = seen[-1]
+            os.kill(recorder.process.pid, signal.SIGKILL)
+            assert recorder.process.wait(10.0) == -signal.SIGKILL
+        finally:
+            probe.close()
+        # The plant is stopped on leaving the group; its exit code is not this test's subject
+        # (a reliable reader killed under it slows its exit by seconds: see the note).
+
+    with pytest.raises(BagError, match='salvage_bag'):
+        read_bag(bag, [STATE])
+    # The supported read-back: the installed CLI, as a user would run it.
+    salvaged = tmp_path / 'salvaged'
+    result = subprocess.run(executable_command('hydraulic_identification', 'salvage_bag')
+                            + [str(bag), '--out', str(salvaged)], env=child_environment(),
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    sequences = _sequences(salvaged)
+    assert len(sequences) > 500
+    assert np.array_equal(sequences, np.arange(sequences[0], sequences[0] + len(sequences)))
+    lost_s = (seen_at_kill - sequences[-1]) / RATE_HZ
+    print(f'{storage}: killed at sample {seen_at_kill}, salvaged up to {sequences[-1]}: '
+          f'{lost_s * 1e3:.0f} ms lost ({len(sequences)} samples kept)')
+    assert lost_s <= 2 * FLUSH_PERIOD_S
+    # The sidecar holds the counts of the last flush: no more than the file holds.
+    counts = json.loads((bag / COUNTS_FILE).read_text())
+    assert counts['complete'] is False
+    assert 0 < counts['topics'][STATE]['written'] <= len(sequences)
+
+
+def _metadata_counts(bag: Path) -> dict:
+    metadata = YAML(typ='safe').load((bag / 'metadata.yaml').read_text())
+    return json.loads(metadata['rosbag2_bagfile_information']['custom_data']['recorder_counts'])
+
+
+def test_sigint_and_sigterm_at_any_moment_leave_a_complete_bag(tmp_path):
+    rng = random.Random(8)
+    # (signal, storage, when): 'started' = as soon as the node is in the graph (before it is
+    # ready, maybe before it has subscribed), else seconds after it is ready.
+    trials = [(signal.SIGINT, 'mcap', 'started'), (signal.SIGTERM, 'sqlite3', 'started')] + [
+        (rng.choice([signal.SIGINT, signal.SIGTERM]), rng.choice(['mcap', 'sqlite3']),
+         rng.uniform(0.0, 1.5)) for _ in range(6)]
+    probe = GraphProbe()
+    outcomes = []
+    try:
+        with ProcessGroup(tmp_path / 'logs') as group:
+            plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
+                                ros_args({'mode': 'realtime'}))
+            for number, (stop_signal, storage, when) in enumerate(trials):
+                name = f'recorder_{number}'
+                bag = tmp_path / f'bag_{number}'
+                recorder = _recorder(group, name, bag, storage)
+                if when == 'started':
+                    probe.wait_until(lambda n=name: n in probe.node.get_node_names(), 60.0,
+                                     f'{name} to appear', group)
+                else:
+                    probe.wait_until(probe.latched_flag(f'/{name}/ready'), 60.0,
+                                     f'{name} to be ready', group)
+                    probe.spin_for(when)
+                code = group.stop(recorder, stop_signal)
+                outcomes.append((number, stop_signal, storage, when, code, bag,
+                                 recorder.log_path.read_text()))
+            assert group.stop(plant, signal.SIGINT) == 0
+    finally:
+        probe.close()
+    for number, stop_signal, storage, when, code, bag, log in outcomes:
+        trial = f'trial {number} ({signal.Signals(stop_signal).name}, {storage}, {when})'
+        assert code == 0, f'{trial}: exit {code}\n{log[-2000:]}'
+        assert (bag / 'metadata.yaml').is_file(), trial
+        counts = json.loads((bag / COUNTS_FILE).read_text())
+        assert counts['complete'] is True, trial
+        subscribed = read_bag(bag, [], require_messages=False)    # opens: a complete bag
+        assert subscribed.messages == {}
+        sequences = np.array([], dtype=np.int64)
+        if STATE in counts['topics']:   # a stop before discovery leaves a bag without topics
+            messages = read_bag(bag, [STATE], require_messages=False).messages[STATE]
+            sequences = np.array([m.sequence for m in messages], dtype=np.int64)
+            if len(sequences):
+                assert np.array_equal(sequences, np.arange(
+                    sequences[0], sequences[0] + len(sequences))), trial
+            assert counts['topics'][STATE]['received'] == len(sequences), trial
+            assert counts['topics'][STATE]['written'] == len(sequences), trial
+            assert _metadata_counts(bag)[STATE] == {'received': len(sequences),
+                                                    'written': len(sequences)}, trial
+            assert f'{STATE} [hydraulic_interfaces/msg/ActuatorState]: received ' \
+                   f'{len(sequences)}, written {len(sequences)}' in log, trial
+        if when != 'started':
+            assert len(sequences) > 0, trial
