@@ -32,6 +32,7 @@ from typing import Callable
 import numpy as np
 
 from hydraulic_common.launch_free import GraphProbe, ProcessGroup, ProgressBar, ros_args
+from hydraulic_identification.core.bag_io import reports_bag_errors
 from hydraulic_identification.core.force_run_analysis import (COMMAND_TOPIC,
                                                                PAPER_DISTURBANCE_PCT,
                                                                PAPER_SETTLING_S, STATE_TOPIC,
@@ -273,6 +274,7 @@ def plot_comparison(results: dict, path: Path) -> None:
     plt.close(figure)
 
 
+@reports_bag_errors('force_scenario')
 def main(argv: list[str] | None = None) -> int:
     from hydraulic_controllers.core.conrad_jensen_force import (
         STRATEGIES, continuous_disturbance_amplitude_pct)

@@ -21,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hydraulic_identification.core.bag_io import BagError, atomic_output, write_atomically
+from hydraulic_identification.core.bag_io import (atomic_output, reports_bag_errors,
+                                                   write_atomically)
 from hydraulic_identification.core.crane_bag import (DEFAULT_COMMAND_TOPIC,
                                                      DEFAULT_MEASUREMENT_TOPIC,
                                                      load_crane_experiment)
@@ -106,6 +107,7 @@ def plot_identification(fit: MinimalModelFit, out_dir: Path, title: str = '') ->
     return paths
 
 
+@reports_bag_errors('identify_bag', IdentificationError, OSError)
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('bag', type=Path, help='rosbag2 directory (MCAP or sqlite3)')
@@ -128,15 +130,11 @@ def main(argv: list[str] | None = None) -> int:
                              '(default: out/identify_bag/<bag name>)')
     parser.add_argument('--no-figures', action='store_true')
     args = parser.parse_args(argv)
-    try:
-        data = load_crane_experiment(args.bag, args.command_topic, args.measurement_topic,
-                                     args.valve_index, args.start, args.end)
-        guess = None if args.initial_guess is None else (*args.initial_guess,
-                                                          float(data.stroke_m[0]))
-        fit = identify_minimal_model(data, method=args.method, initial_guess=guess)
-    except (BagError, IdentificationError) as error:
-        print(f'identify_bag: {error}', file=sys.stderr)
-        return 2
+    data = load_crane_experiment(args.bag, args.command_topic, args.measurement_topic,
+                                 args.valve_index, args.start, args.end)
+    guess = None if args.initial_guess is None else (*args.initial_guess,
+                                                      float(data.stroke_m[0]))
+    fit = identify_minimal_model(data, method=args.method, initial_guess=guess)
     paper = PAPER_TABLE_I.get(args.frequency) if args.frequency is not None else None
     if paper:
         print(f'{"paper " + str(args.frequency) + " Hz":<14} K = {paper["gain"]:.4f}'
@@ -145,15 +143,11 @@ def main(argv: list[str] | None = None) -> int:
     print(table_row(fit))
     print(f'fit time {fit.compute_time_s:.2f} s for {data.duration_s:.1f} s of data')
     out = args.out or Path('out/identify_bag') / args.bag.resolve().name
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        write_atomically(out / 'identification.json', json.dumps(fit.as_dict(), indent=2) + '\n')
-        if not args.no_figures:
-            paths = plot_identification(fit, out, args.bag.name)
-            print('wrote ' + ', '.join(str(p) for p in paths))
-    except OSError as error:
-        print(f'identify_bag: cannot write into {out}: {error}', file=sys.stderr)
-        return 2
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomically(out / 'identification.json', json.dumps(fit.as_dict(), indent=2) + '\n')
+    if not args.no_figures:
+        paths = plot_identification(fit, out, args.bag.name)
+        print('wrote ' + ', '.join(str(p) for p in paths))
     return 0
 
 

@@ -36,6 +36,7 @@ from pathlib import Path
 
 from hydraulic_common.core.yaman import KGF_N, YamanParameters
 from hydraulic_common.launch_free import GraphProbe, ProcessGroup, ProgressBar, ros_args
+from hydraulic_identification.core.bag_io import reports_bag_errors
 from hydraulic_identification.core.pwm_run_analysis import (
     COMMAND_TOPIC, PAPER_BAND_UM, PAPER_PISTON_BAND_MM, PAPER_REJECTION_BREAKDOWN_HZ,
     PAPER_TIME_CONSTANT_S, STATE_TOPIC, answered_fraction, breakdown_frequency, load_pwm_run,
@@ -386,6 +387,7 @@ def report(study: str, results: dict) -> str:
     return '\n'.join(lines)
 
 
+@reports_bag_errors('pwm_scenario')
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--study', choices=('pulse', 'disturbance', 'step', 'all'),

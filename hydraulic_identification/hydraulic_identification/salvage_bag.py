@@ -16,22 +16,19 @@ import argparse
 import sys
 from pathlib import Path
 
-from hydraulic_identification.core.bag_io import BagError, salvage_bag
+from hydraulic_identification.core.bag_io import reports_bag_errors, salvage_bag
 
 __all__ = ['main']
 
 
+@reports_bag_errors('salvage_bag', OSError)
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('bag', type=Path, help='bag directory (or its .mcap / .db3 file)')
     parser.add_argument('--out', type=Path, default=None,
                         help='new bag directory (default: BAG_salvaged beside BAG)')
     args = parser.parse_args(argv)
-    try:
-        report = salvage_bag(args.bag, args.out)
-    except (BagError, OSError) as error:
-        print(f'salvage_bag: {error}', file=sys.stderr)
-        return 2
+    report = salvage_bag(args.bag, args.out)
     for topic, count in sorted(report.messages.items()):
         print(f'  {topic}: {count} messages')
     print(f'salvaged {report.total} messages into {report.target} (reading stopped: '

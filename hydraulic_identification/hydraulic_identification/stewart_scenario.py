@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from hydraulic_common.launch_free import GraphProbe, ProcessGroup, ProgressBar, ros_args
+from hydraulic_identification.core.bag_io import reports_bag_errors
 from hydraulic_identification.core.stewart_run_analysis import (AXES, TOPICS,
                                                                 analyse_stewart_run,
                                                                 load_stewart_run, report,
@@ -226,6 +227,7 @@ def plot_stewart_run(run: dict, metrics: dict, out_dir: Path) -> list[Path]:
     return paths
 
 
+@reports_bag_errors('stewart_scenario')
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--experiment', choices=EXPERIMENTS, default='tracking')

@@ -10,7 +10,7 @@ from bag_corpus import MAY_READ, broken_bags, content_variants, write_run_bag
 
 from hydraulic_identification import identify_bag, salvage_bag
 from hydraulic_identification.core.bag_io import (BagError, atomic_output, read_bag,
-                                                   write_atomically)
+                                                   reports_bag_errors, write_atomically)
 from hydraulic_identification.core.crane_bag import load_crane_experiment
 from hydraulic_identification.core.force_run_analysis import load_force_run
 from hydraulic_identification.core.pwm_run_analysis import load_pwm_run
@@ -158,3 +158,26 @@ def test_atomic_output_leaves_no_half_written_file(tmp_path):
         tmp.write_text('{"new": true}\n')
     assert path.read_text() == '{"new": true}\n'
     assert sorted(p.name for p in tmp_path.iterdir()) == ['result.json']
+
+
+def test_reports_bag_errors_makes_one_line_and_exit_2(capsys):
+    @reports_bag_errors('tool', KeyError)
+    def main(error=None) -> int:
+        if error is not None:
+            raise error
+        return 0
+
+    assert main() == 0
+    assert main(BagError('/some/bag cannot be read:\n  line 2')) == 2
+    assert _one_line(capsys, 'tool') == 'tool: /some/bag cannot be read: line 2'
+    assert main(KeyError('k')) == 2
+    assert _one_line(capsys, 'tool') == "tool: 'k'"
+    with pytest.raises(ValueError):
+        main(ValueError('not ours: a bug shows its traceback'))
+
+
+def test_the_scenarios_report_bag_errors_in_one_line():
+    from hydraulic_identification import force_scenario, pwm_scenario, stewart_scenario
+
+    for module in (force_scenario, pwm_scenario, stewart_scenario, identify_bag, salvage_bag):
+        assert module.main.__wrapped__, module.__name__

@@ -28,10 +28,12 @@ bag, never closed, truncated, corrupt, a topic missing, of the wrong type or emp
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import shutil
 import sqlite3
+import sys
 import tempfile
 import time
 from contextlib import contextmanager
@@ -49,7 +51,8 @@ from rosbags.typesys.store import Typestore
 __all__ = ['BagError', 'BagSink', 'TopicCount', 'BagContents', 'SalvageReport', 'COUNTS_FILE',
            'read_bag', 'read_messages', 'read_samples_and_answers', 'closed_loop_arrays',
            'stamp_s', 'require_finite', 'register_type',
-           'default_typestore', 'salvage_bag', 'write_atomically', 'atomic_output']
+           'default_typestore', 'salvage_bag', 'write_atomically', 'atomic_output',
+           'reports_bag_errors']
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 #: Sidecar in the bag directory: per topic, messages received and written (JSON).
@@ -97,6 +100,23 @@ def write_atomically(path: Path | str, data: str | bytes) -> Path:
         else:
             tmp.write_bytes(data)
     return Path(path)
+
+
+def reports_bag_errors(program: str, *also: type[BaseException]):
+    """Decorator for a command-line ``main``: a :class:`BagError` (or one of ``also``) becomes
+    one line ``program: message`` on stderr and exit code 2 - never a traceback."""
+    errors = (BagError, *also)
+
+    def decorate(main: Callable[..., int]) -> Callable[..., int]:
+        @functools.wraps(main)
+        def guarded(*args, **kwargs) -> int:
+            try:
+                return main(*args, **kwargs)
+            except errors as error:
+                print(f'{program}: {" ".join(str(error).split())}', file=sys.stderr)
+                return 2
+        return guarded
+    return decorate
 
 
 # --- message types --------------------------------------------------------------------------
