@@ -64,21 +64,13 @@ def write_crane_bag(path, config: CraneJointConfig, frequency_hz: float, amplitu
     """
     from pathlib import Path
 
-    from hydraulic_identification.core.bag_io import BagSink, default_typestore, register_type
+    from bag_corpus import typestore
 
-    repo = Path(__file__).resolve().parents[1]
-
-    def definition(msgtype: str) -> str:
-        package, kind, name = msgtype.split('/')
-        if package != 'hydraulic_interfaces':
-            raise LookupError(msgtype)
-        return (repo / package / kind / f'{name}.msg').read_text()
+    from hydraulic_identification.core.bag_io import BagSink
 
     command_type = 'hydraulic_interfaces/msg/ValveCommand'
     sample_type = 'hydraulic_interfaces/msg/CraneJointMeasurement'
-    store = default_typestore()
-    for msgtype in (command_type, sample_type):
-        register_type(store, msgtype, definition)
+    store = typestore(command_type, sample_type)
     types = store.types
 
     def stamp(seconds: float):
