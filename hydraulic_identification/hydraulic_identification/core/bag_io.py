@@ -5,15 +5,17 @@ manager is avoided on purpose: in rosbags 0.11.9 ``Writer.__exit__`` *aborts* th
 block is left by an exception (KeyboardInterrupt included), which loses the whole recording on
 Ctrl-C. The recorder node closes the sink from its shutdown path instead.
 
-A process that is killed (SIGKILL, OOM killer, power cut of the computer it runs on) never
-closes its bag. Left alone, rosbags 0.11.9 keeps what it writes in memory until then: the MCAP
-writer holds up to 1 MiB of messages in its open chunk (about 8 s of one 1 kHz topic), the
-sqlite3 writer commits only once, at the end (a kill loses *everything*). :meth:`BagSink.flush`
+A process that is killed (SIGKILL, the OOM killer, a crash) never closes its bag. Left alone,
+rosbags 0.11.9 keeps what it writes in memory until then: the MCAP writer holds up to 1 MiB of
+messages in its open chunk (about 8 s of one 1 kHz topic), the sqlite3 writer commits only
+once, at the end (a kill loses *everything*). :meth:`BagSink.flush`
 bounds that: it ends the open MCAP chunk and hands it to the operating system, or commits the
 sqlite3 transaction, and rewrites the counts sidecar (:data:`COUNTS_FILE`). The sink flushes
 at least every ``flush_period_s`` while messages arrive, and the recorder node also calls
 :meth:`BagSink.flush_if_due` from a timer, so a kill loses at most the messages of the last
-``flush_period_s`` (plus what the recorder had not yet taken from DDS). What a killed recording
+``flush_period_s`` (plus what the recorder had not yet taken from DDS; a flush hands the data
+to the operating system without ``fsync``, for MCAP and sqlite3 alike: that protects against
+the death of the process, not against a power cut of the computer). What a killed recording
 left - a bag directory without ``metadata.yaml``, an MCAP file without its summary, a sqlite3
 file without metadata - is turned into an ordinary bag by :func:`salvage_bag` (CLI:
 ``salvage_bag``), which reads every complete chunk (the ``mcap`` package's stream reader) or
@@ -193,6 +195,12 @@ class BagSink:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._writer = Writer(self.path, version=9, storage_plugin=STORAGES[self.storage])
         self._writer.open()
+        if self.storage == 'sqlite3':
+            # A commit hands the rows to the operating system without fsync (as rosbag2's own
+            # default preset): what a killed process committed survives, and a flush never
+            # stalls the recorder on a busy disk. The rollback journal stays, so a kill in the
+            # middle of a transaction leaves the last committed state.
+            self._writer.storage.conn.execute('PRAGMA synchronous=OFF')
         self._connections: list = []
         self.counts: list[TopicCount] = []
         self.closed = False
