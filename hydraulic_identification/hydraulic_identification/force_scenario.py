@@ -30,6 +30,7 @@ from typing import Callable
 import numpy as np
 
 from hydraulic_common.launch_free import GraphProbe, NodeSpec, ScenarioRun, run_lockstep_scenario
+from hydraulic_identification.core.bag_io import reports_bag_errors
 from hydraulic_identification.core.force_run_analysis import (COMMAND_TOPIC,
                                                                PAPER_DISTURBANCE_PCT,
                                                                PAPER_SETTLING_S, STATE_TOPIC,
@@ -227,6 +228,7 @@ def plot_comparison(results: dict, path: Path) -> None:
     plt.close(figure)
 
 
+@reports_bag_errors('force_scenario')
 def main(argv: list[str] | None = None) -> int:
     from hydraulic_controllers.core.conrad_jensen_force import (
         STRATEGIES, continuous_disturbance_amplitude_pct)
