@@ -19,7 +19,7 @@ TEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
 
 
 @pytest.fixture
-def crane(ros_context, ros_executor):
+def crane(ros_context, ros_executor, spin_until):
     made = []
 
     def make(**overrides):
@@ -33,10 +33,14 @@ def crane(ros_context, ros_executor):
         publisher = client.create_publisher(ValveCommand, 'valve_command', TEST_QOS)
         client.create_subscription(CraneJointMeasurement, 'crane_joint_measurement',
                                    samples.append, TEST_QOS)
-        client.create_subscription(ActuatorState, 'crane_joint_truth', truths.append, TEST_QOS)
+        truth_sub = client.create_subscription(ActuatorState, 'crane_joint_truth',
+                                               truths.append, TEST_QOS)
         ros_executor.add_node(plant)
         ros_executor.add_node(client)
         made.append((plant, client))
+        # Lockstep waits for the sensor topic's subscriber only: without this, the first truth
+        # samples can go out before the truth subscription is matched (seen under load).
+        assert spin_until(lambda: truth_sub.get_publisher_count() >= 1)
         return publisher, samples, truths
 
     yield make
@@ -65,7 +69,7 @@ def test_crane_plant_publishes_encoder_stamps_older_than_the_sample(crane, spin_
         age_s = stamp_to_seconds(sample.header.stamp) - stamp_to_seconds(sample.stroke_stamp)
         assert -1e-9 <= age_s <= 0.012 + 1e-9
     assert by_sequence[10].valve_command == pytest.approx(0.9)
-    assert spin_until(lambda: len(truths) >= 61)
+    assert spin_until(lambda: len(truths) >= 61), len(truths)
     assert all(math.isfinite(t.position) and math.isfinite(t.force) for t in truths)
 
 
