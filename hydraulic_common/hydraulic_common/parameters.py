@@ -122,9 +122,21 @@ def declare_table(node: Node, table: ParameterTable,
     The config built from the start-up values. Raises ``ValueError`` if they fail ``build``
     (rclpy raises its ``ParameterException`` subclasses for out-of-range or wrongly typed
     overrides), so a node refuses to start on a bad params file instead of running with it.
+
+    A row the node declared already (a start-up value that decides the rest of the table,
+    e.g. plant_sim's ``model``) is taken as it is.
+
+    Atomicity: rclpy runs on-set for the whole request (``SetParametersAtomically``: all or
+    nothing; ``SetParameters``: per parameter) and then ONE post-set for what was set, so
+    ``apply`` gets one config with every change of the request (``SetParameters`` applies each
+    parameter on its own: use ``SetParametersAtomically`` for coupled values). A node whose
+    control loop runs
+    in another thread swaps that config under the loop's lock; a single-threaded node applies
+    it between two callbacks. Either way no cycle sees half a change.
     """
     for spec in table:
-        node.declare_parameter(spec.name, spec.default, spec.descriptor())
+        if not node.has_parameter(spec.name):
+            node.declare_parameter(spec.name, spec.default, spec.descriptor())
 
     def current_values() -> dict[str, Any]:
         return {spec.name: node.get_parameter(spec.name).value for spec in table}

@@ -30,3 +30,11 @@ pwm_force_controller:
     disturbance_feedforward: false
     # Piston speed per valve current Kh/A, for the feed-forward. [m/(s A)]
     valve_speed_gain_m_per_s_a: 9.219330855018589
+    # A ~/reference older than this (sample time) is held, reported as stale_reference. [s]
+    reference_timeout_s: 0.5
+    # No fresh sensor sample for this long (node clock: simulated time under use_sim_time) -> one zero command, state stale_sensor, then nothing until a fresh sample; also the largest age of a sample on arrival. [s]
+    sensor_timeout_s: 0.1
+    # The same on the wall clock (under use_sim_time a stopped plant also stops /clock); keep it above the plant's lockstep_timeout_s. [s]
+    sensor_wall_timeout_s: 2.0
+    # Samples and references stamped later than the node clock by more than this are rejected (clock offset between hosts, /clock delivery order). [s]
+    stamp_tolerance_s: 0.005

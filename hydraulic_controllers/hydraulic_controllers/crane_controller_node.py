@@ -18,6 +18,12 @@ older than ``reference_timeout_s`` gives u = 0 (the valve closed holds the joint
 the first sample after start-up, after ``enabled`` becomes true, after ``trajectory`` is set, or
 after the sample time jumps back (a restarted plant). With ``enabled`` false the node commands
 nothing (another node, e.g. ``excitation``, may drive the valve). A non-finite stroke gives u = 0.
+
+Inputs as every controller (:mod:`hydraulic_common.guarded_controller`): nothing commanded
+before the first fresh sample; samples stamped in the future or older than
+``sensor_timeout_s`` rejected, not answered; no fresh sample for ``sensor_timeout_s`` -> one
+u = 0 command (if enabled), ``stale_sensor``; the first fresh sample after that is a new start
+(the trajectory restarts about the stroke then, so the loop resumes without a jump).
 """
 
 from __future__ import annotations
@@ -29,11 +35,14 @@ from typing import Any, Mapping
 from rclpy.duration import Duration
 from std_msgs.msg import Float64
 
+from hydraulic_common.controller_guard import GuardConfig, InputRejected, require_finite, \
+    safe_command
 from hydraulic_common.conversions import stamp_to_seconds
+from hydraulic_common.guarded_controller import InputGuard, guard_config, guard_parameter_rows
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
-from hydraulic_common.qos import (CONTROL_SUBSCRIBER_QOS, LATCHED_QOS, STATUS_QOS,
-                                  STREAM_PUBLISHER_QOS)
+from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, LATCHED_QOS, STATUS_QOS
+from hydraulic_common.valve_output import ValveCommandOutput
 from hydraulic_interfaces.msg import (ControllerStatus, CraneJointMeasurement, Reference,
                                       ValveCommand)
 
@@ -75,7 +84,7 @@ CRANE_CONTROLLER_PARAMETERS = ParameterTable([
                   choices=TRAJECTORY_CHOICES),
     ParameterSpec('reference_timeout_s', 0.5,
                   'trajectory topic: a reference older than this gives u = 0.', 's', 1e-3, 1e3),
-])
+] + guard_parameter_rows())
 
 
 @dataclass(frozen=True)
@@ -84,6 +93,7 @@ class CraneNodeConfig:
     trajectory: str
     reference_timeout_s: float
     control: CraneControllerConfig
+    guard: GuardConfig
 
 
 def _build(values: Mapping[str, Any]) -> CraneNodeConfig:
@@ -99,7 +109,8 @@ def _build(values: Mapping[str, Any]) -> CraneNodeConfig:
             feedforward_enabled=bool(values['feedforward_enabled']),
             feedforward_from_gain=bool(values['feedforward_from_gain']),
             tuning=values['tuning'], crossover_hz=float(values['crossover_hz']),
-            phase_margin_deg=float(values['phase_margin_deg'])))
+            phase_margin_deg=float(values['phase_margin_deg'])),
+        guard=guard_config(values))
 
 
 class CraneControllerNode(StoppableNode):
@@ -110,16 +121,14 @@ class CraneControllerNode(StoppableNode):
         self._anchor_s: float | None = None      # trajectory start (sample time)
         self._center_m = 0.0                     # stroke at the trajectory start
         self._last_stamp_s = -math.inf
-        self._topic_reference: tuple | None = None  # (x [m], v [m/s], sample time [s])
-        self._commanded = False
-        self._last_sequence = 0
+        self._topic_reference: tuple | None = None  # (x [m], v [m/s]); its age: the guard's
         self._samples = 0
-        self._command = ValveCommand(unit=ValveCommand.UNIT_NORMALIZED, current=[0.0])
         self._status = ControllerStatus(reference=[0.0], measured=[0.0], error=[0.0],
                                         command=[0.0])
-        self._command_pub = self.create_publisher(ValveCommand, 'valve_command',
-                                                  STREAM_PUBLISHER_QOS)
+        self._output = ValveCommandOutput(self, valve_count=1, unit=ValveCommand.UNIT_NORMALIZED)
         self._status_pub = self.create_publisher(ControllerStatus, '~/status', STATUS_QOS)
+        self._guard = InputGuard(self, self._config.guard, self._on_stale, self._status_pub,
+                                 self._strategy)
         self._margin_pub = self.create_publisher(Float64, '~/phase_margin', LATCHED_QOS)
         self.create_subscription(CraneJointMeasurement, 'crane_joint_measurement',
                                  self._on_sample, CONTROL_SUBSCRIBER_QOS)
@@ -132,6 +141,7 @@ class CraneControllerNode(StoppableNode):
                    or (config.enabled and not self._config.enabled))
         self._config = config
         self._controller.config = config.control
+        self._guard.config = config.guard
         if restart:
             self._anchor_s = None
         self._report_tuning()
@@ -148,17 +158,25 @@ class CraneControllerNode(StoppableNode):
             f'{math.degrees(margin):.1f} deg' + ('' if margin > 0 else ' (UNSTABLE model loop)'))
 
     # --- inputs ------------------------------------------------------------------------------
+    def _strategy(self) -> str:
+        return 'ff_fb' if self._config.control.feedforward_enabled else 'fb'
+
     def _on_reference(self, message: Reference) -> None:
         value = list(message.value)
         velocity = list(message.first_derivative) or [0.0]
-        if len(value) != 1 or len(velocity) != 1 or not all(
-                math.isfinite(v) for v in value + velocity):
-            self.get_logger().warn(
-                f'reference rejected: need one finite value [m] (and velocity [m/s]), got '
-                f'{value} / {list(message.first_derivative)}', throttle_duration_sec=1.0)
+        try:
+            require_finite('value [m]', value, 1)
+            require_finite('first_derivative [m/s]', velocity, 1)
+        except InputRejected as error:
+            self._guard.reject_reference(error)
             return
-        received_s = self._last_stamp_s if math.isfinite(self._last_stamp_s) else None
-        self._topic_reference = (value[0], velocity[0], received_s)
+        if self._guard.admit_reference(message.header.stamp, self._config.reference_timeout_s):
+            self._topic_reference = (value[0], velocity[0])
+
+    def _on_stale(self) -> None:
+        if self._config.enabled and self._output.sent:
+            self._output.send(self.get_clock().now().to_msg(), self._output.last_sequence,
+                              (0.0,))
 
     def _reference_at(self, stamp_s: float, measured_m: float):
         """(x_ref, v_ref, state) for the sample at ``stamp_s``."""
@@ -169,11 +187,8 @@ class CraneControllerNode(StoppableNode):
         if config.trajectory == 'topic':
             if self._topic_reference is None:
                 return None, None, 'waiting_for_reference'
-            x_ref, v_ref, received_s = self._topic_reference
-            if received_s is None:   # arrived before any sample: fresh now
-                received_s = stamp_s
-                self._topic_reference = (x_ref, v_ref, stamp_s)
-            if stamp_s - received_s > config.reference_timeout_s:
+            x_ref, v_ref = self._topic_reference
+            if self._guard.reference.stale(stamp_s, config.reference_timeout_s):
                 return None, None, 'stale_reference'
             return x_ref, v_ref, 'running'
         if config.trajectory == 'hold':
@@ -183,20 +198,27 @@ class CraneControllerNode(StoppableNode):
         return x_ref, v_ref, 'running'
 
     def _on_sample(self, message: CraneJointMeasurement) -> None:
+        restart = self._guard.admit_sample(message.header.stamp)
+        if restart is None:
+            return
         stamp_s = stamp_to_seconds(message.header.stamp)
         measured = message.stroke
         status = self._status
+        if restart:
+            # First sample, or the first after a stale period: a new start about this stroke.
+            self._anchor_s = None
         if stamp_s < self._last_stamp_s:
             # The plant restarted: start the trajectory again; an old reference is void.
             self._anchor_s = None
             self._topic_reference = None
+            self._guard.reference.clear()
         if not self._config.enabled:
             self._anchor_s = None
             state, x_ref, u = 'disabled', math.nan, 0.0
         elif not math.isfinite(measured):
             state, x_ref, u = 'invalid_sensor', math.nan, 0.0
-            self.get_logger().warn(f'non-finite stroke {measured}: commanding 0',
-                                   throttle_duration_sec=1.0)
+            self._guard.reject_sample('non_finite', f'non-finite stroke {measured}: '
+                                                    f'commanding 0')
         else:
             x_ref, v_ref, state = self._reference_at(stamp_s, measured)
             if x_ref is None:
@@ -204,36 +226,27 @@ class CraneControllerNode(StoppableNode):
             else:
                 u, _u_star = self._controller.update(x_ref, v_ref, measured)
         self._last_stamp_s = stamp_s
+        (u,), _zeroed = safe_command((u,), 1.0)   # normalised: the valve's rated range
         if self._config.enabled:
-            command = self._command
-            command.header.stamp = message.header.stamp
-            command.sensor_sequence = message.sequence
-            command.current[0] = u
-            self._command_pub.publish(command)
-            self._commanded = True
-            self._last_sequence = message.sequence
+            self._output.send(message.header.stamp, message.sequence, (u,))
         status.header.stamp = message.header.stamp
         status.sensor_sequence = message.sequence
-        status.strategy = 'ff_fb' if self._config.control.feedforward_enabled else 'fb'
+        status.strategy = self._strategy()
         status.state = state
         status.reference[0] = x_ref
         status.measured[0] = measured
         status.error[0] = x_ref - measured
         status.command[0] = u
+        self._guard.fill(status)
         self._status_pub.publish(status)
         self._samples += 1
 
     def on_shutdown(self) -> None:
-        if self._commanded:
-            command = self._command
-            command.header.stamp = self.get_clock().now().to_msg()
-            command.sensor_sequence = self._last_sequence
-            command.current[0] = 0.0
-            self._command_pub.publish(command)
-        # Let readers (a recorder behind by a few hundred samples) take every command and
-        # status before the writers go: a destroyed reliable writer drops the rest.
-        for publisher in (self._command_pub, self._status_pub):
-            publisher.wait_for_all_acked(Duration(seconds=_ACK_TIMEOUT_S))
+        # The final 0; then let readers (a recorder behind by a few hundred samples) take
+        # every command and status before the writers go: a destroyed reliable writer drops
+        # the rest.
+        self._output.close_valves(timeout_s=_ACK_TIMEOUT_S)
+        self._status_pub.wait_for_all_acked(Duration(seconds=_ACK_TIMEOUT_S))
         self.get_logger().info(f'answered {self._samples} samples; final command 0')
 
 

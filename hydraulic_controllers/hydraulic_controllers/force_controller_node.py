@@ -15,6 +15,15 @@ would be invalid or unstable is refused with the reason. The design is published
 
 Velocity feed-forward uses the rod velocity of the ``actuator_state`` message (the simulator
 publishes the rod velocity as an ideal velocity sensor would).
+
+Inputs (:mod:`hydraulic_common.guarded_controller`): nothing is commanded before the first
+fresh sample (``waiting_for_sensor``); a sample stamped in the future or older than
+``sensor_timeout_s`` on the node clock is rejected and not answered; no fresh sample for
+``sensor_timeout_s`` -> one 0 A command, ``stale_sensor``, then nothing; the first fresh sample
+after that resumes bumpless from the 0 A really applied. A ``~/reference`` older than
+``reference_timeout_s`` (sample time) is held and reported as ``stale_reference`` (a force
+reference that dropped to 0 could drop a load; the parameter reference never goes stale).
+Every command passes :func:`hydraulic_common.controller_guard.safe_command`.
 """
 
 from __future__ import annotations
@@ -23,7 +32,11 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+from hydraulic_common.controller_guard import (STALE_REFERENCE, GuardConfig, InputRejected,
+                                               require_finite, safe_command)
 from hydraulic_common.conversions import stamp_to_seconds
+from hydraulic_common.guarded_controller import (REFERENCE_TIMEOUT_ROW, InputGuard,
+                                                 guard_config, guard_parameter_rows)
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
 from hydraulic_common.valve_output import ValveCommandOutput
@@ -72,7 +85,8 @@ FORCE_CONTROLLER_PARAMETERS = ParameterTable([
                   'Velocity feed-forward: the paper\'s constant a/kq, or the orifice equation '
                   'with the measured load pressure.', choices=FEEDFORWARD_MODELS),
     ParameterSpec('current_limit_a', 0.02, 'Largest valve current commanded.', 'A', 1e-6, 1.0),
-])
+    REFERENCE_TIMEOUT_ROW,
+] + guard_parameter_rows())
 
 
 @dataclass(frozen=True)
@@ -82,6 +96,8 @@ class ForceControllerConfig:
     feedback: ForceFeedbackConfig
     design: ForceControlDesign
     feedforward_model: str
+    reference_timeout_s: float
+    guard: GuardConfig
 
 
 def _build_config(values: Mapping[str, Any]) -> ForceControllerConfig:
@@ -102,7 +118,9 @@ def _build_config(values: Mapping[str, Any]) -> ForceControllerConfig:
             integral_gain_a_per_n_s=float(values['integral_gain_a_per_n_s']),
             current_limit_a=float(values['current_limit_a'])),
         design=design_force_control(spec),
-        feedforward_model=values['feedforward_model'])
+        feedforward_model=values['feedforward_model'],
+        reference_timeout_s=float(values['reference_timeout_s']),
+        guard=guard_config(values))
 
 
 class ForceControllerNode(StoppableNode):
@@ -120,6 +138,8 @@ class ForceControllerNode(StoppableNode):
                                         command=[0.0])
         self._output = ValveCommandOutput(self, valve_count=1)
         self._status_pub = self.create_publisher(ControllerStatus, '~/status', STATUS_QOS)
+        self._guard = InputGuard(self, config.guard, self._on_stale, self._status_pub,
+                                 lambda: self._config.strategy)
         self._design_pub = self.create_publisher(ForceControllerDesign, '~/design', LATCHED_QOS)
         self.create_subscription(ActuatorState, 'actuator_state', self._on_state,
                                  CONTROL_SUBSCRIBER_QOS)
@@ -130,6 +150,8 @@ class ForceControllerNode(StoppableNode):
         # Runs between callbacks of this single-threaded node: a cycle sees all of it or none.
         if 'reference_force_n' in changed:  # set, even to its old value: the parameter wins
             self._reference_n = config.reference_force_n
+            self._guard.reference.clear()    # ... and a parameter never goes stale
+        self._guard.config = config.guard
         controller = self._controller
         controller.set_feedforward_model(config.feedforward_model)
         if config.feedback != self._config.feedback:
@@ -167,25 +189,36 @@ class ForceControllerNode(StoppableNode):
         self._design_pub.publish(message)
 
     def _on_reference(self, message: Reference) -> None:
-        if len(message.value) != 1 or not math.isfinite(message.value[0]):
-            self.get_logger().warn(
-                f'reference rejected: need one finite value [N], got {list(message.value)}',
-                throttle_duration_sec=1.0)
+        try:
+            require_finite('value [N]', message.value, 1)
+        except InputRejected as error:
+            self._guard.reject_reference(error)
             return
-        self._reference_n = float(message.value[0])
+        if self._guard.admit_reference(message.header.stamp, self._config.reference_timeout_s):
+            self._reference_n = float(message.value[0])
+
+    def _on_stale(self) -> None:
+        self._output.send(self.get_clock().now().to_msg(), self._output.last_sequence, (0.0,))
 
     def _on_state(self, message: ActuatorState) -> None:
+        restart = self._guard.admit_sample(message.header.stamp)
+        if restart is None:
+            return
+        if restart and self._guard.watchdog.stale_events:
+            self._controller.resume_from_zero(message.force)
         self._last_stamp_s = stamp_to_seconds(message.header.stamp)
         measured = message.force
         inputs = (measured, message.velocity, message.pressure_a - message.pressure_b)
         if all(math.isfinite(value) for value in inputs):
             current = self._controller.update(self._reference_n, *inputs)
-            state = 'running'
+            state = STALE_REFERENCE if self._guard.reference.stale(
+                self._last_stamp_s, self._config.reference_timeout_s) else 'running'
         else:
             current = 0.0
             state = 'invalid_sensor'
-            self.get_logger().warn(f'non-finite sensor value in {inputs}: commanding 0 A',
-                                   throttle_duration_sec=1.0)
+            self._guard.reject_sample('non_finite',
+                                      f'non-finite sensor value in {inputs}: commanding 0 A')
+        (current,), _zeroed = safe_command((current,), self._config.feedback.current_limit_a)
         self._output.send(message.header.stamp, message.sequence, (current,))
         status = self._status
         status.header.stamp = message.header.stamp
@@ -196,6 +229,7 @@ class ForceControllerNode(StoppableNode):
         status.measured[0] = measured
         status.error[0] = self._reference_n - measured
         status.command[0] = current
+        self._guard.fill(status)
         self._status_pub.publish(status)
         self._samples += 1
 

@@ -13,6 +13,13 @@ never waits and the recorded command stream has one entry per sample. ``~/status
 is ``running`` at a control instant, ``holding`` between instants, ``invalid_sensor`` on a
 non-finite reading (0 A). Every parameter can be changed at runtime; a change takes effect
 at the next sample, whole.
+
+Inputs as every controller (:mod:`hydraulic_common.guarded_controller`): nothing commanded
+before the first fresh sample; samples stamped in the future or older than
+``sensor_timeout_s`` rejected, not answered; no fresh sample for ``sensor_timeout_s`` -> one
+0 A command, ``stale_sensor``; the first fresh sample after that restarts the law from 0 A
+(integral and schedule reset, as at start-up). A ``~/reference`` older than
+``reference_timeout_s`` is held (``stale_reference``).
 """
 
 from __future__ import annotations
@@ -21,7 +28,11 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+from hydraulic_common.controller_guard import (STALE_REFERENCE, GuardConfig, InputRejected,
+                                               require_finite, safe_command)
 from hydraulic_common.conversions import stamp_to_seconds
+from hydraulic_common.guarded_controller import (REFERENCE_TIMEOUT_ROW, InputGuard,
+                                                 guard_config, guard_parameter_rows)
 from hydraulic_common.core.yaman import YamanParameters, identified_amplifier_gain_a_per_v
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
@@ -74,7 +85,8 @@ PWM_FORCE_CONTROLLER_PARAMETERS = ParameterTable([
     ParameterSpec('valve_speed_gain_m_per_s_a', _Y.piston_speed_per_current_m_s_a,
                   'Piston speed per valve current Kh/A, for the feed-forward.', 'm/(s A)',
                   1e-3, 1e4),
-])
+    REFERENCE_TIMEOUT_ROW,
+] + guard_parameter_rows())
 
 
 @dataclass(frozen=True)
@@ -82,6 +94,8 @@ class PwmForceControllerConfig:
     reference_force_n: float
     reference_position_m: float
     law: PwmForceControlConfig
+    reference_timeout_s: float
+    guard: GuardConfig
 
 
 def _build_config(values: Mapping[str, Any]) -> PwmForceControllerConfig:
@@ -89,7 +103,9 @@ def _build_config(values: Mapping[str, Any]) -> PwmForceControllerConfig:
     return PwmForceControllerConfig(
         reference_force_n=float(values['reference_force_n']),
         reference_position_m=float(values['reference_position_m']),
-        law=PwmForceControlConfig(**{name: values[name] for name in law_fields}))
+        law=PwmForceControlConfig(**{name: values[name] for name in law_fields}),
+        reference_timeout_s=float(values['reference_timeout_s']),
+        guard=guard_config(values))
 
 
 class PwmForceControllerNode(StoppableNode):
@@ -104,6 +120,8 @@ class PwmForceControllerNode(StoppableNode):
                                         command=[0.0])
         self._output = ValveCommandOutput(self, valve_count=1)
         self._status_pub = self.create_publisher(ControllerStatus, '~/status', STATUS_QOS)
+        self._guard = InputGuard(self, self._config.guard, self._on_stale, self._status_pub,
+                                 lambda: self._config.law.strategy)
         self.create_subscription(ForceSensorState, 'force_sensor_state', self._on_state,
                                  CONTROL_SUBSCRIBER_QOS)
         self.create_subscription(Reference, '~/reference', self._on_reference, STATUS_QOS)
@@ -117,32 +135,46 @@ class PwmForceControllerNode(StoppableNode):
         # Runs between callbacks of this single-threaded node: a sample sees all or none.
         if changed & {'reference_force_n', 'reference_position_m', 'feedback'}:
             self._reference = self._parameter_reference(config)
+            self._guard.reference.clear()    # a parameter reference never goes stale
+        self._guard.config = config.guard
         if 'feedback' in changed:
             self._controller.reset()
         self._controller.config = config.law
         self._config = config
 
     def _on_reference(self, message: Reference) -> None:
-        if len(message.value) != 1 or not math.isfinite(message.value[0]):
-            self.get_logger().warn(
-                f'reference rejected: need one finite value, got {list(message.value)}',
-                throttle_duration_sec=1.0)
+        try:
+            require_finite('value', message.value, 1)
+        except InputRejected as error:
+            self._guard.reject_reference(error)
             return
-        self._reference = float(message.value[0])
+        if self._guard.admit_reference(message.header.stamp, self._config.reference_timeout_s):
+            self._reference = float(message.value[0])
+
+    def _on_stale(self) -> None:
+        self._output.send(self.get_clock().now().to_msg(), self._output.last_sequence, (0.0,))
 
     def _on_state(self, message: ForceSensorState) -> None:
+        restart = self._guard.admit_sample(message.header.stamp)
+        if restart is None:
+            return
+        if restart and self._guard.watchdog.stale_events:
+            self._controller.reset()          # from the 0 A applied during the outage
         law = self._config.law
+        stamp_s = stamp_to_seconds(message.header.stamp)
         measured = message.deflection if law.feedback == 'deflection' \
             else message.control_position
         current, instant = self._controller.update(
-            stamp_to_seconds(message.header.stamp), self._reference, measured,
-            message.disturbance_position)
+            stamp_s, self._reference, measured, message.disturbance_position)
         if not math.isfinite(measured):
             state = 'invalid_sensor'
-            self.get_logger().warn(f'non-finite {law.feedback} {measured}: commanding 0 A',
-                                   throttle_duration_sec=1.0)
+            self._guard.reject_sample('non_finite',
+                                      f'non-finite {law.feedback} {measured}: commanding 0 A')
+        elif self._guard.reference.stale(stamp_s, self._config.reference_timeout_s):
+            state = STALE_REFERENCE
         else:
             state = 'running' if instant else 'holding'
+        (current,), _zeroed = safe_command((current,), law.current_limit_a)
         self._output.send(message.header.stamp, message.sequence, (current,))
         status = self._status
         status.header.stamp = message.header.stamp
@@ -157,6 +189,7 @@ class PwmForceControllerNode(StoppableNode):
             status.measured[0] = measured
         status.error[0] = status.reference[0] - status.measured[0]
         status.command[0] = current
+        self._guard.fill(status)
         self._status_pub.publish(status)
         self._samples += 1
 

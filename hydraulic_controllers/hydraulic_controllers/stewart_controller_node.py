@@ -18,6 +18,14 @@ Outputs besides the command: ``~/status`` (ControllerStatus: reference, estimate
 axis; currents), ``~/estimate`` (PlatformPoseEstimate of the in-process observer) and
 ``~/desired_force`` (Reference: ``tau_d`` per leg [N]). Any non-finite sensor value or an
 unhealthy estimate gives 0 A on all six valves. On SIGINT/SIGTERM a final 0 A command.
+
+Inputs as every controller (:mod:`hydraulic_common.guarded_controller`): nothing commanded
+before the first fresh sample; samples stamped in the future or older than
+``sensor_timeout_s``, or without six values per array, are rejected, not answered (and never
+reach the observer); no fresh sample for ``sensor_timeout_s`` -> one 0 A command,
+``stale_sensor``; the first fresh sample after that is a new start: the observer steps over the
+gap (at most ``observer_max_sample_interval_s``), control waits for convergence again and the
+reference is blended from the estimate then (``blend_s``), so it resumes without a jump.
 """
 
 from __future__ import annotations
@@ -28,7 +36,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from hydraulic_common.controller_guard import GuardConfig, safe_command
 from hydraulic_common.conversions import stamp_to_seconds
+from hydraulic_common.guarded_controller import InputGuard, guard_config, guard_parameter_rows
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
 from hydraulic_common.valve_output import ValveCommandOutput
@@ -79,7 +89,7 @@ STEWART_CONTROLLER_PARAMETERS = ParameterTable([
                   0.0, 0.3),
     ParameterSpec('pitch_frequency_rad_s', 2.0, 'pitch_oscillation: angular frequency.',
                   'rad/s', 0.0, 50.0),
-] + observer_parameter_rows('observer_'))
+] + guard_parameter_rows() + observer_parameter_rows('observer_'))
 
 
 @dataclass(frozen=True)
@@ -93,6 +103,7 @@ class StewartControllerConfig:
     observer: ObserverConfig
     initial_posture: tuple
     max_sample_interval_s: float
+    guard: GuardConfig
 
 
 def _six(name: str, values) -> tuple:
@@ -115,7 +126,8 @@ def _build(values: Mapping[str, Any]) -> StewartControllerConfig:
         backstepping=backstepping,
         observer=build_observer_config(values, 'observer_'),
         initial_posture=_six('observer_initial_posture', values['observer_initial_posture']),
-        max_sample_interval_s=float(values['observer_max_sample_interval_s']))
+        max_sample_interval_s=float(values['observer_max_sample_interval_s']),
+        guard=guard_config(values))
 
 
 class StewartControllerNode(StoppableNode):
@@ -133,6 +145,8 @@ class StewartControllerNode(StoppableNode):
         self._output = ValveCommandOutput(self, valve_count=6)
         self._status_pub = self.create_publisher(ControllerStatus, '~/status',
                                                  STREAM_PUBLISHER_QOS)
+        self._guard = InputGuard(self, self._config.guard, self._on_stale, self._status_pub,
+                                 lambda: 'backstepping', channels=6, valves=6)
         self._estimate_pub = self.create_publisher(PlatformPoseEstimate, '~/estimate',
                                                    STREAM_PUBLISHER_QOS)
         self._desired_pub = self.create_publisher(Reference, '~/desired_force',
@@ -145,15 +159,23 @@ class StewartControllerNode(StoppableNode):
         # Between two cycles of this single-threaded node: a cycle sees all of it or none.
         self._controller.reconfigure(config.backstepping)
         self._observer.reconfigure(config.observer)
+        self._guard.config = config.guard
         self._config = config
+
+    def _on_stale(self) -> None:
+        self._output.send(self.get_clock().now().to_msg(), self._output.last_sequence,
+                          [0.0] * 6)
 
     def _on_reference(self, message: Reference) -> None:
         arrays = [np.array(message.value, float), np.array(message.first_derivative, float),
                   np.array(message.second_derivative, float)]
         arrays = [a if a.size else np.zeros(6) for a in arrays]
         if any(a.shape != (6,) or not np.all(np.isfinite(a)) for a in arrays):
-            self.get_logger().warn('reference rejected: need 6 finite values (and optionally '
-                                   '6 first and 6 second derivatives)', throttle_duration_sec=1.0)
+            self._guard.reject_reference('need 6 finite values (and optionally 6 first and 6 '
+                                         'second derivatives)')
+            return
+        if not self._guard.admit_reference(message.header.stamp,
+                                           self._config.reference_timeout_s):
             return
         # Its age is counted in sensor time (the stamp of the latest sample when it arrived),
         # the clock every cycle runs on, whether or not the node uses sim time.
@@ -182,30 +204,49 @@ class StewartControllerNode(StoppableNode):
     def _on_sensors(self, message: StewartSensors) -> None:
         started = time.perf_counter()
         stamp_s = stamp_to_seconds(message.header.stamp)
-        if self._last_stamp_s is not None and stamp_s <= self._last_stamp_s:
+        if self._last_stamp_s is not None and stamp_s == self._last_stamp_s:
             self._output.send(message.header.stamp, message.sequence,
                               self._output.last_current)
             return                                      # a repeated sample: same answer
-        lengths = np.array(message.leg_length, float)
-        forces = np.array(message.actuator_force, float)
-        cap = np.array(message.pressure_cap, float)
-        rod = np.array(message.pressure_rod, float)
-        if self._last_stamp_s is None:
-            estimate = self._observer.estimate(lengths)
-        else:
-            dt_s = min(stamp_s - self._last_stamp_s, self._config.max_sample_interval_s)
-            estimate = self._observer.step(lengths, forces, dt_s)
-        dt_s = 1e-3 if self._last_stamp_s is None else stamp_s - self._last_stamp_s
-        self._last_stamp_s = stamp_s
+        arrays = [np.array(values, float) for values in (
+            message.leg_length, message.actuator_force, message.pressure_cap,
+            message.pressure_rod)]
+        if any(array.shape != (6,) for array in arrays):
+            self._guard.reject_sample('size', f'need 6 values per leg array, got '
+                                              f'{[array.size for array in arrays]}')
+            return
+        restart = self._guard.admit_sample(message.header.stamp)
+        if restart is None:
+            return
+        lengths, forces, cap, rod = arrays
+        if restart and self._guard.watchdog.stale_events:
+            # A new start after an outage: wait for the observer, blend from the estimate.
+            self._start = None
+            self._controller.reset()
+        if self._last_stamp_s is not None and stamp_s < self._last_stamp_s:
+            self._last_stamp_s = None                   # the sample clock went back: restart
+            self._start = None
         current = np.zeros(6)
         reference = None
         desired = np.zeros(6)
         finite = all(np.all(np.isfinite(a)) for a in (lengths, forces, cap, rod))
         if not finite:
+            # Never fed to the observer: one NaN would stay in its state for good.
             state = 'invalid_sensor'
-            self.get_logger().warn('non-finite sensor values: commanding 0 A',
-                                   throttle_duration_sec=1.0)
-        elif not estimate.healthy:
+            self._guard.reject_sample('non_finite', 'non-finite sensor values: commanding 0 A')
+            self._output.send(message.header.stamp, message.sequence, current.tolist())
+            self._status_pub.publish(self._status_message(message, None, None, current, state,
+                                                          ()))
+            return
+        if self._last_stamp_s is None:
+            estimate = self._observer.estimate(lengths)
+        else:
+            dt_s = min(stamp_s - self._last_stamp_s, self._config.max_sample_interval_s)
+            estimate = self._observer.step(lengths, forces, dt_s)
+        dt_s = 1e-3 if self._last_stamp_s is None or restart \
+            else stamp_s - self._last_stamp_s
+        self._last_stamp_s = stamp_s
+        if not estimate.healthy:
             state = 'estimate_unhealthy'
             self._controller.reset()
         elif self._start is None and self._config.start_when_converged \
@@ -222,26 +263,33 @@ class StewartControllerNode(StoppableNode):
             output = self._controller.step(estimate.posture, estimate.posture_rate, reference,
                                            lengths, forces, cap, rod, max(dt_s, 1e-6))
             current, desired = output.current_a, output.desired_force_n
-        self._output.send(message.header.stamp, message.sequence, current.tolist())
+        current, _zeroed = safe_command(current, self._config.backstepping.current_limit_a)
+        self._output.send(message.header.stamp, message.sequence, list(current))
         self._publish_outputs(message, estimate, reference, desired, current, state)
         self._samples += 1
         elapsed = time.perf_counter() - started
         self._cycle_time_s += elapsed
         self._cycle_time_max_s = max(self._cycle_time_max_s, elapsed)
 
-    def _publish_outputs(self, message, estimate, reference, desired, current, state) -> None:
-        stamp = message.header.stamp
+    def _status_message(self, message, posture, reference, current, state,
+                        measured=None) -> ControllerStatus:
         status = ControllerStatus()
-        status.header.stamp = stamp
+        status.header.stamp = message.header.stamp
         status.sensor_sequence = message.sequence
         status.strategy = 'backstepping'
         status.state = state
-        status.measured = estimate.posture.tolist()
+        status.measured = posture.tolist() if posture is not None else list(measured)
         if reference is not None:
             status.reference = reference.value.tolist()
-            status.error = (reference.value - estimate.posture).tolist()
+            status.error = (reference.value - posture).tolist()
         status.command = list(current)
-        self._status_pub.publish(status)
+        self._guard.fill(status)
+        return status
+
+    def _publish_outputs(self, message, estimate, reference, desired, current, state) -> None:
+        stamp = message.header.stamp
+        self._status_pub.publish(self._status_message(message, estimate.posture, reference,
+                                                      current, state))
         out = PlatformPoseEstimate()
         out.header.stamp = stamp
         out.header.frame_id = 'base'

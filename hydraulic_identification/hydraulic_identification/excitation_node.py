@@ -8,6 +8,13 @@ Answers every ``crane_joint_measurement`` sample with one ``valve_command``
 for ``duration_s``; from then on ``u = 0``, and with ``exit_when_done`` the node exits (code 0)
 after answering the first sample past the end with 0. On SIGINT/SIGTERM it sends a final 0.
 A non-finite sample time is answered with 0.
+
+Inputs as every controller (:mod:`hydraulic_common.guarded_controller`): nothing is sent
+before the first fresh sample; samples stamped in the future or older than
+``sensor_timeout_s`` are rejected, not answered; no fresh sample for ``sensor_timeout_s`` ->
+one 0 command, ``stale_sensor`` (logged), then nothing. The excitation keeps its time line:
+when samples return it goes on with u(t) at their time (an identification record with a gap
+is the experimenter's to discard; restarting the sinusoid would hide the gap).
 """
 
 from __future__ import annotations
@@ -19,10 +26,11 @@ from typing import Any, Mapping
 from rclpy.duration import Duration
 
 from hydraulic_common.conversions import stamp_to_seconds
+from hydraulic_common.guarded_controller import InputGuard, guard_config, guard_parameter_rows
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
 from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STREAM_PUBLISHER_QOS
-from hydraulic_interfaces.msg import CraneJointMeasurement, ValveCommand
+from hydraulic_interfaces.msg import ControllerStatus, CraneJointMeasurement, ValveCommand
 
 __all__ = ['EXCITATION_PARAMETERS', 'ExcitationConfig', 'ExcitationNode', 'main']
 
@@ -45,7 +53,7 @@ EXCITATION_PARAMETERS = ParameterTable([
     ParameterSpec('exit_when_done', True,
                   'Exit (code 0) after the first sample past duration_s has been answered with 0.',
                   read_only=True),
-])
+] + guard_parameter_rows())
 
 
 @dataclass(frozen=True)
@@ -73,15 +81,16 @@ class ExcitationConfig:
         return self.offset + self.amplitude * math.sin(2.0 * math.pi * self.frequency_hz * t_s)
 
 
-def _build(values: Mapping[str, Any]) -> ExcitationConfig:
-    return ExcitationConfig(**{name: values[name]
-                               for name in ExcitationConfig.__dataclass_fields__})
+def _build(values: Mapping[str, Any]) -> tuple[ExcitationConfig, Any]:
+    return (ExcitationConfig(**{name: values[name]
+                                for name in ExcitationConfig.__dataclass_fields__}),
+            guard_config(values))
 
 
 class ExcitationNode(StoppableNode):
     def __init__(self, **kwargs) -> None:
         super().__init__('excitation', **kwargs)
-        self._config = declare_table(self, EXCITATION_PARAMETERS, _build, self._apply)
+        self._config, guard = declare_table(self, EXCITATION_PARAMETERS, _build, self._apply)
         self._start_s: float | None = None
         self._last_sequence = 0
         self._answered = 0
@@ -90,6 +99,11 @@ class ExcitationNode(StoppableNode):
                                      current=[0.0] * self._config.valve_count)
         self._publisher = self.create_publisher(ValveCommand, 'valve_command',
                                                 STREAM_PUBLISHER_QOS)
+        # ~/status: only the guard's waiting_for_sensor / stale_sensor messages.
+        self._status_pub = self.create_publisher(ControllerStatus, '~/status',
+                                                 STREAM_PUBLISHER_QOS)
+        self._guard = InputGuard(self, guard, self._on_stale, self._status_pub,
+                                 lambda: 'excitation')
         self.create_subscription(CraneJointMeasurement, 'crane_joint_measurement',
                                  self._on_sample, CONTROL_SUBSCRIBER_QOS)
         config = self._config
@@ -97,10 +111,16 @@ class ExcitationNode(StoppableNode):
             f'excitation u = {config.offset:g} + {config.amplitude:g} sin(2 pi '
             f'{config.frequency_hz:g} t) for {config.duration_s:g} s from the first sample')
 
-    def _apply(self, config: ExcitationConfig, _changed: frozenset[str]) -> None:
-        self._config = config
+    def _apply(self, configs, _changed: frozenset[str]) -> None:
+        self._config, self._guard.config = configs
+
+    def _on_stale(self) -> None:
+        if self._answered:
+            self._publish(self.get_clock().now().to_msg(), self._last_sequence, 0.0)
 
     def _on_sample(self, message: CraneJointMeasurement) -> None:
+        if self._guard.admit_sample(message.header.stamp) is None:
+            return
         stamp_s = stamp_to_seconds(message.header.stamp)
         if self._start_s is None:
             self._start_s = stamp_s

@@ -10,8 +10,10 @@ plant_sim:
     sample_rate_hz: 1000.0
     # Simulated time after which the node exits (0: run until stopped). [s]
     duration_s: 0.0
-    # Watchdog: no valid valve command for this long -> valves at 0 A. [s]
+    # Watchdog: no valid valve command for this long -> valves at 0 A; a command stamped longer ago than this is refused as stale. [s]
     command_timeout_s: 0.02
+    # A valve command stamped later than the plant clock (lockstep: simulated time) by more than this is refused (clock offset between hosts). [s]
+    stamp_tolerance_s: 0.005
     # Lockstep: the command answering sample k acts from t_k + this delay. [s]
     lockstep_command_delay_s: 0.001
     # Lockstep: wall time to wait for the answering command before stepping without it (counted as a lockstep timeout). [s]

@@ -19,8 +19,10 @@ Modes (parameter ``mode``, fixed at start-up):
   answer (default one sample, 1 ms). Results depend only on the samples and the delay, so a
   lockstep run is bit-identical from run to run and independent of machine load.
 
-Valve commands pass :func:`hydraulic_common.valve_command.sanitize_valve_command`; with no valid
-command for ``command_timeout_s`` (simulated time) the watchdog holds every valve at 0 A.
+Valve commands pass :class:`hydraulic_common.valve_command.CommandGate` (size, unit, finite,
+clamp to rated, sample order, stamp window; rejections counted per kind in ``plant_status``);
+with no valid command for ``command_timeout_s`` (simulated time) the watchdog holds every
+valve at 0 A.
 """
 
 from __future__ import annotations
@@ -30,11 +32,11 @@ import time
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from hydraulic_common.conversions import seconds_to_stamp
+from hydraulic_common.conversions import seconds_to_stamp, stamp_to_seconds
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
 from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS, STREAM_PUBLISHER_QOS
-from hydraulic_common.valve_command import CommandRejected, sanitize_valve_command
+from hydraulic_common.valve_command import CommandGate, CommandRejected
 from hydraulic_interfaces.msg import PlantStatus, ValveCommand
 from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
@@ -56,8 +58,12 @@ SIM_PARAMETERS = ParameterTable([
                   'Simulated time after which the node exits (0: run until stopped).', 's',
                   0.0, 1e7),
     ParameterSpec('command_timeout_s', 0.02,
-                  'Watchdog: no valid valve command for this long -> valves at 0 A.', 's',
-                  0.001, 10.0),
+                  'Watchdog: no valid valve command for this long -> valves at 0 A; a command '
+                  'stamped longer ago than this is refused as stale.', 's', 0.001, 10.0),
+    ParameterSpec('stamp_tolerance_s', 0.005,
+                  'A valve command stamped later than the plant clock (lockstep: simulated '
+                  'time) by more than this is refused (clock offset between hosts).', 's',
+                  0.0, 10.0),
     ParameterSpec('lockstep_command_delay_s', 0.001,
                   'Lockstep: the command answering sample k acts from t_k + this delay.', 's',
                   0.0, 0.1),
@@ -82,6 +88,7 @@ class SimConfig:
     sample_rate_hz: float
     duration_s: float
     command_timeout_s: float
+    stamp_tolerance_s: float
     lockstep_command_delay_s: float
     lockstep_timeout_s: float
     lockstep_wait_for_subscribers: int
@@ -101,19 +108,34 @@ def _sim_config(values: Mapping[str, Any]) -> SimConfig:
     return SimConfig(**{name: values[name] for name in SimConfig.__dataclass_fields__})
 
 
+def _start_up_model(node) -> str:
+    """The ``model`` start-up value (read-only), declared before the rest of the table, which
+    depends on it. An unknown name fails like any bad value: ValueError naming the culprit."""
+    spec = SIM_PARAMETERS.by_name['model']
+    value = node.declare_parameter(spec.name, spec.default, spec.descriptor()).value
+    if value not in PLANTS:
+        raise ValueError(f'model: {value!r} is not one of {", ".join(PLANTS)}')
+    return value
+
+
 class PlantSimNode(StoppableNode):
     def __init__(self, **kwargs) -> None:
         super().__init__('plant_sim', **kwargs)
         self._lock = threading.Lock()
         self._pending_model_config = None    # set by a parameter change, taken by the loop
-        self._sim = declare_table(self, SIM_PARAMETERS, _sim_config, self._apply_sim_config)
-        self._plant = PLANTS[self._sim.model]
-        self._model_config = declare_table(self, ParameterTable(self._plant.parameters),
-                                           self._plant.build_config, self._apply_model_config)
+        # The model is chosen by a start-up value; its rows join the simulator's in ONE table,
+        # so a request touching both (SetParametersAtomically) is applied by one callback
+        # under the loop's lock: no step sees half of it.
+        self._plant = PLANTS[_start_up_model(self)]
+        table = ParameterTable(list(SIM_PARAMETERS) + list(self._plant.parameters))
+        self._sim, self._model_config = declare_table(self, table, self._build_configs,
+                                                      self._apply_configs)
+        self._model_parameter_names = frozenset(spec.name for spec in self._plant.parameters)
         self._model = self._plant.make_model(self._model_config)
         self._rated_current_a = self._plant.rated_current_a(self._model_config)
         self._lockstep = self._sim.mode == 'lockstep'
         self._schedule = CommandSchedule(self._plant.valve_count, self._sim.command_timeout_s)
+        self._gate = CommandGate(self._plant.valve_count, self._rated_current_a)
 
         self._state_msg = self._plant.state_type()
         self._state_pub = self.create_publisher(self._plant.state_type, self._plant.state_topic,
@@ -129,7 +151,6 @@ class PlantSimNode(StoppableNode):
 
         self._step = 0                       # index of the latest published sample
         self._published_wall_s = 0.0         # monotonic time of that publication
-        self._last_sequence = -1             # sensor_sequence of the latest accepted command
         self._answered = threading.Event()   # lockstep: the awaited answer arrived
         self._stop = threading.Event()
         self._started = threading.Event()
@@ -148,14 +169,16 @@ class PlantSimNode(StoppableNode):
             f'{self._sim.sample_rate_hz:g} Hz; state on {self._state_pub.topic_name}')
 
     # --- parameters ------------------------------------------------------------------------
-    def _apply_sim_config(self, config: SimConfig, _changed: frozenset[str]) -> None:
-        with self._lock:
-            self._sim = config
-            self._schedule.timeout_s = config.command_timeout_s
+    def _build_configs(self, values: Mapping[str, Any]):
+        return _sim_config(values), self._plant.build_config(values)
 
-    def _apply_model_config(self, config, _changed: frozenset[str]) -> None:
+    def _apply_configs(self, configs, changed: frozenset[str]) -> None:
+        sim, model = configs
         with self._lock:
-            self._pending_model_config = config
+            self._sim = sim
+            self._schedule.timeout_s = sim.command_timeout_s
+            if changed & self._model_parameter_names:
+                self._pending_model_config = model
 
     def _on_start(self, _request, response):
         response.success = not self._started.is_set()
@@ -165,32 +188,33 @@ class PlantSimNode(StoppableNode):
 
     # --- commands ----------------------------------------------------------------------------
     def _on_command(self, message: ValveCommand) -> None:
-        sequence = message.sensor_sequence
+        stamp_s = stamp_to_seconds(message.header.stamp)
         try:
-            currents, clamped = sanitize_valve_command(
-                message.current, message.unit, self._plant.valve_count, self._rated_current_a)
             with self._lock:
-                if sequence < self._last_sequence:
-                    raise CommandRejected(
-                        f'answers sample {sequence}, older than {self._last_sequence}')
-                if sequence > self._step:
-                    raise CommandRejected(
-                        f'answers sample {sequence}, which is not published yet ({self._step})')
-                period_s = self._sim.period_s
-                now_s = self._step * period_s
+                config = self._sim
+                period_s = config.period_s
+                now_s = self._step * period_s        # simulated time of the latest sample
+                # The stamp window is judged on the clock the stamps come from: simulated time
+                # in lockstep, the ROS clock (the samples' stamps) in realtime.
+                clock_s = now_s if self._lockstep \
+                    else self.get_clock().now().nanoseconds * 1e-9
+                currents, clamped = self._gate.admit(
+                    message.current, message.unit, message.sensor_sequence, stamp_s, clock_s,
+                    self._step, config.command_timeout_s, config.stamp_tolerance_s)
                 if self._lockstep:
-                    effect_s = sequence * period_s + self._sim.lockstep_command_delay_s
+                    effect_s = message.sensor_sequence * period_s + \
+                        config.lockstep_command_delay_s
                 else:
                     effect_s = now_s + (time.monotonic() - self._published_wall_s)
                     now_s = effect_s
                 self._schedule.submit(tuple(currents), now_s, effect_s)
-                self._last_sequence = sequence
-                self._commands_accepted += 1
-                if self._lockstep and sequence == self._step:
+                self._commands_accepted = self._gate.accepted
+                if self._lockstep and message.sensor_sequence == self._step:
                     self._answered.set()
         except CommandRejected as error:
-            self._commands_rejected += 1
-            self.get_logger().warn(f'valve command rejected: {error}',
+            self._commands_rejected = self._gate.rejected_total
+            self.get_logger().warn(f'valve command rejected ({error.kind}): {error} '
+                                   f'({self._commands_rejected} so far)',
                                    throttle_duration_sec=1.0)
             return
         if clamped:
@@ -316,6 +340,10 @@ class PlantSimNode(StoppableNode):
         status.lockstep_timeouts = self._lockstep_timeouts
         status.commands_accepted = self._commands_accepted
         status.commands_rejected = self._commands_rejected
+        status.commands_rejected_malformed = self._gate.rejected['malformed']
+        status.commands_rejected_stale = self._gate.rejected['stale']
+        status.commands_rejected_future = self._gate.rejected['future']
+        status.commands_clamped = self._gate.clamped
         status.watchdog_trips = self._schedule.watchdog_trips
         status.command_timed_out = self._schedule.watchdog_active
         self._status_pub.publish(status)

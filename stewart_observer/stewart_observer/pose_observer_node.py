@@ -9,6 +9,13 @@ previous solution) and publishes ``platform_pose_newton_raphson`` (``method =
 NEWTON_RAPHSON``, ``iterations``, ``residual``; ``valid = false`` on non-convergence or a
 near-singular posture - never a silent wrong answer; its rate is the backward difference of
 successive valid solutions). Compute time per step of both is logged at shutdown.
+
+Inputs (:mod:`hydraulic_common.guarded_controller`, as the controllers): a sample without six
+finite leg lengths and forces, or stamped in the future or older than ``sensor_timeout_s`` on
+the node clock, is rejected (counted, logged at most once per second) and never reaches the
+observer - one NaN would stay in its state for good; a sample with bad values is answered by
+the current estimate marked ``valid = false``, one with a bad stamp by nothing. Samples
+missing for ``sensor_timeout_s`` are logged as stale (there is no valve to close here).
 """
 
 from __future__ import annotations
@@ -21,7 +28,9 @@ from typing import Any, Mapping
 import numpy as np
 from rclpy.qos import HistoryPolicy, QoSProfile
 
+from hydraulic_common.controller_guard import InputRejected, require_finite
 from hydraulic_common.conversions import stamp_to_seconds
+from hydraulic_common.guarded_controller import InputGuard, guard_config, guard_parameter_rows
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
 from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STREAM_PUBLISHER_QOS
@@ -70,7 +79,7 @@ POSE_OBSERVER_PARAMETERS = ParameterTable(observer_parameter_rows() + [
     ParameterSpec('newton_raphson_max_iterations', 10,
                   'Newton-Raphson gives up (valid = false) after this many iterations.', '',
                   1, 100),
-])
+] + guard_parameter_rows())
 
 
 @dataclass(frozen=True)
@@ -82,6 +91,7 @@ class PoseObserverConfig:
     newton_raphson_tolerance_m: float
     newton_raphson_max_iterations: int
     sensor_queue_depth: int
+    guard: Any
 
 
 def build_observer_config(values: Mapping[str, Any], prefix: str = '',
@@ -102,7 +112,8 @@ def _build(values: Mapping[str, Any]) -> PoseObserverConfig:
         publish_newton_raphson=bool(values['publish_newton_raphson']),
         newton_raphson_tolerance_m=float(values['newton_raphson_tolerance_m']),
         newton_raphson_max_iterations=int(values['newton_raphson_max_iterations']),
-        sensor_queue_depth=int(values['sensor_queue_depth']))
+        sensor_queue_depth=int(values['sensor_queue_depth']),
+        guard=guard_config(values))
 
 
 class PoseObserverNode(StoppableNode):
@@ -116,6 +127,7 @@ class PoseObserverNode(StoppableNode):
         self._nr_previous: tuple[float, np.ndarray] | None = None
         self._samples = self._nr_failures = self._unhealthy = 0
         self._observer_time_s = self._nr_time_s = 0.0
+        self._guard = InputGuard(self, self._config.guard, lambda: None)
         self._estimate_pub = self.create_publisher(PlatformPoseEstimate, 'platform_pose_estimate',
                                                    STREAM_PUBLISHER_QOS)
         self._nr_pub = self.create_publisher(PlatformPoseEstimate, 'platform_pose_newton_raphson',
@@ -128,10 +140,25 @@ class PoseObserverNode(StoppableNode):
 
     def _apply(self, config: PoseObserverConfig, changed: frozenset[str]) -> None:
         self._observer.reconfigure(config.observer)
+        self._guard.config = config.guard
         self._config = config
 
     def _on_sensors(self, message: StewartSensors) -> None:
         stamp_s = stamp_to_seconds(message.header.stamp)
+        if self._last_stamp_s is not None and stamp_s == self._last_stamp_s:
+            return                                      # a repeated sample: answered already
+        try:
+            require_finite('leg_length [m]', message.leg_length, 6)
+            require_finite('actuator_force [N]', message.actuator_force, 6)
+        except InputRejected as error:
+            if self._guard.admit_sample(message.header.stamp) is not None:
+                self._publish_invalid(message)
+            self._guard.reject_sample(error.kind, str(error))
+            return
+        if self._guard.admit_sample(message.header.stamp) is None:
+            return
+        if self._last_stamp_s is not None and stamp_s < self._last_stamp_s:
+            self._last_stamp_s = None                   # the sample clock went back: restart
         lengths = np.array(message.leg_length, dtype=float)
         forces = np.array(message.actuator_force, dtype=float)
         started = time.perf_counter()
@@ -139,8 +166,6 @@ class PoseObserverNode(StoppableNode):
             estimate = self._observer.estimate(lengths)
         else:
             dt_s = min(stamp_s - self._last_stamp_s, self._config.max_sample_interval_s)
-            if dt_s <= 0.0:
-                return                                  # a repeated sample: answered already
             estimate = self._observer.step(lengths, forces, dt_s)
         self._observer_time_s += time.perf_counter() - started
         self._last_stamp_s = stamp_s
@@ -148,6 +173,15 @@ class PoseObserverNode(StoppableNode):
         if not estimate.healthy:
             self._unhealthy += 1
             self.get_logger().warn(f'observer: {estimate.message}', throttle_duration_sec=1.0)
+        self._publish_estimate(message, estimate, bool(estimate.healthy and estimate.converged))
+        if self._config.publish_newton_raphson:
+            self._publish_newton_raphson(message, stamp_s, lengths)
+
+    def _publish_invalid(self, message: StewartSensors) -> None:
+        """Answer a sample with bad values: the current estimate, marked invalid."""
+        self._publish_estimate(message, self._observer.estimate(), False)
+
+    def _publish_estimate(self, message: StewartSensors, estimate, valid: bool) -> None:
         out = PlatformPoseEstimate()
         out.header.stamp = message.header.stamp
         out.header.frame_id = 'base'
@@ -156,13 +190,11 @@ class PoseObserverNode(StoppableNode):
         fill_pose_estimate(out, estimate.posture, estimate.posture_rate,
                            angular_velocity_matrix(estimate.posture[4], estimate.posture[5])
                            @ estimate.posture_rate[3:])
-        out.valid = bool(estimate.healthy and estimate.converged)
+        out.valid = valid
         out.iterations = 0
         out.residual = float(estimate.innovation_m) if math.isfinite(estimate.innovation_m) \
             else float('nan')
         self._estimate_pub.publish(out)
-        if self._config.publish_newton_raphson:
-            self._publish_newton_raphson(message, stamp_s, lengths)
 
     def _publish_newton_raphson(self, message: StewartSensors, stamp_s: float,
                                 lengths: np.ndarray) -> None:
@@ -198,7 +230,8 @@ class PoseObserverNode(StoppableNode):
         self.get_logger().info(
             f'{self._samples} samples; observer {self._observer_time_s / samples * 1e6:.0f} us '
             f'per step, {self._unhealthy} unhealthy; Newton-Raphson '
-            f'{self._nr_time_s / samples * 1e6:.0f} us per step, {self._nr_failures} failures')
+            f'{self._nr_time_s / samples * 1e6:.0f} us per step, {self._nr_failures} failures; '
+            f'rejected samples: {self._guard.samples_rejected.summary()}')
 
 
 def main(args: list[str] | None = None) -> int:

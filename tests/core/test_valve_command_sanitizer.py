@@ -140,3 +140,58 @@ def test_seeded_random_fuzz_never_yields_a_non_finite_or_out_of_range_current() 
         assert (out, clamped) == expected
     # The fuzz exercised both outcomes in earnest.
     assert accepted > trials // 4 and rejected > trials // 10
+
+
+# --- CommandGate: the plant's whole decision on one message -----------------------------------
+
+def _gate(valve_count: int = 1):
+    from hydraulic_common.valve_command import CommandGate
+    return CommandGate(valve_count, RATED_A)
+
+
+def _admit(gate, current=(0.01,), unit=UNIT_AMPERE, sequence=5, stamp_s=0.005, now_s=0.005,
+           latest=5, max_age_s=0.02, tolerance_s=0.005):
+    return gate.admit(list(current), unit, sequence, stamp_s, now_s, latest, max_age_s,
+                      tolerance_s)
+
+
+@pytest.mark.parametrize('changes, kind', [
+    ({'current': (math.nan,)}, 'malformed'),
+    ({'current': (0.01, 0.01)}, 'malformed'),
+    ({'unit': 9}, 'malformed'),
+    ({'stamp_s': math.nan}, 'malformed'),
+    ({'sequence': 6}, 'future'),                          # sample 6 not published yet
+    ({'stamp_s': 0.0101}, 'future'),                       # beyond now + tolerance
+    ({'stamp_s': 0.005 - 0.0201}, 'stale'),                # older than the watchdog timeout
+])
+def test_gate_rejects_by_kind_and_counts(changes, kind) -> None:
+    gate = _gate()
+    with pytest.raises(CommandRejected) as caught:
+        _admit(gate, **changes)
+    assert caught.value.kind == kind
+    assert gate.rejected[kind] == 1 and gate.rejected_total == 1 and gate.accepted == 0
+
+
+def test_gate_rejects_an_answer_to_an_older_sample_than_the_last_accepted() -> None:
+    gate = _gate()
+    _admit(gate, sequence=5)
+    _admit(gate, sequence=5)                               # the same sample again: fine
+    with pytest.raises(CommandRejected, match='older than 5') as caught:
+        _admit(gate, sequence=4, stamp_s=0.004)
+    assert caught.value.kind == 'stale'
+    assert gate.accepted == 2 and gate.last_sequence == 5
+
+
+def test_gate_accepts_an_all_zero_command_whatever_its_stamp() -> None:
+    gate = _gate(2)
+    # A stopping controller's last command, stamped with a wall clock, in a lockstep run.
+    assert _admit(gate, current=(0.0, -0.0), stamp_s=1.8e9) == ([0.0, -0.0], False)
+    with pytest.raises(CommandRejected):
+        _admit(gate, current=(0.0, 1e-3), stamp_s=1.8e9)   # not if any valve is driven
+
+
+def test_gate_clamps_and_counts_clamps() -> None:
+    gate = _gate()
+    assert _admit(gate, current=(1.0,)) == ([RATED_A], True)
+    assert _admit(gate, current=(-0.5,), unit=UNIT_NORMALIZED) == ([-0.5 * RATED_A], False)
+    assert gate.clamped == 1 and gate.accepted == 2

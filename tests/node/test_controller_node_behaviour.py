@@ -15,6 +15,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hydraulic_controllers.force_controller_node import ForceControllerNode
+from sim_clock import SIM_TIME, SimClock
 from hydraulic_interfaces.msg import ActuatorState, ControllerStatus, Reference, ValveCommand
 
 KP_A_PER_N = 1e-5
@@ -54,6 +55,7 @@ class FakePlant:
                                                          self.commands.append, TEST_QOS)
         self.status_sub = self.node.create_subscription(
             ControllerStatus, '/force_controller/status', self.statuses.append, TEST_QOS)
+        self.clock = SimClock(self.node, spin_until)
 
     def wait_for_controller(self) -> None:
         assert self.spin_until(lambda: self.state_pub.get_subscription_count() >= 1
@@ -72,6 +74,7 @@ class FakePlant:
             message.header.stamp.sec, message.header.stamp.nanosec = divmod(
                 sequence * 1_000_000, 1_000_000_000)
             expected = len(self.commands) + 1
+            self.clock.advance(sequence * 1e-3)
             self.state_pub.publish(message)
             assert self.spin_until(lambda: len(self.commands) >= expected), (
                 f'sample {sequence} was not answered')
@@ -87,10 +90,12 @@ class FakePlant:
 @pytest.fixture
 def loop(ros_context, ros_executor, spin_until):
     controller = RecordingController(context=ros_context, parameter_overrides=[
+        SIM_TIME,
         Parameter('proportional_gain_a_per_n', value=KP_A_PER_N),
         Parameter('current_limit_a', value=LIMIT_A),
         Parameter('reference_force_n', value=REFERENCE_N)])
     plant = FakePlant(ros_context, spin_until)
+    plant.clock.watched.append(controller)
     ros_executor.add_node(controller)
     ros_executor.add_node(plant.node)
     plant.wait_for_controller()

@@ -13,6 +13,7 @@ from std_msgs.msg import Float64
 from hydraulic_common.conversions import seconds_to_stamp
 from hydraulic_controllers.crane_controller_node import CraneControllerNode
 from hydraulic_interfaces.msg import ControllerStatus, CraneJointMeasurement, ValveCommand
+from sim_clock import SIM_TIME, SimClock
 
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                  reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
@@ -21,8 +22,9 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 
 
 class FakePlant:
-    def __init__(self, context) -> None:
+    def __init__(self, context, spin_until) -> None:
         self.node = rclpy.create_node('fake_crane_plant', context=context)
+        self.clock = SimClock(self.node, spin_until)
         self.commands: list[ValveCommand] = []
         self.statuses: list[ControllerStatus] = []
         self.margins: list[float] = []
@@ -37,6 +39,7 @@ class FakePlant:
     def sample(self, sequence: int, stroke: float) -> None:
         message = CraneJointMeasurement(sequence=sequence, stroke=stroke)
         seconds_to_stamp(sequence * 1e-3, message.header.stamp)
+        self.clock.advance(sequence * 1e-3)
         self.publisher.publish(message)
 
 
@@ -45,9 +48,10 @@ def loop(ros_context, ros_executor, spin_until):
     made = []
 
     def make(**overrides):
-        controller = CraneControllerNode(context=ros_context, parameter_overrides=[
+        controller = CraneControllerNode(context=ros_context, parameter_overrides=[SIM_TIME] + [
             Parameter(name, value=value) for name, value in overrides.items()])
-        plant = FakePlant(ros_context)
+        plant = FakePlant(ros_context, spin_until)
+        plant.clock.watched.append(controller)
         ros_executor.add_node(controller)
         ros_executor.add_node(plant.node)
         made.append((controller, plant))

@@ -51,7 +51,9 @@ def crane(ros_context, ros_executor):
 def drive(publisher, samples, spin_until, steps: int, u: float, unit: int) -> None:
     for sequence in range(steps):
         assert spin_until(lambda: samples and samples[-1].sequence == sequence)
-        publisher.publish(ValveCommand(sensor_sequence=sequence, unit=unit, current=[u]))
+        # Answered as a controller does: with the stamp of the sample it answers.
+        publisher.publish(ValveCommand(header=samples[-1].header, sensor_sequence=sequence,
+                                       unit=unit, current=[u]))
     assert spin_until(lambda: samples[-1].sequence == steps)
 
 

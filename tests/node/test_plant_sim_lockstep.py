@@ -9,6 +9,7 @@ import rclpy
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from hydraulic_common.conversions import seconds_to_stamp
 from hydraulic_interfaces.msg import ActuatorState, PlantStatus, ValveCommand
 from hydraulic_plant_sim.plant_sim_node import PlantSimNode
 
@@ -31,9 +32,12 @@ class FakeController:
                                       TEST_QOS)
 
     def answer(self, sequence: int, current: list[float],
-               unit: int = ValveCommand.UNIT_AMPERE) -> None:
-        self.command_pub.publish(ValveCommand(sensor_sequence=sequence, unit=unit,
-                                              current=current))
+               unit: int = ValveCommand.UNIT_AMPERE, stamp_s: float | None = None) -> None:
+        """Answer sample ``sequence``, stamped as a controller does (that sample's time at
+        1 kHz) unless ``stamp_s`` says otherwise."""
+        message = ValveCommand(sensor_sequence=sequence, unit=unit, current=current)
+        seconds_to_stamp(sequence * 1e-3 if stamp_s is None else stamp_s, message.header.stamp)
+        self.command_pub.publish(message)
 
     def latest(self) -> ActuatorState:
         return self.states[-1]

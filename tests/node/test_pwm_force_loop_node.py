@@ -16,6 +16,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from hydraulic_common.core.yaman import YamanParameters
 from hydraulic_controllers.pwm_force_controller_node import PwmForceControllerNode
 from hydraulic_interfaces.msg import ControllerStatus, ForceSensorState, Reference, ValveCommand
+from sim_clock import SIM_TIME
 from hydraulic_plant_sim.plant_sim_node import PlantSimNode
 from std_srvs.srv import Trigger
 
@@ -53,7 +54,7 @@ def loop(ros_context, ros_executor):
                 'lockstep_wait_for_subscribers': 2, 'lockstep_timeout_s': 5.0,
                 **(plant_parameters or {})}.items()])
         controller = PwmForceControllerNode(context=ros_context, parameter_overrides=[
-            Parameter(name, value=value) for name, value in {
+            SIM_TIME] + [Parameter(name, value=value) for name, value in {
                 'reference_force_n': 20.0, **(controller_parameters or {})}.items()])
         listener = Listener(ros_context)
         for node in (plant, controller, listener.node):
@@ -90,7 +91,9 @@ def test_every_sample_is_answered_and_held_between_400_hz_instants(loop, spin_un
     _start(plant, listener, spin_until)
     assert spin_until(lambda: len(_by_sequence(listener.statuses, 'sensor_sequence')) >= 201,
                       timeout_s=60.0)
-    statuses = _by_sequence(listener.statuses, 'sensor_sequence')
+    # (a waiting_for_sensor status before the first sample answers no sample)
+    statuses = _by_sequence([s for s in listener.statuses if s.state != 'waiting_for_sensor'],
+                            'sensor_sequence')
     commands = _by_sequence(listener.commands, 'sensor_sequence')
     assert all(k in commands for k in range(200)), 'a sample went unanswered'
     running = [k for k in range(200) if statuses[k].state == 'running']

@@ -14,6 +14,7 @@ from hydraulic_controllers.stewart_controller_node import StewartControllerNode
 from hydraulic_interfaces.msg import (ControllerStatus, PlatformPoseEstimate, StewartSensors,
                                       ValveCommand)
 from hydraulic_plant_sim.core.stewart_platform import StewartPlatformConfig, holding_pressures
+from sim_clock import SIM_TIME, SimClock
 from stewart_observer.pose_observer_node import PoseObserverNode
 
 TEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
@@ -27,8 +28,9 @@ FORCE = CONFIG.actuator.cap_area_m2 * CAP - CONFIG.actuator.rod_area_m2 * ROD
 class FakePlant:
     """Publishes resting-platform sensor samples; collects everything the nodes publish."""
 
-    def __init__(self, context) -> None:
+    def __init__(self, context, spin_until) -> None:
         self.node = rclpy.create_node('fake_stewart_plant', context=context)
+        self.clock = SimClock(self.node, spin_until)
         self.pub = self.node.create_publisher(StewartSensors, 'stewart_sensors', TEST_QOS)
         self.received: dict[str, list] = {}
         for topic, kind in (('platform_pose_estimate', PlatformPoseEstimate),
@@ -48,17 +50,19 @@ class FakePlant:
         message.pressure_cap = CAP.tolist()
         message.pressure_rod = ROD.tolist()
         message.valve_current = [0.0] * 6
+        self.clock.advance(sequence * 1e-3)
         self.pub.publish(message)
 
 
 @pytest.fixture
-def graph(ros_context, ros_executor):
+def graph(ros_context, ros_executor, spin_until):
     made = []
 
     def make(node_class, **parameters):
-        node = node_class(context=ros_context, parameter_overrides=[
+        node = node_class(context=ros_context, parameter_overrides=[SIM_TIME] + [
             Parameter(name, value=value) for name, value in parameters.items()])
-        plant = FakePlant(ros_context)
+        plant = FakePlant(ros_context, spin_until)
+        plant.clock.watched.append(node)
         ros_executor.add_node(node)
         ros_executor.add_node(plant.node)
         made.append((node, plant))
@@ -99,7 +103,7 @@ def test_pose_observer_marks_unreachable_lengths_invalid(graph, spin_until):
     _feed(plant, spin_until, 'platform_pose_newton_raphson', 3)
     _feed(plant, spin_until, 'platform_pose_newton_raphson', 1, start=3, leg_length=[5.0] * 6)
     assert not plant.received['platform_pose_newton_raphson'][-1].valid
-    _feed(plant, spin_until, 'platform_pose_newton_raphson', 1, start=4,
+    _feed(plant, spin_until, 'platform_pose_estimate', 1, start=4,
           leg_length=[math.nan] * 6)
     assert not plant.received['platform_pose_estimate'][-1].valid
 
@@ -113,7 +117,7 @@ def test_controller_answers_each_sample_waits_for_the_observer_then_runs(graph, 
     assert all(len(c.current) == 6 for c in commands)
     statuses = plant.received['/stewart_controller/status']
     assert spin_until(lambda: len(statuses) >= 150)
-    states = [s.state for s in statuses]
+    states = [s.state for s in statuses if s.state != 'waiting_for_sensor']
     assert states[0] == 'waiting_for_observer' and states[-1] == 'running'
     assert all(list(c.current) == [0.0] * 6 for c, s in zip(commands, states)
                if s == 'waiting_for_observer')

@@ -7,6 +7,7 @@ import rclpy
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from hydraulic_common.conversions import seconds_to_stamp
 from hydraulic_interfaces.msg import PlantStatus, PlatformPoseEstimate, StewartSensors, ValveCommand
 from hydraulic_plant_sim.plant_sim_node import PlantSimNode
 
@@ -30,9 +31,11 @@ class FakeController:
                                       TEST_QOS)
 
     def answer(self, sequence: int, current) -> None:
-        self.command_pub.publish(ValveCommand(sensor_sequence=sequence,
-                                              unit=ValveCommand.UNIT_AMPERE,
-                                              current=list(current)))
+        # Stamped as a controller does: with the stamp of the sample it answers (1 kHz).
+        message = ValveCommand(sensor_sequence=sequence, unit=ValveCommand.UNIT_AMPERE,
+                               current=list(current))
+        seconds_to_stamp(sequence * 1e-3, message.header.stamp)
+        self.command_pub.publish(message)
 
 
 @pytest.fixture

@@ -295,6 +295,28 @@ class ConradJensenForceController:
         self.last_feedforward_a = 0.0
         self._last_error_n = 0.0
 
+    def resume_from_zero(self, force_n: float) -> None:
+        """The valve was held at 0 A while the sensor was stale: continue bumpless from 0 A.
+
+        After an outage at 0 A the plant is at rest - valve flow q = 0 and dq/dt = 0, so
+        x1 = q + T2 dq/dt = 0 and x2 = q = 0 - with the load pressure x3 that the measured
+        force ``force_n`` [N] gives: the observer restarts from that state, not from its
+        pre-outage prediction. The law's memory of its own output (u[k-1], the co-state or
+        integral that reproduces the last command) is set to what was really applied, 0 A.
+        """
+        rest = np.zeros((3, 1))
+        gain = float(self.design.C[0, 2])
+        if math.isfinite(force_n) and gain != 0.0:
+            rest[2, 0] = force_n / gain
+        self.x_bar = rest
+        self.x_hat = rest.copy()
+        self.previous_feedback = 0.0
+        self.last_current_a = 0.0
+        self.last_feedforward_a = 0.0
+        self._last_error_n = 0.0
+        self.force_feedback.reset()
+        self._initialise_for(self.strategy)
+
     def set_design(self, design: ForceControlDesign) -> None:
         """New gains; the observer state carries over, the co-state is re-initialised."""
         self.design = design
@@ -370,6 +392,12 @@ class ConradJensenForceController:
             if strategy in _USES_FEEDFORWARD else 0.0
         limit = self.current_limit_a
         wanted_a = feedback_a + feedforward_a
+        if not (math.isfinite(wanted_a) and np.all(np.isfinite(self.x_hat))):
+            # Finite but absurd inputs (1e300 N) can overflow the observer; a NaN would then
+            # stay in its state for good and min/max below would turn it into +-limit. Start
+            # over from rest instead and command 0 A.
+            self.reset()
+            return 0.0
         current_a = min(limit, max(-limit, wanted_a))
         # Co-state: dz/dt = r - F, held while saturated in the error's direction.
         if not (current_a != wanted_a and (error > 0.0) == (current_a > 0.0)):

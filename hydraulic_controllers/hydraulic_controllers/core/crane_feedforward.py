@@ -164,4 +164,7 @@ class CraneController:
         u_star = (config.effective_feedforward_gain * reference_velocity_m_s
                   + config.effective_proportional_gain * (reference_m - measured_m))
         u = inverse_dead_zone(u_star, config.dead_zone_width, config.alpha)
+        if math.isnan(u):
+            # Finite but absurd inputs can overflow to inf - inf; max(-1, nan) would be -1.
+            return 0.0, 0.0
         return min(1.0, max(-1.0, u)), u_star

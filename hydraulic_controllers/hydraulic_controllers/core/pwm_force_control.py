@@ -188,5 +188,10 @@ class PwmForceController:
             self.integral_m_s = max(-bound, min(bound, self.integral_m_s))
             integral_term = gain * self.integral_m_s / config.integral_time_s
         current = gain * error_m + integral_term + feed_forward
+        if math.isnan(current) or math.isnan(self.integral_m_s):
+            # Finite but absurd inputs can overflow to inf - inf; a clamp would turn the NaN
+            # into a full current. Start over from rest instead.
+            self.reset()
+            return 0.0, True
         self.output_a = max(-limit, min(limit, current))
         return self.output_a, True

@@ -50,6 +50,9 @@ def _stamp_ns(message) -> int:
     return message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
 
 
+_NOT_A_CYCLE = ('waiting_for_sensor', 'stale_sensor')
+
+
 def _by_stamp(messages) -> dict[int, object]:
     out = {}
     for _t, message in messages:
@@ -63,6 +66,10 @@ def load_stewart_run(bag_path: Path, with_pose_observer: bool = True) -> dict[st
     if with_pose_observer:
         wanted += ['observer', 'newton_raphson']
     raw = read_messages(bag_path, [TOPICS[key] for key in wanted])
+    # A controller's status without a cycle (waiting_for_sensor, stale_sensor) answers no
+    # sample, even where its stamp equals one.
+    raw[TOPICS['status']] = [(t, m) for t, m in raw[TOPICS['status']]
+                             if m.state not in _NOT_A_CYCLE]
     indexed = {key: _by_stamp(raw[TOPICS[key]]) for key in wanted}
     stamps = sorted(indexed['sensors'])
     sensors = [indexed['sensors'][s] for s in stamps]

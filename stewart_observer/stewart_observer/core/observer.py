@@ -262,7 +262,9 @@ class PoseObserver:
                 dq4, dv4 = self.rate(q + dt_s * dq3, v + dt_s * dv3, lengths, forces)
                 q = q + dt_s / 6.0 * (dq1 + 2 * dq2 + 2 * dq3 + dq4)
                 v = v + dt_s / 6.0 * (dv1 + 2 * dv2 + 2 * dv3 + dv4)
-        except np.linalg.LinAlgError:
+        except (np.linalg.LinAlgError, ValueError, OverflowError):
+            # Singular, or finite but absurd inputs (1e300 N) that overflow into math.cos(inf):
+            # the estimate is lost, not the node.
             q = np.full(6, math.nan)
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
             self._restart_pending = True
