@@ -78,7 +78,7 @@ class GuardConfig:
     """Freshness limits of one controller's inputs [s]."""
 
     sensor_timeout_s: float = 0.1
-    wall_timeout_s: float = 2.0
+    wall_timeout_s: float = 5.0
     stamp_tolerance_s: float = 0.005
 
     def __post_init__(self) -> None:

@@ -40,18 +40,23 @@ _IDLE_STATUS_PERIOD_S = 1.0  # [s] wall time between status messages while not r
 _LOG_THROTTLE_S = 1.0
 
 
-def guard_parameter_rows() -> list[ParameterSpec]:
-    """The watchdog rows every controller's table includes."""
+_SENSOR_TIMEOUT_TEXT = ('No fresh sensor sample for this long (node clock: simulated time '
+                        'under use_sim_time) -> one zero command, state stale_sensor, then '
+                        'nothing until a fresh sample; also the largest age of a sample on '
+                        'arrival.')
+
+
+def guard_parameter_rows(sensor_timeout_s: float = 0.1,
+                         sensor_timeout_text: str = _SENSOR_TIMEOUT_TEXT) -> list[ParameterSpec]:
+    """The watchdog rows every controller's table includes (pose_observer: its own default)."""
     return [
-        ParameterSpec('sensor_timeout_s', 0.1,
-                      'No fresh sensor sample for this long (node clock: simulated time under '
-                      'use_sim_time) -> one zero command, state stale_sensor, then nothing until '
-                      'a fresh sample; also the largest age of a sample on arrival.', 's',
+        ParameterSpec('sensor_timeout_s', sensor_timeout_s, sensor_timeout_text, 's',
                       1e-3, 60.0),
-        ParameterSpec('sensor_wall_timeout_s', 2.0,
+        ParameterSpec('sensor_wall_timeout_s', 5.0,
                       'The same on the wall clock (under use_sim_time a stopped plant also '
-                      'stops /clock); keep it above the plant\'s lockstep_timeout_s.', 's',
-                      1e-3, 600.0),
+                      'stops /clock); keep it above the plant\'s lockstep_timeout_s and the '
+                      'longest stall of a loaded machine, or a lockstep run would depend on '
+                      'the load.', 's', 1e-3, 600.0),
         ParameterSpec('stamp_tolerance_s', 0.005,
                       'Samples and references stamped later than the node clock by more than '
                       'this are rejected (clock offset between hosts, /clock delivery order).',

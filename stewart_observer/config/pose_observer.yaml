@@ -20,9 +20,9 @@ pose_observer:
     sensor_queue_depth: 5
     # Newton-Raphson gives up (valid = false) after this many iterations.
     newton_raphson_max_iterations: 10
-    # No fresh sensor sample for this long (node clock: simulated time under use_sim_time) -> one zero command, state stale_sensor, then nothing until a fresh sample; also the largest age of a sample on arrival. [s]
-    sensor_timeout_s: 0.1
-    # The same on the wall clock (under use_sim_time a stopped plant also stops /clock); keep it above the plant's lockstep_timeout_s. [s]
-    sensor_wall_timeout_s: 2.0
+    # Samples older than this on arrival are not estimated, and none for this long is logged as stale (node clock). Long by default: in lockstep the plant does not wait for this node, which may work through a backlog (sensor_queue_depth); in real time a short queue bounds the age. [s]
+    sensor_timeout_s: 60.0
+    # The same on the wall clock (under use_sim_time a stopped plant also stops /clock); keep it above the plant's lockstep_timeout_s and the longest stall of a loaded machine, or a lockstep run would depend on the load. [s]
+    sensor_wall_timeout_s: 5.0
     # Samples and references stamped later than the node clock by more than this are rejected (clock offset between hosts, /clock delivery order). [s]
     stamp_tolerance_s: 0.005

@@ -12,9 +12,10 @@ successive valid solutions). Compute time per step of both is logged at shutdown
 
 Inputs (:mod:`hydraulic_common.guarded_controller`, as the controllers): a sample without six
 finite leg lengths and forces, or stamped in the future or older than ``sensor_timeout_s`` on
-the node clock, is rejected (counted, logged at most once per second) and never reaches the
-observer - one NaN would stay in its state for good; a sample with bad values is answered by
-the current estimate marked ``valid = false``, one with a bad stamp by nothing. Samples
+the node clock (default 60 s: a lockstep backlog is still estimated), is rejected (counted,
+logged at most once per second) and never reaches the observer - one NaN would stay in its
+state for good; a sample with bad values is answered by the current estimate marked
+``valid = false``, one with a bad stamp by nothing. Samples
 missing for ``sensor_timeout_s`` are logged as stale (there is no valve to close here).
 """
 
@@ -79,7 +80,12 @@ POSE_OBSERVER_PARAMETERS = ParameterTable(observer_parameter_rows() + [
     ParameterSpec('newton_raphson_max_iterations', 10,
                   'Newton-Raphson gives up (valid = false) after this many iterations.', '',
                   1, 100),
-] + guard_parameter_rows())
+] + guard_parameter_rows(
+    sensor_timeout_s=60.0,
+    sensor_timeout_text='Samples older than this on arrival are not estimated, and none for this '
+                        'long is logged as stale (node clock). Long by default: in lockstep the '
+                        'plant does not wait for this node, which may work through a backlog '
+                        '(sensor_queue_depth); in real time a short queue bounds the age.'))
 
 
 @dataclass(frozen=True)

@@ -219,3 +219,27 @@ def _state(sequence: int, model) -> ActuatorState:
     message = ActuatorState(sequence=sequence)
     PLANTS['force_actuator'].fill_state(message, model.measurement())
     return message
+
+
+def test_force_reference_is_held_when_stale_and_a_future_stamped_one_is_refused(graph):
+    from hydraulic_interfaces.msg import Reference
+
+    controller, plant = graph(CASES[0], reference_timeout_s=0.005,
+                              proportional_gain_a_per_n=1e-5)
+    references = plant.node.create_publisher(Reference, '/force_controller/reference', QOS)
+    assert plant.spin_until(lambda: references.get_subscription_count() >= 1)
+    plant.fresh(0)
+    references.publish(Reference(value=[300.0]))          # unstamped: fresh on arrival
+    assert plant.spin_until(lambda: controller._reference_n == 300.0)
+    future = Reference(value=[900.0])
+    seconds_to_stamp(plant.time_s + 1.0, future.header.stamp)
+    references.publish(future)
+    assert plant.spin_until(lambda: controller._guard.references_rejected.total == 1)
+    states = []
+    for sequence in range(1, 12):
+        command = plant.fresh(sequence)
+        # Held: Kp (300 N - 400 N) on every sample, fresh or stale.
+        assert command.current[0] == pytest.approx(1e-5 * (300.0 - 400.0), rel=1e-12)
+    assert plant.spin_until(lambda: any(s.sensor_sequence == 11 for s in plant.statuses))
+    states = {s.sensor_sequence: s.state for s in plant.statuses if s.sensor_sequence}
+    assert states[2] == 'running' and states[11] == 'stale_reference'

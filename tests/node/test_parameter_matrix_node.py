@@ -249,8 +249,11 @@ def test_a_thousand_atomic_retunings_while_running_never_mix_old_and_new(
         ros_context, ros_executor, spin_until):
     # Force 0 N measured: a cycle computes Kp * reference: 5e-3 A or 6e-3 A for the two pairs,
     # 3e-3 A or 1e-2 A for a half-applied change.
+    # The sensor watchdog is not under test: a loaded machine must not make it send its zero.
     controller = ForceControllerNode(context=ros_context, parameter_overrides=[
-        SIM_TIME, Parameter('reference_force_n', value=PAIRS[0][0]),
+        SIM_TIME, Parameter('sensor_timeout_s', value=60.0),
+        Parameter('sensor_wall_timeout_s', value=600.0),
+        Parameter('reference_force_n', value=PAIRS[0][0]),
         Parameter('proportional_gain_a_per_n', value=PAIRS[0][1])])
     peer = rclpy.create_node('retuner', context=ros_context)
     commands: list[ValveCommand] = []

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
@@ -129,3 +130,75 @@ def test_currents_beyond_rating_are_clamped(lockstep, spin_until):
     controller.answer(1, [-1.0], ValveCommand.UNIT_NORMALIZED)
     assert spin_until(lambda: controller.latest().sequence >= 2)
     assert controller.latest().valve_current == pytest.approx(-0.02)
+
+
+@pytest.mark.parametrize('stamp_s, kind', [(0.0 + 0.0051, 'future'), (1e9, 'future')])
+def test_commands_stamped_in_the_future_are_rejected_and_counted_by_kind(
+        lockstep, spin_until, stamp_s, kind):
+    plant, controller = lockstep(lockstep_timeout_s=30.0)
+    assert spin_until(lambda: controller.states)
+    controller.answer(0, [1e-3], stamp_s=stamp_s)      # sample 0 is at t = 0
+    controller.answer(0, [2e-3])
+    assert spin_until(lambda: controller.latest().sequence >= 1)
+    controller.answer(1, [2e-3])
+    assert spin_until(lambda: controller.latest().sequence >= 2)
+    assert controller.latest().valve_current == pytest.approx(2e-3)
+    assert spin_until(lambda: controller.statuses and controller.statuses[-1].step >= 2)
+    status = controller.statuses[-1]
+    assert (status.commands_rejected, getattr(status, f'commands_rejected_{kind}')) == (1, 1)
+
+
+def test_commands_older_than_the_watchdog_timeout_are_rejected_but_zero_is_always_taken(
+        lockstep, spin_until):
+    plant, controller = lockstep(lockstep_timeout_s=30.0, command_timeout_s=0.005)
+    assert spin_until(lambda: controller.states)
+    for sequence in range(10):
+        assert spin_until(lambda: controller.latest().sequence == sequence)
+        controller.answer(sequence, [1e-3])
+    assert spin_until(lambda: controller.latest().sequence == 10)
+    controller.answer(10, [3e-3], stamp_s=0.0049)       # 5.1 ms old at t = 10 ms: stale
+    controller.answer(10, [0.0], stamp_s=1.8e9)         # all zero, wall-clock stamp: taken
+    assert spin_until(lambda: controller.latest().sequence >= 11)
+    controller.answer(11, [5e-3])
+    assert spin_until(lambda: controller.latest().sequence >= 12)
+    # Interval [11 ms, 12 ms) carried the answers to sample 10 (acting from 11 ms): the zero.
+    assert controller.latest().valve_current == 0.0
+    assert spin_until(lambda: controller.statuses and controller.statuses[-1].step >= 12)
+    status = controller.statuses[-1]
+    assert status.commands_rejected_stale == 1 and status.commands_accepted == 12
+
+
+WATCHDOG_TRIALS = 40
+
+
+def test_watchdog_zeroes_the_valve_within_timeout_plus_one_sample_over_many_stops(
+        lockstep, spin_until):
+    # The real node in lockstep: the fake controller answers a random number of samples, then
+    # stops; the plant steps on after lockstep_timeout_s each. The first sample that shows the
+    # watchdog active must come at most command_timeout_s + 1 ms after the last valid command
+    # was received (core tier: 1000 trials of the same path).
+    timeout_s = 0.0047
+    plant, controller = lockstep(lockstep_timeout_s=0.002, command_timeout_s=timeout_s)
+    rng = np.random.default_rng(3)
+    assert spin_until(lambda: controller.states)
+    latencies = []
+    answered = -1
+    for _trial in range(WATCHDOG_TRIALS):
+        for _ in range(int(rng.integers(1, 8))):
+            # Answer the next new sample (the plant may have stepped on without an answer).
+            assert spin_until(lambda: controller.latest().sequence > answered)
+            answered = controller.latest().sequence
+            controller.answer(answered, [float(rng.uniform(1e-3, 2e-2))])
+        assert spin_until(lambda: controller.latest().command_timed_out
+                          and controller.latest().sequence > answered, timeout_s=20.0)
+        # From the reception of the last valid answer (lockstep: the step at which it arrived).
+        received_s = plant._schedule._last_received_s
+        first = next(s for s in controller.states
+                     if s.sequence * 1e-3 > received_s + 1e-9 and s.command_timed_out)
+        assert first.valve_current == 0.0
+        latencies.append(first.sequence * 1e-3 - received_s)
+        answered = controller.latest().sequence
+    assert max(latencies) <= timeout_s + 1e-3 + 1e-9
+    print(f'plant_sim lockstep watchdog: {WATCHDOG_TRIALS} stops, first 0 A sample '
+          f'{min(latencies) * 1e3:.1f}..{max(latencies) * 1e3:.1f} ms after the last valid '
+          f'command (command_timeout_s {timeout_s * 1e3:.1f} ms)')
