@@ -8,6 +8,13 @@ Answers every ``crane_joint_measurement`` sample with one ``valve_command``
 for ``duration_s``; from then on ``u = 0``, and with ``exit_when_done`` the node exits (code 0)
 after answering the first sample past the end with 0. On SIGINT/SIGTERM it sends a final 0.
 A non-finite sample time is answered with 0.
+
+Inputs as every controller (:mod:`hydraulic_common.guarded_controller`): nothing is sent
+before the first fresh sample; samples stamped in the future or older than
+``sensor_timeout_s`` are rejected, not answered; no fresh sample for ``sensor_timeout_s`` ->
+one 0 command, ``stale_sensor`` (logged), then nothing. The excitation keeps its time line:
+when samples return it goes on with u(t) at their time (an identification record with a gap
+is the experimenter's to discard; restarting the sinusoid would hide the gap).
 """
 
 from __future__ import annotations
@@ -17,15 +24,17 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from hydraulic_common.conversions import stamp_to_seconds
+from hydraulic_common.guarded_controller import InputGuard, guard_config, guard_parameter_rows
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
-from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS
+from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STREAM_PUBLISHER_QOS
 from hydraulic_common.valve_output import ValveCommandOutput
-from hydraulic_interfaces.msg import CraneJointMeasurement, ValveCommand
+from hydraulic_interfaces.msg import ControllerStatus, CraneJointMeasurement, ValveCommand
 
 __all__ = ['EXCITATION_PARAMETERS', 'ExcitationConfig', 'ExcitationNode', 'main']
 
-_ACK_TIMEOUT_S = 10.0  # wall time to let the readers (a recorder) take every command [s]
+_ACK_TIMEOUT_S = 5.0  # wall time to let the readers (a recorder) take every command [s]
+_STALE_ACK_TIMEOUT_S = 1.0  # the same once the plant has gone quiet [s]
 
 EXCITATION_PARAMETERS = ParameterTable([
     ParameterSpec('amplitude', 0.8, 'Amplitude of the sinusoidal valve input (normalised).', '',
@@ -44,7 +53,7 @@ EXCITATION_PARAMETERS = ParameterTable([
     ParameterSpec('exit_when_done', True,
                   'Exit (code 0) after the first sample past duration_s has been answered with 0.',
                   read_only=True),
-])
+] + guard_parameter_rows())
 
 
 @dataclass(frozen=True)
@@ -72,19 +81,25 @@ class ExcitationConfig:
         return self.offset + self.amplitude * math.sin(2.0 * math.pi * self.frequency_hz * t_s)
 
 
-def _build(values: Mapping[str, Any]) -> ExcitationConfig:
-    return ExcitationConfig(**{name: values[name]
-                               for name in ExcitationConfig.__dataclass_fields__})
+def _build(values: Mapping[str, Any]) -> tuple[ExcitationConfig, Any]:
+    return (ExcitationConfig(**{name: values[name]
+                                for name in ExcitationConfig.__dataclass_fields__}),
+            guard_config(values))
 
 
 class ExcitationNode(StoppableNode):
     def __init__(self, **kwargs) -> None:
         super().__init__('excitation', **kwargs)
-        self._config = declare_table(self, EXCITATION_PARAMETERS, _build, self._apply)
+        self._config, guard = declare_table(self, EXCITATION_PARAMETERS, _build, self._apply)
         self._start_s: float | None = None
         self._done = False
         self._output = ValveCommandOutput(self, self._config.valve_count,
                                           unit=ValveCommand.UNIT_NORMALIZED)
+        # ~/status: only the guard's waiting_for_sensor / stale_sensor messages.
+        self._status_pub = self.create_publisher(ControllerStatus, '~/status',
+                                                 STREAM_PUBLISHER_QOS)
+        self._guard = InputGuard(self, guard, self._on_stale, self._status_pub,
+                                 lambda: 'excitation')
         self.create_subscription(CraneJointMeasurement, 'crane_joint_measurement',
                                  self._on_sample, CONTROL_SUBSCRIBER_QOS)
         config = self._config
@@ -92,10 +107,17 @@ class ExcitationNode(StoppableNode):
             f'excitation u = {config.offset:g} + {config.amplitude:g} sin(2 pi '
             f'{config.frequency_hz:g} t) for {config.duration_s:g} s from the first sample')
 
-    def _apply(self, config: ExcitationConfig, _changed: frozenset[str]) -> None:
-        self._config = config
+    def _apply(self, configs, _changed: frozenset[str]) -> None:
+        self._config, self._guard.config = configs
+
+    def _on_stale(self) -> None:
+        if self._output.sent:
+            self._output.send(self.get_clock().now().to_msg(), self._output.last_sequence,
+                              [0.0] * self._config.valve_count)
 
     def _on_sample(self, message: CraneJointMeasurement) -> None:
+        if self._guard.admit_sample(message.header.stamp) is None:
+            return
         stamp_s = stamp_to_seconds(message.header.stamp)
         if self._start_s is None:
             self._start_s = stamp_s
@@ -113,10 +135,12 @@ class ExcitationNode(StoppableNode):
         # A reliable writer that is destroyed drops what its readers have not acknowledged:
         # wait long enough for a recorder a few hundred samples behind to take the end of the
         # excitation and the final 0.
+        # With the plant gone (stale sensor) its reader stays matched until its lease ends and
+        # would hold the wait to the limit: then wait only briefly.
         answered = self._output.sent
-        if not self._output.close_valves(timeout_s=_ACK_TIMEOUT_S):
-            self.get_logger().warn(f'not every command was acknowledged within '
-                                   f'{_ACK_TIMEOUT_S:g} s')
+        timeout_s = _STALE_ACK_TIMEOUT_S if self._guard.stale() else _ACK_TIMEOUT_S
+        if not self._output.close_valves(timeout_s=timeout_s):
+            self.get_logger().warn(f'not every command was acknowledged within {timeout_s:g} s')
         self.get_logger().info(f'answered {answered} samples; final input 0')
 
 

@@ -9,6 +9,14 @@ previous solution) and publishes ``platform_pose_newton_raphson`` (``method =
 NEWTON_RAPHSON``, ``iterations``, ``residual``; ``valid = false`` on non-convergence or a
 near-singular posture - never a silent wrong answer; its rate is the backward difference of
 successive valid solutions). Compute time per step of both is logged at shutdown.
+
+Inputs (:mod:`hydraulic_common.guarded_controller`, as the controllers): a sample without six
+finite leg lengths and forces, or stamped in the future or older than ``sensor_timeout_s`` on
+the node clock (default 60 s: a lockstep backlog is still estimated), is rejected (counted,
+logged at most once per second) and never reaches the observer - one NaN would stay in its
+state for good; a sample with bad values is answered by the current estimate marked
+``valid = false``, one with a bad stamp by nothing. Samples
+missing for ``sensor_timeout_s`` are logged as stale (there is no valve to close here).
 """
 
 from __future__ import annotations
@@ -20,7 +28,9 @@ from typing import Any, Mapping
 import numpy as np
 from rclpy.qos import HistoryPolicy, QoSProfile
 
+from hydraulic_common.controller_guard import InputRejected, require_finite
 from hydraulic_common.conversions import stamp_to_seconds
+from hydraulic_common.guarded_controller import InputGuard, guard_config, guard_parameter_rows
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
 from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STREAM_PUBLISHER_QOS
@@ -69,7 +79,12 @@ POSE_OBSERVER_PARAMETERS = ParameterTable(observer_parameter_rows() + [
     ParameterSpec('newton_raphson_max_iterations', 10,
                   'Newton-Raphson gives up (valid = false) after this many iterations.', '',
                   1, 100),
-])
+] + guard_parameter_rows(
+    sensor_timeout_s=60.0,
+    sensor_timeout_text='Samples older than this on arrival are not estimated, and none for this '
+                        'long is logged as stale (node clock). Long by default: in lockstep the '
+                        'plant does not wait for this node, which may work through a backlog '
+                        '(sensor_queue_depth); in real time a short queue bounds the age.'))
 
 
 @dataclass(frozen=True)
@@ -81,6 +96,7 @@ class PoseObserverConfig:
     newton_raphson_tolerance_m: float
     newton_raphson_max_iterations: int
     sensor_queue_depth: int
+    guard: Any
 
 
 def build_observer_config(values: Mapping[str, Any], prefix: str = '',
@@ -101,7 +117,8 @@ def _build(values: Mapping[str, Any]) -> PoseObserverConfig:
         publish_newton_raphson=bool(values['publish_newton_raphson']),
         newton_raphson_tolerance_m=float(values['newton_raphson_tolerance_m']),
         newton_raphson_max_iterations=int(values['newton_raphson_max_iterations']),
-        sensor_queue_depth=int(values['sensor_queue_depth']))
+        sensor_queue_depth=int(values['sensor_queue_depth']),
+        guard=guard_config(values))
 
 
 class PoseObserverNode(StoppableNode):
@@ -115,6 +132,7 @@ class PoseObserverNode(StoppableNode):
         self._nr_previous: tuple[float, np.ndarray] | None = None
         self._samples = self._nr_failures = self._unhealthy = 0
         self._observer_time_s = self._nr_time_s = 0.0
+        self._guard = InputGuard(self, self._config.guard, lambda: None)
         self._estimate_pub = self.create_publisher(PlatformPoseEstimate, 'platform_pose_estimate',
                                                    STREAM_PUBLISHER_QOS)
         self._nr_pub = self.create_publisher(PlatformPoseEstimate, 'platform_pose_newton_raphson',
@@ -127,10 +145,25 @@ class PoseObserverNode(StoppableNode):
 
     def _apply(self, config: PoseObserverConfig, changed: frozenset[str]) -> None:
         self._observer.reconfigure(config.observer)
+        self._guard.config = config.guard
         self._config = config
 
     def _on_sensors(self, message: StewartSensors) -> None:
         stamp_s = stamp_to_seconds(message.header.stamp)
+        if self._last_stamp_s is not None and stamp_s == self._last_stamp_s:
+            return                                      # a repeated sample: answered already
+        try:
+            require_finite('leg_length [m]', message.leg_length, 6)
+            require_finite('actuator_force [N]', message.actuator_force, 6)
+        except InputRejected as error:
+            if self._guard.admit_sample(message.header.stamp) is not None:
+                self._publish_invalid(message)
+            self._guard.reject_sample(error.kind, str(error))
+            return
+        if self._guard.admit_sample(message.header.stamp) is None:
+            return
+        if self._last_stamp_s is not None and stamp_s < self._last_stamp_s:
+            self._last_stamp_s = None                   # the sample clock went back: restart
         lengths = np.array(message.leg_length, dtype=float)
         forces = np.array(message.actuator_force, dtype=float)
         started = time.perf_counter()
@@ -138,8 +171,6 @@ class PoseObserverNode(StoppableNode):
             estimate = self._observer.estimate(lengths)
         else:
             dt_s = min(stamp_s - self._last_stamp_s, self._config.max_sample_interval_s)
-            if dt_s <= 0.0:
-                return                                  # a repeated sample: answered already
             estimate = self._observer.step(lengths, forces, dt_s)
         self._observer_time_s += time.perf_counter() - started
         self._last_stamp_s = stamp_s
@@ -151,6 +182,13 @@ class PoseObserverNode(StoppableNode):
                                                              message.sequence, estimate))
         if self._config.publish_newton_raphson:
             self._publish_newton_raphson(message, stamp_s, lengths)
+
+    def _publish_invalid(self, message: StewartSensors) -> None:
+        """Answer a sample with bad values: the current estimate, marked invalid."""
+        out = observer_estimate_message(message.header.stamp, message.sequence,
+                                        self._observer.estimate())
+        out.valid = False
+        self._estimate_pub.publish(out)
 
     def _publish_newton_raphson(self, message: StewartSensors, stamp_s: float,
                                 lengths: np.ndarray) -> None:
@@ -177,7 +215,8 @@ class PoseObserverNode(StoppableNode):
         self.get_logger().info(
             f'{self._samples} samples; observer {self._observer_time_s / samples * 1e6:.0f} us '
             f'per step, {self._unhealthy} unhealthy; Newton-Raphson '
-            f'{self._nr_time_s / samples * 1e6:.0f} us per step, {self._nr_failures} failures')
+            f'{self._nr_time_s / samples * 1e6:.0f} us per step, {self._nr_failures} failures; '
+            f'rejected samples: {self._guard.samples_rejected.summary()}')
 
 
 def main(args: list[str] | None = None) -> int:
