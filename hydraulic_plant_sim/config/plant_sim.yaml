@@ -22,6 +22,10 @@ plant_sim:
     start_paused: false
     # Rate of plant_status (simulated time). [Hz]
     status_rate_hz: 10.0
+    # Realtime: sleep until this long before each step is due, then busy-wait (a dedicated core wakes on time; costs CPU). [s]
+    realtime_spin_s: 0.0
+    # Write every step's publication, step and command-arrival times (monotonic clock) to this .npz at exit, for `make bench` ("": off). (read-only)
+    timing_log_path: ''
     # Supply pressure (paper working point: 70 bar; the model is set up around the 500 N working point, which needs more than 25.5 bar). [Pa]
     supply_pressure_pa: 7000000.0
     # Viscous friction of piston and seals (not given by the paper: our choice). [N s/m]

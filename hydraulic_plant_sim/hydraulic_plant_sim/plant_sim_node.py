@@ -19,6 +19,11 @@ Modes (parameter ``mode``, fixed at start-up):
   answer (default one sample, 1 ms). Results depend only on the samples and the delay, so a
   lockstep run is bit-identical from run to run and independent of machine load.
 
+Realtime timing: the loop runs in its own thread and sleeps to each absolute deadline
+(``realtime_spin_s`` > 0: it wakes that much early and busy-waits the rest); commands are taken
+by the node's executor thread. ``timing_log_path`` records every step's times for ``make bench``
+(:class:`hydraulic_common.timing_log.StepTimingLog`; appending costs well under 1 us a step).
+
 Valve commands pass :func:`hydraulic_common.valve_command.sanitize_valve_command`; with no valid
 command for ``command_timeout_s`` (simulated time) the watchdog holds every valve at 0 A.
 """
@@ -34,6 +39,7 @@ from hydraulic_common.conversions import seconds_to_stamp
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
 from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS, STREAM_PUBLISHER_QOS
+from hydraulic_common.timing_log import StepTimingLog
 from hydraulic_common.valve_command import CommandRejected, sanitize_valve_command
 from hydraulic_interfaces.msg import PlantStatus, ValveCommand
 from rclpy.duration import Duration
@@ -72,6 +78,12 @@ SIM_PARAMETERS = ParameterTable([
                   'called, e.g. once a recorder is ready.', read_only=True),
     ParameterSpec('status_rate_hz', 10.0, 'Rate of plant_status (simulated time).', 'Hz',
                   0.1, 1000.0),
+    ParameterSpec('realtime_spin_s', 0.0,
+                  'Realtime: sleep until this long before each step is due, then busy-wait '
+                  '(a dedicated core wakes on time; costs CPU).', 's', 0.0, 0.001),
+    ParameterSpec('timing_log_path', '',
+                  'Write every step\'s publication, step and command-arrival times (monotonic '
+                  'clock) to this .npz at exit, for `make bench` ("": off).', read_only=True),
 ])
 
 
@@ -87,6 +99,8 @@ class SimConfig:
     lockstep_wait_for_subscribers: int
     start_paused: bool
     status_rate_hz: float
+    realtime_spin_s: float
+    timing_log_path: str
 
     @property
     def period_s(self) -> float:
@@ -124,7 +138,10 @@ class PlantSimNode(StoppableNode):
                        for output in self._plant.extra_outputs]
         self._status_pub = self.create_publisher(PlantStatus, 'plant_status', STATUS_QOS)
         self._clock_pub = self.create_publisher(Clock, '/clock', 10) if self._lockstep else None
-        self.create_subscription(ValveCommand, 'valve_command', self._on_command,
+        self._timing = (StepTimingLog(self._sim.timing_log_path, self._sim.period_s)
+                        if self._sim.timing_log_path else None)
+        on_command = self._on_command if self._timing is None else self._on_command_timed
+        self.create_subscription(ValveCommand, 'valve_command', on_command,
                                  CONTROL_SUBSCRIBER_QOS)
 
         self._step = 0                       # index of the latest published sample
@@ -164,6 +181,12 @@ class PlantSimNode(StoppableNode):
         return response
 
     # --- commands ----------------------------------------------------------------------------
+    def _on_command_timed(self, message: ValveCommand) -> None:
+        timing = self._timing
+        timing.command_s.append(time.monotonic())
+        timing.command_sequence.append(message.sensor_sequence)
+        self._on_command(message)
+
     def _on_command(self, message: ValveCommand) -> None:
         sequence = message.sensor_sequence
         try:
@@ -221,22 +244,29 @@ class PlantSimNode(StoppableNode):
                 return
         if self._lockstep and not self._wait_for_graph():
             return
-        self._publish_sample()
         single_valve = self._plant.valve_count == 1
+        timing = self._timing
         wall_start_s = time.monotonic()
+        if timing is not None:
+            timing.start_s = wall_start_s
+        self._publish_sample()
         while not self._stop.is_set():
             config = self._sim
             period_s = config.period_s
             if config.duration_s > 0.0 and self._step * period_s >= config.duration_s - 1e-12:
                 self._publish_status()
+                wall_s = time.monotonic() - wall_start_s
                 self.get_logger().info(
-                    f'simulated {self._step * period_s:g} s in {self._step} steps; finished')
+                    f'simulated {self._step * period_s:g} s in {self._step} steps and '
+                    f'{wall_s:.3f} s of wall time (real-time factor '
+                    f'{self._step * period_s / max(wall_s, 1e-9):.3f}); finished')
                 self.finish(0)
                 return
             if self._lockstep:
                 self._wait_for_answer(config)
             else:
-                self._sleep_until(wall_start_s + (self._step + 1) * period_s, period_s)
+                self._sleep_until(wall_start_s + (self._step + 1) * period_s, period_s,
+                                  config.realtime_spin_s)
             if self._stop.is_set():
                 return
             with self._lock:
@@ -244,6 +274,10 @@ class PlantSimNode(StoppableNode):
                                                    (self._step + 1) * period_s)
                 new_model_config = self._pending_model_config
                 self._pending_model_config = None
+                if timing is not None:
+                    timing.step_s.append(time.monotonic())
+                    timing.step_index.append(self._step)
+                    timing.step_watchdog.append(segments[-1].watchdog)
             if new_model_config is not None:
                 self._model.reconfigure(new_model_config)
             for segment in segments:
@@ -271,10 +305,13 @@ class PlantSimNode(StoppableNode):
                 f'lockstep: no command answered sample {self._step} within '
                 f'{config.lockstep_timeout_s:g} s; stepping on', throttle_duration_sec=1.0)
 
-    def _sleep_until(self, deadline_s: float, period_s: float) -> None:
-        remaining = deadline_s - time.monotonic()
+    def _sleep_until(self, deadline_s: float, period_s: float, spin_s: float) -> None:
+        remaining = deadline_s - spin_s - time.monotonic()
         if remaining > 0.0:
             self._stop.wait(remaining)
+        monotonic = time.monotonic
+        while monotonic() < deadline_s:
+            time.sleep(0)           # busy, but lets the executor thread take the GIL
         lateness = time.monotonic() - deadline_s
         if lateness > self._max_lateness_s:
             self._max_lateness_s = lateness
@@ -303,6 +340,9 @@ class PlantSimNode(StoppableNode):
             output.fill(extra_message, measurement)
             publisher.publish(extra_message)
         self._published_wall_s = time.monotonic()
+        if self._timing is not None:
+            self._timing.publish_s.append(self._published_wall_s)
+            self._timing.publish_sequence.append(self._step)
         self._state_pub.publish(message)
 
     def _publish_status(self) -> None:
@@ -330,6 +370,12 @@ class PlantSimNode(StoppableNode):
         # recorder a few ms behind would lose the run's last samples.
         for publisher in [self._state_pub, self._status_pub] + [p for _o, _m, p in self._extra]:
             publisher.wait_for_all_acked(Duration(seconds=5.0))
+        if self._timing is not None:
+            path = self._timing.save(commands_accepted=self._commands_accepted,
+                                     commands_rejected=self._commands_rejected,
+                                     overruns=self._overruns,
+                                     watchdog_trips=self._schedule.watchdog_trips)
+            self.get_logger().info(f'timing log written to {path}')
         self.get_logger().info(
             f'stopped at step {self._step}: {self._commands_accepted} commands accepted, '
             f'{self._commands_rejected} rejected, {self._overruns} overruns, '

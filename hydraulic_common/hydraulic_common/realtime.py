@@ -1,0 +1,36 @@
+"""Opt-in real-time scheduling for a process (ROS-free; also used by the bench's baselines).
+
+``HYDRAULIC_REALTIME_PRIORITY=<1..99>`` in a node's environment puts the whole process - the
+Python threads and the DDS threads it starts later - under ``SCHED_FIFO`` at that priority,
+the way ros2_control runs its control loop. Unset, empty or 0: normal scheduling (the default:
+a lockstep test suite has no use for it, and a 2-core machine shared with other work should
+not be taken over by it). Without the right (root or ``CAP_SYS_NICE`` / ``ulimit -r``) the
+request is refused by the kernel and the node runs on, normally, saying why.
+"""
+
+from __future__ import annotations
+
+import os
+
+__all__ = ['PRIORITY_VARIABLE', 'apply_realtime_priority']
+
+PRIORITY_VARIABLE = 'HYDRAULIC_REALTIME_PRIORITY'
+
+
+def apply_realtime_priority(environ=os.environ) -> str:
+    """Apply the priority ``environ`` asks for; return what was done ('' if nothing asked)."""
+    text = environ.get(PRIORITY_VARIABLE, '').strip()
+    if text in ('', '0'):
+        return ''
+    try:
+        priority = int(text)
+    except ValueError:
+        return f'{PRIORITY_VARIABLE}={text!r} is not an integer: normal scheduling'
+    low, high = os.sched_get_priority_min(os.SCHED_FIFO), os.sched_get_priority_max(os.SCHED_FIFO)
+    if not low <= priority <= high:
+        return f'{PRIORITY_VARIABLE}={priority} outside {low}..{high}: normal scheduling'
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except OSError as error:
+        return f'SCHED_FIFO {priority} refused ({error.strerror}): normal scheduling'
+    return f'SCHED_FIFO priority {priority}'
