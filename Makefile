@@ -2,6 +2,7 @@
 #   make demo   - force-feedback scenario through the ROS graph, metrics + plot (first command)
 #   make test   - every test tier (core, node, process)
 #   make build  - venv + colcon build only
+#   make bench  - realtime loop, baselines, core costs, lockstep speed (~15 min; not in test)
 # Everything is incremental: an unchanged tree neither reinstalls nor rebuilds.
 
 SHELL := /bin/bash
@@ -43,6 +44,9 @@ test-process: $(BUILD_STAMP)
 
 demo: $(BUILD_STAMP)
 	scripts/demo.sh
+
+bench: $(BUILD_STAMP)
+	scripts/bench.sh
 
 clean:
 	rm -rf build install log out

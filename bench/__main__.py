@@ -1,0 +1,159 @@
+"""``python -m bench``: run every measurement, print the table, write ``out/bench/latest.json``.
+
+Settings (environment, as ``make bench`` passes them through; or the options below):
+
+* ``BENCH_DURATION_S`` (60): measured seconds of each realtime run of the graph;
+* ``BENCH_REPEATS`` (3): runs of each loop; medians of runs are reported, with the range;
+* ``BENCH_BASELINE_DURATION_S`` (20): measured seconds of each baseline run;
+* ``BENCH_REALTIME_PRIORITY`` (0): SCHED_FIFO priority for every process of the loops
+  (nodes and baselines alike; 0 = normal scheduling, as the nodes run by default);
+* ``BENCH_WATCHDOG_TRIALS`` (5): controller kills for the watchdog figure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+from bench import graph, offline
+from bench.cores import core_step_costs
+from bench.report import format_report
+from bench.stats import loop_figures, median_of_runs
+
+LOOPS = ('graph_recorder_off', 'graph_recorder_on', 'naive_rclpy', 'udp', 'sleep_floor')
+
+
+def _env_float(name: str, default: float) -> float:
+    return float(os.environ.get(name, default))
+
+
+def _progress(text: str) -> None:
+    print(f'[bench {time.strftime("%H:%M:%S")}] {text}', file=sys.stderr, flush=True)
+
+
+def _loadavg() -> list[float]:
+    with open('/proc/loadavg') as f:
+        return [float(v) for v in f.read().split()[:3]]
+
+
+def _run_floor(out_dir: Path, duration_s: float) -> graph.GraphRun:
+    import subprocess
+
+    from hydraulic_common.launch_free import child_environment
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / 'floor_timing.npz'
+    env = child_environment({'PYTHONPATH': graph.bench_pythonpath()})
+    process = subprocess.run([sys.executable, '-m', 'bench.sleep_floor', '--out', str(path),
+                              '--duration', repr(graph.WARMUP_S + duration_s + graph.TAIL_S)],
+                             env=env, capture_output=True, text=True, timeout=duration_s + 60)
+    if process.returncode != 0:
+        raise graph.LaunchError(f'sleep_floor failed: {process.stdout}{process.stderr}')
+    figures = loop_figures(graph.load_timing(path), graph.WARMUP_S, duration_s)
+    return graph.GraphRun(figures, {})
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--out', type=Path, default=Path('out/bench'))
+    parser.add_argument('--duration', type=float,
+                        default=_env_float('BENCH_DURATION_S', 60.0))
+    parser.add_argument('--repeats', type=int, default=int(_env_float('BENCH_REPEATS', 3)))
+    parser.add_argument('--baseline-duration', type=float,
+                        default=_env_float('BENCH_BASELINE_DURATION_S', 20.0))
+    parser.add_argument('--priority', type=int,
+                        default=int(_env_float('BENCH_REALTIME_PRIORITY', 0)))
+    parser.add_argument('--watchdog-trials', type=int,
+                        default=int(_env_float('BENCH_WATCHDOG_TRIALS', 5)))
+    parser.add_argument('--skip', action='append', default=[],
+                        choices=('loops', 'cores', 'scenarios', 'identification', 'watchdog'))
+    args = parser.parse_args(argv)
+    if args.priority:
+        os.environ['HYDRAULIC_REALTIME_PRIORITY'] = str(args.priority)
+    else:
+        os.environ.pop('HYDRAULIC_REALTIME_PRIORITY', None)
+    started_s = time.monotonic()
+    result: dict = {
+        'settings': {'duration_s': args.duration, 'repeats': args.repeats,
+                     'baseline_duration_s': args.baseline_duration,
+                     'realtime_priority': args.priority,
+                     'watchdog_trials': args.watchdog_trials,
+                     'warmup_s': graph.WARMUP_S},
+        'machine': {'cpus': os.cpu_count(), 'python': platform.python_version(),
+                    'kernel': platform.release(), 'load_before': _loadavg(),
+                    'ros_domain_id': os.environ.get('ROS_DOMAIN_ID', '0'),
+                    'started': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())},
+    }
+    runs_dir = args.out / 'runs'
+    if 'loops' not in args.skip:
+        runs: dict[str, list[graph.GraphRun]] = {name: [] for name in LOOPS}
+        loads: list[float] = []
+        for repeat in range(args.repeats):
+            # Interleaved, so that a change of the machine's load touches every loop alike.
+            for name in LOOPS:
+                baseline = not name.startswith('graph')
+                seconds = args.baseline_duration if baseline else args.duration
+                _progress(f'repeat {repeat + 1}/{args.repeats}: {name} for {seconds:g} s '
+                          f'(load {_loadavg()[0]:.2f})')
+                out_dir = runs_dir / f'{name}_{repeat}'
+                if name == 'graph_recorder_off':
+                    run = graph.run_graph(out_dir, seconds, record=False)
+                elif name == 'graph_recorder_on':
+                    run = graph.run_graph(out_dir, seconds, record=True)
+                elif name == 'naive_rclpy':
+                    run = graph.run_naive_rclpy(out_dir, seconds)
+                elif name == 'udp':
+                    run = graph.run_udp(out_dir, seconds)
+                else:
+                    run = _run_floor(out_dir, seconds)
+                runs[name].append(run)
+                loads.append(_loadavg()[0])
+        result['loops'] = {}
+        for name, loop_runs in runs.items():
+            cpu = {process: statistics.median(run.cpu_percent[process] for run in loop_runs)
+                   for process in (loop_runs[0].cpu_percent if loop_runs else {})}
+            entry = {'figures': median_of_runs(run.loop for run in loop_runs),
+                     'cpu_percent_median': cpu}
+            if name.startswith('graph'):
+                entry['extra'] = median_of_runs(run.extra for run in loop_runs)
+            if name == 'graph_recorder_on':
+                entry['recorder'] = [run.recorder for run in loop_runs]
+            result['loops'][name] = entry
+        result['machine']['load_during'] = {'min': min(loads), 'median': statistics.median(loads),
+                                            'max': max(loads)}
+    if 'cores' not in args.skip:
+        _progress('core step costs')
+        result['cores'] = core_step_costs()
+    if 'scenarios' not in args.skip:
+        result['scenarios'] = {}
+        for name in offline.SCENARIOS:
+            _progress(f'lockstep scenario {name}')
+            slug = name.split()[0]
+            result['scenarios'][name] = offline.scenario_real_time_factor(
+                name, args.out / 'scenarios' / slug)
+    if 'identification' not in args.skip:
+        _progress('identification of 100 s of 1 kHz data')
+        result['identification'] = offline.identification_time()
+    if 'watchdog' not in args.skip:
+        _progress(f'watchdog: {args.watchdog_trials} controller kills')
+        result['watchdog'] = graph.run_watchdog(args.out / 'watchdog', args.watchdog_trials)
+    result['machine']['load_after'] = _loadavg()
+    result['bench_wall_s'] = time.monotonic() - started_s
+    table = format_report(result)
+    print(table)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / 'latest.json').write_text(json.dumps(result, indent=1, allow_nan=True) + '\n')
+    (args.out / 'latest.txt').write_text(table + '\n')
+    _progress(f'wrote {args.out / "latest.json"} and latest.txt '
+              f'({result["bench_wall_s"] / 60:.1f} min)')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

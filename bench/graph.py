@@ -1,0 +1,295 @@
+"""The loops measured as separate processes: plant_sim + force_controller (+ bag_recorder),
+the two ping-pong baselines, and the plant's watchdog when the controller dies.
+
+Every process runs as a user would start it (``install/<pkg>/lib/<pkg>/<exe> --ros-args ...``,
+or ``python -m bench.<baseline>``) with DDS on loopback. Timing comes from the timestamps the
+plant records itself (``timing_log_path``, see :class:`hydraulic_common.timing_log.StepTimingLog`)
+- no probe node subscribes to the 1 kHz topics, so nothing extra loads the loop. CPU is read
+from ``/proc/<pid>/stat`` (user + system time) over the measured window.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from hydraulic_common.launch_free import (GraphProbe, LaunchError, ProcessGroup, child_environment,
+                                          ros_args)
+
+from bench.stats import loop_figures
+from bench.udp_pingpong import free_udp_port
+
+__all__ = ['GraphRun', 'run_graph', 'run_naive_rclpy', 'run_udp', 'run_watchdog',
+           'RECORDED_TOPICS']
+
+WARMUP_S = 1.0       # [s] left out at the start of every run (discovery, first allocations)
+TAIL_S = 0.5         # [s] the plant runs on after the measured window (CPU is read before)
+RECORDED_TOPICS = ('/actuator_state', '/valve_command', '/plant_status',
+                   '/force_controller/status')
+_CLOCK_TICKS_S = os.sysconf('SC_CLK_TCK')
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of process ``pid`` so far [s]."""
+    with open(f'/proc/{pid}/stat') as stat:
+        fields = stat.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / _CLOCK_TICKS_S
+
+
+class CpuWindow:
+    """CPU % of one core of several processes between :meth:`begin` and :meth:`end`."""
+
+    def __init__(self, pids: dict[str, int]) -> None:
+        self.pids = pids
+        self._begin: dict[str, float] = {}
+        self._begin_s = 0.0
+        self.percent: dict[str, float] = {}
+
+    def begin(self) -> None:
+        self._begin_s = time.monotonic()
+        self._begin = {name: cpu_seconds(pid) for name, pid in self.pids.items()}
+
+    def end(self) -> dict[str, float]:
+        elapsed_s = time.monotonic() - self._begin_s
+        self.percent = {name: 100.0 * (cpu_seconds(pid) - self._begin[name]) / elapsed_s
+                        for name, pid in self.pids.items()}
+        return self.percent
+
+
+@dataclass
+class GraphRun:
+    """The figures of one run: loop figures, CPU per process, recorder counts if recording."""
+
+    loop: dict[str, float]
+    cpu_percent: dict[str, float]
+    recorder: dict[str, dict[str, int]] = field(default_factory=dict)
+    extra: dict[str, float] = field(default_factory=dict)
+
+
+def load_timing(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path) as data:
+        return {name: data[name] for name in data.files}
+
+
+def _sleep_until(deadline_s: float) -> None:
+    remaining = deadline_s - time.monotonic()
+    if remaining > 0:
+        time.sleep(remaining)
+
+
+def _controller_parameters() -> dict[str, object]:
+    # The paper's co-state strategy on a 500 N set point: a loop with an observer, as in the demo.
+    return {'strategy': 'state_feedback_integral', 'reference_force_n': 500.0}
+
+
+def _bag_counts(path: Path) -> dict[str, int]:
+    from rosbags.rosbag2 import Reader
+
+    with Reader(path) as reader:
+        return {connection.topic: connection.msgcount for connection in reader.connections}
+
+
+def _answered(log_text: str) -> int:
+    match = re.search(r'answered (\d+) samples', log_text)
+    if match is None:
+        raise LaunchError('force_controller did not report how many samples it answered')
+    return int(match.group(1))
+
+
+def run_graph(out_dir: Path, duration_s: float, record: bool,
+              env: dict[str, str] | None = None) -> GraphRun:
+    """plant_sim (realtime) + force_controller (+ bag_recorder) for ``duration_s`` measured."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    timing_path = out_dir / 'plant_timing.npz'
+    bag_path = out_dir / 'bag'
+    if bag_path.exists():
+        import shutil
+        shutil.rmtree(bag_path)
+    probe = GraphProbe('bench_probe')
+    try:
+        with ProcessGroup(out_dir / 'logs', env=child_environment(env)) as group:
+            if record:
+                recorder = group.start('bag_recorder', 'hydraulic_identification', 'bag_recorder',
+                                       ros_args({'topics': list(RECORDED_TOPICS),
+                                                 'output_path': str(bag_path)}))
+                ready = probe.latched_flag('/bag_recorder/ready')
+            plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim', ros_args({
+                'mode': 'realtime', 'start_paused': True,
+                'duration_s': WARMUP_S + duration_s + TAIL_S,
+                'timing_log_path': str(timing_path)}))
+            controller = group.start('force_controller', 'hydraulic_controllers',
+                                     'force_controller', ros_args(_controller_parameters()))
+            subscribers = 2 if record else 1
+            probe.wait_until(
+                lambda: (len(probe.subscribers('/actuator_state')) >= subscribers
+                         and 'force_controller' in probe.publishers('/valve_command')),
+                60.0, 'plant_sim and force_controller in the graph', group)
+            if record:
+                probe.wait_until(ready, 60.0, 'bag_recorder ready', group)
+            probe.spin_for(1.0)       # matching completes a little after discovery
+            pids = {'plant_sim': plant.process.pid, 'force_controller': controller.process.pid}
+            if record:
+                pids['bag_recorder'] = recorder.process.pid
+            cpu = CpuWindow(pids)
+            probe.call_trigger('/plant_sim/start', 30.0)
+            started_s = time.monotonic()
+            _sleep_until(started_s + WARMUP_S)
+            cpu.begin()
+            _sleep_until(started_s + WARMUP_S + duration_s)
+            cpu_percent = cpu.end()
+            group.wait(plant, 30.0)
+            group.stop(controller)
+            if record:
+                group.stop(recorder)
+            group.stop_all()
+    finally:
+        probe.close()
+    log = load_timing(timing_path)
+    figures = loop_figures(log, WARMUP_S, duration_s)
+    run = GraphRun(figures, cpu_percent,
+                   extra={'plant_overruns': float(log['overruns']),
+                          'watchdog_trips': float(log['watchdog_trips'])})
+    if record:
+        answered = _answered(controller.log_path.read_text(errors='replace'))
+        steps = int(np.unique(log['publish_sequence']).size)
+        expected = {'/actuator_state': steps, '/valve_command': answered + 1,
+                    '/force_controller/status': answered,
+                    '/plant_status': (steps - 1) // 100 + 1}
+        written = _bag_counts(bag_path)
+        run.recorder = {topic: {'expected': expected[topic],
+                                'written': int(written.get(topic, 0))}
+                        for topic in RECORDED_TOPICS}
+    return run
+
+
+def _python_module(module: str, *arguments: str) -> list[str]:
+    return [sys.executable, '-m', module, *arguments]
+
+
+def _run_pingpong(out_dir: Path, module: str, duration_s: float, ping_args: list[str],
+                  pong_args: list[str]) -> GraphRun:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    timing_path = out_dir / 'ping_timing.npz'
+    started_path = out_dir / 'ping_started'
+    started_path.unlink(missing_ok=True)
+    env = child_environment({'PYTHONPATH': bench_pythonpath()})
+    logs = {name: open(out_dir / f'{name}.log', 'wb') for name in ('ping', 'pong')}
+    pong = subprocess.Popen(_python_module(module, 'pong', *pong_args), env=env,
+                            stdout=logs['pong'], stderr=subprocess.STDOUT,
+                            stdin=subprocess.DEVNULL, start_new_session=True)
+    ping = subprocess.Popen(_python_module(module, 'ping', '--out', str(timing_path),
+                                           '--started-file', str(started_path),
+                                           '--duration', repr(WARMUP_S + duration_s + TAIL_S),
+                                           *ping_args), env=env,
+                            stdout=logs['ping'], stderr=subprocess.STDOUT,
+                            stdin=subprocess.DEVNULL, start_new_session=True)
+    try:
+        cpu = CpuWindow({'ping': ping.pid, 'pong': pong.pid})
+        deadline_s = time.monotonic() + 60.0
+        while not started_path.exists():     # the ping begins once the pong answers
+            if ping.poll() is not None:
+                raise LaunchError(f'{module} ping exited with {ping.returncode}')
+            if time.monotonic() > deadline_s:
+                raise LaunchError(f'{module} ping did not start within 60 s')
+            time.sleep(0.01)
+        started_s = time.monotonic()
+        _sleep_until(started_s + WARMUP_S)
+        cpu.begin()
+        _sleep_until(started_s + WARMUP_S + duration_s)
+        cpu_percent = cpu.end()
+        if ping.wait(timeout=60.0) != 0:
+            raise LaunchError(f'{module} ping exited with {ping.returncode}')
+    finally:
+        for process in (ping, pong):
+            if process.poll() is None:
+                process.send_signal(signal.SIGINT)
+                try:
+                    process.wait(5.0)
+                except subprocess.TimeoutExpired:
+                    process.kill()
+                    process.wait()
+        for log in logs.values():
+            log.close()
+    figures = loop_figures(load_timing(timing_path), WARMUP_S, duration_s)
+    return GraphRun(figures, cpu_percent)
+
+
+def bench_pythonpath() -> str:
+    root = str(Path(__file__).resolve().parent.parent)
+    existing = os.environ.get('PYTHONPATH', '')
+    return root + (os.pathsep + existing if existing else '')
+
+
+def run_naive_rclpy(out_dir: Path, duration_s: float) -> GraphRun:
+    return _run_pingpong(out_dir, 'bench.naive_rclpy', duration_s, [], [])
+
+
+def run_udp(out_dir: Path, duration_s: float) -> GraphRun:
+    port = str(free_udp_port())
+    return _run_pingpong(out_dir, 'bench.udp_pingpong', duration_s, ['--port', port],
+                         ['--port', port])
+
+
+def run_watchdog(out_dir: Path, trials: int, command_timeout_s: float = 0.02) -> dict:
+    """Kill -9 the controller ``trials`` times mid-run: time until the plant applies 0 A.
+
+    For each kill: *kill -> 0 A* is from the SIGKILL to the moment the plant took the first
+    step whose valve current ended at 0 (the watchdog's segment); *silent -> 0 A* is from the
+    last command the plant received before the kill to that moment (the watchdog's own
+    figure, to compare with ``command_timeout_s`` + one period).
+    """
+    out_dir.mkdir(parents=True, exist_ok=True)
+    timing_path = out_dir / 'plant_timing.npz'
+    probe = GraphProbe('bench_watchdog_probe')
+    accepted = {'count': 0}
+
+    def on_status(message) -> None:
+        accepted['count'] = message.commands_accepted
+
+    from hydraulic_common.qos import STATUS_QOS
+    from hydraulic_interfaces.msg import PlantStatus
+    probe.node.create_subscription(PlantStatus, '/plant_status', on_status, STATUS_QOS)
+    kills: list[float] = []
+    try:
+        with ProcessGroup(out_dir / 'logs') as group:
+            group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim', ros_args({
+                'mode': 'realtime', 'command_timeout_s': command_timeout_s,
+                'timing_log_path': str(timing_path)}))
+            for trial in range(trials):
+                name = f'force_controller_{trial}'
+                controller = group.start(name, 'hydraulic_controllers', 'force_controller',
+                                         ros_args(_controller_parameters(), {'__node': name}))
+                # Commanding for a while: the plant (plant_status, 10 Hz) has taken 500 more.
+                wanted = accepted['count'] + 500
+                probe.wait_until(lambda: accepted['count'] >= wanted, 60.0,
+                                 f'{name} commanding the plant', group)
+                kills.append(time.monotonic())
+                controller.process.send_signal(signal.SIGKILL)
+                controller.process.wait()
+                controller.returncode = 0     # killed on purpose: not a failure of the group
+                probe.spin_for(0.3)           # > command_timeout_s: the watchdog has tripped
+    finally:
+        probe.close()
+    log = load_timing(timing_path)
+    command_s = log['command_s']
+    step_s, step_watchdog = log['step_s'], log['step_watchdog'].astype(bool)
+    kill_to_zero, silent_to_zero = [], []
+    for kill_s in kills:
+        before = command_s[command_s <= kill_s]
+        after = (step_s > kill_s) & step_watchdog
+        if before.size == 0 or not after.any():
+            continue
+        zero_s = step_s[np.argmax(after)]
+        kill_to_zero.append(zero_s - kill_s)
+        silent_to_zero.append(zero_s - before[-1])
+    return {'trials': len(kills), 'measured': len(kill_to_zero),
+            'command_timeout_s': command_timeout_s,
+            'kill_to_zero_ms': [1e3 * v for v in kill_to_zero],
+            'silent_to_zero_ms': [1e3 * v for v in silent_to_zero]}

@@ -1,0 +1,131 @@
+"""The bench's one table, from the result dictionary ``python -m bench`` writes as JSON."""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ['format_report']
+
+# (figure key, label, unit, better): 'low' or 'high' is better; ratios are ours / baseline.
+_LOOP_ROWS = (
+    ('rate_ratio', 'rate / 1000 Hz', '', 'high'),
+    ('period_error_p50_us', '|period error| p50', 'us', 'low'),
+    ('period_error_p99_us', '|period error| p99', 'us', 'low'),
+    ('period_error_p999_us', '|period error| p99.9', 'us', 'low'),
+    ('period_error_max_us', '|period error| max', 'us', 'low'),
+    ('round_trip_p50_us', 'round trip p50', 'us', 'low'),
+    ('round_trip_p99_us', 'round trip p99', 'us', 'low'),
+    ('round_trip_max_us', 'round trip max', 'us', 'low'),
+    ('stale_share', 'stale-command steps', '%', 'low'),
+    ('unanswered_share', 'samples never answered', '%', 'low'),
+)
+_COLUMNS = (('graph_recorder_on', 'ours+rec'), ('graph_recorder_off', 'ours'),
+            ('naive_rclpy', 'naive'), ('udp', 'udp'), ('sleep_floor', 'floor'))
+_TARGETS = {'rate_ratio': '>=0.999', 'period_error_p99_us': '<=100', 'round_trip_p50_us': '<=300',
+            'round_trip_p99_us': '<=800', 'stale_share': '<=0.1'}
+
+
+def _number(value: float, unit: str = '') -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return '-'
+    if unit == '%':
+        return f'{100 * value:.2f}'
+    if abs(value) >= 1000:
+        return f'{value:.0f}'
+    if abs(value) >= 10:
+        return f'{value:.1f}'
+    return f'{value:.3g}' if unit == '' else f'{value:.2f}'
+
+
+def _ratio(ours: float, base: float) -> str:
+    if any(v is None or math.isnan(v) for v in (ours, base)) or base == 0:
+        return '-'
+    return f'{ours / base:.2f}'
+
+
+def _loops_table(result: dict) -> list[str]:
+    loops = result['loops']
+    median = {name: {key: entry['median'] for key, entry in loops[name]['figures'].items()}
+              for name in loops}
+    spread = {name: {key: (entry['min'], entry['max'])
+                     for key, entry in loops[name]['figures'].items()} for name in loops}
+    header = (f'{"realtime loop, median of runs":30s} {"unit":>4s} {"target":>8s} '
+              + ' '.join(f'{label:>9s}' for _n, label in _COLUMNS)
+              + f' {"/naive":>7s} {"/udp":>7s}  {"ours+rec range":>17s}')
+    lines = [header, '-' * len(header)]
+    for key, label, unit, _better in _LOOP_ROWS:
+        values = [median.get(name, {}).get(key, math.nan) for name, _l in _COLUMNS]
+        ours = median['graph_recorder_on'].get(key, math.nan)
+        low, high = spread['graph_recorder_on'].get(key, (math.nan, math.nan))
+        lines.append(
+            f'{label:30s} {unit:>4s} {_TARGETS.get(key, ""):>8s} '
+            + ' '.join(f'{_number(v, unit):>9s}' for v in values)
+            + f' {_ratio(ours, median["naive_rclpy"].get(key, math.nan)):>7s}'
+            f' {_ratio(ours, median["udp"].get(key, math.nan)):>7s}'
+            f'  {_number(low, unit):>8s}..{_number(high, unit):<8s}')
+    cpu_parts = []
+    for name, label in _COLUMNS:
+        cpu = loops[name]['cpu_percent_median']
+        if cpu:
+            cpu_parts.append(f'{label}: ' + ', '.join(f'{process} {value:.1f}'
+                                                       for process, value in cpu.items()))
+    lines.append('CPU % of one core (median): ' + '; '.join(cpu_parts))
+    recorder_runs = loops['graph_recorder_on'].get('recorder', [])
+    if recorder_runs:
+        parts = []
+        for topic in recorder_runs[0]:
+            lost = [max(0, run[topic]['expected'] - run[topic]['written']) for run in recorder_runs]
+            expected = [run[topic]['expected'] for run in recorder_runs]
+            parts.append(f'{topic} {sum(lost)}/{sum(expected)}')
+        lines.append('recorder lost/expected (all runs): ' + ', '.join(parts))
+    return lines
+
+
+def format_report(result: dict) -> str:
+    settings, machine = result['settings'], result['machine']
+    lines = [f'make bench: {settings["repeats"]} x {settings["duration_s"]:g} s graph runs, '
+             f'baselines {settings["baseline_duration_s"]:g} s, warm-up '
+             f'{settings["warmup_s"]:g} s left out, SCHED_FIFO priority '
+             f'{settings["realtime_priority"] or "off"}; {machine["cpus"]} CPUs, load '
+             f'{machine["load_before"][0]:.2f} before'
+             + (f', {machine["load_during"]["median"]:.2f} median during'
+                if 'load_during' in machine else ''), '']
+    if 'loops' in result:
+        lines += _loops_table(result) + ['']
+    if 'cores' in result:
+        header = (f'{"core step cost, closed loop at 1 kHz [us]":58s} {"plant p50/p99":>15s} '
+                  f'{"ctrl p50/p99":>15s} {"cycle p50/p99":>15s}')
+        lines += [header, '-' * len(header)]
+        for name, costs in result['cores'].items():
+            cells = [f'{costs[part]["p50_us"]:.1f}/{costs[part]["p99_us"]:.1f}'
+                     for part in ('plant', 'controller', 'cycle')]
+            lines.append(f'{name:58s} ' + ' '.join(f'{c:>15s}' for c in cells))
+        lines.append('')
+    if 'scenarios' in result:
+        header = (f'{"lockstep scenario":34s} {"runs":>4s} {"sim [s]":>8s} {"loop [s]":>9s} '
+                  f'{"RTF":>6s} {"whole [s]":>9s} {"exit":>4s}')
+        lines += [header, '-' * len(header)]
+        for name, figures in result['scenarios'].items():
+            lines.append(f'{name:34s} {figures["plant_runs"]:4d} {figures["simulated_s"]:8.2f} '
+                         f'{figures["loop_wall_s"]:9.2f} {figures["real_time_factor"]:6.2f} '
+                         f'{figures["scenario_wall_s"]:9.1f} {figures["exit_code"]:4d}')
+        lines.append('')
+    if 'identification' in result:
+        ident = result['identification']
+        lines.append(f'identification (identify_minimal_model) of {ident["data_s"]:g} s of 1 kHz '
+                     f'data ({ident["inputs"]} inputs, {ident["encoder_samples"]} encoder '
+                     f'samples): {ident["seconds_median"]:.2f} s (median of '
+                     f'{len(ident["seconds"])})')
+    if 'watchdog' in result:
+        dog = result['watchdog']
+        if dog['kill_to_zero_ms']:
+            lines.append(
+                f'watchdog (realtime, command_timeout_s {dog["command_timeout_s"]:g}): controller '
+                f'killed -> plant at 0 A: max {max(dog["kill_to_zero_ms"]):.1f} ms, median '
+                f'{sorted(dog["kill_to_zero_ms"])[len(dog["kill_to_zero_ms"]) // 2]:.1f} ms; '
+                f'last command -> 0 A: max {max(dog["silent_to_zero_ms"]):.1f} ms '
+                f'({dog["measured"]}/{dog["trials"]} kills measured)')
+        else:
+            lines.append(f'watchdog: no kill measured ({dog["trials"]} trials)')
+    lines.append(f'bench wall time {result.get("bench_wall_s", 0.0) / 60:.1f} min')
+    return '\n'.join(lines)
