@@ -140,9 +140,15 @@ class PlantSimNode(StoppableNode):
         self._clock_pub = self.create_publisher(Clock, '/clock', 10) if self._lockstep else None
         self._timing = (StepTimingLog(self._sim.timing_log_path, self._sim.period_s)
                         if self._sim.timing_log_path else None)
-        on_command = self._on_command if self._timing is None else self._on_command_timed
-        self.create_subscription(ValveCommand, 'valve_command', on_command,
-                                 CONTROL_SUBSCRIBER_QOS)
+        self._take_command = self._on_command if self._timing is None \
+            else self._on_command_timed
+        self._step_lock = threading.Lock()   # lockstep: one step at a time (callback or loop)
+        self._inline_steps = False           # lockstep: the command callback takes the steps
+        self._last_step_wall_s = time.monotonic()
+        self._wall_start_s = time.monotonic()
+        self.create_subscription(ValveCommand, 'valve_command',
+                                 self._on_command_lockstep if self._lockstep
+                                 else self._take_command, CONTROL_SUBSCRIBER_QOS)
 
         self._step = 0                       # index of the latest published sample
         self._published_wall_s = 0.0         # monotonic time of that publication
@@ -244,66 +250,114 @@ class PlantSimNode(StoppableNode):
                 return
         if self._lockstep and not self._wait_for_graph():
             return
-        single_valve = self._plant.valve_count == 1
-        timing = self._timing
         wall_start_s = time.monotonic()
-        if timing is not None:
-            timing.start_s = wall_start_s
+        self._wall_start_s = wall_start_s
+        if self._timing is not None:
+            self._timing.start_s = wall_start_s
         self._publish_sample()
+        if self._lockstep:
+            self._lockstep_loop()
+            return
         while not self._stop.is_set():
             config = self._sim
             period_s = config.period_s
-            if config.duration_s > 0.0 and self._step * period_s >= config.duration_s - 1e-12:
-                self._publish_status()
-                wall_s = time.monotonic() - wall_start_s
-                self.get_logger().info(
-                    f'simulated {self._step * period_s:g} s in {self._step} steps and '
-                    f'{wall_s:.3f} s of wall time (real-time factor '
-                    f'{self._step * period_s / max(wall_s, 1e-9):.3f}); finished')
-                self.finish(0)
+            if self._duration_reached(config):
                 return
-            if self._lockstep:
-                self._wait_for_answer(config)
-            else:
-                self._sleep_until(wall_start_s + (self._step + 1) * period_s, period_s,
-                                  config.realtime_spin_s)
+            self._sleep_until(wall_start_s + (self._step + 1) * period_s, period_s,
+                              config.realtime_spin_s)
             if self._stop.is_set():
                 return
-            with self._lock:
-                segments = self._schedule.segments(self._step * period_s,
-                                                   (self._step + 1) * period_s)
-                new_model_config = self._pending_model_config
-                self._pending_model_config = None
-                if timing is not None:
-                    timing.step_s.append(time.monotonic())
-                    timing.step_index.append(self._step)
-                    timing.step_watchdog.append(segments[-1].watchdog)
-            if new_model_config is not None:
-                self._model.reconfigure(new_model_config)
-            for segment in segments:
-                self._model.step(segment.current_a[0] if single_valve else segment.current_a,
-                                 segment.duration_s)
-            with self._lock:
-                self._step += 1
-                self._answered.clear()
-            self._publish_sample()
-            if self._step % config.status_every_steps == 0:
-                self._publish_status()
+            self._advance(config)
 
-    def _wait_for_answer(self, config: SimConfig) -> None:
-        if self._step == 0:
-            # The first sample may be published before the controller's subscription is
-            # matched; repeat it until it is answered (the controller answers each sample once).
-            while not self._answered.wait(0.2):
-                if self._stop.is_set():
-                    return
-                self._publish_sample()
+    def _duration_reached(self, config: SimConfig) -> bool:
+        """At the end of ``duration_s``: last status, report, finish the node."""
+        period_s = config.period_s
+        if not (config.duration_s > 0.0 and self._step * period_s >= config.duration_s - 1e-12):
+            return False
+        self._publish_status()
+        wall_s = time.monotonic() - self._wall_start_s
+        self.get_logger().info(
+            f'simulated {self._step * period_s:g} s in {self._step} steps and '
+            f'{wall_s:.3f} s of wall time (real-time factor '
+            f'{self._step * period_s / max(wall_s, 1e-9):.3f}); finished')
+        self.finish(0)
+        return True
+
+    def _advance(self, config: SimConfig) -> None:
+        """Simulate step k -> k+1 with the commands due in it, publish sample k+1."""
+        period_s = config.period_s
+        timing = self._timing
+        with self._lock:
+            segments = self._schedule.segments(self._step * period_s,
+                                               (self._step + 1) * period_s)
+            new_model_config = self._pending_model_config
+            self._pending_model_config = None
+            if timing is not None:
+                timing.step_s.append(time.monotonic())
+                timing.step_index.append(self._step)
+                timing.step_watchdog.append(segments[-1].watchdog)
+        if new_model_config is not None:
+            self._model.reconfigure(new_model_config)
+        single_valve = self._plant.valve_count == 1
+        for segment in segments:
+            self._model.step(segment.current_a[0] if single_valve else segment.current_a,
+                             segment.duration_s)
+        with self._lock:
+            self._step += 1
+            self._answered.clear()
+        self._publish_sample()
+        if self._step % config.status_every_steps == 0:
+            self._publish_status()
+
+    # --- lockstep ------------------------------------------------------------------------------
+    # Once sample 0 is answered, each step is taken by the command callback itself, as soon as
+    # the answer has been accepted: no hand-over to this thread and back per step (a futex wake
+    # and a GIL transfer). This thread only steps on when an answer is overdue
+    # (``lockstep_timeout_s``, checked every quarter of it, at most every 50 ms).
+    def _lockstep_loop(self) -> None:
+        if self._duration_reached(self._sim):
             return
-        if not self._answered.wait(config.lockstep_timeout_s):
-            self._lockstep_timeouts += 1
-            self.get_logger().warn(
-                f'lockstep: no command answered sample {self._step} within '
-                f'{config.lockstep_timeout_s:g} s; stepping on', throttle_duration_sec=1.0)
+        # The first sample may be published before the controller's subscription is matched;
+        # repeat it until it is answered (the controller answers each sample once).
+        while not self._answered.wait(0.2):
+            if self._stop.is_set():
+                return
+            self._publish_sample()
+        with self._step_lock:
+            self._inline_steps = True
+            self._lockstep_advance()
+        while self._inline_steps and not self._stop.is_set():
+            timeout_s = self._sim.lockstep_timeout_s
+            self._stop.wait(min(0.05, timeout_s / 4.0))
+            with self._step_lock:
+                if (not self._inline_steps or self._stop.is_set()
+                        or time.monotonic() - self._last_step_wall_s < timeout_s):
+                    continue
+                self._lockstep_timeouts += 1
+                self.get_logger().warn(
+                    f'lockstep: no command answered sample {self._step} within '
+                    f'{timeout_s:g} s; stepping on', throttle_duration_sec=1.0)
+                self._lockstep_advance()
+
+    def _lockstep_advance(self) -> None:
+        """One lockstep step (caller holds ``_step_lock``); stops stepping at the end."""
+        try:
+            config = self._sim
+            self._advance(config)
+            self._last_step_wall_s = time.monotonic()
+            if self._duration_reached(config):
+                self._inline_steps = False
+        except Exception as error:  # noqa: BLE001 - report, then stop the node
+            self._inline_steps = False
+            self.get_logger().error(f'simulation loop failed: {error!r}')
+            self.finish(1)
+
+    def _on_command_lockstep(self, message: ValveCommand) -> None:
+        self._take_command(message)
+        if self._inline_steps and self._answered.is_set():
+            with self._step_lock:
+                if self._inline_steps and self._answered.is_set() and not self._stop.is_set():
+                    self._lockstep_advance()
 
     def _sleep_until(self, deadline_s: float, period_s: float, spin_s: float) -> None:
         remaining = deadline_s - spin_s - time.monotonic()
