@@ -62,7 +62,7 @@ def _loops_table(result: dict) -> list[str]:
             + ' '.join(f'{_number(v, unit):>9s}' for v in values)
             + f' {_ratio(ours, median["naive_rclpy"].get(key, math.nan)):>7s}'
             f' {_ratio(ours, median["udp"].get(key, math.nan)):>7s}'
-            f'  {_number(low, unit):>8s}..{_number(high, unit):<8s}')
+            f'  {_number(low, unit):>8s}..{_number(high, unit)}')
     cpu_parts = []
     for name, label in _COLUMNS:
         cpu = loops[name]['cpu_percent_median']
@@ -128,4 +128,4 @@ def format_report(result: dict) -> str:
         else:
             lines.append(f'watchdog: no kill measured ({dog["trials"]} trials)')
     lines.append(f'bench wall time {result.get("bench_wall_s", 0.0) / 60:.1f} min')
-    return '\n'.join(lines)
+    return '\n'.join(line.rstrip() for line in lines)
