@@ -16,7 +16,9 @@ from rclpy.node import Node
 
 from hydraulic_common.qos import STREAM_PUBLISHER_QOS
 
-__all__ = ['ValveCommandOutput']
+__all__ = ['PLANT_GONE_ACK_TIMEOUT_S', 'ValveCommandOutput']
+
+PLANT_GONE_ACK_TIMEOUT_S = 1.0  # [s] shutdown wait for acknowledgements once the plant is quiet
 
 
 class ValveCommandOutput:
@@ -46,10 +48,21 @@ class ValveCommandOutput:
         self.last_sequence = sequence
         self.sent += 1
 
-    def close_valves(self, timeout_s: float = 1.0) -> bool:
-        """The final 0 command (if anything was sent); True once the plant acknowledged it."""
+    def close_valves(self, timeout_s: float = 1.0, plant_gone: bool = False) -> bool:
+        """The final 0 command (if anything was sent); True once every reader acknowledged it.
+
+        ``plant_gone``: the sensor stream had stopped (a dead plant). A killed reader stays
+        matched until its DDS lease ends and would hold the wait for all of ``timeout_s``, so
+        then wait at most :data:`PLANT_GONE_ACK_TIMEOUT_S`.
+        """
         if not self.sent:
             return True
         self.send(self._node.get_clock().now().to_msg(), self.last_sequence,
                   [0.0] * self._valve_count)
-        return self.publisher.wait_for_all_acked(Duration(seconds=timeout_s))
+        return self.publisher.wait_for_all_acked(
+            Duration(seconds=self.ack_timeout_s(timeout_s, plant_gone)))
+
+    @staticmethod
+    def ack_timeout_s(timeout_s: float, plant_gone: bool) -> float:
+        """How long to wait for acknowledgements at shutdown (see :meth:`close_valves`)."""
+        return min(timeout_s, PLANT_GONE_ACK_TIMEOUT_S) if plant_gone else timeout_s

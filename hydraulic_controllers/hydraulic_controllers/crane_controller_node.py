@@ -53,7 +53,7 @@ from hydraulic_controllers.core.crane_feedforward import (PAPER_TUNING, TRAJECTO
 __all__ = ['CRANE_CONTROLLER_PARAMETERS', 'CraneControllerNode', 'main']
 
 TRAJECTORY_CHOICES = ('hold', 'A', 'B', 'topic')
-_ACK_TIMEOUT_S = 10.0  # wall time to let readers take the last messages at shutdown [s]
+_ACK_TIMEOUT_S = 5.0  # wall time to let readers take the last messages at shutdown [s]
 
 CRANE_CONTROLLER_PARAMETERS = ParameterTable([
     ParameterSpec('enabled', True, 'Command the valve (false: status only, no commands).'),
@@ -245,8 +245,10 @@ class CraneControllerNode(StoppableNode):
         # The final 0; then let readers (a recorder behind by a few hundred samples) take
         # every command and status before the writers go: a destroyed reliable writer drops
         # the rest.
-        self._output.close_valves(timeout_s=_ACK_TIMEOUT_S)
-        self._status_pub.wait_for_all_acked(Duration(seconds=_ACK_TIMEOUT_S))
+        gone = self._guard.stale()
+        self._output.close_valves(_ACK_TIMEOUT_S, plant_gone=gone)
+        self._status_pub.wait_for_all_acked(
+            Duration(seconds=ValveCommandOutput.ack_timeout_s(_ACK_TIMEOUT_S, gone)))
         self.get_logger().info(f'answered {self._samples} samples; final command 0')
 
 

@@ -34,7 +34,6 @@ from hydraulic_interfaces.msg import ControllerStatus, CraneJointMeasurement, Va
 __all__ = ['EXCITATION_PARAMETERS', 'ExcitationConfig', 'ExcitationNode', 'main']
 
 _ACK_TIMEOUT_S = 5.0  # wall time to let the readers (a recorder) take every command [s]
-_STALE_ACK_TIMEOUT_S = 1.0  # the same once the plant has gone quiet [s]
 
 EXCITATION_PARAMETERS = ParameterTable([
     ParameterSpec('amplitude', 0.8, 'Amplitude of the sinusoidal valve input (normalised).', '',
@@ -135,12 +134,9 @@ class ExcitationNode(StoppableNode):
         # A reliable writer that is destroyed drops what its readers have not acknowledged:
         # wait long enough for a recorder a few hundred samples behind to take the end of the
         # excitation and the final 0.
-        # With the plant gone (stale sensor) its reader stays matched until its lease ends and
-        # would hold the wait to the limit: then wait only briefly.
         answered = self._output.sent
-        timeout_s = _STALE_ACK_TIMEOUT_S if self._guard.stale() else _ACK_TIMEOUT_S
-        if not self._output.close_valves(timeout_s=timeout_s):
-            self.get_logger().warn(f'not every command was acknowledged within {timeout_s:g} s')
+        if not self._output.close_valves(_ACK_TIMEOUT_S, plant_gone=self._guard.stale()):
+            self.get_logger().warn('not every command was acknowledged')
         self.get_logger().info(f'answered {answered} samples; final input 0')
 
 

@@ -12,6 +12,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from hydraulic_common.conversions import seconds_to_stamp
 from hydraulic_identification.excitation_node import ExcitationNode
 from hydraulic_interfaces.msg import CraneJointMeasurement, ValveCommand
+from sim_clock import SIM_TIME, SimClock
 
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                  reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
@@ -24,11 +25,13 @@ def loop(ros_context, ros_executor, spin_until):
     excitation = ExcitationNode(context=ros_context, parameter_overrides=[
         Parameter('amplitude', value=AMPLITUDE), Parameter('frequency_hz', value=FREQUENCY_HZ),
         Parameter('duration_s', value=DURATION_S), Parameter('valve_count', value=2),
-        Parameter('valve_index', value=1)])
+        Parameter('valve_index', value=1), SIM_TIME])
     plant = rclpy.create_node('fake_crane_plant', context=ros_context)
     commands: list[ValveCommand] = []
     publisher = plant.create_publisher(CraneJointMeasurement, 'crane_joint_measurement', QOS)
     plant.create_subscription(ValveCommand, 'valve_command', commands.append, QOS)
+    clock = SimClock(plant, spin_until)
+    clock.watched.append(excitation)
     ros_executor.add_node(excitation)
     ros_executor.add_node(plant)
     assert spin_until(lambda: publisher.get_subscription_count() >= 1
@@ -36,7 +39,9 @@ def loop(ros_context, ros_executor, spin_until):
 
     def sample(sequence: int) -> ValveCommand:
         message = CraneJointMeasurement(sequence=sequence, stroke=0.3)
-        seconds_to_stamp(10.0 + sequence * 1e-3, message.header.stamp)   # time from sample 0
+        stamp_s = 10.0 + sequence * 1e-3                                 # time from sample 0
+        clock.advance(stamp_s)   # the excitation judges sample stamps on its (simulated) clock
+        seconds_to_stamp(stamp_s, message.header.stamp)
         publisher.publish(message)
         assert spin_until(lambda: commands and commands[-1].sensor_sequence == sequence)
         return commands[-1]

@@ -66,8 +66,9 @@ def drive(publisher, samples, spin_until, steps: int, current, unit=ValveCommand
     start = samples[-1].sequence if samples else 0
     for sequence in range(start, start + steps):
         assert spin_until(lambda: samples and samples[-1].sequence == sequence)
-        publisher.publish(ValveCommand(sensor_sequence=sequence, unit=unit,
-                                       current=list(current)))
+        # A controller stamps its answer with the sample's stamp (the plant refuses stale ones).
+        publisher.publish(ValveCommand(header=samples[-1].header, sensor_sequence=sequence,
+                                       unit=unit, current=list(current)))
     assert spin_until(lambda: samples[-1].sequence == start + steps)
     return {sample.sequence: sample for sample in samples}
 
