@@ -38,3 +38,19 @@ def test_a_valve_that_never_closes_is_an_error():
         valve_release(current[:110], timed_out[:110], stamps[:110], stamps[103], PERIOD_S)
     with pytest.raises(ValueError, match='one length'):
         valve_release(current, timed_out[:-1], stamps, stamps[103], PERIOD_S)
+
+
+def test_until_takes_the_release_still_in_place_then():
+    current, timed_out, stamps = _run(last_command=100, timeout_steps=21)
+    # A command in flight opened the valve once more at 130 for two samples.
+    current[130:132] = 0.015
+    timed_out[130:132] = False
+    current[132:153] = 0.015
+    timed_out[132:153] = False
+    release = valve_release(current, timed_out, stamps, stamps[103], PERIOD_S,
+                            until_s=stamps[190])
+    assert (release.last_command_index, release.zero_index) == (130, 153)
+    first = valve_release(current, timed_out, stamps, stamps[103], PERIOD_S)
+    assert first.zero_index == 121
+    with pytest.raises(ValueError, match='not released'):
+        valve_release(current, timed_out, stamps, stamps[103], PERIOD_S, until_s=stamps[140])

@@ -33,6 +33,9 @@ PERIOD_S = 1e-3
 COMMAND_TIMEOUT_S = 0.02
 CUT_S = 2.0          # how long the link stays down
 WAIT_S = 90.0        # discovery over the link on a loaded 2-core machine
+# The rod moves (3 mm at 1 Hz) so successive commands differ: see tests/process/test_faults.py.
+MOVING_LOAD = {'disturbance_enabled': True, 'disturbance_amplitude_m': 0.003,
+               'disturbance_frequency_hz': 1.0}
 
 
 def _ip(*arguments: str, check: bool = True) -> subprocess.CompletedProcess:
@@ -85,8 +88,10 @@ def _prefix(hosts, host: str) -> list[str]:
 
 
 def _wait_for_commands(hosts, count: int) -> None:
+    """``count`` commands from the other host have reached the I/O host, and it records."""
     result = subprocess.run(_prefix(hosts, 'io') + [sys.executable, str(HERE / 'netns_waiter.py'),
-                                                    str(count), str(WAIT_S)],
+                                                    str(count), str(WAIT_S),
+                                                    '/bag_recorder/ready'],
                             capture_output=True, text=True, env=os.environ.copy())
     assert result.returncode == 0, f'the loop did not run over the link: {result.stdout}' \
                                    f'{result.stderr[-2000:]}'
@@ -102,7 +107,8 @@ def test_loop_across_two_hosts_and_a_cut_link(tmp_path, two_hosts):
                                  '/force_controller/status'],
                       'output_path': str(bag)}), prefix=_prefix(two_hosts, 'io'))
         plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
-                            ros_args({'mode': 'realtime'}), prefix=_prefix(two_hosts, 'io'))
+                            ros_args({'mode': 'realtime', **MOVING_LOAD}),
+                            prefix=_prefix(two_hosts, 'io'))
         controller = group.start('force_controller', 'hydraulic_controllers', 'force_controller',
                                  ros_args({'reference_force_n': 500.0}),
                                  prefix=_prefix(two_hosts, 'ctl'))
@@ -118,7 +124,8 @@ def test_loop_across_two_hosts_and_a_cut_link(tmp_path, two_hosts):
         for node in (controller, plant, recorder):
             assert group.stop(node, signal.SIGINT) == 0, node.log_tail()
 
-    topics = read_messages(bag, ['/actuator_state', '/valve_command'])
+    topics = read_messages(bag, ['/actuator_state', '/valve_command',
+                                 '/force_controller/status'])
     samples = [message for _t, message in topics['/actuator_state']]
     sequences = np.array([m.sequence for m in samples])
     stamps_s = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in samples])
@@ -130,7 +137,8 @@ def test_loop_across_two_hosts_and_a_cut_link(tmp_path, two_hosts):
     assert np.any(before & ~timed_out & (current_a != 0.0)), 'no command crossed the link'
 
     # As for a killed controller (tests/process/test_faults.py).
-    release = valve_release(current_a, timed_out, stamps_s, cut_at, PERIOD_S)
+    release = valve_release(current_a, timed_out, stamps_s, cut_at, PERIOD_S,
+                            until_s=restored_at)
     print(f'link cut -> 0 A: {release.latency_s * 1e3:.1f} ms simulated after the last command '
           f'taken, {release.wall_latency_s * 1e3:.1f} ms wall clock after the cut')
     assert release.latency_s <= COMMAND_TIMEOUT_S + PERIOD_S + 1e-9
@@ -141,3 +149,7 @@ def test_loop_across_two_hosts_and_a_cut_link(tmp_path, two_hosts):
     # The link back: the loop resumes.
     after = (stamps_s > restored_at) & (stamps_s < resumed_until)
     assert np.any(after & ~timed_out & (current_a != 0.0)), 'the loop did not resume'
+    # The controller side noticed too: its stale_sensor status, sent during the cut, crossed
+    # the link once it was back (reliable, deep history).
+    states = {message.state for _t, message in topics['/force_controller/status']}
+    assert 'stale_sensor' in states, states

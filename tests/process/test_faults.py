@@ -31,6 +31,11 @@ from hydraulic_identification.core.watchdog_analysis import valve_release
 PERIOD_S = 1e-3              # plant sample period (1 kHz default)
 COMMAND_TIMEOUT_S = 0.02     # plant watchdog default
 STARTUP_TIMEOUT_S = 60.0     # discovery on a loaded 2-core machine
+# The environment moves the rod (3 mm at 1 Hz), so successive force-loop commands differ: the
+# last command the plant took is then visible as the last change of the applied current (in a
+# still steady state two answers can be equal to the last bit, which would hide it).
+MOVING_LOAD = {'disturbance_enabled': True, 'disturbance_amplitude_m': 0.003,
+               'disturbance_frequency_hz': 1.0}
 
 
 @dataclass(frozen=True)
@@ -179,7 +184,7 @@ def test_kill_9_of_the_controller_closes_the_valve_and_a_restart_resumes(tmp_pat
                                    ros_args({'topics': ['/actuator_state', '/valve_command',
                                                         '/plant_status'],
                                              'output_path': str(bag)}))
-            plant = _start_plant(group, loop.model, start_paused=True)
+            plant = _start_plant(group, loop.model, start_paused=True, **MOVING_LOAD)
             controller = _start_loop(group, loop)
             probe.wait_until(probe.latched_flag('/bag_recorder/ready'), STARTUP_TIMEOUT_S,
                              'the recorder to be ready', group)
@@ -211,7 +216,10 @@ def test_kill_9_of_the_controller_closes_the_valve_and_a_restart_resumes(tmp_pat
     # The plant kept publishing and the recorder kept recording: no sample missing at all.
     assert np.array_equal(sequences, np.arange(sequences[0], sequences[0] + len(sequences)))
 
-    release = valve_release(current_a, timed_out, stamps_s, killed_at, PERIOD_S)
+    # The release still in place when the controller was restarted (a command in flight at
+    # the kill may open the valve once more, within its stamp window and the timeout).
+    release = valve_release(current_a, timed_out, stamps_s, killed_at, PERIOD_S,
+                            until_s=restarted_at)
     print(f'kill -9 -> 0 A: {release.latency_s * 1e3:.1f} ms simulated after the last command '
           f'taken, {release.wall_latency_s * 1e3:.1f} ms wall clock after the kill')
     assert release.latency_s <= COMMAND_TIMEOUT_S + PERIOD_S + 1e-9

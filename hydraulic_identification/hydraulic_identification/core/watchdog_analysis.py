@@ -6,8 +6,9 @@ that stopped the commands (a controller killed, a link cut).
 
 The plant's watchdog counts from the *last command it took*, on simulated time. That command
 is visible in the recording as the last change of the applied current before the valve went to
-0 (a controller's successive answers differ; a repeated identical value would only make the
-measured latency longer, never shorter). The wall-clock figure, event -> first 0 A sample,
+0 when successive answers differ (keep the loop moving: in a still steady state two answers
+can be equal to the last bit); an identical value would make the measured latency longer,
+never shorter. The wall-clock figure, event -> first 0 A sample,
 also holds what was in flight and how late the plant's loop ran.
 """
 
@@ -31,8 +32,13 @@ class ValveRelease:
 
 
 def valve_release(current_a: np.ndarray, timed_out: np.ndarray, stamps_s: np.ndarray,
-                  event_s: float, period_s: float) -> ValveRelease:
-    """The release of the valve after ``event_s``; ``ValueError`` if it never happened."""
+                  event_s: float, period_s: float, until_s: float | None = None) -> ValveRelease:
+    """The release of the valve after ``event_s``; ``ValueError`` if it never happened.
+
+    ``until_s``: the release still in place at that time (the start of the last stretch of
+    released samples published before it). A command in flight at the event can arrive after
+    a first release and open the valve once more, for at most ``command_timeout_s``.
+    """
     current_a = np.asarray(current_a, dtype=float)
     timed_out = np.asarray(timed_out, dtype=bool)
     stamps_s = np.asarray(stamps_s, dtype=float)
@@ -47,6 +53,11 @@ def valve_release(current_a: np.ndarray, timed_out: np.ndarray, stamps_s: np.nda
     if zero.size == 0:
         raise ValueError('the valve never went to 0 A with the watchdog active after the event')
     k_zero = int(zero[0])
+    if until_s is not None:
+        before_until = np.flatnonzero((index >= k_zero) & (stamps_s < until_s))
+        if before_until.size == 0 or not released[before_until[-1]]:
+            raise ValueError('the valve was not released when the given time came')
+        k_zero = int(before_until[-1])
     # Commands may already have stopped before the event (a starved controller): then the
     # release began earlier, at the start of the stretch of released samples it belongs to.
     while k_zero > 0 and released[k_zero - 1]:
