@@ -71,7 +71,11 @@ def test_crane_plant_publishes_encoder_stamps_older_than_the_sample(crane, spin_
         age_s = stamp_to_seconds(sample.header.stamp) - stamp_to_seconds(sample.stroke_stamp)
         assert -1e-9 <= age_s <= 0.012 + 1e-9
     assert by_sequence[10].valve_command == pytest.approx(0.9)
-    assert spin_until(lambda: len(truths) >= 61), len(truths)
+    # Ground truth for every driven sample (the truth of sample 0 can go out before the
+    # plant's writer has matched the reader: lockstep waits on the sensor topic only).
+    wanted = {stamp_to_seconds(by_sequence[k].header.stamp) for k in range(1, 61)}
+    assert spin_until(lambda: wanted <= {stamp_to_seconds(t.header.stamp) for t in truths}), \
+        sorted(wanted - {stamp_to_seconds(t.header.stamp) for t in truths})[:5]
     assert all(math.isfinite(t.position) and math.isfinite(t.force) for t in truths)
 
 
