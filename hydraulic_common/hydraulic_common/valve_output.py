@@ -48,6 +48,11 @@ class ValveCommandOutput:
         self.last_sequence = sequence
         self.sent += 1
 
+    def send_zero(self) -> None:
+        """0 for every valve, answering the last sample seen, stamped now (a stale sensor)."""
+        self.send(self._node.get_clock().now().to_msg(), self.last_sequence,
+                  [0.0] * self._valve_count)
+
     def close_valves(self, timeout_s: float = 1.0, plant_gone: bool = False) -> bool:
         """The final 0 command (if anything was sent); True once every reader acknowledged it.
 
@@ -57,8 +62,7 @@ class ValveCommandOutput:
         """
         if not self.sent:
             return True
-        self.send(self._node.get_clock().now().to_msg(), self.last_sequence,
-                  [0.0] * self._valve_count)
+        self.send_zero()
         return self.publisher.wait_for_all_acked(
             Duration(seconds=self.ack_timeout_s(timeout_s, plant_gone)))
 

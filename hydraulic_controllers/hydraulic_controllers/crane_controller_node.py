@@ -175,8 +175,7 @@ class CraneControllerNode(StoppableNode):
 
     def _on_stale(self) -> None:
         if self._config.enabled and self._output.sent:
-            self._output.send(self.get_clock().now().to_msg(), self._output.last_sequence,
-                              (0.0,))
+            self._output.send_zero()
 
     def _reference_at(self, stamp_s: float, measured_m: float):
         """(x_ref, v_ref, state) for the sample at ``stamp_s``."""

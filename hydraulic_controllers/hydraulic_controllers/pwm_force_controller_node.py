@@ -152,7 +152,7 @@ class PwmForceControllerNode(StoppableNode):
             self._reference = float(message.value[0])
 
     def _on_stale(self) -> None:
-        self._output.send(self.get_clock().now().to_msg(), self._output.last_sequence, (0.0,))
+        self._output.send_zero()
 
     def _on_state(self, message: ForceSensorState) -> None:
         restart = self._guard.admit_sample(message.header.stamp)

@@ -162,8 +162,7 @@ class StewartControllerNode(StoppableNode):
         self._config = config
 
     def _on_stale(self) -> None:
-        self._output.send(self.get_clock().now().to_msg(), self._output.last_sequence,
-                          [0.0] * 6)
+        self._output.send_zero()
 
     def _on_reference(self, message: Reference) -> None:
         arrays = [np.array(message.value, float), np.array(message.first_derivative, float),

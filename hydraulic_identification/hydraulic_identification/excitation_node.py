@@ -111,8 +111,7 @@ class ExcitationNode(StoppableNode):
 
     def _on_stale(self) -> None:
         if self._output.sent:
-            self._output.send(self.get_clock().now().to_msg(), self._output.last_sequence,
-                              [0.0] * self._config.valve_count)
+            self._output.send_zero()
 
     def _on_sample(self, message: CraneJointMeasurement) -> None:
         if self._guard.admit_sample(message.header.stamp) is None:
