@@ -104,8 +104,10 @@ def _answered(log_text: str) -> int:
 
 
 def run_graph(out_dir: Path, duration_s: float, record: bool,
-              env: dict[str, str] | None = None) -> GraphRun:
-    """plant_sim (realtime) + force_controller (+ bag_recorder) for ``duration_s`` measured."""
+              env: dict[str, str] | None = None,
+              plant_parameters: dict[str, object] | None = None) -> GraphRun:
+    """plant_sim (realtime) + force_controller (+ bag_recorder) for ``duration_s`` measured
+    (``plant_parameters``: further plant_sim parameters, e.g. for an A/B comparison)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     timing_path = out_dir / 'plant_timing.npz'
     bag_path = out_dir / 'bag'
@@ -123,7 +125,7 @@ def run_graph(out_dir: Path, duration_s: float, record: bool,
             plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim', ros_args({
                 'mode': 'realtime', 'start_paused': True,
                 'duration_s': WARMUP_S + duration_s + TAIL_S,
-                'timing_log_path': str(timing_path)}))
+                'timing_log_path': str(timing_path), **(plant_parameters or {})}))
             controller = group.start('force_controller', 'hydraulic_controllers',
                                      'force_controller', ros_args(_controller_parameters()))
             subscribers = 2 if record else 1
@@ -155,13 +157,14 @@ def run_graph(out_dir: Path, duration_s: float, record: bool,
     figures = loop_figures(log, WARMUP_S, duration_s)
     run = GraphRun(figures, cpu_percent,
                    extra={'plant_overruns': float(log['overruns']),
+                          'plant_samples_skipped': float(log['samples_skipped']),
                           'watchdog_trips': float(log['watchdog_trips'])})
     if record:
         answered = _answered(controller.log_path.read_text(errors='replace'))
-        steps = int(np.unique(log['publish_sequence']).size)
+        steps = int(np.unique(log['publish_sequence']).size)   # samples published
         expected = {'/actuator_state': steps, '/valve_command': answered + 1,
                     '/force_controller/status': answered,
-                    '/plant_status': (steps - 1) // 100 + 1}
+                    '/plant_status': int(log['statuses_published'])}
         written = _bag_counts(bag_path)
         run.recorder = {topic: {'expected': expected[topic],
                                 'written': int(written.get(topic, 0))}

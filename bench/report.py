@@ -9,6 +9,7 @@ __all__ = ['format_report']
 # (figure key, label, unit, better): 'low' or 'high' is better; ratios are ours / baseline.
 _LOOP_ROWS = (
     ('rate_ratio', 'rate / 1000 Hz', '', 'high'),
+    ('skipped_share', 'samples skipped', '%', 'low'),
     ('period_error_p50_us', '|period error| p50', 'us', 'low'),
     ('period_error_p99_us', '|period error| p99', 'us', 'low'),
     ('period_error_p999_us', '|period error| p99.9', 'us', 'low'),

@@ -11,8 +11,11 @@ raw-UDP ping-pong) record the same arrays on the machine's monotonic clock (see
 
 Definitions (each over the measured window, after the warm-up):
 
-* *rate*: (samples - 1) / (last - first publication time), divided by the nominal rate;
-* *|period error|*: | (publish_s[k] - publish_s[k-1]) - period |;
+* *rate*: (publications - 1) / (last - first publication time), divided by the nominal rate
+  (samples a loop skipped are not counted: ``publish_sequence`` may jump);
+* *skipped*: share of the sequence numbers in the window that were never published;
+* *|period error|*: | (publish_s[i] - publish_s[i-1]) - period | over successive
+  publications, whatever their sequence numbers (a skipped sample shows as a long interval);
 * *lateness*: publish_s[k] - (start_s + k period), the delay against the absolute schedule;
 * *round trip*: first arrival of an answer to sample k - publication of sample k;
 * *stale step*: step k -> k+1 is stale when no answer to sample k had arrived when the step
@@ -61,8 +64,7 @@ def loop_figures(log: Mapping[str, np.ndarray], warmup_s: float = 1.0,
         raise ValueError(f'fewer than 3 samples between {warmup_s:g} s and the end of the run')
     sequence, publish_s = sequence[keep], publish_s[keep]
 
-    consecutive = np.diff(sequence) == 1
-    period_error = np.abs(np.diff(publish_s)[consecutive] - period_s)
+    period_error = np.abs(np.diff(publish_s) - period_s)
     lateness = publish_s - (start_s + sequence * period_s)
 
     command_s = np.asarray(log['command_s'], float)
@@ -95,7 +97,8 @@ def loop_figures(log: Mapping[str, np.ndarray], warmup_s: float = 1.0,
     return {
         'samples': int(sequence.size),
         'duration_s': float(duration_s),
-        'rate_ratio': float((sequence[-1] - sequence[0]) / duration_s * period_s),
+        'rate_ratio': float((sequence.size - 1) / duration_s * period_s),
+        'skipped_share': float(1.0 - sequence.size / (sequence[-1] - sequence[0] + 1)),
         'period_error_p50_us': percentile_us(period_error, 50),
         'period_error_p99_us': percentile_us(period_error, 99),
         'period_error_p999_us': percentile_us(period_error, 99.9),

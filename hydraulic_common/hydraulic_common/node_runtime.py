@@ -58,6 +58,12 @@ class StoppableNode(Node):
     def on_shutdown(self) -> None:
         """Last words while the context still works (e.g. a final zero valve command)."""
 
+    def spin(self, executor, running: Callable[[], bool]) -> None:
+        """Run the node's callbacks while ``running()``; a node with a loop of its own (the
+        plant's realtime schedule) overrides this to run it in the executor's thread."""
+        while running():
+            executor.spin_once(timeout_sec=_POLL_S)
+
     def still_receiving(self) -> bool:
         """After a stop request: keep spinning while this is true (a recorder draining what
         was sent before the stop). Polled for at most ``_DRAIN_LIMIT_S``."""
@@ -105,8 +111,8 @@ def run_node(node_factory: Callable[[], StoppableNode], args: list[str] | None =
         gc.freeze()
         executor = make_executor()
         executor.add_node(node)
-        while not stop.is_set() and not node.finished.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=_POLL_S)
+        node.spin(executor,
+                  lambda: not stop.is_set() and not node.finished.is_set() and rclpy.ok())
         exit_code = node.exit_code
         drain_deadline = time.monotonic() + _DRAIN_LIMIT_S
         while node.still_receiving() and time.monotonic() < drain_deadline and rclpy.ok():

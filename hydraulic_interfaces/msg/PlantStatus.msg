@@ -6,6 +6,8 @@ string mode                          # "realtime" or "lockstep"
 uint64 step                          # simulation steps done
 uint64 overruns                      # realtime: steps that started later than their deadline + period
 float64 max_lateness                 # realtime: worst start lateness so far [s]
+uint64 samples_skipped               # realtime, overrun policy "skip": samples simulated but
+                                     #     not published because they were already overdue
 uint64 lockstep_timeouts             # lockstep: steps taken without the answering command
 uint64 commands_accepted             # valve commands accepted
 uint64 commands_rejected             # valve commands rejected, all kinds (the three below)

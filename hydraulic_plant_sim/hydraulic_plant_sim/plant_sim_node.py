@@ -19,10 +19,16 @@ Modes (parameter ``mode``, fixed at start-up):
   answer (default one sample, 1 ms). Results depend only on the samples and the delay, so a
   lockstep run is bit-identical from run to run and independent of machine load.
 
-Realtime timing: the loop runs in its own thread and sleeps to each absolute deadline
-(``realtime_spin_s`` > 0: it wakes that much early and busy-waits the rest); commands are taken
-by the node's executor thread. ``timing_log_path`` records every step's times for ``make bench``
-(:class:`hydraulic_common.timing_log.StepTimingLog`; appending costs well under 1 us a step).
+Realtime timing: the loop sleeps to each absolute deadline (``realtime_spin_s`` > 0: it wakes
+that much early and busy-waits the rest). By default (``realtime_loop`` = ``executor``) it runs
+in the executor's thread and its sleep is the executor's wait, so a command is taken the moment
+it arrives, in the same thread (no hand-over of the GIL between two threads per step);
+``thread`` runs it in a thread of its own beside the executor's. A wake-up more than one period
+late (the machine stalled) is followed by the missed samples back to back (``catch_up``,
+nothing lost) or skips them (``skip``: simulated, not published; the controller gets the
+freshest sample next) - ``realtime_overrun_policy``. ``timing_log_path`` records every step's
+times for ``make bench`` (:class:`hydraulic_common.timing_log.StepTimingLog`; appending costs
+well under 1 us a step).
 
 Valve commands pass :class:`hydraulic_common.valve_command.CommandGate` (size, unit, finite,
 clamp to rated, sample order, stamp window; rejections counted per kind in ``plant_status``);
@@ -85,6 +91,17 @@ SIM_PARAMETERS = ParameterTable([
                   'called, e.g. once a recorder is ready.', read_only=True),
     ParameterSpec('status_rate_hz', 10.0, 'Rate of plant_status (simulated time).', 'Hz',
                   0.1, 1000.0),
+    ParameterSpec('realtime_overrun_policy', 'catch_up',
+                  'Realtime, after a wake-up more than one period late (the machine stalled): '
+                  '"catch_up" publishes every missed sample back to back (nothing lost: a '
+                  'recording is complete); "skip" simulates them without publishing and '
+                  'publishes the sample due now (counted in plant_status.samples_skipped; '
+                  'the choice of rclpy timers and ros2_control).',
+                  choices=('skip', 'catch_up')),
+    ParameterSpec('realtime_loop', 'executor',
+                  'Realtime: run the step loop in the executor\'s thread, taking commands while '
+                  'it waits for the next deadline ("executor"), or in a thread of its own '
+                  '("thread").', choices=('executor', 'thread'), read_only=True),
     ParameterSpec('realtime_spin_s', 0.0,
                   'Realtime: sleep until this long before each step is due, then busy-wait '
                   '(a dedicated core wakes on time; costs CPU).', 's', 0.0, 0.001),
@@ -107,6 +124,8 @@ class SimConfig:
     lockstep_wait_for_subscribers: int
     start_paused: bool
     status_rate_hz: float
+    realtime_overrun_policy: str
+    realtime_loop: str
     realtime_spin_s: float
     timing_log_path: str
 
@@ -184,10 +203,18 @@ class PlantSimNode(StoppableNode):
         self._commands_accepted = 0
         self._commands_rejected = 0
         self._overruns = 0
+        self._samples_skipped = 0
+        self._next_status_step = self._sim.status_every_steps
+        self._statuses_published = 0
         self._max_lateness_s = 0.0
         self._lockstep_timeouts = 0
-        self._thread = threading.Thread(target=self._run, name='plant_sim_loop', daemon=True)
-        self._thread.start()
+        # Lockstep steps in the command callback (and this thread when an answer is overdue);
+        # realtime runs its loop in the executor's thread (spin) or in this one.
+        self._thread = None
+        if self._lockstep or self._sim.realtime_loop == 'thread':
+            self._thread = threading.Thread(target=self._run, args=(self._stop.wait,),
+                                            name='plant_sim_loop', daemon=True)
+            self._thread.start()
         self.get_logger().info(
             f'simulating {self._plant.name} in {self._sim.mode} mode at '
             f'{self._sim.sample_rate_hz:g} Hz; state on {self._state_pub.topic_name}')
@@ -252,9 +279,22 @@ class PlantSimNode(StoppableNode):
                                    throttle_duration_sec=1.0)
 
     # --- simulation loop ---------------------------------------------------------------------
-    def _run(self) -> None:
+    def spin(self, executor, running) -> None:
+        if self._thread is not None:
+            super().spin(executor, running)
+            return
+
+        def wait(timeout_s: float) -> None:   # take commands until the timeout
+            executor.spin_once(timeout_sec=timeout_s)
+            if not running():
+                self._stop.set()
+
+        self._run(wait)
+
+    def _run(self, wait) -> None:
+        """The loop; ``wait(timeout_s)`` passes the time until the next deadline."""
         try:
-            self._loop()
+            self._loop(wait)
         except Exception as error:  # noqa: BLE001 - report, then stop the node
             self.get_logger().error(f'simulation loop failed: {error!r}')
             self.finish(1)
@@ -269,8 +309,9 @@ class PlantSimNode(StoppableNode):
             self._stop.wait(0.01)
         return False
 
-    def _loop(self) -> None:
-        while not self._started.wait(0.05):
+    def _loop(self, wait) -> None:
+        while not self._started.is_set():
+            wait(0.05)
             if self._stop.is_set():
                 return
         if self._lockstep and not self._wait_for_graph():
@@ -289,10 +330,25 @@ class PlantSimNode(StoppableNode):
             if self._duration_reached(config):
                 return
             self._sleep_until(wall_start_s + (self._step + 1) * period_s, period_s,
-                              config.realtime_spin_s)
+                              config.realtime_spin_s, wait)
             if self._stop.is_set():
                 return
+            if config.realtime_overrun_policy == 'skip':
+                self._skip_overdue_samples(config, wall_start_s)
             self._advance(config)
+
+    def _skip_overdue_samples(self, config: SimConfig, wall_start_s: float) -> None:
+        """Woken more than one period late: simulate the steps whose samples are already
+        overdue without publishing them, so that the sample published next is the one due now.
+        The schedule stays absolute (simulated time keeps pace with the wall clock), the
+        physics is complete, and what the controller gets next is the freshest sample."""
+        period_s = config.period_s
+        due = int((time.monotonic() - wall_start_s) / period_s)   # latest deadline passed
+        if config.duration_s > 0.0:
+            due = min(due, int(round(config.duration_s / period_s)))
+        while self._step + 1 < due and not self._stop.is_set():
+            self._advance(config, publish=False)
+            self._samples_skipped += 1
 
     def _duration_reached(self, config: SimConfig) -> bool:
         """At the end of ``duration_s``: last status, report, finish the node."""
@@ -308,8 +364,9 @@ class PlantSimNode(StoppableNode):
         self.finish(0)
         return True
 
-    def _advance(self, config: SimConfig) -> None:
-        """Simulate step k -> k+1 with the commands due in it, publish sample k+1."""
+    def _advance(self, config: SimConfig, publish: bool = True) -> None:
+        """Simulate step k -> k+1 with the commands due in it, publish sample k+1 (unless
+        skipped: ``publish`` False)."""
         period_s = config.period_s
         timing = self._timing
         with self._lock:
@@ -330,8 +387,10 @@ class PlantSimNode(StoppableNode):
         with self._lock:
             self._step += 1
             self._answered.clear()
+        if not publish:
+            return
         self._publish_sample()
-        if self._step % config.status_every_steps == 0:
+        if self._step >= self._next_status_step:
             self._publish_status()
 
     # --- lockstep ------------------------------------------------------------------------------
@@ -384,11 +443,14 @@ class PlantSimNode(StoppableNode):
                 if self._inline_steps and self._answered.is_set() and not self._stop.is_set():
                     self._lockstep_advance()
 
-    def _sleep_until(self, deadline_s: float, period_s: float, spin_s: float) -> None:
-        remaining = deadline_s - spin_s - time.monotonic()
-        if remaining > 0.0:
-            self._stop.wait(remaining)
+    def _sleep_until(self, deadline_s: float, period_s: float, spin_s: float, wait) -> None:
         monotonic = time.monotonic
+        remaining = deadline_s - spin_s - monotonic()
+        if remaining <= 0.0:
+            wait(0.0)                # behind schedule: still take what has arrived
+        while remaining > 0.0 and not self._stop.is_set():
+            wait(remaining)          # the executor's wait returns early for each callback
+            remaining = deadline_s - spin_s - monotonic()
         while monotonic() < deadline_s:
             time.sleep(0)           # busy, but lets the executor thread take the GIL
         lateness = time.monotonic() - deadline_s
@@ -430,6 +492,9 @@ class PlantSimNode(StoppableNode):
         self._state_pub.publish(message)
 
     def _publish_status(self) -> None:
+        every = self._sim.status_every_steps
+        self._next_status_step = (self._step // every + 1) * every
+        self._statuses_published += 1
         status = PlantStatus()
         self._stamp_now(status.header.stamp)
         status.model = self._plant.name
@@ -437,6 +502,7 @@ class PlantSimNode(StoppableNode):
         status.step = self._step
         status.overruns = self._overruns
         status.max_lateness = self._max_lateness_s
+        status.samples_skipped = self._samples_skipped
         status.lockstep_timeouts = self._lockstep_timeouts
         status.commands_accepted = self._commands_accepted
         status.commands_rejected = self._commands_rejected
@@ -452,7 +518,8 @@ class PlantSimNode(StoppableNode):
         self._stop.set()
         self._started.set()
         self._answered.set()
-        if self._thread.is_alive() and threading.current_thread() is not self._thread:
+        if (self._thread is not None and self._thread.is_alive()
+                and threading.current_thread() is not self._thread):
             self._thread.join(timeout=2.0)
         # A destroyed reliable writer drops what its readers have not acknowledged yet: a
         # recorder a few ms behind would lose the run's last samples.
@@ -462,11 +529,14 @@ class PlantSimNode(StoppableNode):
             path = self._timing.save(commands_accepted=self._commands_accepted,
                                      commands_rejected=self._commands_rejected,
                                      overruns=self._overruns,
+                                     samples_skipped=self._samples_skipped,
+                                     statuses_published=self._statuses_published,
                                      watchdog_trips=self._schedule.watchdog_trips)
             self.get_logger().info(f'timing log written to {path}')
         self.get_logger().info(
             f'stopped at step {self._step}: {self._commands_accepted} commands accepted, '
             f'{self._commands_rejected} rejected, {self._overruns} overruns, '
+            f'{self._samples_skipped} samples skipped, '
             f'{self._lockstep_timeouts} lockstep timeouts, '
             f'{self._schedule.watchdog_trips} watchdog trips')
 

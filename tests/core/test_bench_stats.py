@@ -79,3 +79,17 @@ def test_median_of_runs_reports_median_and_range():
     runs = [{'x': 1.0}, {'x': 5.0}, {'x': 2.0}]
     summary = median_of_runs(runs)['x']
     assert (summary['median'], summary['min'], summary['max']) == (2.0, 1.0, 5.0)
+
+
+def test_a_skipped_sample_counts_against_the_rate_and_as_one_long_interval():
+    log = synthetic_log(samples=3000)
+    keep = np.ones(3000, bool)
+    keep[1000] = False                       # sample 1000 never published
+    for name in ('publish_s', 'publish_sequence'):
+        log[name] = log[name][keep]
+    figures = loop_figures(log, warmup_s=0.0)
+    assert figures['samples'] == 2999
+    assert figures['skipped_share'] == pytest.approx(1 / 3000)
+    assert figures['rate_ratio'] == pytest.approx(2998 / 2999)
+    # The interval across the gap is 2 ms long: an error of one period, not left out.
+    assert figures['period_error_max_us'] == pytest.approx(1000.0, abs=1e-3)
