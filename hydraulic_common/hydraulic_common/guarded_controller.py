@@ -11,6 +11,9 @@ once per outage). The controller keeps its control law and calls:
   rejected (do nothing, not even answer), ``True`` restart the law as at start-up;
 * ``guard.reject_sample(kind, reason)`` / ``guard.reject_reference(error)`` for its own
   checks of a message's values;
+* ``value = guard.admit_scalar_reference(message, name, timeout_s)`` (or
+  ``guard.admit_scalar_fields`` for more than one field) for a one-value ``~/reference``:
+  ``None`` means rejected (counted, logged), else the value;
 * ``guard.fill(status)`` on each status it publishes.
 
 On ``stale_sensor`` the guard calls the controller's ``on_stale()``, which sends one zero
@@ -20,7 +23,7 @@ command (answering the last sample it saw).
 from __future__ import annotations
 
 import time
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 from builtin_interfaces.msg import Time
 from hydraulic_interfaces.msg import ControllerStatus
@@ -29,7 +32,7 @@ from rclpy.node import Node
 
 from hydraulic_common.controller_guard import (RUNNING, STALE_SENSOR, GuardConfig,
                                                InputRejected, ReferenceAge, RejectionCounts,
-                                               SensorWatchdog)
+                                               SensorWatchdog, require_finite)
 from hydraulic_common.conversions import stamp_to_seconds
 from hydraulic_common.parameters import ParameterSpec
 
@@ -144,6 +147,27 @@ class InputGuard:
             self.reject_reference(error)
             return False
         return True
+
+    def admit_scalar_fields(self, stamp: Time, timeout_s: float,
+                            *fields: tuple[str, Sequence[float]]) -> tuple[float, ...] | None:
+        """Check each ``(name, values)`` field holds one finite value (in order, the first
+        failure is the rejection), then judge ``stamp``; None if rejected, else the values."""
+        try:
+            for name, values in fields:
+                require_finite(name, values, 1)
+        except InputRejected as error:
+            self.reject_reference(error)
+            return None
+        if not self.admit_reference(stamp, timeout_s):
+            return None
+        return tuple(float(values[0]) for _, values in fields)
+
+    def admit_scalar_reference(self, message: Any, name: str, timeout_s: float) -> float | None:
+        """A one-value ``~/reference`` (its ``value`` field, named ``name`` in rejections):
+        None if rejected, else the value."""
+        admitted = self.admit_scalar_fields(message.header.stamp, timeout_s,
+                                            (name, message.value))
+        return None if admitted is None else admitted[0]
 
     def reject_reference(self, error: InputRejected | str) -> None:
         kind = error.kind if isinstance(error, InputRejected) else 'value'

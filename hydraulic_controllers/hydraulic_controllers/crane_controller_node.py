@@ -35,8 +35,7 @@ from typing import Any, Mapping
 from rclpy.duration import Duration
 from std_msgs.msg import Float64
 
-from hydraulic_common.controller_guard import GuardConfig, InputRejected, require_finite, \
-    safe_command
+from hydraulic_common.controller_guard import GuardConfig, safe_command
 from hydraulic_common.conversions import stamp_to_seconds
 from hydraulic_common.guarded_controller import InputGuard, guard_config, guard_parameter_rows
 from hydraulic_common.node_runtime import StoppableNode, run_node
@@ -162,16 +161,12 @@ class CraneControllerNode(StoppableNode):
         return 'ff_fb' if self._config.control.feedforward_enabled else 'fb'
 
     def _on_reference(self, message: Reference) -> None:
-        value = list(message.value)
-        velocity = list(message.first_derivative) or [0.0]
-        try:
-            require_finite('value [m]', value, 1)
-            require_finite('first_derivative [m/s]', velocity, 1)
-        except InputRejected as error:
-            self._guard.reject_reference(error)
-            return
-        if self._guard.admit_reference(message.header.stamp, self._config.reference_timeout_s):
-            self._topic_reference = (value[0], velocity[0])
+        admitted = self._guard.admit_scalar_fields(
+            message.header.stamp, self._config.reference_timeout_s,
+            ('value [m]', list(message.value)),
+            ('first_derivative [m/s]', list(message.first_derivative) or [0.0]))
+        if admitted is not None:
+            self._topic_reference = admitted
 
     def _on_stale(self) -> None:
         if self._config.enabled and self._output.sent:

@@ -28,8 +28,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from hydraulic_common.controller_guard import (STALE_REFERENCE, GuardConfig, InputRejected,
-                                               require_finite, safe_command)
+from hydraulic_common.controller_guard import STALE_REFERENCE, GuardConfig, safe_command
 from hydraulic_common.conversions import stamp_to_seconds
 from hydraulic_common.guarded_controller import (REFERENCE_TIMEOUT_ROW, InputGuard,
                                                  guard_config, guard_parameter_rows)
@@ -143,13 +142,10 @@ class PwmForceControllerNode(StoppableNode):
         self._config = config
 
     def _on_reference(self, message: Reference) -> None:
-        try:
-            require_finite('value', message.value, 1)
-        except InputRejected as error:
-            self._guard.reject_reference(error)
-            return
-        if self._guard.admit_reference(message.header.stamp, self._config.reference_timeout_s):
-            self._reference = float(message.value[0])
+        value = self._guard.admit_scalar_reference(message, 'value',
+                                                   self._config.reference_timeout_s)
+        if value is not None:
+            self._reference = value
 
     def _on_stale(self) -> None:
         self._output.send_zero()
