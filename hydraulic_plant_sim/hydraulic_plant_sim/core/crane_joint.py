@@ -61,10 +61,9 @@ from typing import NamedTuple
 import numpy as np
 from hydraulic_common.core.validation import require_real as _require_real
 
-from hydraulic_plant_sim.core.limits import (LIMIT_CAVITATION, LIMIT_END_STOP_EXTENDED,
-                                             LIMIT_END_STOP_RETRACTED, LIMIT_RELIEF,
+from hydraulic_plant_sim.core.limits import (LIMIT_END_STOP_EXTENDED, LIMIT_END_STOP_RETRACTED,
                                              LIMIT_SPOOL_SATURATED, LIMIT_VALVE_SATURATED,
-                                             LimitCounter)
+                                             LimitCounter, clamp_pressure)
 
 __all__ = ['CraneJointConfig', 'CraneJointMeasurement', 'CraneJointModel', 'dead_zone',
            'GRAVITY_M_S2']
@@ -559,12 +558,11 @@ class CraneJointModel:
             state = tuple(s + h / 6.0 * (a + 2.0 * b + 2.0 * c + d)
                           for s, a, b, c, d in zip(state, k1, k2, k3, k4))
             spool, spool_rate, pressure, stroke, velocity = state
-            if pressure < 0.0:          # cavitation floor (anti-cavitation check valve)
-                state = (spool, spool_rate, 0.0, stroke, velocity)
-                limits |= LIMIT_CAVITATION
-            elif pressure > relief:     # ideal relief valve
-                state = (spool, spool_rate, relief, stroke, velocity)
-                limits |= LIMIT_RELIEF
+            # Cavitation floor (anti-cavitation check valve) and ideal relief valve.
+            if not 0.0 <= pressure <= relief:
+                pressure, bit = clamp_pressure(pressure, relief)
+                state = (spool, spool_rate, pressure, stroke, velocity)
+                limits |= bit
             if stroke < self._stroke_min:
                 limits |= LIMIT_END_STOP_RETRACTED
             elif stroke > self._stroke_max:

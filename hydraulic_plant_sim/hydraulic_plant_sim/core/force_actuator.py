@@ -51,9 +51,9 @@ from typing import NamedTuple
 from hydraulic_common.core.conrad_jensen import ConradJensenParameters
 from hydraulic_common.core.validation import require_real as _require_real
 
-from hydraulic_plant_sim.core.limits import (LIMIT_CAVITATION, LIMIT_END_STOP_EXTENDED,
-                                             LIMIT_END_STOP_RETRACTED, LIMIT_RELIEF,
-                                             LIMIT_VALVE_SATURATED, LimitCounter)
+from hydraulic_plant_sim.core.limits import (LIMIT_END_STOP_EXTENDED, LIMIT_END_STOP_RETRACTED,
+                                             LIMIT_VALVE_SATURATED, LimitCounter,
+                                             clamp_pressure)
 
 __all__ = [
     'ForceActuatorConfig',
@@ -782,19 +782,12 @@ class ForceActuatorModel:
             pressure_a += sixth_h * (k1_pa + 2.0 * (k2_pa + k3_pa) + k4_pa)
             pressure_b += sixth_h * (k1_pb + 2.0 * (k2_pb + k3_pb) + k4_pb)
             # Physical range (relief valve, cavitation floor at 0); rarely active because
-            # the signed orifice flows already push back towards the range.
-            if pressure_a < 0.0:
-                pressure_a = 0.0
-                limits |= LIMIT_CAVITATION
-            elif pressure_a > relief:
-                pressure_a = relief
-                limits |= LIMIT_RELIEF
-            if pressure_b < 0.0:
-                pressure_b = 0.0
-                limits |= LIMIT_CAVITATION
-            elif pressure_b > relief:
-                pressure_b = relief
-                limits |= LIMIT_RELIEF
+            # the signed orifice flows already push back towards the range (so the call only
+            # when out of it: this loop is the model's cost).
+            if not (0.0 <= pressure_a <= relief and 0.0 <= pressure_b <= relief):
+                pressure_a, bit_a = clamp_pressure(pressure_a, relief)
+                pressure_b, bit_b = clamp_pressure(pressure_b, relief)
+                limits |= bit_a | bit_b
 
         self._limits_active |= limits
         self._lag_current_a = lag_a

@@ -36,6 +36,7 @@ __all__ = [
     'LIMIT_SPOOL_SATURATED',
     'LIMIT_VALVE_SATURATED',
     'LimitCounter',
+    'clamp_pressure',
     'combined_mask',
     'limit_names',
 ]
@@ -56,6 +57,18 @@ LIMIT_BITS: dict[int, str] = {
     LIMIT_VALVE_SATURATED: 'valve_saturated',
     LIMIT_SPOOL_SATURATED: 'spool_saturated',
 }
+
+
+def clamp_pressure(pressure: float, relief: float) -> tuple[float, int]:
+    """A chamber pressure held in ``[0, relief]`` (``relief >= 0``) and the bit of the limit
+    that held it: ``(0.0, LIMIT_CAVITATION)`` below the cavitation floor, ``(relief,
+    LIMIT_RELIEF)`` above the relief valve's setting, else ``(pressure, 0)`` (also a NaN:
+    the caller's own checks report it). No arithmetic: the value is one of the three inputs."""
+    if pressure < 0.0:
+        return 0.0, LIMIT_CAVITATION
+    if pressure > relief:
+        return relief, LIMIT_RELIEF
+    return pressure, 0
 
 
 def combined_mask(masks: int | Iterable[int]) -> int:

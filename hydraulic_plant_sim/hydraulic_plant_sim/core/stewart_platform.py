@@ -44,9 +44,9 @@ from stewart_observer.core.geometry import StewartGeometry
 from stewart_observer.core.hydraulics import StewartActuatorParameters
 from stewart_observer.core.kinematics import rotation_matrix
 
-from hydraulic_plant_sim.core.limits import (LIMIT_CAVITATION, LIMIT_END_STOP_EXTENDED,
-                                             LIMIT_END_STOP_RETRACTED, LIMIT_RELIEF,
-                                             LIMIT_VALVE_SATURATED, LimitCounter)
+from hydraulic_plant_sim.core.limits import (LIMIT_END_STOP_EXTENDED, LIMIT_END_STOP_RETRACTED,
+                                             LIMIT_VALVE_SATURATED, LimitCounter,
+                                             clamp_pressure)
 
 __all__ = ['StewartPlatformConfig', 'StewartPlatformMeasurement', 'StewartPlatformModel',
            'holding_pressures']
@@ -337,14 +337,10 @@ class StewartPlatformModel:
             # Linearly implicit Euler on each chamber's own stiffness dP'/dP <= 0.
             p1 += h * dp1 / (1.0 + h * stiff1 * (gain * slope1 + leak))
             p2 += h * dp2 / (1.0 + h * stiff2 * (gain * slope2 + leak))
-            if p1 > relief or p2 > relief:
-                leg_limits[i] |= LIMIT_RELIEF
-                p1 = relief if p1 > relief else p1
-                p2 = relief if p2 > relief else p2
-            if p1 < 0.0 or p2 < 0.0:
-                leg_limits[i] |= LIMIT_CAVITATION
-                p1 = 0.0 if p1 < 0.0 else p1
-                p2 = 0.0 if p2 < 0.0 else p2
+            if not (0.0 <= p1 <= relief and 0.0 <= p2 <= relief):   # relief valve, floor
+                p1, bit1 = clamp_pressure(p1, relief)
+                p2, bit2 = clamp_pressure(p2, relief)
+                leg_limits[i] |= bit1 | bit2
             p1s[i], p2s[i] = p1, p2
             force = a1 * p1 - a2 * p2
             if displacement < 0.0:
