@@ -21,12 +21,11 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from hydraulic_common.launch_free import ProcessGroup, ros_args
 from hydraulic_identification.core.bag_io import read_messages
-from hydraulic_identification.core.watchdog_analysis import valve_release
+from watchdog_readoff import plant_run
 
 HERE = Path(__file__).resolve().parent
 PERIOD_S = 1e-3
@@ -126,29 +125,16 @@ def test_loop_across_two_hosts_and_a_cut_link(tmp_path, two_hosts):
 
     topics = read_messages(bag, ['/actuator_state', '/valve_command',
                                  '/force_controller/status'])
-    samples = [message for _t, message in topics['/actuator_state']]
-    sequences = np.array([m.sequence for m in samples])
-    stamps_s = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in samples])
-    current_a = np.array([m.valve_current for m in samples])
-    timed_out = np.array([m.command_timed_out for m in samples])
-    # Recorder and plant share a host: nothing lost, the cut or not.
-    assert np.array_equal(sequences, np.arange(sequences[0], sequences[0] + len(sequences)))
-    before = stamps_s < cut_at
-    assert np.any(before & ~timed_out & (current_a != 0.0)), 'no command crossed the link'
+    # Recorder and plant share a host: nothing lost, the cut or not (plant_run asserts it).
+    run = plant_run(message for _t, message in topics['/actuator_state'])
+    assert run.commanded(run.stamps_s < cut_at), 'no command crossed the link'
 
     # As for a killed controller (tests/process/test_faults.py).
-    release = valve_release(current_a, timed_out, stamps_s, cut_at, PERIOD_S,
-                            until_s=restored_at)
-    print(f'link cut -> 0 A: {release.latency_s * 1e3:.1f} ms simulated after the last command '
-          f'taken, {release.wall_latency_s * 1e3:.1f} ms wall clock after the cut')
-    assert release.latency_s <= COMMAND_TIMEOUT_S + PERIOD_S + 1e-9
-    k_zero = release.zero_index
-    down = (np.arange(len(samples)) >= k_zero) & (stamps_s < restored_at)
-    assert np.all(current_a[down] == 0.0) and np.all(timed_out[down])
-    assert down.sum() > 0.5 * CUT_S / PERIOD_S, 'the plant stopped publishing during the cut'
+    run.check_release(cut_at, restored_at, PERIOD_S, COMMAND_TIMEOUT_S, 'link cut', 'the cut',
+                      0.5 * CUT_S / PERIOD_S, 'the plant stopped publishing during the cut')
     # The link back: the loop resumes.
-    after = (stamps_s > restored_at) & (stamps_s < resumed_until)
-    assert np.any(after & ~timed_out & (current_a != 0.0)), 'the loop did not resume'
+    after = (run.stamps_s > restored_at) & (run.stamps_s < resumed_until)
+    assert run.commanded(after), 'the loop did not resume'
     # The controller side noticed too: its stale_sensor status, sent during the cut, crossed
     # the link once it was back (reliable, deep history).
     states = {message.state for _t, message in topics['/force_controller/status']}

@@ -26,7 +26,7 @@ import pytest
 
 from hydraulic_common.launch_free import GraphProbe, ProcessGroup, ros_args
 from hydraulic_identification.core.bag_io import read_messages
-from hydraulic_identification.core.watchdog_analysis import valve_release
+from watchdog_readoff import plant_run
 
 PERIOD_S = 1e-3              # plant sample period (1 kHz default)
 COMMAND_TIMEOUT_S = 0.02     # plant watchdog default
@@ -206,34 +206,20 @@ def test_kill_9_of_the_controller_closes_the_valve_and_a_restart_resumes(tmp_pat
     finally:
         probe.close()
 
-    samples = [message for _t, message in read_messages(bag, ['/actuator_state'])
-               ['/actuator_state']]
-    sequences = np.array([m.sequence for m in samples])
-    stamps_s = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in samples])
-    current_a = np.array([m.valve_current for m in samples])
-    timed_out = np.array([m.command_timed_out for m in samples])
-    forces_n = np.array([m.force for m in samples])
-    # The plant kept publishing and the recorder kept recording: no sample missing at all.
-    assert np.array_equal(sequences, np.arange(sequences[0], sequences[0] + len(sequences)))
+    run = plant_run(message for _t, message in read_messages(bag, ['/actuator_state'])
+                    ['/actuator_state'])
+    forces_n = np.array([m.force for m in run.samples])
 
-    # The release still in place when the controller was restarted (a command in flight at
-    # the kill may open the valve once more, within its stamp window and the timeout).
-    release = valve_release(current_a, timed_out, stamps_s, killed_at, PERIOD_S,
-                            until_s=restarted_at)
-    print(f'kill -9 -> 0 A: {release.latency_s * 1e3:.1f} ms simulated after the last command '
-          f'taken, {release.wall_latency_s * 1e3:.1f} ms wall clock after the kill')
-    assert release.latency_s <= COMMAND_TIMEOUT_S + PERIOD_S + 1e-9
-    k_zero = release.zero_index
-    # From then on the valve stays at 0 until the restarted controller answers, and the
-    # plant keeps publishing meanwhile.
-    dead = (np.arange(len(samples)) >= k_zero) & (stamps_s < restarted_at)
-    assert np.all(current_a[dead] == 0.0) and np.all(timed_out[dead])
-    assert dead.sum() > 200, 'the plant stopped publishing while the controller was dead'
+    # The release still in place when the controller was restarted, the valve at 0 until the
+    # restarted controller answers.
+    run.check_release(killed_at, restarted_at, PERIOD_S, COMMAND_TIMEOUT_S, 'kill -9',
+                      'the kill', 200,
+                      'the plant stopped publishing while the controller was dead')
     # The restarted controller took over: its commands are applied and release the watchdog.
-    resumed = (stamps_s > restarted_at) & (stamps_s < restart_stopped_at)
-    assert np.any(resumed & ~timed_out & (current_a != 0.0))
+    resumed = (run.stamps_s > restarted_at) & (run.stamps_s < restart_stopped_at)
+    assert run.commanded(resumed)
     print(f'after the restart: mean force {np.mean(forces_n[resumed]):.0f} N, '
-          f'watchdog active in {np.mean(timed_out[resumed]) * 100:.1f} % of the samples')
+          f'watchdog active in {np.mean(run.timed_out[resumed]) * 100:.1f} % of the samples')
 
 
 # --- kill -9 of the plant -------------------------------------------------------------------
