@@ -26,7 +26,11 @@ from bench.cores import core_step_costs
 from bench.report import format_report
 from bench.stats import loop_figures, median_of_runs
 
-LOOPS = ('graph_recorder_off', 'graph_recorder_on', 'naive_rclpy', 'udp', 'sleep_floor')
+LOOPS = ('graph_recorder_off', 'graph_recorder_on', 'graph_skip', 'naive_rclpy', 'udp',
+         'sleep_floor')
+# graph_skip: the graph (recorder off) with plant_sim's other overrun policy, for the trade-off
+# (rate against stale steps) in the same run; as long as a baseline run.
+_SKIP_POLICY = {'realtime_overrun_policy': 'skip'}
 
 
 def _env_float(name: str, default: float) -> float:
@@ -97,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
         for repeat in range(args.repeats):
             # Interleaved, so that a change of the machine's load touches every loop alike.
             for name in LOOPS:
-                baseline = not name.startswith('graph')
+                baseline = not name.startswith('graph') or name == 'graph_skip'
                 seconds = args.baseline_duration if baseline else args.duration
                 _progress(f'repeat {repeat + 1}/{args.repeats}: {name} for {seconds:g} s '
                           f'(load {_loadavg()[0]:.2f})')
@@ -106,6 +110,9 @@ def main(argv: list[str] | None = None) -> int:
                     run = graph.run_graph(out_dir, seconds, record=False)
                 elif name == 'graph_recorder_on':
                     run = graph.run_graph(out_dir, seconds, record=True)
+                elif name == 'graph_skip':
+                    run = graph.run_graph(out_dir, seconds, record=False,
+                                          plant_parameters=_SKIP_POLICY)
                 elif name == 'naive_rclpy':
                     run = graph.run_naive_rclpy(out_dir, seconds)
                 elif name == 'udp':

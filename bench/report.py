@@ -14,6 +14,7 @@ _LOOP_ROWS = (
     ('period_error_p99_us', '|period error| p99', 'us', 'low'),
     ('period_error_p999_us', '|period error| p99.9', 'us', 'low'),
     ('period_error_max_us', '|period error| max', 'us', 'low'),
+    ('long_interval_share', 'intervals > 2 periods', '%', 'low'),
     ('round_trip_p50_us', 'round trip p50', 'us', 'low'),
     ('round_trip_p99_us', 'round trip p99', 'us', 'low'),
     ('round_trip_max_us', 'round trip max', 'us', 'low'),
@@ -21,7 +22,8 @@ _LOOP_ROWS = (
     ('unanswered_share', 'samples never answered', '%', 'low'),
 )
 _COLUMNS = (('graph_recorder_on', 'ours+rec'), ('graph_recorder_off', 'ours'),
-            ('naive_rclpy', 'naive'), ('udp', 'udp'), ('sleep_floor', 'floor'))
+            ('graph_skip', 'ours,skip'), ('naive_rclpy', 'naive'), ('udp', 'udp'),
+            ('sleep_floor', 'floor'))
 _TARGETS = {'rate_ratio': '>=0.999', 'period_error_p99_us': '<=100', 'round_trip_p50_us': '<=300',
             'round_trip_p99_us': '<=800', 'stale_share': '<=0.1'}
 
@@ -66,6 +68,8 @@ def _loops_table(result: dict) -> list[str]:
             f'  {_number(low, unit):>8s}..{_number(high, unit)}')
     cpu_parts = []
     for name, label in _COLUMNS:
+        if name not in loops:
+            continue
         cpu = loops[name]['cpu_percent_median']
         if cpu:
             cpu_parts.append(f'{label}: ' + ', '.join(f'{process} {value:.1f}'

@@ -16,6 +16,8 @@ Definitions (each over the measured window, after the warm-up):
 * *skipped*: share of the sequence numbers in the window that were never published;
 * *|period error|*: | (publish_s[i] - publish_s[i-1]) - period | over successive
   publications, whatever their sequence numbers (a skipped sample shows as a long interval);
+* *intervals > 2 periods*: share of the intervals between successive publications longer
+  than two periods - a stall of the loop (or of the machine: see the sleep floor);
 * *lateness*: publish_s[k] - (start_s + k period), the delay against the absolute schedule;
 * *round trip*: first arrival of an answer to sample k - publication of sample k;
 * *stale step*: step k -> k+1 is stale when no answer to sample k had arrived when the step
@@ -103,6 +105,7 @@ def loop_figures(log: Mapping[str, np.ndarray], warmup_s: float = 1.0,
         'period_error_p99_us': percentile_us(period_error, 99),
         'period_error_p999_us': percentile_us(period_error, 99.9),
         'period_error_max_us': float(period_error.max() * 1e6),
+        'long_interval_share': float(np.mean(np.diff(publish_s) > 2.0 * period_s)),
         'lateness_p99_us': percentile_us(lateness, 99),
         'lateness_max_us': float(lateness.max() * 1e6),
         'overrun_share': float(np.mean(lateness > period_s)),

@@ -24,6 +24,10 @@ plant_sim:
     start_paused: false
     # Rate of plant_status (simulated time). [Hz]
     status_rate_hz: 10.0
+    # Realtime, after a wake-up more than one period late (the machine stalled): "catch_up" publishes every missed sample back to back (nothing lost: a recording is complete); "skip" simulates them without publishing and publishes the sample due now (counted in plant_status.samples_skipped; the choice of rclpy timers and ros2_control).
+    realtime_overrun_policy: catch_up
+    # Realtime: run the step loop in the executor's thread, taking commands while it waits for the next deadline ("executor"), or in a thread of its own ("thread"). (read-only)
+    realtime_loop: executor
     # Realtime: sleep until this long before each step is due, then busy-wait (a dedicated core wakes on time; costs CPU). [s]
     realtime_spin_s: 0.0
     # Write every step's publication, step and command-arrival times (monotonic clock) to this .npz at exit, for `make bench` ("": off). (read-only)

@@ -23,7 +23,8 @@ Realtime timing: the loop sleeps to each absolute deadline (``realtime_spin_s`` 
 that much early and busy-waits the rest). By default (``realtime_loop`` = ``executor``) it runs
 in the executor's thread and its sleep is the executor's wait, so a command is taken the moment
 it arrives, in the same thread (no hand-over of the GIL between two threads per step);
-``thread`` runs it in a thread of its own beside the executor's. A wake-up more than one period
+``thread`` runs it in a thread of its own beside the executor's (as it also does when the node
+is spun by another executor than its own ``main``, e.g. in-process). A wake-up more than one period
 late (the machine stalled) is followed by the missed samples back to back (``catch_up``,
 nothing lost) or skips them (``skip``: simulated, not published; the controller gets the
 freshest sample next) - ``realtime_overrun_policy``. ``timing_log_path`` records every step's
@@ -211,10 +212,13 @@ class PlantSimNode(StoppableNode):
         # Lockstep steps in the command callback (and this thread when an answer is overdue);
         # realtime runs its loop in the executor's thread (spin) or in this one.
         self._thread = None
+        self._loop_fallback = None
         if self._lockstep or self._sim.realtime_loop == 'thread':
-            self._thread = threading.Thread(target=self._run, args=(self._stop.wait,),
-                                            name='plant_sim_loop', daemon=True)
-            self._thread.start()
+            self._start_loop_thread()
+        else:
+            # Spun by an executor of someone else's (in-process use, tests) rather than by
+            # spin(): this fires at once and the loop runs in a thread of its own instead.
+            self._loop_fallback = self.create_timer(0.0, self._start_loop_thread)
         self.get_logger().info(
             f'simulating {self._plant.name} in {self._sim.mode} mode at '
             f'{self._sim.sample_rate_hz:g} Hz; state on {self._state_pub.topic_name}')
@@ -279,7 +283,19 @@ class PlantSimNode(StoppableNode):
                                    throttle_duration_sec=1.0)
 
     # --- simulation loop ---------------------------------------------------------------------
+    def _start_loop_thread(self) -> None:
+        if self._loop_fallback is not None:
+            self.destroy_timer(self._loop_fallback)
+            self._loop_fallback = None
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._run, args=(self._stop.wait,),
+                                            name='plant_sim_loop', daemon=True)
+            self._thread.start()
+
     def spin(self, executor, running) -> None:
+        if self._loop_fallback is not None:      # realtime_loop 'executor': the loop is here
+            self.destroy_timer(self._loop_fallback)
+            self._loop_fallback = None
         if self._thread is not None:
             super().spin(executor, running)
             return

@@ -1,0 +1,39 @@
+"""bench.report: the table of `make bench` from a result dictionary (figures synthetic)."""
+
+from __future__ import annotations
+
+from bench.report import format_report
+from bench.stats import loop_figures, median_of_runs
+from test_bench_stats import synthetic_log
+
+
+def _loop(**log_options) -> dict:
+    figures = loop_figures(synthetic_log(**log_options), warmup_s=0.0)
+    return {'figures': median_of_runs([figures]), 'cpu_percent_median': {'node': 12.5}}
+
+
+def _result(loops: dict) -> dict:
+    return {'settings': {'repeats': 1, 'duration_s': 3.0, 'baseline_duration_s': 3.0,
+                         'warmup_s': 0.0, 'realtime_priority': 0},
+            'machine': {'cpus': 2, 'load_before': [0.5, 0.5, 0.5]},
+            'loops': loops, 'bench_wall_s': 60.0}
+
+
+def test_the_table_has_every_loop_and_the_ratio_to_the_naive_loop():
+    loops = {name: _loop() for name in ('graph_recorder_on', 'graph_recorder_off', 'graph_skip',
+                                         'udp', 'sleep_floor')}
+    loops['naive_rclpy'] = _loop(answer_delay_s=4e-4)
+    table = format_report(_result(loops))
+    header = next(line for line in table.splitlines() if line.startswith('realtime loop'))
+    assert 'ours,skip' in header and 'naive' in header
+    round_trip = next(line for line in table.splitlines() if line.startswith('round trip p50'))
+    assert ' 0.50 ' in round_trip            # ours 200 us / naive 400 us
+    assert any(line.startswith('samples skipped') for line in table.splitlines())
+    assert any(line.startswith('intervals > 2 periods') for line in table.splitlines())
+
+
+def test_a_result_without_the_skip_column_still_formats():
+    loops = {name: _loop() for name in ('graph_recorder_on', 'graph_recorder_off', 'naive_rclpy',
+                                         'udp', 'sleep_floor')}
+    table = format_report(_result(loops))
+    assert 'CPU % of one core' in table

@@ -1,0 +1,125 @@
+"""plant_sim in realtime: where its loop runs and what the overrun policies publish.
+
+No test here asserts on speed: the loop's timing is measured by ``make bench``. What is checked
+is behaviour that holds however late the machine wakes the loop.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+
+from hydraulic_common.node_runtime import make_executor
+from hydraulic_interfaces.msg import ActuatorState, ValveCommand
+from hydraulic_plant_sim.plant_sim_node import PlantSimNode
+
+CURRENT_A = 2e-3
+
+
+@pytest.fixture
+def plants(ros_context):
+    made = []
+
+    def make(**overrides) -> PlantSimNode:
+        parameters = {'mode': 'realtime', **overrides}
+        plant = PlantSimNode(context=ros_context, parameter_overrides=[
+            Parameter(name, value=value) for name, value in parameters.items()])
+        made.append(plant)
+        return plant
+
+    yield make
+    for plant in made:
+        plant.on_shutdown()
+        plant.destroy_node()
+
+
+def _published(plant: PlantSimNode) -> list[int]:
+    return list(plant._timing.publish_sequence)
+
+
+def test_skip_simulates_every_overdue_step_but_publishes_only_the_sample_due(plants, tmp_path):
+    # Two plants held before their first step (the loop is not running), driven by hand: one
+    # woken 10.5 periods late skips, the other catches up step by step.
+    skipping = plants(realtime_overrun_policy='skip', start_paused=True, status_rate_hz=1000.0,
+                      timing_log_path=str(tmp_path / 'skip.npz'))
+    catching = plants(realtime_overrun_policy='catch_up', start_paused=True,
+                      timing_log_path=str(tmp_path / 'catch.npz'))
+    for plant in (skipping, catching):      # the same valve current from t = 0 on
+        plant._schedule.submit((CURRENT_A,), 0.0, 0.0)
+    at_rest = skipping._model.measurement()
+
+    skipping._skip_overdue_samples(skipping._sim, time.monotonic() - 10.5e-3)
+    assert skipping._step == 9 and skipping._samples_skipped == 9
+    assert _published(skipping) == []       # samples 1..9 were overdue: not published
+    skipping._advance(skipping._sim)        # sample 10, due now
+    for _ in range(10):
+        catching._advance(catching._sim)
+    assert _published(skipping) == [10]
+    assert _published(catching) == list(range(1, 11))
+    # The physics did not skip anything: both plants are in the same state at t = 10 ms.
+    assert skipping._model.measurement() == catching._model.measurement()
+    assert skipping._model.measurement() != at_rest    # and the valve did move it
+    assert skipping._statuses_published == 1   # status_rate_hz 1000: once per published step
+
+
+def test_skip_stops_at_the_end_of_duration(plants):
+    plant = plants(realtime_overrun_policy='skip', start_paused=True, duration_s=0.005)
+    plant._skip_overdue_samples(plant._sim, time.monotonic() - 0.5)
+    assert plant._step == 4 and plant._samples_skipped == 4   # sample 5 is the last one
+
+
+def test_a_wake_up_within_one_period_skips_nothing(plants):
+    plant = plants(realtime_overrun_policy='skip', start_paused=True)
+    plant._skip_overdue_samples(plant._sim, time.monotonic() - 1.5e-3)
+    assert plant._step == 0 and plant._samples_skipped == 0
+
+
+def test_run_by_its_own_spin_the_loop_runs_in_the_executors_thread_and_takes_commands(
+        plants, ros_context):
+    plant = plants(duration_s=0.3)
+    controller = rclpy.create_node('answering_controller', context=ros_context)
+    answers = controller.create_publisher(ValveCommand, 'valve_command', 10)
+
+    def answer(sample: ActuatorState) -> None:
+        answers.publish(ValveCommand(header=sample.header, sensor_sequence=sample.sequence,
+                                     current=[CURRENT_A]))
+
+    controller.create_subscription(ActuatorState, 'actuator_state', answer, 10)
+    executor = make_executor(ros_context)
+    executor.add_node(plant)
+    executor.add_node(controller)
+    deadline_s = time.monotonic() + 60.0
+    try:
+        plant.spin(executor, lambda: not plant.finished.is_set()
+                   and time.monotonic() < deadline_s)
+    finally:
+        executor.shutdown()
+        controller.destroy_node()
+    assert plant.finished.is_set() and plant.exit_code == 0
+    assert plant._thread is None             # no loop thread: it ran in this one
+    assert plant._step == 300                # duration 0.3 s at 1 kHz, nothing lost
+    assert plant._commands_accepted > 0      # commands were taken while the loop waited
+
+
+def test_spun_by_another_executor_the_loop_runs_in_a_thread_of_its_own(plants, ros_context,
+                                                                       ros_executor,
+                                                                       spin_until):
+    plant = plants()
+    samples = []
+    listener = rclpy.create_node('listener', context=ros_context)
+    listener.create_subscription(ActuatorState, 'actuator_state', samples.append, 100)
+    ros_executor.add_node(plant)
+    ros_executor.add_node(listener)
+    try:
+        assert spin_until(lambda: len(samples) >= 20)
+        assert plant._thread is not None and plant._thread.is_alive()
+        sequences = np.array([sample.sequence for sample in samples])
+        assert np.all(np.diff(sequences) >= 1)
+    finally:
+        ros_executor.remove_node(plant)
+        ros_executor.remove_node(listener)
+        listener.destroy_node()
