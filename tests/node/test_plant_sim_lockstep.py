@@ -189,10 +189,19 @@ def test_watchdog_zeroes_the_valve_within_timeout_plus_one_sample_over_many_stop
             assert spin_until(lambda: controller.latest().sequence > answered)
             answered = controller.latest().sequence
             controller.answer(answered, [float(rng.uniform(1e-3, 2e-2))])
-        assert spin_until(lambda: controller.latest().command_timed_out
-                          and controller.latest().sequence > answered, timeout_s=20.0)
         # From the reception of the last valid answer (lockstep: the step at which it arrived).
-        received_s = plant._schedule._last_received_s
+        # Read together with the sample that shows the trip: an answer the plant took after
+        # it had stepped on without it (lockstep_timeout_s is 2 ms of wall time) moves it.
+        seen = {}
+
+        def tripped_after_the_last_answer() -> bool:
+            seen['received_s'] = plant._schedule._last_received_s
+            latest = controller.latest()
+            return (latest.command_timed_out and latest.sequence > answered
+                    and latest.sequence * 1e-3 > seen['received_s'] + 1e-9)
+
+        assert spin_until(tripped_after_the_last_answer, timeout_s=20.0)
+        received_s = seen['received_s']
         first = next(s for s in controller.states
                      if s.sequence * 1e-3 > received_s + 1e-9 and s.command_timed_out)
         assert first.valve_current == 0.0
