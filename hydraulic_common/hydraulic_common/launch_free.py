@@ -208,7 +208,10 @@ class ProcessGroup:
 class GraphProbe:
     """A node of the scenario itself, to wait for connections and follow simulated time."""
 
-    def __init__(self, name: str = 'scenario_probe') -> None:
+    def __init__(self, name: str = 'scenario_probe', sim_time_topic: str | None = '/clock') -> None:
+        """``sim_time_topic``: where :attr:`clock_s` comes from - ``/clock`` (every step in
+        lockstep), a ``PlantStatus`` topic (its stamps are simulated time; a few per simulated
+        second, so the plant has one reader fewer at its step rate), or None."""
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
@@ -226,7 +229,14 @@ class GraphProbe:
         def on_clock(message) -> None:
             self.clock_s = message.clock.sec + message.clock.nanosec * 1e-9
 
-        self.node.create_subscription(Clock, '/clock', on_clock, 10)
+        def on_status(message) -> None:
+            self.clock_s = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+
+        if sim_time_topic == '/clock':
+            self.node.create_subscription(Clock, '/clock', on_clock, 10)
+        elif sim_time_topic is not None:
+            from hydraulic_interfaces.msg import PlantStatus
+            self.node.create_subscription(PlantStatus, sim_time_topic, on_status, 10)
 
     def spin_for(self, seconds: float) -> None:
         deadline = time.monotonic() + seconds
@@ -392,7 +402,8 @@ def run_lockstep_scenario(
         on_probe: Callable[[GraphProbe], None] | None = None,
         before_start: Callable[[GraphProbe], None] | None = None,
         during_run: Callable[[GraphProbe, float], None] | None = None,
-        after_plant: Callable[[GraphProbe, ProcessGroup], None] | None = None) -> ScenarioRun:
+        after_plant: Callable[[GraphProbe, ProcessGroup], None] | None = None,
+        progress_topic: str = '/plant_status') -> ScenarioRun:
     """Run one lockstep experiment through the ROS graph and return where its bag is.
 
     In order: ``recorder`` (bag ``out_dir/bag``, replaced if there; ``record_topics``), each of
@@ -409,8 +420,9 @@ def run_lockstep_scenario(
     others are stopped; so is a recorder that is not ready within ``connect_timeout_s``. Every
     node must exit with 0, or :class:`LaunchError` names each that did not.
 
-    With ``progress`` the simulated time (``/clock``) is shown as a :class:`ProgressBar`
-    named ``label`` on ``progress_stream`` (default stderr).
+    With ``progress`` the simulated time (the stamps of ``progress_topic``, the plant's
+    status) is shown as a :class:`ProgressBar` named ``label`` on ``progress_stream`` (default
+    stderr); ``during_run`` gets the same time.
 
     Hooks: ``on_probe(probe)`` before any process starts (e.g. a subscription of the probe's
     own, matched before the run); ``before_start(probe)`` once connected, before the plant's
@@ -423,7 +435,10 @@ def run_lockstep_scenario(
         shutil.rmtree(bag_path)
     out_dir.mkdir(parents=True, exist_ok=True)
     started = time.monotonic()
-    probe = GraphProbe(probe_name)
+    # Progress from plant_status (10 Hz of simulated time): a /clock reader is one more
+    # delivery per step on the lockstep's critical path and a 1 kHz callback in this process
+    # (force scenario, 3 interleaved pairs: real-time factor 0.62-0.86 -> 0.93-1.03).
+    probe = GraphProbe(probe_name, sim_time_topic=progress_topic)
     try:
         if on_probe is not None:
             on_probe(probe)

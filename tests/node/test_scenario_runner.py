@@ -2,8 +2,9 @@
 
 The stand-ins are small executables laid out as ``ros2 run`` finds them (an ament prefix of
 the test's own, first on AMENT_PREFIX_PATH): a recorder that reports ready (or never does), a
-paused plant that offers ``~/start`` and publishes ``/clock`` until ``duration_s``, a node that
-fails, nodes that only wait for SIGINT. Each stand-in logs what it was given and how it ended.
+paused plant that offers ``~/start`` and publishes ``/clock`` and ``/plant_status`` until
+``duration_s``, a node that fails, nodes that only wait for SIGINT. Each stand-in logs what it
+was given and how it ended.
 """
 
 from __future__ import annotations
@@ -70,6 +71,7 @@ def ros():
             rclpy.spin(node)
             return 0
         from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import Header
         from std_srvs.srv import Trigger
 
         node = Node('plant_sim')
@@ -85,13 +87,17 @@ def ros():
             return response
 
         node.create_service(Trigger, '~/start', start)
+        from hydraulic_interfaces.msg import PlantStatus
+
         clock = node.create_publisher(Clock, '/clock', 10)
+        status = node.create_publisher(PlantStatus, '/plant_status', 10)
         while not started:
             rclpy.spin_once(node, timeout_sec=0.05)
         for k in range(round(duration_s / 0.01) + 1):          # 10 ms of sim time per 20 ms
             message = Clock()
             message.clock.sec, message.clock.nanosec = divmod(k * 10_000_000, 1_000_000_000)
             clock.publish(message)
+            status.publish(PlantStatus(header=Header(stamp=message.clock), step=k))
             rclpy.spin_once(node, timeout_sec=0.02)
         log('plant: finished')
         return 0
