@@ -274,13 +274,16 @@ class GraphProbe:
 
     def call_trigger(self, service: str, timeout_s: float, retry_s: float = 1.0,
                      already_done: str = 'already running',
-                     group: ProcessGroup | None = None) -> str:
+                     group: ProcessGroup | None = None,
+                     got_through: Callable[[], bool] | None = None) -> str:
         """Call a std_srvs/Trigger service and return its message; raise if it refuses.
 
         A client can see the service before its response reader is matched, and then the
         first answer is lost: the request is repeated every ``retry_s`` until one answer
-        arrives. An answer ``already_done`` to a repeat means an earlier request got through.
-        With ``group``, a node of it that dies meanwhile is reported at once.
+        arrives. An answer ``already_done`` to a repeat means an earlier request got through;
+        so does ``got_through()`` turning true (e.g. a short run that started on the first
+        request and ended before a repeat could be answered) - then ``already_done`` is
+        returned. With ``group``, a node of it that dies meanwhile is reported at once.
         """
         from std_srvs.srv import Trigger
 
@@ -292,8 +295,12 @@ class GraphProbe:
             future = client.call_async(Trigger.Request())
             attempts += 1
             try:
-                self.wait_until(future.done, min(retry_s, max(0.0, deadline - time.monotonic())),
+                self.wait_until(lambda: future.done() or (got_through is not None
+                                                          and got_through()),
+                                min(retry_s, max(0.0, deadline - time.monotonic())),
                                 f'the answer of {service}', group)
+                if not future.done():
+                    return already_done
                 break
             except WaitTimeout:             # (a node of ``group`` that died is not retried)
                 if time.monotonic() >= deadline:
@@ -462,7 +469,10 @@ def run_lockstep_scenario(
                                   f'{recorder_process.log_tail()}') from None
             if before_start is not None:
                 before_start(probe)
-            probe.call_trigger(start_service, connect_timeout_s, group=group)
+            # The plant has started if its simulated time moves or it has finished already.
+            probe.call_trigger(start_service, connect_timeout_s, group=group,
+                               got_through=lambda: probe.clock_s > 0.0
+                               or plant_process.process.poll() == 0)
             bar = ProgressBar(duration_s, label, progress_stream or sys.stderr) \
                 if progress else None
 

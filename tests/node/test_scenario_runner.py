@@ -16,7 +16,7 @@ import sys
 
 import pytest
 
-from hydraulic_common.launch_free import (LaunchError, NodeSpec, WaitTimeout,
+from hydraulic_common.launch_free import (GraphProbe, LaunchError, NodeSpec, WaitTimeout,
                                           run_lockstep_scenario)
 
 PACKAGE = 'scenario_stand_ins'
@@ -219,3 +219,28 @@ def test_a_node_that_exits_by_itself_is_waited_for_not_stopped(stand_ins, tmp_pa
     assert run.exit_codes['lingering'] == 0
     log = _log(tmp_path, 'lingering')
     assert 'done by itself' in log and 'stopped by SIGINT' not in log
+
+
+@pytest.fixture
+def silent_trigger(ros_context):
+    """A std_srvs/Trigger service that is discovered but never answers (nothing spins it)."""
+    import rclpy
+    from std_srvs.srv import Trigger
+
+    node = rclpy.create_node('silent_plant', context=ros_context)
+    node.create_service(Trigger, '/silent_plant/start', lambda _request, response: response)
+    yield '/silent_plant/start'
+    node.destroy_node()
+
+
+def test_a_trigger_whose_answer_is_lost_counts_as_done_once_the_run_shows_it(silent_trigger):
+    probe = GraphProbe('trigger_probe', sim_time_topic=None)
+    try:
+        # The run shows it started (a short run may even have ended): the lost answer is not
+        # waited for.
+        assert probe.call_trigger(silent_trigger, 10.0, retry_s=0.2,
+                                  got_through=lambda: True) == 'already running'
+        with pytest.raises(LaunchError, match='no answer from /silent_plant/start'):
+            probe.call_trigger(silent_trigger, 0.5, retry_s=0.2, got_through=lambda: False)
+    finally:
+        probe.close()
