@@ -125,19 +125,6 @@ class StewartPlatformConfig:
             raise ValueError(f'noise_seed must be an int >= 0, got {self.noise_seed!r}')
 
 
-def _root(drop: float, transition: float, root_transition: float):
-    """Scalar :func:`stewart_observer.core.hydraulics.signed_root`: value and slope."""
-    if drop >= transition:
-        root = math.sqrt(drop)
-        return root, 0.5 / root
-    if drop <= -transition:
-        root = math.sqrt(-drop)
-        return -root, 0.5 / root
-    ratio = drop / transition
-    return (root_transition * ratio * (5.0 - ratio * ratio) * 0.25,
-            root_transition * (5.0 - 3.0 * ratio * ratio) * 0.25 / transition)
-
-
 def holding_pressures(config: StewartPlatformConfig):
     """Chamber pressures ``(P1, P2)`` (each (6,)) holding the platform at rest at home."""
     geometry, actuator = config.geometry, config.actuator
@@ -190,8 +177,6 @@ class StewartPlatformModel:
             raise ValueError(f'config must be StewartPlatformConfig, got {config!r}')
         self._config = config
         g, a = config.geometry, config.actuator
-        self._base = np.ascontiguousarray(g.base_joints_m.T)          # (3, 6)
-        self._platform = np.ascontiguousarray(g.platform_joints_m.T)  # (3, 6)
         self._base_rows = [tuple(row) for row in g.base_joints_m.tolist()]
         self._platform_rows = [tuple(row) for row in g.platform_joints_m.tolist()]
         self._l0 = g.nominal_leg_length_m
@@ -243,46 +228,163 @@ class StewartPlatformModel:
     def step(self, valve_current_a, dt_s: float) -> None:
         """Advance by ``dt_s`` with the six currents held (clipped to the rated current)."""
         current = np.asarray(valve_current_a, dtype=float)
-        if current.shape != (6,) or not np.all(np.isfinite(current)):
+        currents = current.tolist() if current.shape == (6,) else None
+        if currents is None or not all(map(math.isfinite, currents)):
             raise ValueError(f'valve_current_a must be 6 finite currents, got {valve_current_a!r}')
         if not (math.isfinite(dt_s) and dt_s >= 0.0):
             raise ValueError(f'dt_s must be finite and >= 0, got {dt_s!r}')
         if dt_s == 0.0:
             return
-        self._current = np.clip(current, -self._rated, self._rated)
-        self._leg_limits = [LIMIT_VALVE_SATURATED if abs(value) >= self._rated else 0
-                            for value in self._current.tolist()]
+        rated = self._rated
+        currents = [min(max(value, -rated), rated) for value in currents]   # np.clip
+        self._current = np.array(currents)
+        self._leg_limits = [LIMIT_VALVE_SATURATED if abs(value) >= rated else 0
+                            for value in currents]
         count = max(1, math.ceil(dt_s / self._config.max_substep_s - 1e-9))
         h = dt_s / count
-        spool = [self._ka * value for value in self._current.tolist()]
+        spool = [self._ka * value for value in currents]
         opening = [abs(value) * self._orifice for value in spool]
-        self._p1, self._p2 = list(self._p1), list(self._p2)
-        for _ in range(count):
-            self._substep(h, spool, None, opening)
+        self._p1, self._p2 = self._p1.tolist(), self._p2.tolist()
+        self._substeps(h, count, spool, opening)
         self._p1, self._p2 = np.array(self._p1), np.array(self._p2)
         self._time_s += dt_s
         self.limit_counter.record(self._leg_limits)
         self._evaluate()
 
-    def _kinematics(self):
-        roll, pitch, yaw = self._angles
-        rotation = rotation_matrix(roll, pitch, yaw)
-        arms = rotation @ self._platform
-        vectors = arms + (np.asarray(self._position)[:, None] - self._base)
-        lengths = np.sqrt(vectors[0] * vectors[0] + vectors[1] * vectors[1]
-                          + vectors[2] * vectors[2])
-        directions = vectors / lengths
-        wx, wy, wz = rotation @ np.asarray(self._body_rate)
-        vx, vy, vz = self._velocity
-        ux = vx + wy * arms[2] - wz * arms[1]
-        uy = vy + wz * arms[0] - wx * arms[2]
-        uz = vz + wx * arms[1] - wy * arms[0]
-        rates = directions[0] * ux + directions[1] * uy + directions[2] * uz
-        return rotation, arms, lengths, directions, rates
+    def _substeps(self, h, count, spool, opening) -> None:
+        """``count`` sub-steps of ``h`` with the spool openings held.
 
-    def _substep(self, h, spool, _unused, opening) -> None:
-        # Plain floats, one leg at a time: at six legs this is about five times faster than
-        # numpy, whose per-call overhead dominates arrays this small.
+        Plain floats, one leg at a time: at six legs this is about five times faster than
+        numpy, whose per-call overhead dominates arrays this small. The parameters are read
+        once for all sub-steps and the orifice root is written out in place (the scalar form
+        of :func:`stewart_observer.core.hydraulics.signed_root`, with its slope): at ten
+        sub-steps of six legs, look-ups and calls were a good part of the step.
+        """
+        a1, a2, beta, ps, pr = self._a1, self._a2, self._beta, self._ps, self._pr
+        relief = self._relief
+        leg_limits = self._leg_limits
+        vd, stroke, l0, leak = self._vd, self._stroke, self._l0, self._leak
+        k_stop, c_stop = self._k_stop, self._c_stop
+        pt = self._transition
+        root_pt = math.sqrt(pt)
+        ixx, iyy, izz = self._inertia
+        inverse_mass = 1.0 / self._mass
+        gravity = self._gravity
+        p1s, p2s = self._p1, self._p2
+        # Per leg, constant over the step: joints, whether the spool feeds chamber 1 (the
+        # source's sign logic), signed and unsigned orifice gain Cd w sqrt(2/rho) |xv|.
+        legs = [(i, self._platform_rows[i], self._base_rows[i], spool[i] >= 0.0,
+                 (1.0 if spool[i] >= 0.0 else -1.0) * opening[i], opening[i])
+                for i in range(6)]
+        px, py, pz = self._position
+        vx, vy, vz = self._velocity
+        roll, pitch, yaw = self._angles
+        bx, by, bz = self._body_rate
+        contacts = 0
+        for _ in range(count):
+            ca, sa = math.cos(roll), math.sin(roll)
+            cb, sb = math.cos(pitch), math.sin(pitch)
+            cg, sg = math.cos(yaw), math.sin(yaw)
+            r00, r01, r02 = cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa
+            r10, r11, r12 = sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa
+            r20, r21, r22 = -sb, cb * sa, cb * ca
+            wx = r00 * bx + r01 * by + r02 * bz          # angular velocity, base axes
+            wy = r10 * bx + r11 * by + r12 * bz
+            wz = r20 * bx + r21 * by + r22 * bz
+            fx = fy = fz = tx = ty = tz = 0.0
+            contacts = 0
+            for i, (qx, qy, qz), (gx, gy, gz), feeds_cap, signed_gain, gain in legs:
+                ax = r00 * qx + r01 * qy + r02 * qz      # arm R P_i (z of P_i is 0, kept general)
+                ay = r10 * qx + r11 * qy + r12 * qz
+                az = r20 * qx + r21 * qy + r22 * qz
+                lx, ly, lz = px + ax - gx, py + ay - gy, pz + az - gz
+                length = math.sqrt(lx * lx + ly * ly + lz * lz)
+                nx, ny, nz = lx / length, ly / length, lz / length
+                rate = (nx * (vx + wy * az - wz * ay) + ny * (vy + wz * ax - wx * az)
+                        + nz * (vz + wx * ay - wy * ax))
+                displacement = length - l0
+                p1, p2 = p1s[i], p2s[i]
+                # Source's sign logic: xv >= 0 feeds chamber 1 from supply, drains 2 to return.
+                if feeds_cap:
+                    drop1, drop2 = ps - p1, p2 - pr
+                else:
+                    drop1, drop2 = p1 - pr, ps - p2
+                # signed_root of both drops, value and slope (odd cubic below pt).
+                if drop1 >= pt:
+                    root1 = math.sqrt(drop1)
+                    slope1 = 0.5 / root1
+                elif drop1 <= -pt:
+                    magnitude = math.sqrt(-drop1)
+                    root1, slope1 = -magnitude, 0.5 / magnitude
+                else:
+                    ratio = drop1 / pt
+                    root1 = root_pt * ratio * (5.0 - ratio * ratio) * 0.25
+                    slope1 = root_pt * (5.0 - 3.0 * ratio * ratio) * 0.25 / pt
+                if drop2 >= pt:
+                    root2 = math.sqrt(drop2)
+                    slope2 = 0.5 / root2
+                elif drop2 <= -pt:
+                    magnitude = math.sqrt(-drop2)
+                    root2, slope2 = -magnitude, 0.5 / magnitude
+                else:
+                    ratio = drop2 / pt
+                    root2 = root_pt * ratio * (5.0 - ratio * ratio) * 0.25
+                    slope2 = root_pt * (5.0 - 3.0 * ratio * ratio) * 0.25 / pt
+                flow_leak = leak * (p1 - p2)
+                stiff1 = beta / (vd + a1 * displacement)
+                stiff2 = beta / (vd + a2 * (stroke - displacement))
+                dp1 = stiff1 * (signed_gain * root1 - a1 * rate - flow_leak)
+                dp2 = stiff2 * (-signed_gain * root2 + a2 * rate + flow_leak)
+                # Linearly implicit Euler on each chamber's own stiffness dP'/dP <= 0.
+                p1 += h * dp1 / (1.0 + h * stiff1 * (gain * slope1 + leak))
+                p2 += h * dp2 / (1.0 + h * stiff2 * (gain * slope2 + leak))
+                if not (0.0 <= p1 <= relief and 0.0 <= p2 <= relief):   # relief valve, floor
+                    p1, bit1 = clamp_pressure(p1, relief)
+                    p2, bit2 = clamp_pressure(p2, relief)
+                    leg_limits[i] |= bit1 | bit2
+                p1s[i], p2s[i] = p1, p2
+                force = a1 * p1 - a2 * p2
+                if displacement < 0.0:
+                    contacts += 1
+                    leg_limits[i] |= LIMIT_END_STOP_RETRACTED
+                    force += max(-k_stop * displacement - c_stop * rate, 0.0)
+                elif displacement > stroke:
+                    contacts += 1
+                    leg_limits[i] |= LIMIT_END_STOP_EXTENDED
+                    force -= max(k_stop * (displacement - stroke) + c_stop * rate, 0.0)
+                ex, ey, ez = nx * force, ny * force, nz * force
+                fx += ex
+                fy += ey
+                fz += ez
+                tx += ay * ez - az * ey
+                ty += az * ex - ax * ez
+                tz += ax * ey - ay * ex
+            # Torque to body axes (R^T), Euler's equations I w' = tau_b - w x I w.
+            ux = r00 * tx + r10 * ty + r20 * tz
+            uy = r01 * tx + r11 * ty + r21 * tz
+            uz = r02 * tx + r12 * ty + r22 * tz
+            bx, by, bz = (bx + h * (ux + (iyy - izz) * by * bz) / ixx,
+                          by + h * (uy + (izz - ixx) * bz * bx) / iyy,
+                          bz + h * (uz + (ixx - iyy) * bx * by) / izz)
+            vx += h * fx * inverse_mass
+            vy += h * fy * inverse_mass
+            vz += h * (fz * inverse_mass - gravity)
+            # Symplectic: the posture moves with the new velocities.
+            yaw_rate = (sa * by + ca * bz) / cb
+            roll, pitch, yaw = (roll + h * (bx + sb * yaw_rate), pitch + h * (ca * by - sa * bz),
+                                yaw + h * yaw_rate)
+            px, py, pz = px + h * vx, py + h * vy, pz + h * vz
+        self._contacts = contacts
+        self._angles = (roll, pitch, yaw)
+        self._position = (px, py, pz)
+        self._velocity = (vx, vy, vz)
+        self._body_rate = (bx, by, bz)
+
+    def _evaluate(self) -> None:
+        """Leg lengths and rates, angular velocity (base axes) and angle rates at the state.
+
+        Plain floats as in :meth:`_substeps` (the same leg geometry, without the forces).
+        """
         px, py, pz = self._position
         vx, vy, vz = self._velocity
         roll, pitch, yaw = self._angles
@@ -296,99 +398,21 @@ class StewartPlatformModel:
         wx = r00 * bx + r01 * by + r02 * bz          # angular velocity, base axes
         wy = r10 * bx + r11 * by + r12 * bz
         wz = r20 * bx + r21 * by + r22 * bz
-        a1, a2, beta, ps, pr = self._a1, self._a2, self._beta, self._ps, self._pr
-        relief = self._relief
-        leg_limits = self._leg_limits
-        vd, stroke, l0, leak = self._vd, self._stroke, self._l0, self._leak
-        k_stop, c_stop = self._k_stop, self._c_stop
-        pt = self._transition
-        root_pt = math.sqrt(pt)
-        p1s, p2s = self._p1, self._p2
-        fx = fy = fz = tx = ty = tz = 0.0
-        contacts = 0
-        for i in range(6):
-            qx, qy, qz = self._platform_rows[i]
-            ax = r00 * qx + r01 * qy + r02 * qz      # arm R P_i (z of P_i is 0, kept general)
+        lengths, rates = [], []
+        for (qx, qy, qz), (gx, gy, gz) in zip(self._platform_rows, self._base_rows):
+            ax = r00 * qx + r01 * qy + r02 * qz      # arm R P_i
             ay = r10 * qx + r11 * qy + r12 * qz
             az = r20 * qx + r21 * qy + r22 * qz
-            gx, gy, gz = self._base_rows[i]
-            lx, ly, lz = px + ax - gx, py + ay - gy, pz + az - gz
+            lx, ly, lz = ax + (px - gx), ay + (py - gy), az + (pz - gz)
             length = math.sqrt(lx * lx + ly * ly + lz * lz)
-            nx, ny, nz = lx / length, ly / length, lz / length
-            rate = (nx * (vx + wy * az - wz * ay) + ny * (vy + wz * ax - wx * az)
-                    + nz * (vz + wx * ay - wy * ax))
-            displacement = length - l0
-            p1, p2 = p1s[i], p2s[i]
-            xv = spool[i]
-            # Source's sign logic: xv >= 0 feeds chamber 1 from supply, drains 2 to return.
-            if xv >= 0.0:
-                drop1, drop2 = ps - p1, p2 - pr
-            else:
-                drop1, drop2 = p1 - pr, ps - p2
-            root1, slope1 = _root(drop1, pt, root_pt)
-            root2, slope2 = _root(drop2, pt, root_pt)
-            gain = opening[i]                        # Cd w sqrt(2/rho) |xv|
-            flow_leak = leak * (p1 - p2)
-            stiff1 = beta / (vd + a1 * displacement)
-            stiff2 = beta / (vd + a2 * (stroke - displacement))
-            sign = 1.0 if xv >= 0.0 else -1.0
-            dp1 = stiff1 * (sign * gain * root1 - a1 * rate - flow_leak)
-            dp2 = stiff2 * (-sign * gain * root2 + a2 * rate + flow_leak)
-            # Linearly implicit Euler on each chamber's own stiffness dP'/dP <= 0.
-            p1 += h * dp1 / (1.0 + h * stiff1 * (gain * slope1 + leak))
-            p2 += h * dp2 / (1.0 + h * stiff2 * (gain * slope2 + leak))
-            if not (0.0 <= p1 <= relief and 0.0 <= p2 <= relief):   # relief valve, floor
-                p1, bit1 = clamp_pressure(p1, relief)
-                p2, bit2 = clamp_pressure(p2, relief)
-                leg_limits[i] |= bit1 | bit2
-            p1s[i], p2s[i] = p1, p2
-            force = a1 * p1 - a2 * p2
-            if displacement < 0.0:
-                contacts += 1
-                leg_limits[i] |= LIMIT_END_STOP_RETRACTED
-                force += max(-k_stop * displacement - c_stop * rate, 0.0)
-            elif displacement > stroke:
-                contacts += 1
-                leg_limits[i] |= LIMIT_END_STOP_EXTENDED
-                force -= max(k_stop * (displacement - stroke) + c_stop * rate, 0.0)
-            ex, ey, ez = nx * force, ny * force, nz * force
-            fx += ex
-            fy += ey
-            fz += ez
-            tx += ay * ez - az * ey
-            ty += az * ex - ax * ez
-            tz += ax * ey - ay * ex
-        self._contacts = contacts
-        # Torque to body axes (R^T), Euler's equations I w' = tau_b - w x I w.
-        ux = r00 * tx + r10 * ty + r20 * tz
-        uy = r01 * tx + r11 * ty + r21 * tz
-        uz = r02 * tx + r12 * ty + r22 * tz
-        ixx, iyy, izz = self._inertia
-        bx, by, bz = (bx + h * (ux + (iyy - izz) * by * bz) / ixx,
-                      by + h * (uy + (izz - ixx) * bz * bx) / iyy,
-                      bz + h * (uz + (ixx - iyy) * bx * by) / izz)
-        inverse_mass = 1.0 / self._mass
-        vx += h * fx * inverse_mass
-        vy += h * fy * inverse_mass
-        vz += h * (fz * inverse_mass - self._gravity)
-        # Symplectic: the posture moves with the new velocities.
-        yaw_rate = (sa * by + ca * bz) / cb
-        self._angles = (roll + h * (bx + sb * yaw_rate), pitch + h * (ca * by - sa * bz),
-                        yaw + h * yaw_rate)
-        self._position = (px + h * vx, py + h * vy, pz + h * vz)
-        self._velocity = (vx, vy, vz)
-        self._body_rate = (bx, by, bz)
-
-    def _angle_rates(self) -> np.ndarray:
-        roll, pitch, _ = self._angles
-        wx, wy, wz = self._body_rate
-        sa, ca = math.sin(roll), math.cos(roll)
-        yaw_rate = (sa * wy + ca * wz) / math.cos(pitch)
-        return np.array([wx + math.sin(pitch) * yaw_rate, ca * wy - sa * wz, yaw_rate])
-
-    def _evaluate(self) -> None:
-        rotation, _, lengths, _, rates = self._kinematics()
-        self._lengths, self._rates, self._rotation = lengths, rates, rotation
+            lengths.append(length)
+            rates.append((lx * (vx + (wy * az - wz * ay)) + ly * (vy + (wz * ax - wx * az))
+                          + lz * (vz + (wx * ay - wy * ax))) / length)
+        yaw_rate = (sa * by + ca * bz) / cb           # fixed-axis angle rates from w_b
+        self._lengths, self._rates = np.array(lengths), np.array(rates)
+        self._angular_velocity = np.array([wx, wy, wz])
+        self._posture_rate = np.array([vx, vy, vz, bx + sb * yaw_rate, ca * by - sa * bz,
+                                       yaw_rate])
 
     def measurement(self) -> StewartPlatformMeasurement:
         """Sensors (with noise, drawn once per instant) and the true posture."""
@@ -413,8 +437,8 @@ class StewartPlatformModel:
             pressure_rod_pa=self._p2 + noise[2],
             valve_current_a=self._current.copy(),
             posture=np.array(self._position + self._angles),
-            posture_rate=np.concatenate([self._velocity, self._angle_rates()]),
-            angular_velocity_rad_s=self._rotation @ np.asarray(self._body_rate),
+            posture_rate=self._posture_rate.copy(),
+            angular_velocity_rad_s=self._angular_velocity.copy(),
             leg_velocity_m_s=self._rates.copy(),
             end_stop_contacts=self._contacts,
             limits_active=tuple(self._leg_limits),
