@@ -81,6 +81,7 @@ class StewartGeometry:
     gravity_m_s2: float = 9.81
     base_joints_m: np.ndarray = field(init=False, repr=False, compare=False)
     platform_joints_m: np.ndarray = field(init=False, repr=False, compare=False)
+    leg_joints_m: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         """Validate and derive the joint positions.
@@ -130,6 +131,9 @@ class StewartGeometry:
         plat.setflags(write=False)
         object.__setattr__(self, 'base_joints_m', base)
         object.__setattr__(self, 'platform_joints_m', plat)
+        # The same joints as floats, ((B_i, P_i) per leg), for the scalar loops over the legs.
+        object.__setattr__(self, 'leg_joints_m', tuple(
+            (tuple(b), tuple(p)) for b, p in zip(base.tolist(), plat.tolist())))
         object.__setattr__(self, 'inertia_kg_m2', (ixx, iyy, izz))
 
     @property

@@ -53,66 +53,80 @@ def angular_velocity_matrix(pitch: float, yaw: float) -> np.ndarray:
     return np.array([[cb * cg, -sg, 0.0], [cb * sg, cg, 0.0], [-sb, 0.0, 1.0]])
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Column-wise cross product of (3, n) arrays (np.cross is ~5x slower at this size)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
+def _leg_terms(geometry: StewartGeometry, q, q_rate=None, jacobian_rows=True):
+    """Lengths, Jacobian rows and (with ``q_rate``) rows of ``H`` of the six legs, as floats.
+
+    Plain floats, one leg at a time: on six legs the per-call overhead of numpy on (3, 6)
+    arrays cost several times the arithmetic. Returns ``(lengths, j_rows, h_rows)``: six
+    lengths, and (or ``None``) the 36 entries of ``J`` and of ``H`` row by row.
+    """
+    x, y, z, roll, pitch, yaw = np.asarray(q, dtype=float).tolist()
+    ca, sa = math.cos(roll), math.sin(roll)
+    cb, sb = math.cos(pitch), math.sin(pitch)
+    cg, sg = math.cos(yaw), math.sin(yaw)
+    # R = Rz(yaw) Ry(pitch) Rx(roll) (rotation_matrix).
+    r00, r01, r02 = cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa
+    r10, r11, r12 = sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa
+    r20, r21, r22 = -sb, cb * sa, cb * ca
+    # E (angular_velocity_matrix): [[e00, e01, 0], [e10, e11, 0], [e20, 0, 1]].
+    e00, e01, e10, e11, e20 = cb * cg, -sg, cb * sg, cg, -sb
+    with_rate = q_rate is not None
+    if with_rate:
+        dx, dy, dz, ra, rb, ry = np.asarray(q_rate, dtype=float).tolist()
+        # w = E th' and D = d(E th')/d th (E depends on pitch and yaw only; column 0 of D
+        # is zero): [[0, d01, d02], [0, d11, d12], [0, d21, 0]].
+        wx, wy, wz = e00 * ra + e01 * rb, e10 * ra + e11 * rb, e20 * ra + ry
+        d01, d02 = -sb * cg * ra, -cb * sg * ra - cg * rb
+        d11, d12 = -sb * sg * ra, cb * cg * ra - sg * rb
+        d21 = -cb * ra
+    lengths = []
+    j_rows = [] if jacobian_rows else None
+    h_rows = [] if with_rate else None
+    for (bx, by, bz), (px, py, pz) in geometry.leg_joints_m:
+        ax = r00 * px + r01 * py + r02 * pz          # arm r_i = R P_i
+        ay = r10 * px + r11 * py + r12 * pz
+        az = r20 * px + r21 * py + r22 * pz
+        lx, ly, lz = ax + (x - bx), ay + (y - by), az + (z - bz)   # L_i = p + R P_i - B_i
+        length = math.sqrt(lx * lx + ly * ly + lz * lz)
+        lengths.append(length)
+        if not (jacobian_rows or with_rate):
+            continue
+        nx, ny, nz = lx / length, ly / length, lz / length
+        cx, cy, cz = ay * nz - az * ny, az * nx - ax * nz, ax * ny - ay * nx   # r_i x n_i
+        if jacobian_rows:
+            # Row i of J = [n_i^T, (r_i x n_i)^T E].
+            j_rows += (nx, ny, nz, cx * e00 + cy * e10 + cz * e20, cx * e01 + cy * e11, cz)
+        if with_rate:
+            # Row i of H, with u_i = p' + w x r_i and p_i = (I - n n^T) u_i / l_i:
+            # [p_i, (r_i x p_i) E + (r_i x n_i) D - (r_i x (w x n_i)) E].
+            ux = dx + (wy * az - wz * ay)
+            uy = dy + (wz * ax - wx * az)
+            uz = dz + (wx * ay - wy * ax)
+            along = nx * ux + ny * uy + nz * uz
+            qx, qy, qz = (ux - nx * along) / length, (uy - ny * along) / length, \
+                (uz - nz * along) / length
+            sx, sy, sz = wy * nz - wz * ny, wz * nx - wx * nz, wx * ny - wy * nx   # w x n_i
+            mx = (ay * qz - az * qy) - (ay * sz - az * sy)    # r_i x p_i - r_i x (w x n_i)
+            my = (az * qx - ax * qz) - (az * sx - ax * sz)
+            mz = (ax * qy - ay * qx) - (ax * sy - ay * sx)
+            h_rows += (qx, qy, qz, mx * e00 + my * e10 + mz * e20,
+                       mx * e01 + my * e11 + (cx * d01 + cy * d11 + cz * d21),
+                       mz + (cx * d02 + cy * d12))
+    return lengths, j_rows, h_rows
 
 
-def _legs(geometry: StewartGeometry, q: np.ndarray):
-    """Arms ``R P_i``, leg vectors ``L_i`` (both (3, 6), one leg per column) and lengths (6,)."""
-    rotation = rotation_matrix(q[3], q[4], q[5])
-    arms = rotation @ geometry.platform_joints_m.T
-    vectors = arms + (q[:3, None] - geometry.base_joints_m.T)
-    lengths = np.sqrt(vectors[0] * vectors[0] + vectors[1] * vectors[1]
-                      + vectors[2] * vectors[2])
-    return arms, vectors, lengths
+def _matrix(rows) -> np.ndarray:
+    return np.array(rows).reshape(6, 6)
 
 
 def leg_lengths(geometry: StewartGeometry, q) -> np.ndarray:
     """Inverse kinematics: the six leg lengths ``l(q)`` [m], shape (6,)."""
-    return _legs(geometry, np.asarray(q, dtype=float))[2]
-
-
-def _jacobian(arms, vectors, lengths, e_matrix):
-    directions = vectors / lengths
-    out = np.empty((6, 6))
-    out[:, :3] = directions.T
-    out[:, 3:] = _cross(arms, directions).T @ e_matrix
-    return out, directions
+    return np.array(_leg_terms(geometry, q, jacobian_rows=False)[0])
 
 
 def jacobian(geometry: StewartGeometry, q) -> np.ndarray:
     """Leg-rate Jacobian ``J(q) = dl/dq`` (6 x 6): ``l' = J q'``, generalised force ``J^T tau``."""
-    q = np.asarray(q, dtype=float)
-    arms, vectors, lengths = _legs(geometry, q)
-    return _jacobian(arms, vectors, lengths, angular_velocity_matrix(q[4], q[5]))[0]
-
-
-def _rate_derivative(arms, directions, lengths, e_matrix, pitch, yaw, q_rate):
-    angle_rate = q_rate[3:]
-    omega = e_matrix @ angle_rate
-    cb, sb = math.cos(pitch), math.sin(pitch)
-    cg, sg = math.cos(yaw), math.sin(yaw)
-    ra, rb, _ = angle_rate
-    # D = d(E th')/d th: E depends on pitch and yaw only.
-    d_matrix = np.array([
-        [0.0, -sb * cg * ra, -cb * sg * ra - cg * rb],
-        [0.0, -sb * sg * ra, cb * cg * ra - sg * rb],
-        [0.0, -cb * ra, 0.0],
-    ])
-    omega_column = omega[:, None]
-    velocities = q_rate[:3, None] + _cross(np.broadcast_to(omega_column, arms.shape), arms)
-    # Row i, written with cross products (a^T S(r) = -(r x a)^T), vectorised over the legs:
-    # [p_i, (r_i x p_i) E + (r_i x n_i) D - (r_i x (w x n_i)) E], p_i = (I - n n^T) u_i / l_i.
-    along = (directions * velocities).sum(axis=0)
-    projected = (velocities - directions * along) / lengths
-    swirl = _cross(np.broadcast_to(omega_column, arms.shape), directions)
-    out = np.empty((6, 6))
-    out[:, :3] = projected.T
-    out[:, 3:] = ((_cross(arms, projected) - _cross(arms, swirl)).T @ e_matrix
-                  + _cross(arms, directions).T @ d_matrix)
-    return out
+    return _matrix(_leg_terms(geometry, q)[1])
 
 
 def leg_rate_jacobian_derivative(geometry: StewartGeometry, q, q_rate) -> np.ndarray:
@@ -123,21 +137,13 @@ def leg_rate_jacobian_derivative(geometry: StewartGeometry, q, q_rate) -> np.nda
     with ``dL_i/dq = [I, -S(r_i) E]`` and ``du_i/dq = [0, -S(r_i) D + S(w) (-S(r_i) E)]``,
     ``D = d(E th')/d th`` (``S`` the cross-product matrix, ``th`` the three angles).
     """
-    q = np.asarray(q, dtype=float)
-    q_rate = np.asarray(q_rate, dtype=float)
-    arms, vectors, lengths = _legs(geometry, q)
-    e_matrix = angular_velocity_matrix(q[4], q[5])
-    directions = vectors / lengths
-    return _rate_derivative(arms, directions, lengths, e_matrix, q[4], q[5], q_rate)
+    return _matrix(_leg_terms(geometry, q, q_rate, jacobian_rows=False)[2])
 
 
 def kinematic_terms(geometry: StewartGeometry, q, q_rate):
     """``l(q)``, ``J(q)`` and ``H(q, q')`` from one evaluation of the legs (the observer's need)."""
-    arms, vectors, lengths = _legs(geometry, q)
-    e_matrix = angular_velocity_matrix(q[4], q[5])
-    jac, directions = _jacobian(arms, vectors, lengths, e_matrix)
-    return lengths, jac, _rate_derivative(arms, directions, lengths, e_matrix, q[4], q[5],
-                                          q_rate)
+    lengths, j_rows, h_rows = _leg_terms(geometry, q, q_rate)
+    return np.array(lengths), _matrix(j_rows), _matrix(h_rows)
 
 
 class ForwardKinematicsResult(NamedTuple):
