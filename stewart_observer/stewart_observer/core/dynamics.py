@@ -19,8 +19,8 @@ import numpy as np
 
 from stewart_observer.core.geometry import StewartGeometry
 
-__all__ = ['body_rate_matrix', 'coriolis_matrix', 'gravity_vector', 'inertia_matrix',
-           'kinetic_energy', 'potential_energy']
+__all__ = ['body_rate_matrix', 'coriolis_matrix', 'forward_dynamics', 'gravity_vector',
+           'inertia_matrix', 'inverse_dynamics', 'kinetic_energy', 'potential_energy']
 
 
 def body_rate_matrix(roll: float, pitch: float) -> np.ndarray:
@@ -77,3 +77,75 @@ def kinetic_energy(geometry: StewartGeometry, q, q_rate) -> float:
 def potential_energy(geometry: StewartGeometry, q) -> float:
     """``m g z`` [J]."""
     return geometry.mass_kg * geometry.gravity_m_s2 * float(q[2])
+
+
+# The observer and the controller need M, C only in products with vectors: written out below in
+# plain floats (the 3 x 3 block of M is E_b^T I_b E_b with E_b inverted in closed form,
+# det E_b = cos(pitch)), which costs a fraction of building the 6 x 6 matrices and solving.
+
+def _body_terms(roll, pitch, roll_rate, pitch_rate, yaw_rate, inertia):
+    """``sin, cos`` of roll and pitch, ``w_b = E_b th'``, ``E_b' th'`` and ``I_b w_b``."""
+    ca, sa = math.cos(roll), math.sin(roll)
+    cb, sb = math.cos(pitch), math.sin(pitch)
+    w0, w1, w2 = roll_rate - sb * yaw_rate, ca * pitch_rate + sa * cb * yaw_rate, \
+        -sa * pitch_rate + ca * cb * yaw_rate
+    d0 = -cb * pitch_rate * yaw_rate
+    d1 = -sa * roll_rate * pitch_rate + (ca * cb * roll_rate - sa * sb * pitch_rate) * yaw_rate
+    d2 = -ca * roll_rate * pitch_rate + (-sa * cb * roll_rate - ca * sb * pitch_rate) * yaw_rate
+    ixx, iyy, izz = inertia
+    return ca, sa, cb, sb, (w0, w1, w2), (d0, d1, d2), (ixx * w0, iyy * w1, izz * w2)
+
+
+def forward_dynamics(geometry: StewartGeometry, q, q_rate, generalised_force) -> np.ndarray:
+    """``q'' = M^-1 (Q - C q' - G)`` for the generalised force ``Q`` (e.g. ``J^T tau``), (6,).
+
+    Rotational part: Euler's equation ``I_b w_b' = tau_b - w_b x I_b w_b`` with the body torque
+    ``tau_b = E_b^-T Q_rot`` and ``w_b' = E_b th'' + E_b' th'`` - the same equation as
+    ``M q'' + C q' + G = Q`` with the ``M``, ``C`` of this module.
+    """
+    _, _, _, roll, pitch, _ = np.asarray(q, dtype=float).tolist()
+    _, _, _, ra, rb, ry = np.asarray(q_rate, dtype=float).tolist()
+    fx, fy, fz, f_roll, f_pitch, f_yaw = np.asarray(generalised_force, dtype=float).tolist()
+    ca, sa, cb, sb, (w0, w1, w2), (d0, d1, d2), (h0, h1, h2) = _body_terms(
+        roll, pitch, ra, rb, ry, geometry.inertia_kg_m2)
+    ixx, iyy, izz = geometry.inertia_kg_m2
+    # tau_b = E_b^-T Q_rot (E_b^T y = Q_rot: y0 = Q0, then a rotation by the roll angle).
+    turn = (f_yaw + sb * f_roll) / cb
+    t0, t1, t2 = f_roll, ca * f_pitch + sa * turn, -sa * f_pitch + ca * turn
+    # E_b th'' = I_b^-1 (tau_b - w_b x I_b w_b) - E_b' th'
+    z0 = (t0 + (h1 * w2 - h2 * w1)) / ixx - d0
+    z1 = (t1 + (h2 * w0 - h0 * w2)) / iyy - d1
+    z2 = (t2 + (h0 * w1 - h1 * w0)) / izz - d2
+    pitch_accel = (sa * z1 + ca * z2) / cb
+    mass = geometry.mass_kg
+    return np.array([fx / mass, fy / mass, (fz - mass * geometry.gravity_m_s2) / mass,
+                     z0 + sb * pitch_accel, ca * z1 - sa * z2, pitch_accel])
+
+
+def inverse_dynamics(geometry: StewartGeometry, q, q_rate, acceleration,
+                     velocity=None) -> np.ndarray:
+    """``M(q) a + C(q, q') v + G`` (6,), ``a = acceleration``, ``v = velocity`` (default ``q'``).
+
+    The backstepping law's ``M q_r'' + C q_r' + G``; rotational part
+    ``E_b^T (I_b E_b a + I_b E_b' v - I_b w_b x E_b v)``, ``w_b = E_b th'``.
+    """
+    _, _, _, roll, pitch, _ = np.asarray(q, dtype=float).tolist()
+    _, _, _, ra, rb, ry = np.asarray(q_rate, dtype=float).tolist()
+    ax, ay, az, a0, a1, a2 = np.asarray(acceleration, dtype=float).tolist()
+    vx, vy, vz, v0, v1, v2 = (np.asarray(q_rate if velocity is None else velocity, dtype=float)
+                              .tolist())
+    ca, sa, cb, sb, _, _, (h0, h1, h2) = _body_terms(roll, pitch, ra, rb, ry,
+                                                     geometry.inertia_kg_m2)
+    ixx, iyy, izz = geometry.inertia_kg_m2
+    # E_b a, E_b v and E_b' v (E_b' at the rate q').
+    ea0, ea1, ea2 = a0 - sb * a2, ca * a1 + sa * cb * a2, -sa * a1 + ca * cb * a2
+    ev0, ev1, ev2 = v0 - sb * v2, ca * v1 + sa * cb * v2, -sa * v1 + ca * cb * v2
+    dv0 = -cb * rb * v2
+    dv1 = -sa * ra * v1 + (ca * cb * ra - sa * sb * rb) * v2
+    dv2 = -ca * ra * v1 + (-sa * cb * ra - ca * sb * rb) * v2
+    b0 = ixx * (ea0 + dv0) - (h1 * ev2 - h2 * ev1)
+    b1 = iyy * (ea1 + dv1) - (h2 * ev0 - h0 * ev2)
+    b2 = izz * (ea2 + dv2) - (h0 * ev1 - h1 * ev0)
+    mass = geometry.mass_kg
+    return np.array([mass * ax, mass * ay, mass * az + mass * geometry.gravity_m_s2,
+                     b0, ca * b1 - sa * b2, -sb * b0 + sa * cb * b1 + ca * cb * b2])

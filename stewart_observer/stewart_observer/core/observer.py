@@ -35,7 +35,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from stewart_observer.core.dynamics import coriolis_matrix, gravity_vector, inertia_matrix
+from stewart_observer.core.dynamics import forward_dynamics
 from stewart_observer.core.geometry import StewartGeometry
 from stewart_observer.core.kinematics import (
     forward_kinematics,
@@ -148,6 +148,13 @@ class ObserverEstimate(NamedTuple):
     message: str
 
 
+def _condition_number(matrix: np.ndarray) -> float:
+    """2-norm condition number, as ``np.linalg.cond`` (largest over smallest singular value)
+    without its checks for stacks and NaNs (the posture is finite here)."""
+    singular = np.linalg.svd(matrix, compute_uv=False)
+    return float(singular[0] / singular[-1]) if singular[-1] > 0.0 else math.inf
+
+
 class PoseObserver:
     """The observer (4.16); holds ``x_hat``, no clock: the caller passes each step's length."""
 
@@ -164,7 +171,6 @@ class PoseObserver:
         self._config = config
         self._geometry = config.geometry
         self._k1, self._k2 = observer_gains(config.eigenvalues_per_s)
-        self._gravity = gravity_vector(config.geometry)
 
     @property
     def config(self) -> ObserverConfig:
@@ -191,9 +197,8 @@ class PoseObserver:
         """``x_hat'`` of (4.16) at ``x_hat = [q, v]``, inputs ``y = lengths``, ``tau = forces``."""
         geometry = self._geometry
         model_lengths, jac, rate_derivative = kinematic_terms(geometry, q, v)
-        accel = np.linalg.solve(inertia_matrix(geometry, q),
-                                jac.T @ forces - coriolis_matrix(geometry, q, v) @ v
-                                - self._gravity)
+        # q'' = M^-1 (J^T tau - C q' - G), M^-1 in closed form (dynamics.forward_dynamics).
+        accel = forward_dynamics(geometry, q, v, jac.T @ forces)
         innovation = lengths - model_lengths
         # Q^-1 K e = [J^-1 k1 e, J^-1 (k2 e - H J^-1 k1 e)]
         jac_inverse = np.linalg.inv(jac)
@@ -262,15 +267,16 @@ class PoseObserver:
                 dq4, dv4 = self.rate(q + dt_s * dq3, v + dt_s * dv3, lengths, forces)
                 q = q + dt_s / 6.0 * (dq1 + 2 * dq2 + 2 * dq3 + dq4)
                 v = v + dt_s / 6.0 * (dv1 + 2 * dv2 + 2 * dv3 + dv4)
-        except (np.linalg.LinAlgError, ValueError, OverflowError):
-            # Singular, or finite but absurd inputs (1e300 N) that overflow into math.cos(inf):
-            # the estimate is lost, not the node.
+        except (np.linalg.LinAlgError, ValueError, ArithmeticError):
+            # Singular, or finite but absurd inputs (1e300 N) that overflow into math.cos(inf)
+            # (or a zero leg length in the scalar kinematics): the estimate is lost, not the
+            # node.
             q = np.full(6, math.nan)
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
             self._restart_pending = True
             return self._result(innovation, 'estimate became non-finite; restarting from '
                                             'Newton-Raphson', healthy=False)
-        condition = float(np.linalg.cond(jacobian(self._geometry, q)))
+        condition = _condition_number(jacobian(self._geometry, q))
         self._q, self._v = q, v
         if not condition < self._config.max_condition_number:
             self._restart_pending = True
