@@ -37,9 +37,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from stewart_observer.core.dynamics import coriolis_matrix, gravity_vector, inertia_matrix
+from stewart_observer.core.dynamics import inertia_matrix, inverse_dynamics
 from stewart_observer.core.geometry import StewartGeometry
-from stewart_observer.core.hydraulics import StewartActuatorParameters, signed_root
+from stewart_observer.core.hydraulics import StewartActuatorParameters
 from stewart_observer.core.kinematics import jacobian
 
 __all__ = ['BacksteppingConfig', 'BacksteppingController', 'BacksteppingOutput',
@@ -161,7 +161,10 @@ class BacksteppingController:
         self._config = config
         self._kp, self._kd = _vector('kp', config.kp), _vector('kd', config.kd)
         self._lam, self._k_tau = _vector('lam', config.lam), _vector('k_tau', config.k_tau)
-        self._gravity = gravity_vector(config.geometry)
+        self._k_tau_list = self._k_tau.tolist()
+        actuator = config.actuator
+        self._force_range = (-actuator.supply_pressure_pa * actuator.rod_area_m2,
+                             actuator.supply_pressure_pa * actuator.cap_area_m2)
 
     @property
     def config(self) -> BacksteppingConfig:
@@ -174,6 +177,13 @@ class BacksteppingController:
 
     def desired_force(self, posture, rate, reference: ReferenceSample):
         """Platform law (4.14): ``(tau_d, e, s, J)``."""
+        desired, error, sliding, jac, _ = self._platform_law(
+            np.asarray(posture, float), np.asarray(rate, float), reference)
+        return np.array(desired), error, sliding, jac
+
+    def _platform_law(self, posture, rate, reference: ReferenceSample):
+        """(4.14) and ``J^-T s`` of (4.15) from one solve: ``(tau_d, e, s, J, J^-T s)``, the
+        forces as lists of floats."""
         geometry = self._config.geometry
         error = posture - reference.value
         error_rate = rate - reference.rate
@@ -181,76 +191,95 @@ class BacksteppingController:
         reference_rate = reference.rate - self._lam * error
         reference_accel = reference.acceleration - self._lam * error_rate
         jac = jacobian(geometry, posture)
-        generalised = (inertia_matrix(geometry, posture) @ reference_accel
-                       + coriolis_matrix(geometry, posture, rate) @ reference_rate
-                       + self._gravity - self._kp * error - self._kd * sliding)
-        desired = np.linalg.solve(jac.T, generalised)
+        # M q_r'' + C q_r' + G (dynamics.inverse_dynamics: M, C in products, closed form).
+        generalised = (inverse_dynamics(geometry, posture, rate, reference_accel, reference_rate)
+                       - self._kp * error - self._kd * sliding)
+        # J^T tau_d = generalised and J^T x = s, one factorisation for both.
+        solved = np.linalg.solve(jac.T, np.stack((generalised, sliding), axis=1))
         # Ask for no force the cylinder cannot make ([-Ps A2, Ps A1]): beyond it the actuator
         # law would only wind the valve against its limit.
-        actuator = self._config.actuator
-        desired = np.clip(desired, -actuator.supply_pressure_pa * actuator.rod_area_m2,
-                          actuator.supply_pressure_pa * actuator.cap_area_m2)
-        return desired, error, sliding, jac
+        low, high = self._force_range
+        desired = [min(max(value, low), high) for value in solved[:, 0].tolist()]
+        return desired, error, sliding, jac, solved[:, 1].tolist()
 
     def step(self, posture, rate, reference: ReferenceSample, leg_length_m, force_n,
              pressure_cap_pa, pressure_rod_pa, dt_s: float) -> BacksteppingOutput:
         """One cycle on the estimate ``posture, rate`` and the measured legs."""
         config = self._config
         actuator = config.actuator
-        desired, error, sliding, jac = self.desired_force(
-            np.asarray(posture, float), np.asarray(rate, float), reference)
+        rate = np.asarray(rate, float)
+        desired, error, sliding, jac, jts = self._platform_law(np.asarray(posture, float), rate,
+                                                               reference)
         if self._previous_desired is None:
-            desired_rate = np.zeros(6)
+            desired_rate = [0.0] * 6
         else:
-            desired_rate = (desired - self._previous_desired) / dt_s
+            desired_rate = [(new - old) / dt_s
+                            for new, old in zip(desired, self._previous_desired)]
         self._previous_desired = desired
-        force_error = np.asarray(force_n, float) - desired
-        # (4.15): the force rate we want.
-        wanted_rate = desired_rate - np.linalg.solve(jac.T, sliding) - self._k_tau * force_error
-        displacement = np.clip(np.asarray(leg_length_m, float)
-                               - config.geometry.nominal_leg_length_m, 0.0, actuator.stroke_m)
-        volume_1, volume_2 = actuator.volumes(displacement)
-        beta = actuator.bulk_modulus_pa
         # Leg rate for f_A: the backward difference of the *measured* lengths (the thesis: f_A
         # is known "with the measured actuator lengths"). The observer's J(q_hat) q_hat' would
         # close a loop through the observer around the oil column (about 800 rad/s at the
         # bottom of the stroke, far faster than the observer) and destabilise it.
-        lengths = np.asarray(leg_length_m, float)
+        lengths = np.asarray(leg_length_m, float).tolist()
         if self._previous_lengths is None:
-            leg_rate = jac @ np.asarray(rate, float)
+            leg_rate = (jac @ rate).tolist()
         else:
-            leg_rate = (lengths - self._previous_lengths) / dt_s
+            leg_rate = [(new - old) / dt_s for new, old in zip(lengths, self._previous_lengths)]
             if config.leg_rate_filter_hz > 0.0:
                 weight = 1.0 - math.exp(-2.0 * math.pi * config.leg_rate_filter_hz * dt_s)
-                leg_rate = self._filtered_rate + weight * (leg_rate - self._filtered_rate)
+                leg_rate = [old + weight * (new - old)
+                            for new, old in zip(leg_rate, self._filtered_rate)]
         self._filtered_rate = leg_rate
         self._previous_lengths = lengths
-        p1 = np.asarray(pressure_cap_pa, float)
-        p2 = np.asarray(pressure_rod_pa, float)
-        leak = actuator.internal_leakage_m3_per_s_pa * (p1 - p2)
-        drift = (-beta * (actuator.cap_area_m2 ** 2 / volume_1
-                          + actuator.rod_area_m2 ** 2 / volume_2) * leg_rate
-                 - beta * leak * (actuator.cap_area_m2 / volume_1
-                                  + actuator.rod_area_m2 / volume_2))
+        # Per leg in plain floats (six legs: numpy's per-call overhead would dominate).
+        a1, a2 = actuator.cap_area_m2, actuator.rod_area_m2
+        beta, leak_coefficient = actuator.bulk_modulus_pa, actuator.internal_leakage_m3_per_s_pa
         ps, pr, pt = actuator.supply_pressure_pa, actuator.return_pressure_pa, \
             actuator.laminar_transition_pa
-        weight_1 = beta * actuator.cap_area_m2 / volume_1
-        weight_2 = beta * actuator.rod_area_m2 / volume_2
-        gain_plus = actuator.orifice_coefficient * (
-            weight_1 * signed_root(np.maximum(ps - p1, 0.0), pt)[0]
-            + weight_2 * signed_root(np.maximum(p2 - pr, 0.0), pt)[0])
-        gain_minus = actuator.orifice_coefficient * (
-            weight_1 * signed_root(np.maximum(p1 - pr, 0.0), pt)[0]
-            + weight_2 * signed_root(np.maximum(ps - p2, 0.0), pt)[0])
-        needed = wanted_rate - drift
-        gain = np.where(needed >= 0.0, gain_plus, gain_minus)
+        l0, stroke, vd = config.geometry.nominal_leg_length_m, actuator.stroke_m, \
+            actuator.dead_volume_m3
+        orifice, ka = actuator.orifice_coefficient, actuator.servo_gain_m_per_a
         limit = config.current_limit_a
-        with np.errstate(divide='ignore', invalid='ignore'):
-            current = needed / (np.maximum(gain, 1e-30) * actuator.servo_gain_m_per_a)
-        current = np.where(np.isfinite(current), current, 0.0)
-        saturated = int(np.count_nonzero(np.abs(current) > limit))
-        current = np.clip(current, -limit, limit)
-        return BacksteppingOutput(current, desired, error, saturated)
+        current, saturated = [], 0
+        for tau_d, tau_d_rate, s_term, k_tau, tau, length, xl_rate, p1, p2 in zip(
+                desired, desired_rate, jts, self._k_tau_list, np.asarray(force_n, float).tolist(),
+                lengths, leg_rate, np.asarray(pressure_cap_pa, float).tolist(),
+                np.asarray(pressure_rod_pa, float).tolist()):
+            # (4.15): the force rate we want.
+            wanted_rate = tau_d_rate - s_term - k_tau * (tau - tau_d)
+            displacement = min(max(length - l0, 0.0), stroke)
+            volume_1 = vd + a1 * displacement                    # actuator.volumes
+            volume_2 = vd + a2 * (stroke - displacement)
+            leak = leak_coefficient * (p1 - p2)
+            drift = (-beta * (a1 ** 2 / volume_1 + a2 ** 2 / volume_2) * xl_rate
+                     - beta * leak * (a1 / volume_1 + a2 / volume_2))
+            weight_1 = beta * a1 / volume_1
+            weight_2 = beta * a2 / volume_2
+            needed = wanted_rate - drift
+            # The drops of the sign of xv (source's sign logic), as for the plant.
+            if needed >= 0.0:
+                gain = orifice * (weight_1 * _root(ps - p1, pt) + weight_2 * _root(p2 - pr, pt))
+            else:
+                gain = orifice * (weight_1 * _root(p1 - pr, pt) + weight_2 * _root(ps - p2, pt))
+            try:
+                value = needed / (max(gain, 1e-30) * ka)
+            except ZeroDivisionError:   # ka * 1e-30 underflowing: as numpy's inf, dropped
+                value = math.inf
+            if not math.isfinite(value):
+                value = 0.0
+            if abs(value) > limit:
+                saturated += 1
+            current.append(min(max(value, -limit), limit))
+        return BacksteppingOutput(np.array(current), np.array(desired), error, saturated)
+
+
+def _root(drop: float, transition: float) -> float:
+    """``signed_root(max(drop, 0), transition)[0]`` of :mod:`stewart_observer.core.hydraulics`
+    for one float (same operations)."""
+    if drop >= transition:
+        return math.sqrt(drop)
+    ratio = max(drop, 0.0) / transition
+    return math.sqrt(transition) * ratio * (5.0 - ratio * ratio) * 0.25
 
 
 def pitch_oscillation_reference(time_s: float, start_posture, lift_m: float = 0.1,
