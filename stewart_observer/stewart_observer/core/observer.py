@@ -148,6 +148,11 @@ class ObserverEstimate(NamedTuple):
     message: str
 
 
+def _all_finite(vector: np.ndarray) -> bool:
+    """``np.all(np.isfinite(vector))`` for a 6-vector, at a third of the cost."""
+    return all(map(math.isfinite, vector.tolist()))
+
+
 def _condition_number(matrix: np.ndarray) -> float:
     """2-norm condition number, as ``np.linalg.cond`` (largest over smallest singular value)
     without its checks for stacks and NaNs (the posture is finite here)."""
@@ -237,7 +242,7 @@ class PoseObserver:
         if lengths.shape != (6,) or forces.shape != (6,):
             return self._result(math.nan, f'inputs need 6 values each, got {lengths.shape} '
                                           f'and {forces.shape}', healthy=False)
-        if not (np.all(np.isfinite(lengths)) and np.all(np.isfinite(forces))):
+        if not (_all_finite(lengths) and _all_finite(forces)):
             return self._result(math.nan, 'non-finite leg lengths or forces', healthy=False)
         if not (math.isfinite(dt_s) and dt_s > 0.0):
             raise ValueError(f'dt_s must be finite and > 0, got {dt_s!r}')
@@ -272,7 +277,7 @@ class PoseObserver:
             # (or a zero leg length in the scalar kinematics): the estimate is lost, not the
             # node.
             q = np.full(6, math.nan)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        if not (_all_finite(q) and _all_finite(v)):
             self._restart_pending = True
             return self._result(innovation, 'estimate became non-finite; restarting from '
                                             'Newton-Raphson', healthy=False)
