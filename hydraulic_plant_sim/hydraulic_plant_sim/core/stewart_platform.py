@@ -42,7 +42,7 @@ import numpy as np
 
 from stewart_observer.core.geometry import StewartGeometry
 from stewart_observer.core.hydraulics import StewartActuatorParameters
-from stewart_observer.core.kinematics import rotation_matrix
+from stewart_observer.core.kinematics import rotation_entries, rotation_matrix
 
 from hydraulic_plant_sim.core.limits import (LIMIT_END_STOP_EXTENDED, LIMIT_END_STOP_RETRACTED,
                                              LIMIT_VALVE_SATURATED, LimitCounter,
@@ -123,6 +123,19 @@ class StewartPlatformConfig:
                              f'{cap[0]!r} Pa to hold the platform, outside [0, Ps]')
         if not isinstance(self.noise_seed, int) or self.noise_seed < 0:
             raise ValueError(f'noise_seed must be an int >= 0, got {self.noise_seed!r}')
+
+
+def _root(drop: float, transition: float, root_transition: float):
+    """Scalar :func:`stewart_observer.core.hydraulics.signed_root`: value and slope."""
+    if drop >= transition:
+        root = math.sqrt(drop)
+        return root, 0.5 / root
+    if drop <= -transition:
+        root = math.sqrt(-drop)
+        return -root, 0.5 / root
+    ratio = drop / transition
+    return (root_transition * ratio * (5.0 - ratio * ratio) * 0.25,
+            root_transition * (5.0 - 3.0 * ratio * ratio) * 0.25 / transition)
 
 
 def holding_pressures(config: StewartPlatformConfig):
@@ -255,10 +268,8 @@ class StewartPlatformModel:
         """``count`` sub-steps of ``h`` with the spool openings held.
 
         Plain floats, one leg at a time: at six legs this is about five times faster than
-        numpy, whose per-call overhead dominates arrays this small. The parameters are read
-        once for all sub-steps and the orifice root is written out in place (the scalar form
-        of :func:`stewart_observer.core.hydraulics.signed_root`, with its slope): at ten
-        sub-steps of six legs, look-ups and calls were a good part of the step.
+        numpy, whose per-call overhead dominates arrays this small; the parameters are read
+        once for all sub-steps.
         """
         a1, a2, beta, ps, pr = self._a1, self._a2, self._beta, self._ps, self._pr
         relief = self._relief
@@ -285,9 +296,8 @@ class StewartPlatformModel:
             ca, sa = math.cos(roll), math.sin(roll)
             cb, sb = math.cos(pitch), math.sin(pitch)
             cg, sg = math.cos(yaw), math.sin(yaw)
-            r00, r01, r02 = cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa
-            r10, r11, r12 = sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa
-            r20, r21, r22 = -sb, cb * sa, cb * ca
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_entries(
+                ca, sa, cb, sb, cg, sg)
             wx = r00 * bx + r01 * by + r02 * bz          # angular velocity, base axes
             wy = r10 * bx + r11 * by + r12 * bz
             wz = r20 * bx + r21 * by + r22 * bz
@@ -309,27 +319,8 @@ class StewartPlatformModel:
                     drop1, drop2 = ps - p1, p2 - pr
                 else:
                     drop1, drop2 = p1 - pr, ps - p2
-                # signed_root of both drops, value and slope (odd cubic below pt).
-                if drop1 >= pt:
-                    root1 = math.sqrt(drop1)
-                    slope1 = 0.5 / root1
-                elif drop1 <= -pt:
-                    magnitude = math.sqrt(-drop1)
-                    root1, slope1 = -magnitude, 0.5 / magnitude
-                else:
-                    ratio = drop1 / pt
-                    root1 = root_pt * ratio * (5.0 - ratio * ratio) * 0.25
-                    slope1 = root_pt * (5.0 - 3.0 * ratio * ratio) * 0.25 / pt
-                if drop2 >= pt:
-                    root2 = math.sqrt(drop2)
-                    slope2 = 0.5 / root2
-                elif drop2 <= -pt:
-                    magnitude = math.sqrt(-drop2)
-                    root2, slope2 = -magnitude, 0.5 / magnitude
-                else:
-                    ratio = drop2 / pt
-                    root2 = root_pt * ratio * (5.0 - ratio * ratio) * 0.25
-                    slope2 = root_pt * (5.0 - 3.0 * ratio * ratio) * 0.25 / pt
+                root1, slope1 = _root(drop1, pt, root_pt)
+                root2, slope2 = _root(drop2, pt, root_pt)
                 flow_leak = leak * (p1 - p2)
                 stiff1 = beta / (vd + a1 * displacement)
                 stiff2 = beta / (vd + a2 * (stroke - displacement))
@@ -383,18 +374,14 @@ class StewartPlatformModel:
     def _evaluate(self) -> None:
         """Leg lengths and rates, angular velocity (base axes) and angle rates at the state.
 
-        Plain floats as in :meth:`_substeps` (the same leg geometry, without the forces).
+        Plain floats, the leg geometry of :meth:`_substeps` without the forces.
         """
         px, py, pz = self._position
         vx, vy, vz = self._velocity
         roll, pitch, yaw = self._angles
         bx, by, bz = self._body_rate
-        ca, sa = math.cos(roll), math.sin(roll)
-        cb, sb = math.cos(pitch), math.sin(pitch)
-        cg, sg = math.cos(yaw), math.sin(yaw)
-        r00, r01, r02 = cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa
-        r10, r11, r12 = sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa
-        r20, r21, r22 = -sb, cb * sa, cb * ca
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
+            rotation_matrix(roll, pitch, yaw).ravel().tolist())
         wx = r00 * bx + r01 * by + r02 * bz          # angular velocity, base axes
         wy = r10 * bx + r11 * by + r12 * bz
         wz = r20 * bx + r21 * by + r22 * bz
@@ -408,7 +395,9 @@ class StewartPlatformModel:
             lengths.append(length)
             rates.append((lx * (vx + (wy * az - wz * ay)) + ly * (vy + (wz * ax - wx * az))
                           + lz * (vz + (wx * ay - wy * ax))) / length)
-        yaw_rate = (sa * by + ca * bz) / cb           # fixed-axis angle rates from w_b
+        ca, sa = math.cos(roll), math.sin(roll)       # fixed-axis angle rates from w_b
+        cb, sb = math.cos(pitch), math.sin(pitch)
+        yaw_rate = (sa * by + ca * bz) / cb
         self._lengths, self._rates = np.array(lengths), np.array(rates)
         self._angular_velocity = np.array([wx, wy, wz])
         self._posture_rate = np.array([vx, vy, vz, bx + sb * yaw_rate, ca * by - sa * bz,

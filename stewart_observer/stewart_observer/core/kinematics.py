@@ -26,20 +26,23 @@ __all__ = [
     'kinematic_terms',
     'leg_lengths',
     'leg_rate_jacobian_derivative',
+    'rotation_entries',
     'rotation_matrix',
 ]
 
 
+def rotation_entries(ca: float, sa: float, cb: float, sb: float, cg: float, sg: float):
+    """The nine entries of ``R``, row by row, from the cosines and sines of roll (``ca``,
+    ``sa``), pitch (``cb``, ``sb``) and yaw (``cg``, ``sg``): for loops in plain floats."""
+    return (cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa,
+            sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa,
+            -sb, cb * sa, cb * ca)
+
+
 def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """``R = Rz(yaw) Ry(pitch) Rx(roll)`` (fixed-axis X-Y-Z), platform to base axes."""
-    ca, sa = math.cos(roll), math.sin(roll)
-    cb, sb = math.cos(pitch), math.sin(pitch)
-    cg, sg = math.cos(yaw), math.sin(yaw)
-    return np.array([
-        [cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa],
-        [sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa],
-        [-sb, cb * sa, cb * ca],
-    ])
+    return np.array(rotation_entries(math.cos(roll), math.sin(roll), math.cos(pitch),
+                                     math.sin(pitch), math.cos(yaw), math.sin(yaw))).reshape(3, 3)
 
 
 def angular_velocity_matrix(pitch: float, yaw: float) -> np.ndarray:
@@ -64,10 +67,7 @@ def _leg_terms(geometry: StewartGeometry, q, q_rate=None, jacobian_rows=True):
     ca, sa = math.cos(roll), math.sin(roll)
     cb, sb = math.cos(pitch), math.sin(pitch)
     cg, sg = math.cos(yaw), math.sin(yaw)
-    # R = Rz(yaw) Ry(pitch) Rx(roll) (rotation_matrix).
-    r00, r01, r02 = cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa
-    r10, r11, r12 = sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa
-    r20, r21, r22 = -sb, cb * sa, cb * ca
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_entries(ca, sa, cb, sb, cg, sg)
     # E (angular_velocity_matrix): [[e00, e01, 0], [e10, e11, 0], [e20, 0, 1]].
     e00, e01, e10, e11, e20 = cb * cg, -sg, cb * sg, cg, -sb
     with_rate = q_rate is not None
