@@ -39,7 +39,6 @@ from stewart_observer.core.dynamics import forward_dynamics
 from stewart_observer.core.geometry import StewartGeometry
 from stewart_observer.core.kinematics import (
     forward_kinematics,
-    jacobian,
     kinematic_terms,
     leg_lengths,
 )
@@ -176,6 +175,7 @@ class PoseObserver:
         self._config = config
         self._geometry = config.geometry
         self._k1, self._k2 = observer_gains(config.eigenvalues_per_s)
+        self._terms = None
 
     @property
     def config(self) -> ObserverConfig:
@@ -194,14 +194,19 @@ class PoseObserver:
             raise ValueError('posture and rate must be 6-vectors')
         self._q = posture
         self._v = rate
+        # (q, v, kinematic_terms(q, v)) at the estimate, evaluated at the end of the last
+        # step for the condition check and reused by the next step's first stage.
+        self._terms = None
         self._restart_pending = False
         self._restarts = getattr(self, '_restarts', 0)
         self._quiet_steps = 0
 
-    def rate(self, q, v, lengths, forces):
-        """``x_hat'`` of (4.16) at ``x_hat = [q, v]``, inputs ``y = lengths``, ``tau = forces``."""
+    def rate(self, q, v, lengths, forces, terms=None):
+        """``x_hat'`` of (4.16) at ``x_hat = [q, v]``, inputs ``y = lengths``, ``tau = forces``
+        (``terms``: ``kinematic_terms(geometry, q, v)`` if already evaluated)."""
         geometry = self._geometry
-        model_lengths, jac, rate_derivative = kinematic_terms(geometry, q, v)
+        model_lengths, jac, rate_derivative = (kinematic_terms(geometry, q, v) if terms is None
+                                               else terms)
         # q'' = M^-1 (J^T tau - C q' - G), M^-1 in closed form (dynamics.forward_dynamics).
         accel = forward_dynamics(geometry, q, v, jac.T @ forces)
         innovation = lengths - model_lengths
@@ -255,17 +260,20 @@ class PoseObserver:
             self._restart_pending = False
             self._restarts += 1
         q, v = self._q, self._v
-        innovation = float(np.linalg.norm(lengths - leg_lengths(self._geometry, q)))
+        cached = self._terms
+        terms = cached[2] if cached is not None and cached[0] is q and cached[1] is v else None
+        model_lengths = leg_lengths(self._geometry, q) if terms is None else terms[0]
+        innovation = float(np.linalg.norm(lengths - model_lengths))
         try:
             if self._config.integrator == 'euler':
-                dq, dv = self.rate(q, v, lengths, forces)
+                dq, dv = self.rate(q, v, lengths, forces, terms)
                 q, v = q + dt_s * dq, v + dt_s * dv
             elif self._config.integrator == 'heun':
-                dq1, dv1 = self.rate(q, v, lengths, forces)
+                dq1, dv1 = self.rate(q, v, lengths, forces, terms)
                 dq2, dv2 = self.rate(q + dt_s * dq1, v + dt_s * dv1, lengths, forces)
                 q, v = q + 0.5 * dt_s * (dq1 + dq2), v + 0.5 * dt_s * (dv1 + dv2)
             else:
-                dq1, dv1 = self.rate(q, v, lengths, forces)
+                dq1, dv1 = self.rate(q, v, lengths, forces, terms)
                 half = 0.5 * dt_s
                 dq2, dv2 = self.rate(q + half * dq1, v + half * dv1, lengths, forces)
                 dq3, dv3 = self.rate(q + half * dq2, v + half * dv2, lengths, forces)
@@ -281,8 +289,10 @@ class PoseObserver:
             self._restart_pending = True
             return self._result(innovation, 'estimate became non-finite; restarting from '
                                             'Newton-Raphson', healthy=False)
-        condition = _condition_number(jacobian(self._geometry, q))
+        terms = kinematic_terms(self._geometry, q, v)
+        condition = _condition_number(terms[1])
         self._q, self._v = q, v
+        self._terms = (q, v, terms)
         if not condition < self._config.max_condition_number:
             self._restart_pending = True
             return self._result(innovation, f'near-singular estimate (condition '
