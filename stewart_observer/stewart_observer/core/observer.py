@@ -35,11 +35,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from stewart_observer.core.dynamics import coriolis_matrix, gravity_vector, inertia_matrix
+from stewart_observer.core.dynamics import forward_dynamics
 from stewart_observer.core.geometry import StewartGeometry
 from stewart_observer.core.kinematics import (
     forward_kinematics,
-    jacobian,
     kinematic_terms,
     leg_lengths,
 )
@@ -148,6 +147,18 @@ class ObserverEstimate(NamedTuple):
     message: str
 
 
+def _all_finite(vector: np.ndarray) -> bool:
+    """``np.all(np.isfinite(vector))`` for a 6-vector, at a third of the cost."""
+    return all(map(math.isfinite, vector.tolist()))
+
+
+def _condition_number(matrix: np.ndarray) -> float:
+    """2-norm condition number, as ``np.linalg.cond`` (largest over smallest singular value)
+    without its checks for stacks and NaNs (the posture is finite here)."""
+    singular = np.linalg.svd(matrix, compute_uv=False)
+    return float(singular[0] / singular[-1]) if singular[-1] > 0.0 else math.inf
+
+
 class PoseObserver:
     """The observer (4.16); holds ``x_hat``, no clock: the caller passes each step's length."""
 
@@ -164,7 +175,7 @@ class PoseObserver:
         self._config = config
         self._geometry = config.geometry
         self._k1, self._k2 = observer_gains(config.eigenvalues_per_s)
-        self._gravity = gravity_vector(config.geometry)
+        self._terms = None
 
     @property
     def config(self) -> ObserverConfig:
@@ -183,17 +194,21 @@ class PoseObserver:
             raise ValueError('posture and rate must be 6-vectors')
         self._q = posture
         self._v = rate
+        # (q, v, kinematic_terms(q, v)) at the estimate, evaluated at the end of the last
+        # step for the condition check and reused by the next step's first stage.
+        self._terms = None
         self._restart_pending = False
         self._restarts = getattr(self, '_restarts', 0)
         self._quiet_steps = 0
 
-    def rate(self, q, v, lengths, forces):
-        """``x_hat'`` of (4.16) at ``x_hat = [q, v]``, inputs ``y = lengths``, ``tau = forces``."""
+    def rate(self, q, v, lengths, forces, terms=None):
+        """``x_hat'`` of (4.16) at ``x_hat = [q, v]``, inputs ``y = lengths``, ``tau = forces``
+        (``terms``: ``kinematic_terms(geometry, q, v)`` if already evaluated)."""
         geometry = self._geometry
-        model_lengths, jac, rate_derivative = kinematic_terms(geometry, q, v)
-        accel = np.linalg.solve(inertia_matrix(geometry, q),
-                                jac.T @ forces - coriolis_matrix(geometry, q, v) @ v
-                                - self._gravity)
+        model_lengths, jac, rate_derivative = (kinematic_terms(geometry, q, v) if terms is None
+                                               else terms)
+        # q'' = M^-1 (J^T tau - C q' - G), M^-1 in closed form (dynamics.forward_dynamics).
+        accel = forward_dynamics(geometry, q, v, jac.T @ forces)
         innovation = lengths - model_lengths
         # Q^-1 K e = [J^-1 k1 e, J^-1 (k2 e - H J^-1 k1 e)]
         jac_inverse = np.linalg.inv(jac)
@@ -232,7 +247,7 @@ class PoseObserver:
         if lengths.shape != (6,) or forces.shape != (6,):
             return self._result(math.nan, f'inputs need 6 values each, got {lengths.shape} '
                                           f'and {forces.shape}', healthy=False)
-        if not (np.all(np.isfinite(lengths)) and np.all(np.isfinite(forces))):
+        if not (_all_finite(lengths) and _all_finite(forces)):
             return self._result(math.nan, 'non-finite leg lengths or forces', healthy=False)
         if not (math.isfinite(dt_s) and dt_s > 0.0):
             raise ValueError(f'dt_s must be finite and > 0, got {dt_s!r}')
@@ -245,33 +260,39 @@ class PoseObserver:
             self._restart_pending = False
             self._restarts += 1
         q, v = self._q, self._v
-        innovation = float(np.linalg.norm(lengths - leg_lengths(self._geometry, q)))
+        cached = self._terms
+        terms = cached[2] if cached is not None and cached[0] is q and cached[1] is v else None
+        model_lengths = leg_lengths(self._geometry, q) if terms is None else terms[0]
+        innovation = float(np.linalg.norm(lengths - model_lengths))
         try:
             if self._config.integrator == 'euler':
-                dq, dv = self.rate(q, v, lengths, forces)
+                dq, dv = self.rate(q, v, lengths, forces, terms)
                 q, v = q + dt_s * dq, v + dt_s * dv
             elif self._config.integrator == 'heun':
-                dq1, dv1 = self.rate(q, v, lengths, forces)
+                dq1, dv1 = self.rate(q, v, lengths, forces, terms)
                 dq2, dv2 = self.rate(q + dt_s * dq1, v + dt_s * dv1, lengths, forces)
                 q, v = q + 0.5 * dt_s * (dq1 + dq2), v + 0.5 * dt_s * (dv1 + dv2)
             else:
-                dq1, dv1 = self.rate(q, v, lengths, forces)
+                dq1, dv1 = self.rate(q, v, lengths, forces, terms)
                 half = 0.5 * dt_s
                 dq2, dv2 = self.rate(q + half * dq1, v + half * dv1, lengths, forces)
                 dq3, dv3 = self.rate(q + half * dq2, v + half * dv2, lengths, forces)
                 dq4, dv4 = self.rate(q + dt_s * dq3, v + dt_s * dv3, lengths, forces)
                 q = q + dt_s / 6.0 * (dq1 + 2 * dq2 + 2 * dq3 + dq4)
                 v = v + dt_s / 6.0 * (dv1 + 2 * dv2 + 2 * dv3 + dv4)
-        except (np.linalg.LinAlgError, ValueError, OverflowError):
-            # Singular, or finite but absurd inputs (1e300 N) that overflow into math.cos(inf):
-            # the estimate is lost, not the node.
+        except (np.linalg.LinAlgError, ValueError, ArithmeticError):
+            # Singular, or finite but absurd inputs (1e300 N) that overflow into math.cos(inf)
+            # (or a zero leg length in the scalar kinematics): the estimate is lost, not the
+            # node.
             q = np.full(6, math.nan)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        if not (_all_finite(q) and _all_finite(v)):
             self._restart_pending = True
             return self._result(innovation, 'estimate became non-finite; restarting from '
                                             'Newton-Raphson', healthy=False)
-        condition = float(np.linalg.cond(jacobian(self._geometry, q)))
+        terms = kinematic_terms(self._geometry, q, v)
+        condition = _condition_number(terms[1])
         self._q, self._v = q, v
+        self._terms = (q, v, terms)
         if not condition < self._config.max_condition_number:
             self._restart_pending = True
             return self._result(innovation, f'near-singular estimate (condition '
