@@ -77,10 +77,13 @@ class CommandTap:
         from hydraulic_interfaces.msg import ValveCommand
 
         self.received: list[tuple[float, tuple[float, ...]]] = []
-        probe.node.create_subscription(
-            ValveCommand, topic,
-            lambda message: self.received.append((time.time(), tuple(message.current))),
-            RECORDER_QOS)
+        self.stamps_s: list[float] = []     # header stamp of each (the sample it answers)
+
+        def on_command(message) -> None:
+            self.received.append((time.time(), tuple(message.current)))
+            self.stamps_s.append(message.header.stamp.sec + message.header.stamp.nanosec * 1e-9)
+
+        probe.node.create_subscription(ValveCommand, topic, on_command, RECORDER_QOS)
 
     def count(self) -> int:
         return len(self.received)
@@ -244,9 +247,13 @@ def test_kill_9_of_the_plant_stops_the_commands(tmp_path, loop):
         probe.close()
     after = [current for t, current in tap.received if t > killed_at]
     # At most the commands in flight at the kill, then one zero, then silence (the final
-    # zero of the SIGINT stop, if any, is zero too).
-    late = [current for t, current in tap.received if t > killed_at + 1.0]
-    assert all(not any(current) for current in late), late[:3]
+    # zero of the SIGINT stop, if any, is zero too). Judged by the stamps - the time of the
+    # sample a command answers; a zero is stamped when it is sent - not by when this probe got
+    # round to a command: on a loaded machine it can lag a second behind its two 1 kHz streams.
+    late = [(stamp - killed_at, current) for stamp, (_t, current)
+            in zip(tap.stamps_s, tap.received) if stamp > killed_at and any(current)]
+    assert not late, (f'{len(late)} non-zero commands answer samples after the kill '
+                      f'(s after it, current): {late[:3]}')
     assert after and not any(after[-1]), f'no final zero after the plant died: {after[-3:]}'
     if status is not None:
         stale = [t for t, state in status.states if state == 'stale_sensor' and t > killed_at]
