@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hydraulic_identification.core.bag_io import stamp_s
 from hydraulic_identification.core.watchdog_analysis import ValveRelease, valve_release
 
 __all__ = ['PlantRun', 'plant_run']
@@ -60,7 +61,7 @@ def plant_run(samples) -> PlantRun:
     (the plant kept publishing and the recorder kept recording: no sample missing at all)."""
     samples = list(samples)
     sequences = np.array([m.sequence for m in samples])
-    stamps_s = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in samples])
+    stamps_s = np.array([stamp_s(m.header.stamp) for m in samples])
     current_a = np.array([m.valve_current for m in samples])
     timed_out = np.array([m.command_timed_out for m in samples])
     assert np.array_equal(sequences, np.arange(sequences[0], sequences[0] + len(sequences)))

@@ -226,11 +226,13 @@ class GraphProbe:
         self.executor.add_node(self.node)
         self.clock_s = 0.0
 
+        from hydraulic_common.conversions import stamp_to_seconds
+
         def on_clock(message) -> None:
-            self.clock_s = message.clock.sec + message.clock.nanosec * 1e-9
+            self.clock_s = stamp_to_seconds(message.clock)
 
         def on_status(message) -> None:
-            self.clock_s = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+            self.clock_s = stamp_to_seconds(message.header.stamp)
 
         if sim_time_topic == '/clock':
             self.node.create_subscription(Clock, '/clock', on_clock, 10)

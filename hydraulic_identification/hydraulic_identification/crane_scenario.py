@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from hydraulic_common.launch_free import LaunchError, NodeSpec, run_lockstep_scenario
-from hydraulic_identification.core.bag_io import BagError, read_bag
+from hydraulic_identification.core.bag_io import BagError, read_bag, stamp_s
 from hydraulic_identification.core.crane_bag import load_crane_experiment
 from hydraulic_identification.core.minimal_model import IdentificationError, identify_minimal_model
 from hydraulic_identification.identify_bag import PAPER_TABLE_I, plot_identification, table_row
@@ -147,13 +147,12 @@ def load_tracking(bag_path: Path) -> dict[str, np.ndarray]:
             status.setdefault(message.sensor_sequence, message)
     truth = {}
     for message in messages[TRUTH_TOPIC]:
-        key = round((message.header.stamp.sec + message.header.stamp.nanosec * 1e-9) * 1e3)
+        key = round(stamp_s(message.header.stamp) * 1e3)
         truth.setdefault(key, message.position)
     keys = sorted(status)
     if not keys:
         raise BagError(f'{bag_path}: the controller never ran (no "running" status)')
-    time_s = np.array([status[k].header.stamp.sec + status[k].header.stamp.nanosec * 1e-9
-                       for k in keys])
+    time_s = np.array([stamp_s(status[k].header.stamp) for k in keys])
     return {
         'time_s': time_s,
         'reference_m': np.array([status[k].reference[0] for k in keys]),

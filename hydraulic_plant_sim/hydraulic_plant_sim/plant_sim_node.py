@@ -283,19 +283,20 @@ class PlantSimNode(StoppableNode):
                                    throttle_duration_sec=1.0)
 
     # --- simulation loop ---------------------------------------------------------------------
-    def _start_loop_thread(self) -> None:
+    def _cancel_loop_fallback(self) -> None:
         if self._loop_fallback is not None:
             self.destroy_timer(self._loop_fallback)
             self._loop_fallback = None
+
+    def _start_loop_thread(self) -> None:
+        self._cancel_loop_fallback()
         if self._thread is None:
             self._thread = threading.Thread(target=self._run, args=(self._stop.wait,),
                                             name='plant_sim_loop', daemon=True)
             self._thread.start()
 
     def spin(self, executor, running) -> None:
-        if self._loop_fallback is not None:      # realtime_loop 'executor': the loop is here
-            self.destroy_timer(self._loop_fallback)
-            self._loop_fallback = None
+        self._cancel_loop_fallback()             # realtime_loop 'executor': the loop is here
         if self._thread is not None:
             super().spin(executor, running)
             return

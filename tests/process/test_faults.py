@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pytest
 
+from hydraulic_common.conversions import stamp_to_seconds
 from hydraulic_common.launch_free import GraphProbe, ProcessGroup, ros_args
 from hydraulic_identification.core.bag_io import read_messages
 from watchdog_readoff import plant_run
@@ -81,7 +82,7 @@ class CommandTap:
 
         def on_command(message) -> None:
             self.received.append((time.time(), tuple(message.current)))
-            self.stamps_s.append(message.header.stamp.sec + message.header.stamp.nanosec * 1e-9)
+            self.stamps_s.append(stamp_to_seconds(message.header.stamp))
 
         probe.node.create_subscription(ValveCommand, topic, on_command, RECORDER_QOS)
 
