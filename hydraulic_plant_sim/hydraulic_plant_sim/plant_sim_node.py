@@ -25,9 +25,11 @@ in the executor's thread and its sleep is the executor's wait, so a command is t
 it arrives, in the same thread (no hand-over of the GIL between two threads per step);
 ``thread`` runs it in a thread of its own beside the executor's (as it also does when the node
 is spun by another executor than its own ``main``, e.g. in-process). A wake-up more than one period
-late (the machine stalled) is followed by the missed samples back to back (``catch_up``,
-nothing lost) or skips them (``skip``: simulated, not published; the controller gets the
-freshest sample next) - ``realtime_overrun_policy``. ``timing_log_path`` records every step's
+late (the machine stalled) is followed by the missed samples (``catch_up``: at up to twice the
+sample rate, ``realtime_catch_up_spacing``, taking commands in between so that the controller
+can answer each; nothing is lost unless the plant falls more than ``realtime_max_lag_s`` behind)
+or skips them (``skip``: simulated, not published; the controller gets the freshest sample
+next) - ``realtime_overrun_policy``. ``timing_log_path`` records every step's
 times for ``make bench`` (:class:`hydraulic_common.timing_log.StepTimingLog`; appending costs
 well under 1 us a step).
 
@@ -99,6 +101,17 @@ SIM_PARAMETERS = ParameterTable([
                   'publishes the sample due now (counted in plant_status.samples_skipped; '
                   'the choice of rclpy timers and ros2_control).',
                   choices=('skip', 'catch_up')),
+    ParameterSpec('realtime_catch_up_spacing', 0.5,
+                  'Realtime: successive samples are published at least this fraction of a '
+                  'period apart, taking commands in between; after a stall (catch_up) the '
+                  'missed samples follow at up to 1/spacing times the sample rate (0.5: '
+                  'twice), so that the controller can answer them. 0: back to back.',
+                  '', 0.0, 0.9),
+    ParameterSpec('realtime_max_lag_s', 0.25,
+                  'Realtime, catch_up: the most the simulation may fall behind the wall clock; '
+                  'samples due longer ago are simulated without being published (counted in '
+                  'plant_status.samples_skipped), so that a starved CPU cannot leave the plant '
+                  '- and its watchdog - running late.', 's', 0.001, 10.0),
     ParameterSpec('realtime_loop', 'executor',
                   'Realtime: run the step loop in the executor\'s thread, taking commands while '
                   'it waits for the next deadline ("executor"), or in a thread of its own '
@@ -126,6 +139,8 @@ class SimConfig:
     start_paused: bool
     status_rate_hz: float
     realtime_overrun_policy: str
+    realtime_catch_up_spacing: float
+    realtime_max_lag_s: float
     realtime_loop: str
     realtime_spin_s: float
     timing_log_path: str
@@ -347,20 +362,40 @@ class PlantSimNode(StoppableNode):
             if self._duration_reached(config):
                 return
             self._sleep_until(wall_start_s + (self._step + 1) * period_s, period_s,
-                              config.realtime_spin_s, wait)
+                              config.realtime_spin_s, wait,
+                              self._published_wall_s
+                              + config.realtime_catch_up_spacing * period_s)
             if self._stop.is_set():
                 return
-            if config.realtime_overrun_policy == 'skip':
-                self._skip_overdue_samples(config, wall_start_s)
+            self._apply_overrun_policy(config, wall_start_s)
             self._advance(config)
 
-    def _skip_overdue_samples(self, config: SimConfig, wall_start_s: float) -> None:
-        """Woken more than one period late: simulate the steps whose samples are already
-        overdue without publishing them, so that the sample published next is the one due now.
-        The schedule stays absolute (simulated time keeps pace with the wall clock), the
-        physics is complete, and what the controller gets next is the freshest sample."""
+    def _apply_overrun_policy(self, config: SimConfig, wall_start_s: float) -> None:
+        """Before a realtime step: ``skip`` drops every overdue sample but the one due now;
+        ``catch_up`` drops only those due more than ``realtime_max_lag_s`` ago."""
+        if config.realtime_overrun_policy == 'skip':
+            self._skip_overdue_samples(config, wall_start_s)
+            return
+        lag_s = time.monotonic() - wall_start_s - (self._step + 1) * config.period_s
+        if lag_s > config.realtime_max_lag_s:
+            skipped = self._samples_skipped
+            self._skip_overdue_samples(config, wall_start_s, config.realtime_max_lag_s)
+            if self._samples_skipped > skipped:
+                self.get_logger().warn(
+                    f'{lag_s * 1e3:.0f} ms behind the wall clock: '
+                    f'{self._samples_skipped - skipped} samples simulated without publishing '
+                    f'them (realtime_max_lag_s {config.realtime_max_lag_s:g} s; '
+                    f'{self._samples_skipped} so far)', throttle_duration_sec=1.0)
+
+    def _skip_overdue_samples(self, config: SimConfig, wall_start_s: float,
+                              lag_s: float = 0.0) -> None:
+        """Woken late: simulate the steps whose samples are overdue by more than ``lag_s``
+        without publishing them, so that the sample published next is the one due ``lag_s``
+        ago (0: the one due now). The schedule stays absolute (simulated time keeps pace with
+        the wall clock), the physics is complete, and what the controller gets next is the
+        freshest sample."""
         period_s = config.period_s
-        due = int((time.monotonic() - wall_start_s) / period_s)   # latest deadline passed
+        due = int((time.monotonic() - wall_start_s - lag_s) / period_s)   # latest deadline
         if config.duration_s > 0.0:
             due = min(due, int(round(config.duration_s / period_s)))
         while self._step + 1 < due and not self._stop.is_set():
@@ -460,15 +495,19 @@ class PlantSimNode(StoppableNode):
                 if self._inline_steps and self._answered.is_set() and not self._stop.is_set():
                     self._lockstep_advance()
 
-    def _sleep_until(self, deadline_s: float, period_s: float, spin_s: float, wait) -> None:
+    def _sleep_until(self, deadline_s: float, period_s: float, spin_s: float, wait,
+                     not_before_s: float = 0.0) -> None:
+        """Wait until ``deadline_s`` (lateness and overruns are judged against it), and in any
+        case until ``not_before_s`` (the catch-up interval after the last publication)."""
         monotonic = time.monotonic
-        remaining = deadline_s - spin_s - monotonic()
+        wake_s = max(deadline_s, not_before_s)
+        remaining = wake_s - spin_s - monotonic()
         if remaining <= 0.0:
             wait(0.0)                # behind schedule: still take what has arrived
         while remaining > 0.0 and not self._stop.is_set():
             wait(remaining)          # the executor's wait returns early for each callback
-            remaining = deadline_s - spin_s - monotonic()
-        while monotonic() < deadline_s:
+            remaining = wake_s - spin_s - monotonic()
+        while monotonic() < wake_s:
             time.sleep(0)           # busy, but lets the executor thread take the GIL
         lateness = time.monotonic() - deadline_s
         if lateness > self._max_lateness_s:

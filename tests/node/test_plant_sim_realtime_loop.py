@@ -123,3 +123,35 @@ def test_spun_by_another_executor_the_loop_runs_in_a_thread_of_its_own(plants, r
         ros_executor.remove_node(plant)
         ros_executor.remove_node(listener)
         listener.destroy_node()
+
+
+def test_catch_up_drops_only_the_samples_beyond_the_maximum_lag(plants, tmp_path):
+    plant = plants(start_paused=True, realtime_max_lag_s=0.1,
+                   timing_log_path=str(tmp_path / 'lag.npz'))
+    plant._apply_overrun_policy(plant._sim, time.monotonic() - 0.05)   # 50 ms behind: kept
+    assert plant._step == 0 and plant._samples_skipped == 0
+    # 500 ms behind: the samples due more than 100 ms ago are simulated, not published, so
+    # the next one published is the one due 100 ms ago (sample 400 of a loop started 0.5 s ago).
+    plant._apply_overrun_policy(plant._sim, time.monotonic() - 0.5)
+    assert plant._step in (399, 400) and plant._samples_skipped == plant._step
+    assert _published(plant) == []
+
+
+def test_after_a_stall_catch_up_publishes_every_sample_at_least_the_spacing_apart(
+        plants, tmp_path):
+    # The loop driven with a wait that stalls 50 ms once: the 50 missed samples follow at up to
+    # twice the sample rate (spacing 0.5), none is lost.
+    plant = plants(duration_s=0.4, realtime_catch_up_spacing=0.5,
+                   timing_log_path=str(tmp_path / 'spacing.npz'))
+    calls = []
+
+    def wait(timeout_s: float) -> None:
+        calls.append(timeout_s)
+        time.sleep(0.05 if len(calls) == 100 else timeout_s)
+
+    plant._loop(wait)
+    assert plant.finished.is_set() and plant.exit_code == 0
+    assert _published(plant) == list(range(401)) and plant._samples_skipped == 0
+    intervals_s = np.diff(np.asarray(plant._timing.publish_s))
+    assert intervals_s.min() >= 0.5e-3            # never closer than half a period
+    assert np.count_nonzero(intervals_s < 0.95e-3) >= 10   # and they did catch up

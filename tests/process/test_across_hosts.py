@@ -26,6 +26,7 @@ import pytest
 from hydraulic_common.launch_free import ProcessGroup, ros_args
 from hydraulic_identification.core.bag_io import read_messages
 from watchdog_readoff import plant_run
+from plant_parameters import EVERY_SAMPLE
 
 HERE = Path(__file__).resolve().parent
 PERIOD_S = 1e-3
@@ -106,7 +107,7 @@ def test_loop_across_two_hosts_and_a_cut_link(tmp_path, two_hosts):
                                  '/force_controller/status'],
                       'output_path': str(bag)}), prefix=_prefix(two_hosts, 'io'))
         plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
-                            ros_args({'mode': 'realtime', **MOVING_LOAD}),
+                            ros_args({**EVERY_SAMPLE, **MOVING_LOAD}),
                             prefix=_prefix(two_hosts, 'io'))
         controller = group.start('force_controller', 'hydraulic_controllers', 'force_controller',
                                  ros_args({'reference_force_n': 500.0}),

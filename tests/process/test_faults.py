@@ -28,6 +28,7 @@ from hydraulic_common.conversions import stamp_to_seconds
 from hydraulic_common.launch_free import GraphProbe, ProcessGroup, ros_args
 from hydraulic_identification.core.bag_io import read_messages
 from watchdog_readoff import plant_run
+from plant_parameters import EVERY_SAMPLE
 
 PERIOD_S = 1e-3              # plant sample period (1 kHz default)
 COMMAND_TIMEOUT_S = 0.02     # plant watchdog default
@@ -114,7 +115,7 @@ def _start_loop(group: ProcessGroup, loop: Loop, name: str | None = None):
 
 def _start_plant(group: ProcessGroup, model: str, **parameters):
     return group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
-                       ros_args({'model': model, 'mode': 'realtime', **parameters}))
+                       ros_args({'model': model, **EVERY_SAMPLE, **parameters}))
 
 
 def _kill_9(node) -> None:

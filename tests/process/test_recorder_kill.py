@@ -23,6 +23,7 @@ from ruamel.yaml import YAML
 from hydraulic_common.launch_free import (GraphProbe, ProcessGroup, child_environment,
                                           executable_command, ros_args)
 from hydraulic_identification.core.bag_io import COUNTS_FILE, BagError, read_bag
+from plant_parameters import EVERY_SAMPLE
 
 STATE = '/actuator_state'
 FLUSH_PERIOD_S = 0.5
@@ -59,7 +60,7 @@ def test_sigkill_loses_at_most_about_one_flush_period(tmp_path, storage, seed):
             seen = _follow(probe)
             recorder = _recorder(group, 'bag_recorder', bag, storage)
             group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
-                        ros_args({'mode': 'realtime'}))
+                        ros_args(EVERY_SAMPLE))
             probe.wait_until(probe.latched_flag('/bag_recorder/ready'), 60.0,
                              'the recorder to be ready', group)
             probe.wait_until(lambda: seen, 60.0, 'samples at the live subscriber', group)
@@ -120,7 +121,7 @@ def test_sigint_and_sigterm_at_any_moment_leave_a_complete_bag(tmp_path):
     try:
         with ProcessGroup(tmp_path / 'logs') as group:
             plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
-                                ros_args({'mode': 'realtime'}))
+                                ros_args(EVERY_SAMPLE))
             for number, (stop_signal, storage, when) in enumerate(trials):
                 name = f'recorder_{number}'
                 bag = tmp_path / f'bag_{number}'

@@ -12,6 +12,7 @@ import pytest
 
 from hydraulic_common.launch_free import GraphProbe, ProcessGroup, executable_command, ros_args
 from hydraulic_identification.core.bag_io import read_messages
+from plant_parameters import EVERY_SAMPLE
 
 REPO = Path(__file__).resolve().parents[2]
 PYTHON_PACKAGES = ['hydraulic_common', 'hydraulic_plant_sim', 'hydraulic_controllers',
@@ -54,7 +55,7 @@ def _record_realtime_plant(tmp_path: Path, storage: str, stop_signal: int):
                                    ros_args({'topics': ['/actuator_state', '/plant_status'],
                                              'output_path': str(bag), 'storage': storage}))
             plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
-                                ros_args({'mode': 'realtime'}))
+                                ros_args(EVERY_SAMPLE))
             probe.wait_until(probe.latched_flag('/bag_recorder/ready'), 60.0,
                              'the recorder to be ready', group)
             probe.spin_for(1.0)  # about 1000 samples recorded
