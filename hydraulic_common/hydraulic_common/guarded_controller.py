@@ -35,6 +35,7 @@ from hydraulic_common.controller_guard import (RUNNING, STALE_SENSOR, GuardConfi
                                                SensorWatchdog, require_finite)
 from hydraulic_common.conversions import stamp_to_seconds
 from hydraulic_common.parameters import ParameterSpec
+from hydraulic_common.log_throttle import LogThrottle
 
 __all__ = ['InputGuard', 'guard_parameter_rows', 'guard_config', 'REFERENCE_TIMEOUT_ROW']
 
@@ -95,6 +96,8 @@ class InputGuard:
         self.watchdog = SensorWatchdog(config)
         self.samples_rejected = RejectionCounts()
         self.references_rejected = RejectionCounts()
+        self._sample_log = LogThrottle(_LOG_THROTTLE_S)      # one warning a second each
+        self._reference_log = LogThrottle(_LOG_THROTTLE_S)
         self.reference = ReferenceAge()
         self.latest_sample_s: float | None = None   # stamp of the latest admitted sample
         self._idle_status_wall_s = -float('inf')
@@ -133,9 +136,9 @@ class InputGuard:
 
     def reject_sample(self, kind: str, reason: str) -> None:
         self.samples_rejected.add(kind)
-        self._node.get_logger().warn(
-            f'sensor sample rejected: {reason} ({self.samples_rejected.total} so far)',
-            throttle_duration_sec=_LOG_THROTTLE_S)
+        if self._sample_log.due():
+            self._node.get_logger().warn(
+                f'sensor sample rejected: {reason} ({self.samples_rejected.total} so far)')
 
     # --- references ------------------------------------------------------------------------
     def admit_reference(self, stamp: Time, timeout_s: float) -> bool:
@@ -172,9 +175,9 @@ class InputGuard:
     def reject_reference(self, error: InputRejected | str) -> None:
         kind = error.kind if isinstance(error, InputRejected) else 'value'
         self.references_rejected.add(kind)
-        self._node.get_logger().warn(
-            f'reference rejected: {error} ({self.references_rejected.total} so far)',
-            throttle_duration_sec=_LOG_THROTTLE_S)
+        if self._reference_log.due():
+            self._node.get_logger().warn(
+                f'reference rejected: {error} ({self.references_rejected.total} so far)')
 
     # --- status ----------------------------------------------------------------------------
     def fill(self, status: ControllerStatus) -> None:

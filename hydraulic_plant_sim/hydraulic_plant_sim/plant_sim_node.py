@@ -47,6 +47,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from hydraulic_common.conversions import seconds_to_stamp, stamp_to_seconds
+from hydraulic_common.log_throttle import LogThrottle
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
 from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS, STREAM_PUBLISHER_QOS
@@ -219,6 +220,13 @@ class PlantSimNode(StoppableNode):
         self._commands_accepted = 0
         self._commands_rejected = 0
         self._overruns = 0
+        # Warnings at most once a second each (LogThrottle: rclpy's throttle_duration_sec
+        # costs ~0.5 ms a call, throttled or not).
+        self._rejected_log = LogThrottle(1.0)
+        self._clamped_log = LogThrottle(1.0)
+        self._lag_log = LogThrottle(1.0)
+        self._lockstep_log = LogThrottle(1.0)
+        self._limits_log = LogThrottle(1.0)
         self._samples_skipped = 0
         self._next_status_step = self._sim.status_every_steps
         self._statuses_published = 0
@@ -289,13 +297,12 @@ class PlantSimNode(StoppableNode):
                     self._answered.set()
         except CommandRejected as error:
             self._commands_rejected = self._gate.rejected_total
-            self.get_logger().warn(f'valve command rejected ({error.kind}): {error} '
-                                   f'({self._commands_rejected} so far)',
-                                   throttle_duration_sec=1.0)
+            if self._rejected_log.due():
+                self.get_logger().warn(f'valve command rejected ({error.kind}): {error} '
+                                       f'({self._commands_rejected} so far)')
             return
-        if clamped:
-            self.get_logger().warn(f'valve command clamped to +-{self._rated_current_a} A',
-                                   throttle_duration_sec=1.0)
+        if clamped and self._clamped_log.due():
+            self.get_logger().warn(f'valve command clamped to +-{self._rated_current_a} A')
 
     # --- simulation loop ---------------------------------------------------------------------
     def _cancel_loop_fallback(self) -> None:
@@ -380,12 +387,12 @@ class PlantSimNode(StoppableNode):
         if lag_s > config.realtime_max_lag_s:
             skipped = self._samples_skipped
             self._skip_overdue_samples(config, wall_start_s, config.realtime_max_lag_s)
-            if self._samples_skipped > skipped:
+            if self._samples_skipped > skipped and self._lag_log.due():
                 self.get_logger().warn(
                     f'{lag_s * 1e3:.0f} ms behind the wall clock: '
                     f'{self._samples_skipped - skipped} samples simulated without publishing '
                     f'them (realtime_max_lag_s {config.realtime_max_lag_s:g} s; '
-                    f'{self._samples_skipped} so far)', throttle_duration_sec=1.0)
+                    f'{self._samples_skipped} so far)')
 
     def _skip_overdue_samples(self, config: SimConfig, wall_start_s: float,
                               lag_s: float = 0.0) -> None:
@@ -470,9 +477,10 @@ class PlantSimNode(StoppableNode):
                         or time.monotonic() - self._last_step_wall_s < timeout_s):
                     continue
                 self._lockstep_timeouts += 1
-                self.get_logger().warn(
-                    f'lockstep: no command answered sample {self._step} within '
-                    f'{timeout_s:g} s; stepping on', throttle_duration_sec=1.0)
+                if self._lockstep_log.due():
+                    self.get_logger().warn(
+                        f'lockstep: no command answered sample {self._step} within '
+                        f'{timeout_s:g} s; stepping on')
                 self._lockstep_advance()
 
     def _lockstep_advance(self) -> None:
@@ -532,10 +540,9 @@ class PlantSimNode(StoppableNode):
         measurement = self._model.measurement()
         self._plant.fill_state(message, measurement)
         limits = combined_mask(measurement.limits_active)
-        if limits:   # physical limits of the model: logged rate-limited, counted in the model
+        if limits and self._limits_log.due():   # counted in the model, logged once a second
             self.get_logger().warn(f'physical limits active: {", ".join(limit_names(limits))} '
-                                   f'(steps so far: {self._model.limit_counter.active()})',
-                                   throttle_duration_sec=1.0)
+                                   f'(steps so far: {self._model.limit_counter.active()})')
         message.command_timed_out = self._schedule.watchdog_active
         for output, extra_message, publisher in self._extra:
             extra_message.header.stamp = message.header.stamp

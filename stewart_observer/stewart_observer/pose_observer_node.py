@@ -31,6 +31,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile
 from hydraulic_common.controller_guard import InputRejected, require_finite
 from hydraulic_common.conversions import stamp_to_seconds
 from hydraulic_common.guarded_controller import InputGuard, guard_config, guard_parameter_rows
+from hydraulic_common.log_throttle import LogThrottle
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
 from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STREAM_PUBLISHER_QOS
@@ -131,6 +132,8 @@ class PoseObserverNode(StoppableNode):
         self._nr_posture = np.array(self._config.initial_posture)
         self._nr_previous: tuple[float, np.ndarray] | None = None
         self._samples = self._nr_failures = self._unhealthy = 0
+        self._unhealthy_log = LogThrottle(1.0)     # one warning a second each
+        self._nr_log = LogThrottle(1.0)
         self._observer_time_s = self._nr_time_s = 0.0
         self._guard = InputGuard(self, self._config.guard, lambda: None)
         self._estimate_pub = self.create_publisher(PlatformPoseEstimate, 'platform_pose_estimate',
@@ -177,7 +180,8 @@ class PoseObserverNode(StoppableNode):
         self._samples += 1
         if not estimate.healthy:
             self._unhealthy += 1
-            self.get_logger().warn(f'observer: {estimate.message}', throttle_duration_sec=1.0)
+            if self._unhealthy_log.due():
+                self.get_logger().warn(f'observer: {estimate.message}')
         self._estimate_pub.publish(observer_estimate_message(message.header.stamp,
                                                              message.sequence, estimate))
         if self._config.publish_newton_raphson:
@@ -205,7 +209,8 @@ class PoseObserverNode(StoppableNode):
             self._nr_posture = result.posture          # warm start of the next solve
         else:
             self._nr_failures += 1
-            self.get_logger().warn(f'Newton-Raphson: {result.message}', throttle_duration_sec=1.0)
+            if self._nr_log.due():
+                self.get_logger().warn(f'Newton-Raphson: {result.message}')
         self._nr_pub.publish(pose_estimate_message(
             message.header.stamp, message.sequence, PlatformPoseEstimate.METHOD_NEWTON_RAPHSON,
             result.posture, rate, result.success, result.residual_m, result.iterations))
