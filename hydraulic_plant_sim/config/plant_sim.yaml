@@ -24,12 +24,14 @@ plant_sim:
     start_paused: false
     # Rate of plant_status (simulated time). [Hz]
     status_rate_hz: 10.0
-    # Realtime, after a wake-up more than one period late (the machine stalled): "catch_up" publishes every missed sample back to back (nothing lost: a recording is complete); "skip" simulates them without publishing and publishes the sample due now (counted in plant_status.samples_skipped; the choice of rclpy timers and ros2_control).
+    # Realtime, after a wake-up more than one period late (the machine stalled): "catch_up" publishes the missed samples (nothing lost within realtime_max_lag_s: a recording is complete); "skip" simulates them without publishing and publishes the sample due now (counted in plant_status.samples_skipped; the choice of rclpy timers and ros2_control).
     realtime_overrun_policy: catch_up
     # Realtime: successive samples are published at least this fraction of a period apart, taking commands in between; after a stall (catch_up) the missed samples follow at up to 1/spacing times the sample rate (0.5: twice), so that the controller can answer them. 0: back to back.
     realtime_catch_up_spacing: 0.5
+    # Realtime, catch_up: the spacing applies while the plant is behind the wall clock by less than this; further behind, the samples follow back to back. [s]
+    realtime_catch_up_paced_lag_s: 0.02
     # Realtime, catch_up: the most the simulation may fall behind the wall clock; samples due longer ago are simulated without being published (counted in plant_status.samples_skipped), so that a starved CPU cannot leave the plant - and its watchdog - running late. [s]
-    realtime_max_lag_s: 0.1
+    realtime_max_lag_s: 0.25
     # Realtime: run the step loop in the executor's thread, taking commands while it waits for the next deadline ("executor"), or in a thread of its own ("thread"). (read-only)
     realtime_loop: executor
     # Realtime: sleep until this long before each step is due, then busy-wait (a dedicated core wakes on time; costs CPU). [s]

@@ -27,7 +27,8 @@ it arrives, in the same thread (no hand-over of the GIL between two threads per 
 is spun by another executor than its own ``main``, e.g. in-process). A wake-up more than one period
 late (the machine stalled) is followed by the missed samples (``catch_up``: at up to twice the
 sample rate, ``realtime_catch_up_spacing``, taking commands in between so that the controller
-can answer each; nothing is lost unless the plant falls more than ``realtime_max_lag_s`` behind)
+can answer each, back to back while more than ``realtime_catch_up_paced_lag_s`` behind;
+nothing is lost unless the plant falls more than ``realtime_max_lag_s`` behind)
 or skips them (``skip``: simulated, not published; the controller gets the freshest sample
 next) - ``realtime_overrun_policy``. ``timing_log_path`` records every step's
 times for ``make bench`` (:class:`hydraulic_common.timing_log.StepTimingLog`; appending costs
@@ -97,8 +98,9 @@ SIM_PARAMETERS = ParameterTable([
                   0.1, 1000.0),
     ParameterSpec('realtime_overrun_policy', 'catch_up',
                   'Realtime, after a wake-up more than one period late (the machine stalled): '
-                  '"catch_up" publishes every missed sample back to back (nothing lost: a '
-                  'recording is complete); "skip" simulates them without publishing and '
+                  '"catch_up" publishes the missed samples (nothing lost within '
+                  'realtime_max_lag_s: a recording is complete); "skip" simulates them '
+                  'without publishing and '
                   'publishes the sample due now (counted in plant_status.samples_skipped; '
                   'the choice of rclpy timers and ros2_control).',
                   choices=('skip', 'catch_up')),
@@ -108,6 +110,10 @@ SIM_PARAMETERS = ParameterTable([
                   'missed samples follow at up to 1/spacing times the sample rate (0.5: '
                   'twice), so that the controller can answer them. 0: back to back.',
                   '', 0.0, 0.9),
+    ParameterSpec('realtime_catch_up_paced_lag_s', 0.02,
+                  'Realtime, catch_up: the spacing applies while the plant is behind the wall '
+                  'clock by less than this; further behind, the samples follow back to back.',
+                  's', 0.0, 10.0),
     ParameterSpec('realtime_max_lag_s', 0.25,
                   'Realtime, catch_up: the most the simulation may fall behind the wall clock; '
                   'samples due longer ago are simulated without being published (counted in '
@@ -141,6 +147,7 @@ class SimConfig:
     status_rate_hz: float
     realtime_overrun_policy: str
     realtime_catch_up_spacing: float
+    realtime_catch_up_paced_lag_s: float
     realtime_max_lag_s: float
     realtime_loop: str
     realtime_spin_s: float
@@ -368,14 +375,21 @@ class PlantSimNode(StoppableNode):
             period_s = config.period_s
             if self._duration_reached(config):
                 return
-            self._sleep_until(wall_start_s + (self._step + 1) * period_s, period_s,
-                              config.realtime_spin_s, wait,
-                              self._published_wall_s
-                              + config.realtime_catch_up_spacing * period_s)
+            deadline_s = wall_start_s + (self._step + 1) * period_s
+            self._sleep_until(deadline_s, period_s, config.realtime_spin_s, wait,
+                              self._catch_up_not_before(config, deadline_s))
             if self._stop.is_set():
                 return
             self._apply_overrun_policy(config, wall_start_s)
             self._advance(config)
+
+    def _catch_up_not_before(self, config: SimConfig, deadline_s: float) -> float:
+        """The earliest time for the next publication: ``realtime_catch_up_spacing`` after the
+        last one, while the plant is behind by less than ``realtime_catch_up_paced_lag_s``
+        (further behind: back to back, to get back within reach quickly)."""
+        if time.monotonic() - deadline_s >= config.realtime_catch_up_paced_lag_s:
+            return 0.0
+        return self._published_wall_s + config.realtime_catch_up_spacing * config.period_s
 
     def _apply_overrun_policy(self, config: SimConfig, wall_start_s: float) -> None:
         """Before a realtime step: ``skip`` drops every overdue sample but the one due now;

@@ -140,8 +140,9 @@ def test_catch_up_drops_only_the_samples_beyond_the_maximum_lag(plants, tmp_path
 def test_after_a_stall_catch_up_publishes_every_sample_at_least_the_spacing_apart(
         plants, tmp_path):
     # The loop driven with a wait that stalls 50 ms once: the 50 missed samples follow at up to
-    # twice the sample rate (spacing 0.5), none is lost.
+    # twice the sample rate (spacing 0.5; paced however far behind), none is lost.
     plant = plants(duration_s=0.4, realtime_catch_up_spacing=0.5,
+                   realtime_catch_up_paced_lag_s=1.0,
                    timing_log_path=str(tmp_path / 'spacing.npz'))
     calls = []
 
@@ -155,3 +156,14 @@ def test_after_a_stall_catch_up_publishes_every_sample_at_least_the_spacing_apar
     intervals_s = np.diff(np.asarray(plant._timing.publish_s))
     assert intervals_s.min() >= 0.5e-3            # never closer than half a period
     assert np.count_nonzero(intervals_s < 0.95e-3) >= 10   # and they did catch up
+
+
+def test_catch_up_is_paced_only_while_close_behind(plants):
+    plant = plants(start_paused=True, realtime_catch_up_spacing=0.5,
+                   realtime_catch_up_paced_lag_s=0.02)
+    plant._published_wall_s = published_s = time.monotonic()
+    now_s = time.monotonic()
+    # 5 ms behind: the next sample half a period after the last one
+    assert plant._catch_up_not_before(plant._sim, now_s - 0.005) == published_s + 0.5e-3
+    # 30 ms behind: back to back
+    assert plant._catch_up_not_before(plant._sim, now_s - 0.030) == 0.0
