@@ -24,6 +24,11 @@ _LOOP_ROWS = (
 _COLUMNS = (('graph_recorder_on', 'ours+rec'), ('graph_recorder_off', 'ours'),
             ('graph_skip', 'ours,skip'), ('naive_rclpy', 'naive'), ('udp', 'udp'),
             ('sleep_floor', 'floor'))
+# Ratio columns (ours / baseline): with the recorder (the issue's target setting) and without
+# it (like for like: the baselines record nothing).
+_RATIOS = (('graph_recorder_on', 'naive_rclpy', 'rec/naive'),
+           ('graph_recorder_off', 'naive_rclpy', 'ours/naive'),
+           ('graph_recorder_on', 'udp', 'rec/udp'))
 _TARGETS = {'rate_ratio': '>=0.999', 'period_error_p99_us': '<=100', 'round_trip_p50_us': '<=300',
             'round_trip_p99_us': '<=800', 'stale_share': '<=0.1'}
 
@@ -54,18 +59,19 @@ def _loops_table(result: dict) -> list[str]:
                      for key, entry in loops[name]['figures'].items()} for name in loops}
     header = (f'{"realtime loop, median of runs":30s} {"unit":>4s} {"target":>8s} '
               + ' '.join(f'{label:>9s}' for _n, label in _COLUMNS)
-              + f' {"/naive":>7s} {"/udp":>7s}  {"ours+rec range":>17s}')
+              + ''.join(f' {label:>10s}' for _o, _b, label in _RATIOS)
+              + f'  {"ours+rec range":>17s}')
     lines = [header, '-' * len(header)]
     for key, label, unit, _better in _LOOP_ROWS:
         values = [median.get(name, {}).get(key, math.nan) for name, _l in _COLUMNS]
-        ours = median['graph_recorder_on'].get(key, math.nan)
         low, high = spread['graph_recorder_on'].get(key, (math.nan, math.nan))
+        ratios = [_ratio(median.get(ours, {}).get(key, math.nan),
+                         median.get(base, {}).get(key, math.nan)) for ours, base, _l in _RATIOS]
         lines.append(
             f'{label:30s} {unit:>4s} {_TARGETS.get(key, ""):>8s} '
             + ' '.join(f'{_number(v, unit):>9s}' for v in values)
-            + f' {_ratio(ours, median["naive_rclpy"].get(key, math.nan)):>7s}'
-            f' {_ratio(ours, median["udp"].get(key, math.nan)):>7s}'
-            f'  {_number(low, unit):>8s}..{_number(high, unit)}')
+            + ''.join(f' {ratio:>10s}' for ratio in ratios)
+            + f'  {_number(low, unit):>8s}..{_number(high, unit)}')
     cpu_parts = []
     for name, label in _COLUMNS:
         if name not in loops:
@@ -75,6 +81,7 @@ def _loops_table(result: dict) -> list[str]:
             cpu_parts.append(f'{label}: ' + ', '.join(f'{process} {value:.1f}'
                                                        for process, value in cpu.items()))
     lines.append('CPU % of one core (median): ' + '; '.join(cpu_parts))
+    lines.extend(_wins_against_naive(loops))
     recorder_runs = loops['graph_recorder_on'].get('recorder', [])
     if recorder_runs:
         parts = []
@@ -83,6 +90,30 @@ def _loops_table(result: dict) -> list[str]:
             expected = [run[topic]['expected'] for run in recorder_runs]
             parts.append(f'{topic} {sum(lost)}/{sum(expected)}')
         lines.append('recorder lost/expected (all runs): ' + ', '.join(parts))
+    return lines
+
+
+# The figures issue 7 asks ours to beat the naive loop on, compared run by run (the repeats are
+# interleaved, so run i of each loop saw the same machine).
+_WIN_KEYS = (('rate_ratio', 'rate', 'high'), ('period_error_p99_us', 'period p99', 'low'),
+             ('round_trip_p99_us', 'round trip p99', 'low'))
+
+
+def _wins_against_naive(loops: dict) -> list[str]:
+    if 'naive_rclpy' not in loops:
+        return []
+    naive = loops['naive_rclpy']['figures']
+    lines = []
+    for name, label in (('graph_recorder_off', 'ours'), ('graph_recorder_on', 'ours+rec')):
+        if name not in loops:
+            continue
+        parts = []
+        for key, what, better in _WIN_KEYS:
+            pairs = list(zip(loops[name]['figures'][key]['runs'], naive[key]['runs']))
+            wins = sum((ours > base) if better == 'high' else (ours < base)
+                       for ours, base in pairs)
+            parts.append(f'{what} {wins}/{len(pairs)}')
+        lines.append(f'{label} better than naive, run by run: ' + ', '.join(parts))
     return lines
 
 

@@ -27,8 +27,12 @@ def test_the_table_has_every_loop_and_the_ratio_to_the_naive_loop():
     header = next(line for line in table.splitlines() if line.startswith('realtime loop'))
     assert 'ours,skip' in header and 'naive' in header
     round_trip = next(line for line in table.splitlines() if line.startswith('round trip p50'))
-    assert ' 0.50 ' in round_trip            # ours 200 us / naive 400 us
+    assert 'rec/naive' in header and 'ours/naive' in header
+    assert round_trip.count(' 0.50 ') == 2   # ours+rec and ours 200 us / naive 400 us
     assert any(line.startswith('samples skipped') for line in table.splitlines())
+    # run by run: the naive loop answers later; the other figures are equal, so not better
+    assert 'ours better than naive, run by run: rate 0/1, period p99 0/1, round trip p99 1/1' \
+        in table
     assert any(line.startswith('intervals > 2 periods') for line in table.splitlines())
 
 
