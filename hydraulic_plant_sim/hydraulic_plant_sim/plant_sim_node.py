@@ -65,6 +65,11 @@ from hydraulic_plant_sim.plants import PLANTS
 
 __all__ = ['PlantSimNode', 'SIM_PARAMETERS', 'main']
 
+# [s] shutdown: the longest wait for readers' acknowledgements, all writers together; shorter
+# when no controller is commanding (see PlantSimNode._wait_for_readers).
+_ACK_BUDGET_S = 1.0
+_ACK_BUDGET_NO_COMMANDS_S = 0.25
+
 SIM_PARAMETERS = ParameterTable([
     ParameterSpec('model', 'force_actuator', 'Plant model to simulate.',
                   choices=tuple(PLANTS), read_only=True),
@@ -591,6 +596,25 @@ class PlantSimNode(StoppableNode):
         status.command_timed_out = self._schedule.watchdog_active
         self._status_pub.publish(status)
 
+    def _wait_for_readers(self) -> None:
+        """Let every reader acknowledge what was published before the writers go (a destroyed
+        reliable writer drops the rest: a recorder a few ms behind would lose the run's last
+        samples). A reader killed without leaving stays matched until its DDS lease ends and
+        never acknowledges, so the wait has one budget for all writers:
+        :data:`_ACK_BUDGET_S`, shorter once the commands have stopped (the controller, one
+        of the readers, is likely gone)."""
+        budget_s = _ACK_BUDGET_NO_COMMANDS_S if self._schedule.watchdog_active else _ACK_BUDGET_S
+        deadline_s = time.monotonic() + budget_s
+        unacknowledged = []
+        for publisher in [self._state_pub, self._status_pub] + [p for _o, _m, p in self._extra]:
+            remaining_s = max(0.0, deadline_s - time.monotonic())
+            if not publisher.wait_for_all_acked(Duration(seconds=remaining_s)):
+                unacknowledged.append(publisher.topic_name)
+        if unacknowledged:
+            self.get_logger().warn(
+                f'not acknowledged by every reader within {budget_s:g} s: '
+                f'{", ".join(unacknowledged)} (a reader gone without leaving, or far behind)')
+
     def on_shutdown(self) -> None:
         self._stop.set()
         self._started.set()
@@ -598,10 +622,7 @@ class PlantSimNode(StoppableNode):
         if (self._thread is not None and self._thread.is_alive()
                 and threading.current_thread() is not self._thread):
             self._thread.join(timeout=2.0)
-        # A destroyed reliable writer drops what its readers have not acknowledged yet: a
-        # recorder a few ms behind would lose the run's last samples.
-        for publisher in [self._state_pub, self._status_pub] + [p for _o, _m, p in self._extra]:
-            publisher.wait_for_all_acked(Duration(seconds=5.0))
+        self._wait_for_readers()
         if self._timing is not None:
             path = self._timing.save(commands_accepted=self._commands_accepted,
                                      commands_rejected=self._commands_rejected,

@@ -227,6 +227,28 @@ def test_kill_9_of_the_controller_closes_the_valve_and_a_restart_resumes(tmp_pat
           f'watchdog active in {np.mean(run.timed_out[resumed]) * 100:.1f} % of the samples')
 
 
+def test_the_plant_stops_promptly_after_its_controller_was_killed(tmp_path):
+    # A killed reader stays matched until its DDS lease ends (Fast DDS: 20 s) and never
+    # acknowledges: the plant's shutdown waits for it only within its budget (0.25 s once the
+    # commands have stopped; before, 5 s per writer), says so, and exits with 0.
+    loop = LOOPS[0]
+    probe = GraphProbe()
+    try:
+        tap = CommandTap(probe)
+        with ProcessGroup(tmp_path / 'logs') as group:
+            plant = _start_plant(group, loop.model)
+            controller = _start_loop(group, loop)
+            probe.wait_until(lambda: tap.count() >= 300, STARTUP_TIMEOUT_S,
+                             f'300 commands from {loop.executable}', group)
+            _kill_9(controller)
+            probe.spin_for(0.5)   # > realtime_max_lag_s + command_timeout_s: watchdog tripped
+            assert group.stop(plant, signal.SIGINT) == 0, plant.log_tail()
+    finally:
+        probe.close()
+    log = plant.log_path.read_text(errors='replace')
+    assert 'not acknowledged by every reader within 0.25 s: /actuator_state' in log, log[-2000:]
+
+
 # --- kill -9 of the plant -------------------------------------------------------------------
 
 @pytest.mark.parametrize('loop', LOOPS, ids=str)
