@@ -125,19 +125,6 @@ class StewartPlatformConfig:
             raise ValueError(f'noise_seed must be an int >= 0, got {self.noise_seed!r}')
 
 
-def _root(drop: float, transition: float, root_transition: float):
-    """Scalar :func:`stewart_observer.core.hydraulics.signed_root`: value and slope."""
-    if drop >= transition:
-        root = math.sqrt(drop)
-        return root, 0.5 / root
-    if drop <= -transition:
-        root = math.sqrt(-drop)
-        return -root, 0.5 / root
-    ratio = drop / transition
-    return (root_transition * ratio * (5.0 - ratio * ratio) * 0.25,
-            root_transition * (5.0 - 3.0 * ratio * ratio) * 0.25 / transition)
-
-
 def holding_pressures(config: StewartPlatformConfig):
     """Chamber pressures ``(P1, P2)`` (each (6,)) holding the platform at rest at home."""
     geometry, actuator = config.geometry, config.actuator
@@ -192,6 +179,10 @@ class StewartPlatformModel:
         g, a = config.geometry, config.actuator
         self._base_rows = [tuple(row) for row in g.base_joints_m.tolist()]
         self._platform_rows = [tuple(row) for row in g.platform_joints_m.tolist()]
+        # StewartGeometry puts the joints in the z = 0 planes of base and platform; the
+        # sub-step loop leans on it (no z terms in the arms and legs).
+        if any(row[2] != 0.0 for row in self._base_rows + self._platform_rows):
+            raise ValueError('the plant needs base and platform joints at z = 0')
         self._l0 = g.nominal_leg_length_m
         self._stroke = g.stroke_m
         self._mass = g.mass_kg
@@ -278,24 +269,27 @@ class StewartPlatformModel:
         k_stop, c_stop = self._k_stop, self._c_stop
         pt = self._transition
         root_pt = math.sqrt(pt)
+        sqrt, cos, sin = math.sqrt, math.cos, math.sin
         ixx, iyy, izz = self._inertia
         inverse_mass = 1.0 / self._mass
         gravity = self._gravity
         p1s, p2s = self._p1, self._p2
         # Per leg, constant over the step: joints, whether the spool feeds chamber 1 (the
         # source's sign logic), signed and unsigned orifice gain Cd w sqrt(2/rho) |xv|.
-        legs = [(i, self._platform_rows[i], self._base_rows[i], spool[i] >= 0.0,
+        # The joints' z is 0 (:meth:`_load_config` checks), so it drops out of the arms.
+        legs = [(i, qx, qy, gx, gy, spool[i] >= 0.0,
                  (1.0 if spool[i] >= 0.0 else -1.0) * opening[i], opening[i])
-                for i in range(6)]
+                for i, ((qx, qy, _), (gx, gy, _)) in enumerate(zip(self._platform_rows,
+                                                                   self._base_rows))]
         px, py, pz = self._position
         vx, vy, vz = self._velocity
         roll, pitch, yaw = self._angles
         bx, by, bz = self._body_rate
         contacts = 0
         for _ in range(count):
-            ca, sa = math.cos(roll), math.sin(roll)
-            cb, sb = math.cos(pitch), math.sin(pitch)
-            cg, sg = math.cos(yaw), math.sin(yaw)
+            ca, sa = cos(roll), sin(roll)
+            cb, sb = cos(pitch), sin(pitch)
+            cg, sg = cos(yaw), sin(yaw)
             r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_entries(
                 ca, sa, cb, sb, cg, sg)
             wx = r00 * bx + r01 * by + r02 * bz          # angular velocity, base axes
@@ -303,12 +297,12 @@ class StewartPlatformModel:
             wz = r20 * bx + r21 * by + r22 * bz
             fx = fy = fz = tx = ty = tz = 0.0
             contacts = 0
-            for i, (qx, qy, qz), (gx, gy, gz), feeds_cap, signed_gain, gain in legs:
-                ax = r00 * qx + r01 * qy + r02 * qz      # arm R P_i (z of P_i is 0, kept general)
-                ay = r10 * qx + r11 * qy + r12 * qz
-                az = r20 * qx + r21 * qy + r22 * qz
-                lx, ly, lz = px + ax - gx, py + ay - gy, pz + az - gz
-                length = math.sqrt(lx * lx + ly * ly + lz * lz)
+            for i, qx, qy, gx, gy, feeds_cap, signed_gain, gain in legs:
+                ax = r00 * qx + r01 * qy                 # arm R P_i
+                ay = r10 * qx + r11 * qy
+                az = r20 * qx + r21 * qy
+                lx, ly, lz = px + ax - gx, py + ay - gy, pz + az
+                length = sqrt(lx * lx + ly * ly + lz * lz)
                 nx, ny, nz = lx / length, ly / length, lz / length
                 rate = (nx * (vx + wy * az - wz * ay) + ny * (vy + wz * ax - wx * az)
                         + nz * (vz + wx * ay - wy * ax))
@@ -319,8 +313,31 @@ class StewartPlatformModel:
                     drop1, drop2 = ps - p1, p2 - pr
                 else:
                     drop1, drop2 = p1 - pr, ps - p2
-                root1, slope1 = _root(drop1, pt, root_pt)
-                root2, slope2 = _root(drop2, pt, root_pt)
+                # Orifice roots sign(dp) sqrt(|dp|) and their slopes, regularised below pt
+                # (hydraulics.signed_root; written out, as a function called twice per leg
+                # and sub-step it cost a tenth of the step).
+                if drop1 >= pt:
+                    root1 = sqrt(drop1)
+                    slope1 = 0.5 / root1
+                elif drop1 <= -pt:
+                    root1 = sqrt(-drop1)
+                    slope1 = 0.5 / root1
+                    root1 = -root1
+                else:
+                    ratio = drop1 / pt
+                    root1 = root_pt * ratio * (5.0 - ratio * ratio) * 0.25
+                    slope1 = root_pt * (5.0 - 3.0 * ratio * ratio) * 0.25 / pt
+                if drop2 >= pt:
+                    root2 = sqrt(drop2)
+                    slope2 = 0.5 / root2
+                elif drop2 <= -pt:
+                    root2 = sqrt(-drop2)
+                    slope2 = 0.5 / root2
+                    root2 = -root2
+                else:
+                    ratio = drop2 / pt
+                    root2 = root_pt * ratio * (5.0 - ratio * ratio) * 0.25
+                    slope2 = root_pt * (5.0 - 3.0 * ratio * ratio) * 0.25 / pt
                 flow_leak = leak * (p1 - p2)
                 stiff1 = beta / (vd + a1 * displacement)
                 stiff2 = beta / (vd + a2 * (stroke - displacement))
@@ -380,8 +397,10 @@ class StewartPlatformModel:
         vx, vy, vz = self._velocity
         roll, pitch, yaw = self._angles
         bx, by, bz = self._body_rate
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
-            rotation_matrix(roll, pitch, yaw).ravel().tolist())
+        ca, sa = math.cos(roll), math.sin(roll)
+        cb, sb = math.cos(pitch), math.sin(pitch)
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_entries(
+            ca, sa, cb, sb, math.cos(yaw), math.sin(yaw))
         wx = r00 * bx + r01 * by + r02 * bz          # angular velocity, base axes
         wy = r10 * bx + r11 * by + r12 * bz
         wz = r20 * bx + r21 * by + r22 * bz
@@ -395,9 +414,7 @@ class StewartPlatformModel:
             lengths.append(length)
             rates.append((lx * (vx + (wy * az - wz * ay)) + ly * (vy + (wz * ax - wx * az))
                           + lz * (vz + (wx * ay - wy * ax))) / length)
-        ca, sa = math.cos(roll), math.sin(roll)       # fixed-axis angle rates from w_b
-        cb, sb = math.cos(pitch), math.sin(pitch)
-        yaw_rate = (sa * by + ca * bz) / cb
+        yaw_rate = (sa * by + ca * bz) / cb          # fixed-axis angle rates from w_b
         self._lengths, self._rates = np.array(lengths), np.array(rates)
         self._angular_velocity = np.array([wx, wy, wz])
         self._posture_rate = np.array([vx, vy, vz, bx + sb * yaw_rate, ca * by - sa * bz,
