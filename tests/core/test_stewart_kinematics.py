@@ -16,6 +16,7 @@ from stewart_observer.core.geometry import StewartGeometry
 from stewart_observer.core.kinematics import (
     forward_kinematics,
     jacobian,
+    kinematic_terms,
     leg_lengths,
     leg_rate_jacobian_derivative,
 )
@@ -75,6 +76,25 @@ def test_jacobian_matches_finite_differences_of_the_leg_lengths():
             (leg_lengths(GEOMETRY, q + step * e) - leg_lengths(GEOMETRY, q - step * e))
             / (2 * step) for e in np.eye(6)])
         np.testing.assert_allclose(jacobian(GEOMETRY, q), numeric, atol=1e-8)
+
+
+def test_a_jacobian_served_from_the_last_evaluation_is_the_same_and_a_copy_of_its_own():
+    # jacobian() hands out the J that kinematic_terms/jacobian evaluated last when joints and
+    # posture are the same: bit for bit the same matrix, never one the caller could share.
+    q, rate = _sample_postures(2, seed=13)
+    fresh = kinematic_terms(GEOMETRY, q, rate)[1]
+    served = jacobian(GEOMETRY, q.copy())
+    np.testing.assert_array_equal(served, fresh)
+    served[:] = 0.0
+    np.testing.assert_array_equal(jacobian(GEOMETRY, q), fresh)
+    nearby = q + [0, 0, 0, 0, 0, 1e-9]                # another posture: evaluated
+    served = jacobian(GEOMETRY, nearby)
+    assert not np.array_equal(served, fresh)
+    np.testing.assert_array_equal(served, kinematic_terms(GEOMETRY, nearby, rate)[1])
+    other = StewartGeometry(platform_radius_m=0.3)    # other joints, same posture: evaluated
+    served = jacobian(other, nearby)
+    assert not np.array_equal(served, fresh)
+    np.testing.assert_array_equal(served, kinematic_terms(other, nearby, rate)[1])
 
 
 def test_leg_rate_jacobian_derivative_matches_finite_differences():

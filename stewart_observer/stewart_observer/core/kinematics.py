@@ -82,11 +82,12 @@ def _leg_terms(geometry: StewartGeometry, q, q_rate=None, jacobian_rows=True):
     lengths = []
     j_rows = [] if jacobian_rows else None
     h_rows = [] if with_rate else None
-    for (bx, by, bz), (px, py, pz) in geometry.leg_joints_m:
-        ax = r00 * px + r01 * py + r02 * pz          # arm r_i = R P_i
-        ay = r10 * px + r11 * py + r12 * pz
-        az = r20 * px + r21 * py + r22 * pz
-        lx, ly, lz = ax + (x - bx), ay + (y - by), az + (z - bz)   # L_i = p + R P_i - B_i
+    # StewartGeometry puts every joint in the z = 0 plane of its frame: no z terms below.
+    for (bx, by, _), (px, py, _) in geometry.leg_joints_m:
+        ax = r00 * px + r01 * py                     # arm r_i = R P_i
+        ay = r10 * px + r11 * py
+        az = r20 * px + r21 * py
+        lx, ly, lz = ax + (x - bx), ay + (y - by), az + z   # L_i = p + R P_i - B_i
         length = math.sqrt(lx * lx + ly * ly + lz * lz)
         lengths.append(length)
         if not (jacobian_rows or with_rate):
@@ -124,9 +125,28 @@ def leg_lengths(geometry: StewartGeometry, q) -> np.ndarray:
     return np.array(_leg_terms(geometry, q, jacobian_rows=False)[0])
 
 
+# The last Jacobian evaluated, ``(joints, posture bytes, J)``: the controller asks for J at the
+# observer's estimate right after the observer has evaluated it there (kinematic_terms at the
+# end of its step), so the second evaluation is a look-up. Keyed on what J depends on (the
+# joints and the posture, bit for bit); one tuple, replaced whole, so a reader never sees a
+# J with another posture's key.
+_last_jacobian = None
+
+
+def _remember_jacobian(geometry: StewartGeometry, q, matrix: np.ndarray) -> None:
+    global _last_jacobian
+    _last_jacobian = (geometry.leg_joints_m, np.asarray(q, dtype=float).tobytes(), matrix)
+
+
 def jacobian(geometry: StewartGeometry, q) -> np.ndarray:
     """Leg-rate Jacobian ``J(q) = dl/dq`` (6 x 6): ``l' = J q'``, generalised force ``J^T tau``."""
-    return _matrix(_leg_terms(geometry, q)[1])
+    key = np.asarray(q, dtype=float).tobytes()
+    last = _last_jacobian
+    if last is not None and last[1] == key and last[0] == geometry.leg_joints_m:
+        return last[2].copy()
+    matrix = _matrix(_leg_terms(geometry, q)[1])
+    _remember_jacobian(geometry, q, matrix)
+    return matrix.copy()
 
 
 def leg_rate_jacobian_derivative(geometry: StewartGeometry, q, q_rate) -> np.ndarray:
@@ -143,7 +163,9 @@ def leg_rate_jacobian_derivative(geometry: StewartGeometry, q, q_rate) -> np.nda
 def kinematic_terms(geometry: StewartGeometry, q, q_rate):
     """``l(q)``, ``J(q)`` and ``H(q, q')`` from one evaluation of the legs (the observer's need)."""
     lengths, j_rows, h_rows = _leg_terms(geometry, q, q_rate)
-    return np.array(lengths), _matrix(j_rows), _matrix(h_rows)
+    matrix = _matrix(j_rows)
+    _remember_jacobian(geometry, q, matrix.copy())
+    return np.array(lengths), matrix, _matrix(h_rows)
 
 
 class ForwardKinematicsResult(NamedTuple):

@@ -194,16 +194,17 @@ class PoseObserver:
             raise ValueError('posture and rate must be 6-vectors')
         self._q = posture
         self._v = rate
-        # (q, v, kinematic_terms(q, v)) at the estimate, evaluated at the end of the last
-        # step for the condition check and reused by the next step's first stage.
+        # (q, v, kinematic_terms(q, v), J^-1) at the estimate, evaluated at the end of the
+        # last step for the condition check and reused by the next step's first stage.
         self._terms = None
         self._restart_pending = False
         self._restarts = getattr(self, '_restarts', 0)
         self._quiet_steps = 0
 
-    def rate(self, q, v, lengths, forces, terms=None):
+    def rate(self, q, v, lengths, forces, terms=None, jac_inverse=None):
         """``x_hat'`` of (4.16) at ``x_hat = [q, v]``, inputs ``y = lengths``, ``tau = forces``
-        (``terms``: ``kinematic_terms(geometry, q, v)`` if already evaluated)."""
+        (``terms``: ``kinematic_terms(geometry, q, v)`` and ``jac_inverse``: the inverse of
+        its ``J``, if already evaluated)."""
         geometry = self._geometry
         model_lengths, jac, rate_derivative = (kinematic_terms(geometry, q, v) if terms is None
                                                else terms)
@@ -211,7 +212,8 @@ class PoseObserver:
         accel = forward_dynamics(geometry, q, v, jac.T @ forces)
         innovation = lengths - model_lengths
         # Q^-1 K e = [J^-1 k1 e, J^-1 (k2 e - H J^-1 k1 e)]
-        jac_inverse = np.linalg.inv(jac)
+        if jac_inverse is None:
+            jac_inverse = np.linalg.inv(jac)
         correction_q = jac_inverse @ (self._k1 * innovation)
         correction_v = jac_inverse @ (self._k2 * innovation - rate_derivative @ correction_q)
         return v + correction_q, accel + correction_v
@@ -261,19 +263,20 @@ class PoseObserver:
             self._restarts += 1
         q, v = self._q, self._v
         cached = self._terms
-        terms = cached[2] if cached is not None and cached[0] is q and cached[1] is v else None
+        terms, jac_inverse = (cached[2:] if cached is not None and cached[0] is q
+                              and cached[1] is v else (None, None))
         model_lengths = leg_lengths(self._geometry, q) if terms is None else terms[0]
         innovation = float(np.linalg.norm(lengths - model_lengths))
         try:
             if self._config.integrator == 'euler':
-                dq, dv = self.rate(q, v, lengths, forces, terms)
+                dq, dv = self.rate(q, v, lengths, forces, terms, jac_inverse)
                 q, v = q + dt_s * dq, v + dt_s * dv
             elif self._config.integrator == 'heun':
-                dq1, dv1 = self.rate(q, v, lengths, forces, terms)
+                dq1, dv1 = self.rate(q, v, lengths, forces, terms, jac_inverse)
                 dq2, dv2 = self.rate(q + dt_s * dq1, v + dt_s * dv1, lengths, forces)
                 q, v = q + 0.5 * dt_s * (dq1 + dq2), v + 0.5 * dt_s * (dv1 + dv2)
             else:
-                dq1, dv1 = self.rate(q, v, lengths, forces, terms)
+                dq1, dv1 = self.rate(q, v, lengths, forces, terms, jac_inverse)
                 half = 0.5 * dt_s
                 dq2, dv2 = self.rate(q + half * dq1, v + half * dv1, lengths, forces)
                 dq3, dv3 = self.rate(q + half * dq2, v + half * dv2, lengths, forces)
@@ -290,12 +293,24 @@ class PoseObserver:
             return self._result(innovation, 'estimate became non-finite; restarting from '
                                             'Newton-Raphson', healthy=False)
         terms = kinematic_terms(self._geometry, q, v)
-        condition = _condition_number(terms[1])
+        jac = terms[1]
+        try:
+            jac_inverse = np.linalg.inv(jac)     # the next step's first stage needs it too
+        except np.linalg.LinAlgError:
+            jac_inverse = None
         self._q, self._v = q, v
-        self._terms = (q, v, terms)
-        if not condition < self._config.max_condition_number:
-            self._restart_pending = True
-            return self._result(innovation, f'near-singular estimate (condition '
-                                            f'{condition:.3g}); restarting from Newton-Raphson',
-                                healthy=False)
+        self._terms = (q, v, terms, jac_inverse)
+        limit = self._config.max_condition_number
+        # cond(J) <= |J|_F |J^-1|_F: that bound below the limit settles the check without
+        # the SVD (a tenth of the step's cost), which decides only near the limit - with the
+        # same outcome as always asking it (near the limit the bound exceeds cond(J) by far
+        # more than rounding).
+        if jac_inverse is None or not (np.linalg.norm(jac) * np.linalg.norm(jac_inverse)
+                                       < limit):
+            condition = _condition_number(jac)
+            if not condition < limit:
+                self._restart_pending = True
+                return self._result(innovation, f'near-singular estimate (condition '
+                                                f'{condition:.3g}); restarting from '
+                                                f'Newton-Raphson', healthy=False)
         return self._result(innovation, 'ok', count=True)
