@@ -195,7 +195,7 @@ class BacksteppingController:
         generalised = (inverse_dynamics(geometry, posture, rate, reference_accel, reference_rate)
                        - self._kp * error - self._kd * sliding)
         # J^T tau_d = generalised and J^T x = s, one factorisation for both.
-        solved = np.linalg.solve(jac.T, np.stack((generalised, sliding), axis=1))
+        solved = np.linalg.solve(jac.T, np.array((generalised, sliding)).T)
         # Ask for no force the cylinder cannot make ([-Ps A2, Ps A1]): beyond it the actuator
         # law would only wind the valve against its limit.
         low, high = self._force_range

@@ -152,6 +152,13 @@ def _all_finite(vector: np.ndarray) -> bool:
     return all(map(math.isfinite, vector.tolist()))
 
 
+def _norm(array: np.ndarray) -> float:
+    """``np.linalg.norm(array)`` (2-norm, Frobenius for a matrix) as it computes it - the square
+    root of the flattened array's dot product - without its dispatch (half the cost)."""
+    flat = array.ravel()
+    return math.sqrt(flat.dot(flat))
+
+
 def _condition_number(matrix: np.ndarray) -> float:
     """2-norm condition number, as ``np.linalg.cond`` (largest over smallest singular value)
     without its checks for stacks and NaNs (the posture is finite here)."""
@@ -266,7 +273,7 @@ class PoseObserver:
         terms, jac_inverse = (cached[2:] if cached is not None and cached[0] is q
                               and cached[1] is v else (None, None))
         model_lengths = leg_lengths(self._geometry, q) if terms is None else terms[0]
-        innovation = float(np.linalg.norm(lengths - model_lengths))
+        innovation = _norm(lengths - model_lengths)
         try:
             if self._config.integrator == 'euler':
                 dq, dv = self.rate(q, v, lengths, forces, terms, jac_inverse)
@@ -305,8 +312,7 @@ class PoseObserver:
         # the SVD (a tenth of the step's cost), which decides only near the limit - with the
         # same outcome as always asking it (near the limit the bound exceeds cond(J) by far
         # more than rounding).
-        if jac_inverse is None or not (np.linalg.norm(jac) * np.linalg.norm(jac_inverse)
-                                       < limit):
+        if jac_inverse is None or not _norm(jac) * _norm(jac_inverse) < limit:
             condition = _condition_number(jac)
             if not condition < limit:
                 self._restart_pending = True
