@@ -187,8 +187,9 @@ class BacksteppingController:
         geometry = self._config.geometry
         error = posture - reference.value
         error_rate = rate - reference.rate
-        sliding = error_rate + self._lam * error
-        reference_rate = reference.rate - self._lam * error
+        lam_error = self._lam * error
+        sliding = error_rate + lam_error
+        reference_rate = reference.rate - lam_error
         reference_accel = reference.acceleration - self._lam * error_rate
         jac = jacobian(geometry, posture)
         # M q_r'' + C q_r' + G (dynamics.inverse_dynamics: M, C in products, closed form).
