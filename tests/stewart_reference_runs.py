@@ -1,11 +1,13 @@
 """Reference closed-loop runs of the Stewart cores: plant + pose observer + backstepping at 1 kHz.
 
 The loop of the lockstep scenarios, in-process (command acting one sample late, control from
-the observer's estimate once it has converged). ``tests/stewart_reference_runs.json`` holds
-what these runs gave when it was written; ``tests/core/test_stewart_reference_runs.py`` checks
-that the cores still give it, so a change meant to make them cheaper cannot quietly change
-their results. A change of the model or the numerics that is *meant* to change the results
-rewrites the file (and says so in its commit)::
+the observer's estimate once it has converged), and ``pose_observer``'s Newton-Raphson forward
+kinematics of every sample's measured lengths (warm-started from the last solution).
+``tests/stewart_reference_runs.json`` holds what these runs gave when it was written;
+``tests/core/test_stewart_reference_runs.py`` checks that the cores still give it, so a change
+meant to make them cheaper cannot quietly change their results. A change of the model or the
+numerics that is *meant* to change the results rewrites the file (and says so in its
+commit)::
 
     python tests/stewart_reference_runs.py --write
 
@@ -31,6 +33,7 @@ from hydraulic_controllers.core.stewart_backstepping import (
 )
 from hydraulic_plant_sim.core.stewart_platform import StewartPlatformConfig, StewartPlatformModel
 from stewart_observer.core.geometry import HOME_POSTURE
+from stewart_observer.core.kinematics import forward_kinematics
 from stewart_observer.core.observer import ObserverConfig, PoseObserver
 
 PATH = Path(__file__).with_name('stewart_reference_runs.json')
@@ -64,6 +67,9 @@ COLUMNS = (
     + [f'estimate.posture_rate[{i}]' for i in range(6)]
     + ['estimate.healthy', 'estimate.converged', 'estimate.innovation_m']
     + [f'current_a[{i}]' for i in range(6)] + [f'desired_force_n[{i}]' for i in range(6)]
+    + [f'newton_raphson.posture[{i}]' for i in range(6)]
+    + ['newton_raphson.success', 'newton_raphson.iterations', 'newton_raphson.residual_m',
+       'newton_raphson.condition_number']
 )
 
 
@@ -74,6 +80,7 @@ def run(name: str) -> np.ndarray:
     observer = PoseObserver(observer_config, HOME + offset)
     controller = BacksteppingController(BacksteppingConfig())
     pending, start, rows = np.zeros(6), None, []
+    solution = HOME
     for k in range(samples):
         t = k * DT_S
         m = plant.measurement()
@@ -90,11 +97,15 @@ def run(name: str) -> np.ndarray:
             current, desired = output.current_a, output.desired_force_n
         plant.step(pending, DT_S)
         pending = current
+        newton = forward_kinematics(plant_config.geometry, m.leg_length_m, solution)
+        solution = newton.posture if newton.success else solution
         rows.append(np.concatenate([
             m.leg_length_m, m.actuator_force_n, m.pressure_cap_pa, m.pressure_rod_pa,
             m.posture, m.posture_rate, m.leg_velocity_m_s, [m.end_stop_contacts],
             m.limits_active, estimate.posture, estimate.posture_rate,
-            [estimate.healthy, estimate.converged, estimate.innovation_m], current, desired]))
+            [estimate.healthy, estimate.converged, estimate.innovation_m], current, desired,
+            newton.posture, [newton.success, newton.iterations, newton.residual_m,
+                             newton.condition_number]]))
     return np.array(rows)
 
 

@@ -1,5 +1,6 @@
 """The Stewart cores in closed loop give what they gave: 23 000 samples of plant + observer +
-controller against ``tests/stewart_reference_runs.json`` (see ``tests/stewart_reference_runs.py``).
+controller (and Newton-Raphson forward kinematics) against ``tests/stewart_reference_runs.json``
+(see ``tests/stewart_reference_runs.py``).
 
 Guards the cost work of issue 7: rewriting the cores for speed must not change their results
 beyond 1e-9 of each quantity's scale, anywhere in the runs.
