@@ -229,11 +229,17 @@ def forward_kinematics(geometry: StewartGeometry, measured_lengths, initial_post
     if not (np.all(np.isfinite(measured)) and np.all(np.isfinite(q))):
         return ForwardKinematicsResult(q, False, 0, math.inf, math.inf,
                                        'non-finite leg lengths or initial posture')
-    residual = leg_lengths(geometry, q) - measured
+
+    def residual_and_jacobian(posture):
+        # One pass over the legs for both (J's rows need the lengths anyway).
+        lengths, j_rows, _ = _leg_terms(geometry, posture)
+        return np.array(lengths) - measured, _matrix(j_rows)
+
+    residual, jac = residual_and_jacobian(q)
     residual_norm = float(np.linalg.norm(residual))
     for iteration in range(1, max_iterations + 1):
         try:
-            step = np.linalg.solve(jacobian(geometry, q), residual)
+            step = np.linalg.solve(jac, residual)
         except np.linalg.LinAlgError:
             return ForwardKinematicsResult(q, False, iteration, residual_norm, math.inf,
                                            'singular Jacobian')
@@ -242,12 +248,12 @@ def forward_kinematics(geometry: StewartGeometry, measured_lengths, initial_post
             return ForwardKinematicsResult(q, False, iteration, residual_norm, math.inf,
                                            f'diverging: step {step_norm:.3g} > {max_step:g}')
         q = q - step
-        residual = leg_lengths(geometry, q) - measured
+        residual, jac = residual_and_jacobian(q)
         residual_norm = float(np.linalg.norm(residual))
         if residual_norm <= tolerance_m:
             # Near a singularity Newton can still reach a small residual, at a posture far
             # from the true one (the leg lengths no longer pin it down): refuse it.
-            condition = float(np.linalg.cond(jacobian(geometry, q)))
+            condition = float(np.linalg.cond(jac))
             if not condition < max_condition_number:
                 return ForwardKinematicsResult(q, False, iteration, residual_norm, condition,
                                                f'converged to a near-singular posture '
