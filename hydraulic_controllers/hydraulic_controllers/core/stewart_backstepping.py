@@ -187,15 +187,16 @@ class BacksteppingController:
         geometry = self._config.geometry
         error = posture - reference.value
         error_rate = rate - reference.rate
-        sliding = error_rate + self._lam * error
-        reference_rate = reference.rate - self._lam * error
+        lam_error = self._lam * error
+        sliding = error_rate + lam_error
+        reference_rate = reference.rate - lam_error
         reference_accel = reference.acceleration - self._lam * error_rate
         jac = jacobian(geometry, posture)
         # M q_r'' + C q_r' + G (dynamics.inverse_dynamics: M, C in products, closed form).
         generalised = (inverse_dynamics(geometry, posture, rate, reference_accel, reference_rate)
                        - self._kp * error - self._kd * sliding)
         # J^T tau_d = generalised and J^T x = s, one factorisation for both.
-        solved = np.linalg.solve(jac.T, np.stack((generalised, sliding), axis=1))
+        solved = np.linalg.solve(jac.T, np.array((generalised, sliding)).T)
         # Ask for no force the cylinder cannot make ([-Ps A2, Ps A1]): beyond it the actuator
         # law would only wind the valve against its limit.
         low, high = self._force_range
