@@ -1,10 +1,10 @@
 """Throttled log messages that cost nothing while they are throttled.
 
 rclpy's ``logger.warn(..., throttle_duration_sec=1.0)`` identifies its caller (``inspect`` and
-file-system look-ups) on every call, before it decides to drop the message: 0.3-0.7 ms a call
-on a 2-core VM - most of a 1 kHz step - for as long as a condition persists (a saturated
-valve, a stream of rejected commands). A :class:`LogThrottle` per call site looks at the clock
-first, and the message is only formatted when it is logged::
+file-system look-ups) on every call, before it decides to drop the message: 0.2-0.7 ms a call
+on a 2-core VM (``LogThrottle.due()``: 0.1 us), a large part of a 1 kHz step for as long as a
+condition persists (a saturated valve, a stream of rejected commands). A :class:`LogThrottle`
+per call site looks at the clock first, and the message is only formatted when it is logged::
 
     if self._limits_log.due():
         self.get_logger().warn(f'physical limits active: ...')

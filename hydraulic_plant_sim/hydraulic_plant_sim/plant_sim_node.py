@@ -233,7 +233,7 @@ class PlantSimNode(StoppableNode):
         self._commands_rejected = 0
         self._overruns = 0
         # Warnings at most once a second each (LogThrottle: rclpy's throttle_duration_sec
-        # costs ~0.5 ms a call, throttled or not).
+        # costs 0.2-0.7 ms a call, throttled or not).
         self._rejected_log = LogThrottle(1.0)
         self._clamped_log = LogThrottle(1.0)
         self._lag_log = LogThrottle(1.0)
