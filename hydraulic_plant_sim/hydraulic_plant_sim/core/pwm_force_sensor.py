@@ -330,28 +330,39 @@ class PwmForceSensorModel:
         damping = config.end_stop_damping_n_s_per_m
         inverse_mass_h = h / config.params.piston_mass_kg
         limits = 0
+        # The limits are checked and applied on Python floats (``tolist``): the same IEEE
+        # operations as on numpy scalars, bit for bit, at a fraction of the cost - this loop
+        # runs 50 times per 1 ms piece wherever the spool overshoots full opening (most steps
+        # at 100 Hz PWM), and numpy scalar indexing and arithmetic were most of its time.
+        values = state.tolist()
         for _ in range(count):
-            previous = state
-            state = phi @ state + forced
+            previous = values
+            state = phi.dot(state)
+            state += forced
+            values = state.tolist()
             for offset in (0, _D):
-                spool = 0.5 * (previous[offset + _X] + state[offset + _X])
+                spool = 0.5 * (previous[offset + _X] + values[offset + _X])
                 if abs(spool) > spool_limit:
                     limits |= LIMIT_SPOOL_SATURATED
-                    state[offset + _P] -= flow_gain * (spool - math.copysign(spool_limit, spool))
-                position = state[offset + _Y]
+                    values[offset + _P] -= flow_gain * (spool - math.copysign(spool_limit, spool))
+                    state[offset + _P] = values[offset + _P]
+                position = values[offset + _Y]
                 if abs(position) > stroke:
                     side = 1.0 if position > 0.0 else -1.0
                     limits |= LIMIT_END_STOP_EXTENDED if side > 0.0 else LIMIT_END_STOP_RETRACTED
                     push = max(stiffness * (abs(position) - stroke)
-                               + damping * side * state[offset + _V], 0.0)
-                    state[offset + _V] -= side * push * inverse_mass_h
+                               + damping * side * values[offset + _V], 0.0)
+                    values[offset + _V] -= side * push * inverse_mass_h
                     # Semi-implicit Euler in the contact: the position moves with the new
                     # velocity (the exact step's own advance would leave a phantom creep).
-                    state[offset + _Y] = previous[offset + _Y] + h * state[offset + _V]
-                pressure = state[offset + _P]
+                    values[offset + _Y] = previous[offset + _Y] + h * values[offset + _V]
+                    state[offset + _V] = values[offset + _V]
+                    state[offset + _Y] = values[offset + _Y]
+                pressure = values[offset + _P]
                 if abs(pressure) > pressure_limit:
                     limits |= LIMIT_CAVITATION
-                    state[offset + _P] = math.copysign(pressure_limit, pressure)
+                    values[offset + _P] = math.copysign(pressure_limit, pressure)
+                    state[offset + _P] = values[offset + _P]
         self._limits_active |= limits
         return state
 
