@@ -411,3 +411,56 @@ def test_pwm_end_stop_contact_converges_with_the_sub_step():
     errors = [abs(value - finals[-1]) for value in finals[:-1]]
     assert errors[0] > errors[1] > errors[2]
     assert errors[1] < 5e-5                    # m at the 20 us default (stop 0.27 mm deep)
+
+
+class _NumpyScalarLimits(PwmForceSensorModel):
+    """The sub-piece limit scheme written plainly on numpy scalars (how it first was): the
+    model's Python-float loop must give the same result bit for bit."""
+
+    def _advance_limited(self, state, duration_s, u):
+        config = self._config
+        count = max(1, math.ceil(duration_s / config.limit_substep_s - 1e-9))
+        h = duration_s / count
+        phi, gamma = self._transition(h)
+        forced = gamma @ u
+        stroke, spool_limit = self._half_stroke_m, self._spool_limit_a
+        flow_gain = self._flow_pressure_gain * h
+        inverse_mass_h = h / config.params.piston_mass_kg
+        for _ in range(count):
+            previous = state
+            state = phi @ state + forced
+            for offset in (0, 5):
+                x, y, v, p = offset, offset + 2, offset + 3, offset + 4
+                spool = 0.5 * (previous[x] + state[x])
+                if abs(spool) > spool_limit:
+                    self._limits_active |= LIMIT_SPOOL_SATURATED
+                    state[p] -= flow_gain * (spool - math.copysign(spool_limit, spool))
+                if abs(state[y]) > stroke:
+                    side = 1.0 if state[y] > 0.0 else -1.0
+                    self._limits_active |= LIMIT_END_STOP_EXTENDED if side > 0.0 \
+                        else LIMIT_END_STOP_RETRACTED
+                    push = max(config.end_stop_stiffness_n_per_m * (abs(state[y]) - stroke)
+                               + config.end_stop_damping_n_s_per_m * side * state[v], 0.0)
+                    state[v] -= side * push * inverse_mass_h
+                    state[y] = previous[y] + h * state[v]
+                if abs(state[p]) > self._pressure_limit_pa:
+                    self._limits_active |= LIMIT_CAVITATION
+                    state[p] = math.copysign(self._pressure_limit_pa, state[p])
+        return state
+
+
+@pytest.mark.parametrize('config, mean_a', [
+    (PwmForceSensorConfig(pwm=PwmConfig(frequency_hz=100.0)), 0.2 * RATED_A),   # spool
+    (_decoupled(), RATED_A),                                    # end stop and cavitation
+    (dataclasses.replace(_decoupled(), pwm=PwmConfig(frequency_hz=50.0)), -0.6 * RATED_A),
+])
+def test_pwm_limit_sub_pieces_are_the_plain_scheme_bit_for_bit(config, mean_a):
+    model, reference = PwmForceSensorModel(config), _NumpyScalarLimits(config)
+    seen = 0
+    for _ in range(400):
+        model.step(mean_a, DT_S)
+        reference.step(mean_a, DT_S)
+        assert np.array_equal(model.state, reference.state)
+        assert model.measurement() == reference.measurement()
+        seen |= model.measurement().limits_active
+    assert seen & (LIMIT_SPOOL_SATURATED | STOP_BITS)
