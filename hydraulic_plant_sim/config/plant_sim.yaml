@@ -29,7 +29,7 @@ plant_sim:
     # Realtime: successive samples are published at least this fraction of a period apart, taking commands in between; after a stall (catch_up) the missed samples follow at up to 1/spacing times the sample rate (0.5: twice), so that the controller can answer them. 0: back to back.
     realtime_catch_up_spacing: 0.5
     # Realtime, catch_up: the spacing applies while the plant is behind the wall clock by less than this; further behind, the samples follow back to back. [s]
-    realtime_catch_up_paced_lag_s: 0.02
+    realtime_catch_up_paced_lag_s: 0.1
     # Realtime, catch_up: the most the simulation may fall behind the wall clock; samples due longer ago are simulated without being published (counted in plant_status.samples_skipped), so that a starved CPU cannot leave the plant - and its watchdog - running late. [s]
     realtime_max_lag_s: 0.25
     # Realtime: run the step loop in the executor's thread, taking commands while it waits for the next deadline ("executor"), or in a thread of its own ("thread"). (read-only)

@@ -115,7 +115,7 @@ SIM_PARAMETERS = ParameterTable([
                   'missed samples follow at up to 1/spacing times the sample rate (0.5: '
                   'twice), so that the controller can answer them. 0: back to back.',
                   '', 0.0, 0.9),
-    ParameterSpec('realtime_catch_up_paced_lag_s', 0.02,
+    ParameterSpec('realtime_catch_up_paced_lag_s', 0.1,
                   'Realtime, catch_up: the spacing applies while the plant is behind the wall '
                   'clock by less than this; further behind, the samples follow back to back.',
                   's', 0.0, 10.0),
@@ -531,6 +531,12 @@ class PlantSimNode(StoppableNode):
         remaining = wake_s - spin_s - monotonic()
         if remaining <= 0.0:
             wait(0.0)                # behind schedule: still take what has arrived
+        elif monotonic() > deadline_s:
+            # Catching up, held by the spacing: poll instead of a timed wait, which on this VM
+            # overshoots ~0.2 ms and costs ~80 us of CPU (the catch-up would run at ~1.5 kHz).
+            while monotonic() < wake_s and not self._stop.is_set():
+                wait(0.0)
+            remaining = 0.0
         while remaining > 0.0 and not self._stop.is_set():
             wait(remaining)          # the executor's wait returns early for each callback
             remaining = wake_s - spin_s - monotonic()
