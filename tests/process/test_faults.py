@@ -118,6 +118,15 @@ def _start_plant(group: ProcessGroup, model: str, **parameters):
                        ros_args({'model': model, **EVERY_SAMPLE, **parameters}))
 
 
+def _start_commanding(group: ProcessGroup, probe: GraphProbe, tap, loop: Loop):
+    """plant_sim and ``loop``'s node started and 300 commands seen: ``(plant, node)``."""
+    plant = _start_plant(group, loop.model)
+    node = _start_loop(group, loop)
+    probe.wait_until(lambda: tap.count() >= 300, STARTUP_TIMEOUT_S,
+                     f'300 commands from {loop.executable}', group)
+    return plant, node
+
+
 def _kill_9(node) -> None:
     """SIGKILL ``node`` and wait; its exit is expected, so the group does not report it."""
     os.kill(node.process.pid, signal.SIGKILL)
@@ -135,10 +144,7 @@ def test_a_signal_stops_a_valve_owner_with_a_final_zero_command(tmp_path, loop, 
     try:
         tap = CommandTap(probe)
         with ProcessGroup(tmp_path / 'logs') as group:
-            plant = _start_plant(group, loop.model)
-            node = _start_loop(group, loop)
-            probe.wait_until(lambda: tap.count() >= 300, STARTUP_TIMEOUT_S,
-                             f'300 commands from {loop.executable}', group)
+            plant, node = _start_commanding(group, probe, tap, loop)
             assert group.stop(node, stop_signal) == 0, node.log_tail()
             probe.spin_for(0.5)  # deliver what is still queued for the probe
             assert group.stop(plant, signal.SIGINT) == 0, plant.log_tail()
@@ -236,10 +242,7 @@ def test_the_plant_stops_promptly_after_its_controller_was_killed(tmp_path):
     try:
         tap = CommandTap(probe)
         with ProcessGroup(tmp_path / 'logs') as group:
-            plant = _start_plant(group, loop.model)
-            controller = _start_loop(group, loop)
-            probe.wait_until(lambda: tap.count() >= 300, STARTUP_TIMEOUT_S,
-                             f'300 commands from {loop.executable}', group)
+            plant, controller = _start_commanding(group, probe, tap, loop)
             _kill_9(controller)
             probe.spin_for(0.5)   # > realtime_max_lag_s + command_timeout_s: watchdog tripped
             assert group.stop(plant, signal.SIGINT) == 0, plant.log_tail()
@@ -258,10 +261,7 @@ def test_kill_9_of_the_plant_stops_the_commands(tmp_path, loop):
         tap = CommandTap(probe)
         status = StatusTap(probe, f'/{loop.executable}/status') if loop.has_status else None
         with ProcessGroup(tmp_path / 'logs') as group:
-            plant = _start_plant(group, loop.model)
-            node = _start_loop(group, loop)
-            probe.wait_until(lambda: tap.count() >= 300, STARTUP_TIMEOUT_S,
-                             f'300 commands from {loop.executable}', group)
+            plant, node = _start_commanding(group, probe, tap, loop)
             killed_at = time.time()
             _kill_9(plant)
             probe.spin_for(2.0)
