@@ -24,7 +24,7 @@ force_controller:
     delay_compensation: true
     # Working point of the linearised design model. [N]
     working_force_n: 500.0
-    # Velocity feed-forward: the paper's constant a/kq, or the orifice equation with the measured load pressure.
+    # Velocity feed-forward: the paper's constant a/kq (kq at the working point, or at no load: linear_no_load), or the orifice equation with the measured load pressure.
     feedforward_model: linear
     # Largest valve current commanded. [A]
     current_limit_a: 0.02

@@ -82,8 +82,9 @@ FORCE_CONTROLLER_PARAMETERS = ParameterTable([
     ParameterSpec('working_force_n', 500.0, 'Working point of the linearised design model.',
                   'N', 1.0, 1e4),
     ParameterSpec('feedforward_model', 'linear',
-                  'Velocity feed-forward: the paper\'s constant a/kq, or the orifice equation '
-                  'with the measured load pressure.', choices=FEEDFORWARD_MODELS),
+                  'Velocity feed-forward: the paper\'s constant a/kq (kq at the working point, '
+                  'or at no load: linear_no_load), or the orifice equation with the measured '
+                  'load pressure.', choices=FEEDFORWARD_MODELS),
     ParameterSpec('current_limit_a', 0.02, 'Largest valve current commanded.', 'A', 1e-6, 1.0),
     REFERENCE_TIMEOUT_ROW,
 ] + guard_parameter_rows() + diagnostics_parameter_rows())

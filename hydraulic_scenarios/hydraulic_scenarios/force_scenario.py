@@ -245,9 +245,10 @@ def main(argv: list[str] | None = None) -> int:
                         help='lockstep command delay [s] (the controller designs for it)')
     parser.add_argument('--gain', type=finite_float, default=None,
                         help='proportional gain [A/N] (default: the controller default)')
-    parser.add_argument('--feedforward-model', choices=('linear', 'orifice'), default=None,
+    parser.add_argument('--feedforward-model', choices=('linear', 'linear_no_load', 'orifice'),
+                        default=None,
                         help='velocity feed-forward model (default: the controller default, '
-                             'the paper\'s linear a/kq)')
+                             'the paper\'s linear a/kq, kq at the working point)')
     parser.add_argument('--no-delay-compensation', action='store_true',
                         help='design as if there were no command delay')
     parser.add_argument('--no-static-check', action='store_true',

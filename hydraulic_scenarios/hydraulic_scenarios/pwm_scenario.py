@@ -124,14 +124,16 @@ def _checked(run: dict, duration_s: float) -> dict:
 # --- studies ------------------------------------------------------------------------------
 def pulse_study(out: Path, frequencies=(10.0, 50.0, 100.0, 200.0), variants=('paper_p',),
                 reference_n: float = 20.0, duration_s: float = 4.0,
-                final_window_s: float = 2.0, progress: bool = True) -> dict:
+                final_window_s: float = 2.0, progress: bool = True,
+                chain: tuple[dict, dict] = ({}, {})) -> dict:
     """Settled band and time to settle of a force step, per pulse frequency and variant."""
     results: dict = {'reference_n': reference_n, 'final_window_s': final_window_s,
                      'paper_band_um': {str(k): v for k, v in PAPER_BAND_UM.items()},
                      'variants': {}}
     traces = {}
     for variant in variants:
-        controller, plant = VARIANTS[variant]
+        controller, plant = ({**chain[0], **VARIANTS[variant][0]},
+                             {**chain[1], **VARIANTS[variant][1]})
         rows = []
         for frequency in frequencies:
             name = f'pulse_{variant}_{frequency:g}hz'
@@ -202,14 +204,15 @@ def disturbance_study(out: Path, frequencies=(1.0, 2.0, 4.0, 6.0, 8.0, 10.0, 12.
 
 def step_study(out: Path, frequencies=(10.0, 50.0, 100.0, 200.0), step_m: float = 14.04e-3,
                duration_s: float = 1.5, final_window_s: float = 0.5,
-               progress: bool = True) -> dict:
+               progress: bool = True, chain: tuple[dict, dict] = ({}, {})) -> dict:
     """Servovalve-piston subsystem (no spring, position feedback): tau and position band."""
     rows, traces = [], {}
     for frequency in frequencies:
         name = f'step_{frequency:g}hz'
         bag = run_pwm_graph(PwmRunSpec(
-            name, duration_s, {'feedback': 'piston_position', 'reference_position_m': step_m},
-            {'pwm_frequency_hz': frequency, 'spring_rate_n_per_m': 0.0}),
+            name, duration_s, {**chain[0], 'feedback': 'piston_position',
+                               'reference_position_m': step_m},
+            {**chain[1], 'pwm_frequency_hz': frequency, 'spring_rate_n_per_m': 0.0}),
             out / 'runs' / name, progress)
         run = load_run(bag, duration_s)
         band = settled_band(run['time_s'], run['control_position_m'], final_window_s, 0.0)
@@ -375,8 +378,25 @@ def main(argv: list[str] | None = None) -> int:
                         default='1,2,4,6,8,10,12,15,20', help='[Hz], comma-separated')
     parser.add_argument('--duration', type=positive_float, default=4.0,
                         help='pulse study: simulated time per run [s]')
+    parser.add_argument('--amplifier-gain', type=positive_float, default=None,
+                        help='servo amplifier gain [A/V] (default: the controller\'s, '
+                             'identified 1.145 mA/V; the amplifier\'s range is 5-190 mA/V)')
+    parser.add_argument('--pulse-amplitude', type=positive_float, default=None,
+                        help='half pulse height at the coil [A] for the pulse study (default: '
+                             'the rated 13.25 mA); the controller\'s mean current is limited '
+                             'to it')
     parser.add_argument('--no-progress', action='store_true')
     args = parser.parse_args(argv)
+    chain: tuple[dict, dict] = ({}, {})
+    if args.amplifier_gain is not None:
+        chain[0]['amplifier_gain_a_per_v'] = args.amplifier_gain
+    pulsed = (dict(chain[0]), dict(chain[1]))
+    if args.pulse_amplitude is not None:
+        if args.pulse_amplitude > Y.rated_current_a:
+            parser.error(f'--pulse-amplitude {args.pulse_amplitude} A is above the rated '
+                         f'current {Y.rated_current_a} A')
+        pulsed[0]['current_limit_a'] = args.pulse_amplitude
+        pulsed[1]['pwm_amplitude_a'] = args.pulse_amplitude
     variants = tuple(v for v in args.variants.split(',') if v)
     unknown = [v for v in variants if v not in VARIANTS]
     if unknown:
@@ -387,20 +407,25 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     started = time.monotonic()
     studies = ('pulse', 'disturbance', 'step') if args.study == 'all' else (args.study,)
+    metrics: dict = {}
     for study in studies:
         if study == 'pulse':
             results = pulse_study(args.out, pulses, variants, args.reference, args.duration,
-                                  min(2.0, args.duration / 2), progress)
+                                  min(2.0, args.duration / 2), progress, pulsed)
             plot_pulse(results, args.out / 'band_vs_pulse_frequency.png')
         elif study == 'disturbance':
             results = disturbance_study(args.out, disturbances, variants,
                                         reference_n=args.reference, progress=progress)
             plot_disturbance(results, args.out / 'rejection_vs_frequency.png')
         else:
-            results = step_study(args.out, pulses, progress=progress)
+            results = step_study(args.out, pulses, progress=progress, chain=chain)
             plot_step(results, args.out / 'piston_step.png')
         _write(args.out / f'{study}.json', results)
+        metrics[study] = {key: value for key, value in results.items() if key != 'traces'}
         print(report(study, results), flush=True)
+    metrics['chain'] = {'controller_parameters': chain[0], 'pulsed_controller_parameters':
+                        pulsed[0], 'pulsed_plant_parameters': pulsed[1]}
+    _write(args.out / 'metrics.json', metrics)
     print(f'wrote {args.out} ({time.monotonic() - started:.0f} s wall time)')
     return 0
 

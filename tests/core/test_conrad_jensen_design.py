@@ -169,6 +169,20 @@ def test_gains_are_reported_in_si_and_match_the_papers_feedforward(design):
     assert design.costate_gain > 0.0
 
 
+
+def test_the_no_load_feedforward_takes_kq_at_zero_load_pressure(design):
+    params = ConradJensenParameters()
+    controller = ConradJensenForceController(design, 'force_feedback_velocity_ff',
+                                             ForceFeedbackConfig(PAPER_GAIN_A_PER_N),
+                                             'linear_no_load')
+    no_load = params.piston_area_m2 * 0.1 / (params.flow_gain_coefficient
+                                             * math.sqrt(params.supply_pressure_pa))
+    # Independent of the measured load pressure, and below the working point's a / kq.
+    for pressure_pa in (0.0, 2.3e6, -2.3e6):
+        assert controller.feedforward_current(0.1, pressure_pa) == pytest.approx(no_load,
+                                                                                 rel=1e-12)
+    assert no_load < design.feedforward_gain * 0.1
+
 # --- switching --------------------------------------------------------------------------------
 
 def test_switching_into_a_costate_strategy_does_not_move_the_command(design):

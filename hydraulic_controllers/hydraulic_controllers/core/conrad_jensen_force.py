@@ -256,7 +256,7 @@ def design_force_control(spec: ForceControlSpec) -> ForceControlDesign:
         Ad=Ad, B0=B0, B1=B1, C=C)
 
 
-FEEDFORWARD_MODELS = ('linear', 'orifice')
+FEEDFORWARD_MODELS = ('linear', 'linear_no_load', 'orifice')
 
 
 class ConradJensenForceController:
@@ -266,9 +266,11 @@ class ConradJensenForceController:
     the loop's. Strategies 1-2 use :class:`ForceFeedbackController` (P or PI).
 
     ``feedforward_model``: ``linear`` is the paper's constant gain a / kq (kq at the working
-    point); ``orifice`` inverts the valve's orifice equation with the measured load pressure,
-    kq = c sqrt(ps - sign(dv/dt) pm) - the flow gain of a four-way valve differs by direction
-    under load, which the constant gain cannot follow (our extension, not the paper's).
+    point); ``linear_no_load`` the same constant gain with kq at pm = 0, the valve's no-load
+    flow gain coeff sqrt(ps - pr) (a reading of the paper's "Ra/Kq"); ``orifice`` inverts the
+    valve's orifice equation with the measured load pressure, kq = c sqrt(ps - sign(dv/dt) pm)
+    - the flow gain of a four-way valve differs by direction under load, which the constant
+    gain cannot follow (our extension, not the paper's).
     """
 
     def __init__(self, design: ForceControlDesign, strategy: str,
@@ -361,6 +363,8 @@ class ConradJensenForceController:
         if self.feedforward_model == 'linear':
             return self.design.feedforward_gain * rod_velocity_m_s
         params = self.design.spec.params
+        if self.feedforward_model == 'linear_no_load':
+            return params.piston_area_m2 * rod_velocity_m_s / params.flow_gain_at(0.0)
         drop = params.supply_pressure_pa - params.return_pressure_pa - \
             math.copysign(1.0, rod_velocity_m_s) * load_pressure_pa
         # Floor the pressure drop at 1 bar: near zero drop no current can make the flow.
