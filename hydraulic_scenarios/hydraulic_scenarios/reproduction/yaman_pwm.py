@@ -24,10 +24,11 @@ __all__ = ['RUNS', 'render', 'RANGE_GAIN_A_PER_V', 'FITTED_PULSE_AMPLITUDE_A']
 
 #: The lowest gain of the amplifier's stated 5-190 mA/V range [A/V].
 RANGE_GAIN_A_PER_V = 0.005
-#: Half pulse height at the coil fitted to Fig. 14's 100 Hz band [A]: the 1 mA sensitivity run
-#: gave 59 um at 100 Hz and the carrier ripple scales with the pulse height, so
-#: 1 mA x 80 / 59 = 1.36 mA (one fit; with Ga = 5 mA/V that is a pulse of +-0.27 V at the DAC).
-FITTED_PULSE_AMPLITUDE_A = 1.36e-3
+#: Half pulse height at the coil fitted to Fig. 14's 100 Hz band (80 um) [A], with Ga = 5 mA/V:
+#: the best of a scan through the graph (100 Hz band: 0.93 / 1.0 / 1.1 / 1.2 / 1.36 / 2.0 mA ->
+#: 137 / 156 / 98 / 117 / 117 / 176 um; not monotonic, the loop limit-cycles and the band is a
+#: few LVDT counts of 19.5 um). One fit; with Ga = 5 mA/V it is a pulse of +-0.22 V at the DAC.
+FITTED_PULSE_AMPLITUDE_A = 1.1e-3
 
 _GA = ['--amplifier-gain', f'{RANGE_GAIN_A_PER_V:g}']
 #: Fig. 14's pulse frequencies (10 Hz, no equilibrium in the paper, only in the old run).
