@@ -12,6 +12,8 @@ import pytest
 from hydraulic_scenarios import reproduce
 from hydraulic_scenarios.reproduce import ReproduceError, rewrite_blocks
 
+REPO_DOCS = Path(__file__).resolve().parents[2] / 'docs' / 'reproduction'
+
 PAGE = """# Fake source
 
 Intro stays.
@@ -122,7 +124,7 @@ def test_an_unknown_source_is_one_line_and_exit_2(capsys, tmp_path):
 
 
 def test_the_sources_are_the_pages_and_their_blocks_have_markers():
-    docs = Path(__file__).resolve().parents[2] / 'docs' / 'reproduction'
+    docs = REPO_DOCS
     assert reproduce.find_docs_dir(docs.parent.parent) == docs
     for source in reproduce.known_sources():
         module = reproduce.load_source(source)
@@ -210,3 +212,14 @@ def test_yaman_render_from_synthetic_metrics(tmp_path):
     assert '| 130 (1.08x) | 80 (1.00x) | 26 (0.52x) | yes | 1.50 / 1.50 / 1.50 |' in lines[4]
     step = blocks['step']
     assert '| 50 Hz | 72.0 | yes | 1.00 (1.5) |' in step and '| not reached | no |' in step
+
+
+def test_outside_a_checkout_without_docs_is_one_line_and_exit_2(monkeypatch, capsys, tmp_path):
+    # As on an apt install: no docs/reproduction above the current directory or the module.
+    assert reproduce.find_docs_dir(tmp_path) in (None, REPO_DOCS)
+    monkeypatch.setattr(reproduce, 'find_docs_dir', lambda start=None: None)
+    with pytest.raises(SystemExit) as exit_info:
+        reproduce.main(['conrad_jensen'])
+    assert exit_info.value.code == 2
+    error = capsys.readouterr().err
+    assert error.count('\n') == 1 and '--docs DIR' in error
