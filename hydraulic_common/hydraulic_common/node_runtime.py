@@ -61,9 +61,12 @@ class StoppableNode(Node):
         while running():
             executor.spin_once(timeout_sec=_POLL_S)
 
+    #: [s] longest the node keeps draining after a stop request (see :meth:`still_receiving`).
+    drain_limit_s = _DRAIN_LIMIT_S
+
     def still_receiving(self) -> bool:
         """After a stop request: keep spinning while this is true (a recorder draining what
-        was sent before the stop). Polled for at most ``_DRAIN_LIMIT_S``."""
+        was sent before the stop). Polled for at most :attr:`drain_limit_s`."""
         return False
 
 
@@ -111,7 +114,7 @@ def run_node(node_factory: Callable[[], StoppableNode], args: list[str] | None =
         node.spin(executor,
                   lambda: not stop.is_set() and not node.finished.is_set() and rclpy.ok())
         exit_code = node.exit_code
-        drain_deadline = time.monotonic() + _DRAIN_LIMIT_S
+        drain_deadline = time.monotonic() + node.drain_limit_s
         while node.still_receiving() and time.monotonic() < drain_deadline and rclpy.ok():
             executor.spin_once(timeout_sec=0.01)
         node.on_shutdown()

@@ -140,6 +140,9 @@ class BagRecorderNode(StoppableNode):
         self._last_report_s = time.monotonic()
         self._ready = False
         self._last_receive_s = 0.0
+        self._received = 0          # messages taken, all topics (drain progress)
+        self._drain_seen = 0        # self._received at the previous drain poll
+        self._drain_started_s = None  # monotonic time of the first drain poll
         self._ready_pub = self.create_publisher(Bool, '~/ready', LATCHED_QOS)
         self._ready_pub.publish(Bool(data=False))
         # Graph discovery runs on the steady clock: under use_sim_time, a ROS-time timer would
@@ -193,6 +196,7 @@ class BagRecorderNode(StoppableNode):
 
         def write(rawdata: bytes) -> None:
             self._last_receive_s = time.monotonic()
+            self._received += 1
             try:
                 self._sink.write(handle, clock.now().nanoseconds, rawdata)
             except BagError as error:
@@ -211,10 +215,22 @@ class BagRecorderNode(StoppableNode):
             self._last_failure_log_s = now
             self.get_logger().error(f'{error} ({self._write_failures} message(s) lost so far)')
 
+    #: [s] a recorder far behind (a loaded machine) may need long to take what its readers
+    #: hold (bounded below ProcessGroup's 10 s stop timeout, closing the bag included).
+    drain_limit_s = 5.0
+
     def still_receiving(self) -> bool:
         # Drain: messages sent before the stop may still be on their way (a controller's answer
-        # to the plant's last sample); write them until the topics have been quiet for 0.2 s.
-        return time.monotonic() - self._last_receive_s < 0.2
+        # to the plant's last sample) or wait in the readers' caches (a recorder behind the
+        # graph, whose last take may be long ago). Keep spinning while the previous poll took
+        # anything, and until nothing has come for 0.2 s counted from the stop at the earliest.
+        now = time.monotonic()
+        if self._drain_started_s is None:
+            self._drain_started_s = now
+        progressed = self._received != self._drain_seen
+        self._drain_seen = self._received
+        quiet_since_s = max(self._last_receive_s, self._drain_started_s)
+        return progressed or now - quiet_since_s < 0.2
 
     def on_shutdown(self) -> None:
         for subscription in self._recordings:

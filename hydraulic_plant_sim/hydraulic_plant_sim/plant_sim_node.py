@@ -42,6 +42,10 @@ __all__ = ['PlantSimNode', 'SIM_PARAMETERS', 'main']
 # when no controller is commanding (see PlantSimNode._wait_for_readers).
 _ACK_BUDGET_S = 1.0
 _ACK_BUDGET_NO_COMMANDS_S = 0.25
+# [s] the same after a run that reached its duration_s while commanded (a lockstep experiment):
+# a recorder on a loaded machine can be more than a second behind, and the run's end must not
+# cost it the last samples.
+_ACK_BUDGET_FINISHED_S = 10.0
 
 SIM_PARAMETERS = ParameterTable([
     ParameterSpec('model', 'force_actuator', 'Plant model to simulate.',
@@ -245,6 +249,7 @@ class PlantSimNode(StoppableNode):
         # Lockstep steps in the command callback (and this thread when an answer is overdue);
         # realtime runs its loop in the executor's thread (spin) or in this one.
         self._thread = None
+        self._ran_to_end = False     # duration_s reached (not stopped by a signal)
         self._loop_fallback = None
         if self._lockstep or self._sim.realtime_loop == 'thread':
             self._start_loop_thread()
@@ -426,6 +431,7 @@ class PlantSimNode(StoppableNode):
         if not (config.duration_s > 0.0 and self._step * period_s >= config.duration_s - 1e-12):
             return False
         self._publish_status()
+        self._ran_to_end = True
         wall_s = time.monotonic() - self._wall_start_s
         self.get_logger().info(
             f'simulated {self._step * period_s:g} s in {self._step} steps and '
@@ -571,8 +577,12 @@ class PlantSimNode(StoppableNode):
         samples). A reader killed without leaving stays matched until its DDS lease ends and
         never acknowledges, so the wait has one budget for all writers:
         :data:`_ACK_BUDGET_S`, shorter once the commands have stopped (the controller, one
-        of the readers, is likely gone)."""
-        budget_s = _ACK_BUDGET_NO_COMMANDS_S if self._schedule.watchdog_active else _ACK_BUDGET_S
+        of the readers, is likely gone), longer after a commanded run that reached its
+        ``duration_s`` (:data:`_ACK_BUDGET_FINISHED_S`)."""
+        if self._schedule.watchdog_active:
+            budget_s = _ACK_BUDGET_NO_COMMANDS_S
+        else:
+            budget_s = _ACK_BUDGET_FINISHED_S if self._ran_to_end else _ACK_BUDGET_S
         deadline_s = time.monotonic() + budget_s
         unacknowledged = []
         for publisher in [self._state_pub, self._status_pub] + [p for _o, _m, p in self._extra]:

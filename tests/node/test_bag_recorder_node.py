@@ -74,3 +74,37 @@ def test_the_request_matches_every_publisher_as_ros2_bag_record_does():
     assert (mixed.reliability, mixed.durability) == (ReliabilityPolicy.BEST_EFFORT,
                                                      DurabilityPolicy.VOLATILE)
     assert mixed.depth == only_latched.depth == 10000
+
+
+def test_a_stop_drains_what_waits_in_the_readers_after_a_quiet_spell(
+        ros_context, ros_executor, spin_until, tmp_path):
+    """A recorder far behind (a loaded machine) holds samples in its readers' caches when it is
+    asked to stop, possibly long after it last took one: the drain must take them all."""
+    import time
+
+    import rclpy
+
+    publisher_node = rclpy.create_node('recorder_drain_publisher', context=ros_context)
+    stream = publisher_node.create_publisher(String, STREAM, STREAM_PUBLISHER_QOS)
+    bag = tmp_path / 'bag'
+    recorder = BagRecorderNode(context=ros_context, parameter_overrides=[
+        Parameter('output_path', value=str(bag)), Parameter('topics', value=[STREAM])])
+    ros_executor.add_node(publisher_node)
+    ros_executor.add_node(recorder)
+    try:
+        assert spin_until(lambda: recorder._ready), 'recorder not ready'
+        for number in range(50):
+            stream.publish(String(data=f'sample {number}'))
+        assert stream.wait_for_all_acked(rclpy.duration.Duration(seconds=5.0))
+        time.sleep(0.3)                 # longer than the 0.2 s quiet spell, nothing taken
+        deadline = time.monotonic() + recorder.drain_limit_s
+        while recorder.still_receiving() and time.monotonic() < deadline:
+            ros_executor.spin_once(timeout_sec=0.01)      # as run_node drains after a stop
+        recorder.on_shutdown()
+    finally:
+        ros_executor.remove_node(recorder)
+        ros_executor.remove_node(publisher_node)
+        recorder.destroy_node()
+        publisher_node.destroy_node()
+    messages = read_bag(bag, [STREAM]).messages
+    assert [m.data for m in messages[STREAM]] == [f'sample {n}' for n in range(50)]
