@@ -28,6 +28,8 @@ setup(
             'identify_bag = hydraulic_identification.identify_bag:main',
             'salvage_bag = hydraulic_identification.salvage_bag:main',
             'identifier = hydraulic_identification.identifier_node:main',
+            'force_excitation = hydraulic_identification.force_excitation_node:main',
+            'identify_force_bag = hydraulic_identification.identify_force_bag:main',
         ],
     },
 )

@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ActuatorState.msg"
   "msg/ControllerStatus.msg"
   "msg/CraneJointMeasurement.msg"
+  "msg/ForceActuatorModel.msg"
   "msg/ForceControllerDesign.msg"
   "msg/ForceSensorState.msg"
   "msg/MinimalModel.msg"
@@ -19,6 +20,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Reference.msg"
   "msg/StewartSensors.msg"
   "msg/ValveCommand.msg"
+  "srv/IdentifyForceModel.srv"
   "srv/IdentifyMinimalModel.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )

@@ -28,6 +28,7 @@ Every command passes :func:`hydraulic_common.controller_guard.safe_command`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any, Mapping
@@ -41,6 +42,7 @@ from hydraulic_common.guarded_controller import (REFERENCE_TIMEOUT_ROW, guard_co
 from hydraulic_common.node_runtime import run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable
 from hydraulic_common.qos import LATCHED_QOS
+from hydraulic_models.conrad_jensen import ConradJensenParameters, linear_state_space
 from hydraulic_interfaces.msg import (ActuatorState, ControllerStatus, ForceControllerDesign,
                                       Reference)
 
@@ -50,7 +52,26 @@ from hydraulic_controllers.core.conrad_jensen_force import (FEEDFORWARD_MODELS, 
                                                             design_force_control)
 from hydraulic_controllers.core.force_feedback import ForceFeedbackConfig, paper_gain_in_amperes
 
-__all__ = ['ForceControllerNode', 'FORCE_CONTROLLER_PARAMETERS', 'main']
+__all__ = ['ForceControllerNode', 'FORCE_CONTROLLER_PARAMETERS', 'MODEL_PARAMETERS',
+           'design_model', 'main']
+
+_CJ = ConradJensenParameters()
+#: force_controller parameter -> ConradJensenParameters field of the design model.
+MODEL_PARAMETERS = {
+    'model_valve_time_constant_1_s': 'valve_time_constant_1_s',
+    'model_valve_time_constant_2_s': 'valve_time_constant_2_s',
+    'model_pressure_time_constant_s': 'pressure_time_constant_s',
+    'model_total_leakage_m3_per_s_pa': 'total_leakage_m3_per_s_pa',
+    'model_flow_gain_coefficient': 'flow_gain_coefficient',
+    'model_piston_area_m2': 'piston_area_m2',
+    'model_supply_pressure_pa': 'supply_pressure_pa',
+}
+
+
+def design_model(values: Mapping[str, Any]) -> ConradJensenParameters:
+    """The design model from the ``model_*`` parameters (the paper's constants otherwise)."""
+    return dataclasses.replace(_CJ, **{field: float(values[name])
+                                       for name, field in MODEL_PARAMETERS.items()})
 
 FORCE_CONTROLLER_PARAMETERS = ParameterTable([
     ParameterSpec('strategy', 'force_feedback', 'Control strategy (Conrad & Jensen 1-5).',
@@ -81,6 +102,27 @@ FORCE_CONTROLLER_PARAMETERS = ParameterTable([
                   'Design on the delay-augmented model (false: as if there were no delay).'),
     ParameterSpec('working_force_n', 500.0, 'Working point of the linearised design model.',
                   'N', 1.0, 1e4),
+    # The design model (Conrad & Jensen's linear model): the paper's constants by default; an
+    # identification (hydraulic_identification's identifier, IdentifyForceModel with apply)
+    # pushes its values here, all in one set_parameters_atomically call.
+    ParameterSpec('model_valve_time_constant_1_s', _CJ.valve_time_constant_1_s,
+                  'Design model: first valve time constant T1 (paper: 5.7 ms).', 's', 1e-5, 1.0),
+    ParameterSpec('model_valve_time_constant_2_s', _CJ.valve_time_constant_2_s,
+                  'Design model: second valve time constant T2 (paper: 1.2 ms).', 's',
+                  1e-5, 1.0),
+    ParameterSpec('model_pressure_time_constant_s', _CJ.pressure_time_constant_s,
+                  'Design model: pressure time constant T3 = Vt / (4 beta ct) (paper: 11.2 ms).',
+                  's', 1e-4, 1.0),
+    ParameterSpec('model_total_leakage_m3_per_s_pa', _CJ.total_leakage_m3_per_s_pa,
+                  'Design model: total leakage ct incl. kqp (paper: 3.5e-12).', '(m^3/s)/Pa',
+                  1e-15, 1e-9),
+    ParameterSpec('model_flow_gain_coefficient', _CJ.flow_gain_coefficient,
+                  'Design model: flow gain coefficient, kq = coeff sqrt(ps - pm) (paper: '
+                  '2.79e-5).', '(m^3/s)/(A Pa^0.5)', 1e-8, 1e-2),
+    ParameterSpec('model_piston_area_m2', _CJ.piston_area_m2,
+                  'Design model: piston area a (paper: 2.13e-4).', 'm^2', 1e-6, 1e-1),
+    ParameterSpec('model_supply_pressure_pa', _CJ.supply_pressure_pa,
+                  'Design model: supply pressure ps (paper: 70 bar).', 'Pa', 1e5, 1e8),
     ParameterSpec('feedforward_model', 'linear',
                   'Velocity feed-forward: the paper\'s constant a/kq, or the orifice equation '
                   'with the measured load pressure.', choices=FEEDFORWARD_MODELS),
@@ -117,7 +159,8 @@ class ForceControllerNode(ControllerNode):
             sample_period_s=period_s,
             command_delay_s=float(values['command_delay_s']),
             delay_compensation=bool(values['delay_compensation']),
-            working_force_n=float(values['working_force_n']))
+            working_force_n=float(values['working_force_n']),
+            params=design_model(values))
         return ForceControllerConfig(
             strategy=values['strategy'],
             reference_force_n=float(values['reference_force_n']),
@@ -173,7 +216,16 @@ class ForceControllerNode(ControllerNode):
             feedforward_model=config.feedforward_model,
             proportional_gain=config.feedback.proportional_gain_a_per_n,
             integral_gain=config.feedback.integral_gain_a_per_n_s,
-            closed_loop_eigenvalue_magnitudes=sorted(abs(z) for z in eigenvalues))
+            closed_loop_eigenvalue_magnitudes=sorted(abs(z) for z in eigenvalues),
+            model_source='paper' if spec.params == _CJ else 'parameters',
+            model_valve_time_constants=[spec.params.valve_time_constant_1_s,
+                                        spec.params.valve_time_constant_2_s],
+            model_pressure_time_constant=spec.params.pressure_time_constant_s,
+            model_total_leakage=spec.params.total_leakage_m3_per_s_pa,
+            model_flow_gain=linear_state_space(spec.params,
+                                               spec.working_force_n).flow_gain_m3_per_s_a,
+            model_piston_area=spec.params.piston_area_m2,
+            model_working_force=spec.working_force_n)
         message.header.stamp = self.get_clock().now().to_msg()
         self._design_pub.publish(message)
 

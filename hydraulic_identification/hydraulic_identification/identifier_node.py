@@ -1,5 +1,8 @@
 """``identifier``: identify a crane joint's minimal model from a bag, on request.
 
+(Also a force actuator's linear model: ``~/identify_force``, see
+:mod:`hydraulic_identification.force_identification_service`.)
+
 Service ``~/identify`` (hydraulic_interfaces/IdentifyMinimalModel): reads the bag at
 ``bag_path`` (topics from the request, ``""`` = this node's defaults), fits K, Td, W
 (:mod:`hydraulic_identification.core.minimal_model`) over the requested window and answers
@@ -45,6 +48,8 @@ from hydraulic_identification.core.crane_bag import (DEFAULT_COMMAND_TOPIC,
                                                      load_crane_experiment)
 from hydraulic_identification.core.minimal_model import (IdentificationError,
                                                          identify_minimal_model)
+from hydraulic_identification.force_identification_service import (
+    FORCE_IDENTIFICATION_ROWS, attach_force_identification)
 from hydraulic_interfaces.msg import MinimalModel
 from hydraulic_interfaces.srv import IdentifyMinimalModel
 
@@ -63,7 +68,7 @@ IDENTIFIER_PARAMETERS = ParameterTable([
     ParameterSpec('push_timeout_s', 5.0,
                   'Wall time to wait for the controller\'s SetParameters answer.', 's',
                   0.1, 600.0),
-])
+] + FORCE_IDENTIFICATION_ROWS)
 
 
 @dataclass(frozen=True)
@@ -118,6 +123,7 @@ class IdentifierNode(StoppableNode):
         self._push_executor = SingleThreadedExecutor(context=self.context)
         self._push_executor.add_node(self._push_node)
         self._push_clients: dict[str, Any] = {}
+        attach_force_identification(self)    # ~/identify_force, for force_controller
 
     def _apply(self, config: IdentifierConfig, _changed: frozenset[str]) -> None:
         self._config = config
@@ -186,19 +192,25 @@ class IdentifierNode(StoppableNode):
         return response
 
     def _push(self, config: IdentifierConfig, fit) -> tuple[bool, str]:
-        service = config.controller_node.rstrip('/') + '/set_parameters_atomically'
+        return self.push_parameters(config.controller_node, [
+            _double('gain_m_per_s', fit.gain), _double('dead_time_s', fit.dead_time_s),
+            _double('dead_zone_width', fit.dead_zone_width)])
+
+    def push_parameters(self, node_name: str, parameters: list[Parameter]) -> tuple[bool, str]:
+        """Set ``parameters`` of ``node_name`` in one ``set_parameters_atomically`` call;
+        returns (accepted, reason)."""
+        timeout_s = self._config.push_timeout_s
+        service = node_name.rstrip('/') + '/set_parameters_atomically'
         client = self._push_clients.get(service)
         if client is None:
             client = self._push_node.create_client(SetParametersAtomically, service)
             self._push_clients[service] = client
-        if not client.wait_for_service(timeout_sec=config.push_timeout_s):
+        if not client.wait_for_service(timeout_sec=timeout_s):
             return False, f'service {service} not available'
-        future = client.call_async(SetParametersAtomically.Request(parameters=[
-            _double('gain_m_per_s', fit.gain), _double('dead_time_s', fit.dead_time_s),
-            _double('dead_zone_width', fit.dead_zone_width)]))
-        self._push_executor.spin_until_future_complete(future, config.push_timeout_s)
+        future = client.call_async(SetParametersAtomically.Request(parameters=parameters))
+        self._push_executor.spin_until_future_complete(future, timeout_s)
         if not future.done() or future.result() is None:
-            return False, f'no answer from {service} within {config.push_timeout_s:g} s'
+            return False, f'no answer from {service} within {timeout_s:g} s'
         result = future.result().result
         return result.successful, result.reason
 

@@ -22,3 +22,12 @@ string feedforward_model               # "linear" (paper) or "orifice"
 float64 proportional_gain              # Kp of force feedback [A/N]
 float64 integral_gain                  # Ki of force feedback [A/(N s)]
 float64[] closed_loop_eigenvalue_magnitudes  # |z| of the active strategy's loop (linear model)
+
+# The design model (Conrad & Jensen's linear model; the paper's constants unless set or pushed)
+string model_source                    # "paper" or "parameters" (model_* parameters changed)
+float64[] model_valve_time_constants   # T1, T2 [s]
+float64 model_pressure_time_constant   # T3 [s]
+float64 model_total_leakage            # ct [(m^3/s)/Pa]
+float64 model_flow_gain                # kq at the working point [(m^3/s)/A]
+float64 model_piston_area              # a [m^2]
+float64 model_working_force            # working point of the linearisation [N]

@@ -385,7 +385,10 @@ def assess_fit(sample_time_s: np.ndarray, measured_m: np.ndarray, residuals_m: n
                segment: np.ndarray | None = None, covariance: np.ndarray | None = None,
                max_residual_to_noise: float = MAX_RESIDUAL_TO_NOISE,
                block_s: float = WHITENESS_BLOCK_S, lags: int = WHITENESS_LAGS,
-               significance: float = WHITENESS_SIGNIFICANCE) -> FitQuality:
+               significance: float = WHITENESS_SIGNIFICANCE, noise_floor: float = 0.0,
+               unit: tuple[str, float] = ('mm', 1e3),
+               model_name: str = 'the minimal model',
+               negligible_residual: float = _NEGLIGIBLE_RESIDUAL_M) -> FitQuality:
     """Judge a fit by its residuals: noise floor, residual ratio, whiteness, correlations.
 
     Parameters
@@ -398,11 +401,21 @@ def assess_fit(sample_time_s: np.ndarray, measured_m: np.ndarray, residuals_m: n
         Of the parameters, K, Td, W first (NaN correlations without it).
     max_residual_to_noise, block_s, lags, significance
         Thresholds (module constants by default; see the module notes).
+    noise_floor : float
+        Least noise floor (a sensor's resolution, in the unit of ``measured_m``): the floor is
+        the larger of it and the estimate (a noise-free record would have a floor of ~0).
+    unit : (name, scale)
+        How the reason prints the values (``value * scale`` then the name).
+    model_name, negligible_residual
+        For the reason; a residual RMS at or below ``negligible_residual`` is rounding.
     """
     t = np.asarray(sample_time_s, dtype=float)
     residuals = np.asarray(residuals_m, dtype=float)
     segment = np.zeros(len(t), dtype=np.int64) if segment is None else np.asarray(segment)
     floor = estimate_noise_floor(t, measured_m, segment)
+    if noise_floor > 0.0:
+        floor = max(floor, noise_floor) if math.isfinite(floor) else noise_floor
+    unit_name, unit_scale = unit
     rms = float(math.sqrt(np.mean(residuals ** 2)))
     ratio = rms / floor if floor > 0.0 else (0.0 if rms == 0.0 else math.inf)
     means = _block_means(t, residuals, segment, block_s)
@@ -422,13 +435,14 @@ def assess_fit(sample_time_s: np.ndarray, measured_m: np.ndarray, residuals_m: n
             correlation = covariance[:3, :3] / np.outer(scale, scale)
     sample_r = _autocorrelation(residuals, 5) if len(residuals) > 5 else np.zeros(0)
 
-    ratio_text = (f'residual RMS {rms * 1e3:.3g} mm = {ratio:.3g} x the noise floor '
-                  f'{floor * 1e3:.3g} mm (limit {max_residual_to_noise:g})')
+    ratio_text = (f'residual RMS {rms * unit_scale:.3g} {unit_name} = {ratio:.3g} x the noise '
+                  f'floor {floor * unit_scale:.3g} {unit_name} (limit {max_residual_to_noise:g})')
     white_text = (f'Ljung-Box Q = {q:.3g} over {used_lags} lags of {block_s:g} s residual '
                   f'means, p = {p_value:.2g} (limit {significance:g})' if used_lags else
                   f'whiteness not tested ({count} blocks of {block_s:g} s)')
-    if rms <= _NEGLIGIBLE_RESIDUAL_M:
-        adequate, reason = True, f'residual RMS {rms:.2g} m: exact up to rounding'
+    if rms <= negligible_residual:
+        adequate, reason = True, (f'residual RMS {rms * unit_scale:.2g} {unit_name}: exact up '
+                                  f'to rounding')
     else:
         problems = []
         if not ratio <= max_residual_to_noise:
@@ -436,7 +450,7 @@ def assess_fit(sample_time_s: np.ndarray, measured_m: np.ndarray, residuals_m: n
         if used_lags and not p_value >= significance:
             problems.append('residuals not white: ' + white_text)
         adequate = not problems
-        reason = ('; '.join(problems) + ': the minimal model does not explain the data'
+        reason = ('; '.join(problems) + f': {model_name} does not explain the data'
                   if problems else f'{ratio_text}; {white_text}')
     return FitQuality(
         noise_floor_m=floor, residual_rms_m=rms, residual_to_noise_ratio=ratio,

@@ -24,6 +24,10 @@ __all__ = ['PARAMETERS', 'PLANT', 'build_config', 'fill_state']
 
 _CJ = ConradJensenParameters()
 _FA = ForceActuatorConfig()
+#: ConradJensenParameters fields that are plant_sim parameters of the same name.
+_MODEL_PARAMETERS = ('valve_time_constant_1_s', 'valve_time_constant_2_s', 'flow_gain_coefficient',
+                     'total_leakage_m3_per_s_pa', 'bulk_modulus_pa', 'pressure_time_constant_s',
+                     'piston_area_m2', 'moving_mass_kg')
 
 PARAMETERS = (
     ParameterSpec('supply_pressure_pa', _CJ.supply_pressure_pa,
@@ -34,6 +38,27 @@ PARAMETERS = (
                   'N s/m', 0.0, 1e5),
     ParameterSpec('transport_delay_s', _CJ.transport_delay_s,
                   'Delay of the fluid channels between valve and cylinder.', 's', 0.0, 0.01),
+    # The paper's constants as options (defaults: the paper's), e.g. for a plant that differs
+    # from the one the controller was designed for (the identification scenario).
+    ParameterSpec('valve_time_constant_1_s', _CJ.valve_time_constant_1_s,
+                  'First servovalve time constant T1 (paper: 5.7 ms).', 's', 1e-5, 1.0),
+    ParameterSpec('valve_time_constant_2_s', _CJ.valve_time_constant_2_s,
+                  'Second servovalve time constant T2 (paper: 1.2 ms).', 's', 1e-5, 1.0),
+    ParameterSpec('flow_gain_coefficient', _CJ.flow_gain_coefficient,
+                  'Servovalve flow gain coefficient, kq = coeff sqrt(ps - pm) (paper: 2.79e-5).',
+                  '(m^3/s)/(A Pa^0.5)', 1e-8, 1e-2),
+    ParameterSpec('total_leakage_m3_per_s_pa', _CJ.total_leakage_m3_per_s_pa,
+                  'Total leakage ct incl. the valve\'s kqp at the working point (paper: 3.5e-12).',
+                  '(m^3/s)/Pa', 1e-15, 1e-9),
+    ParameterSpec('bulk_modulus_pa', _CJ.bulk_modulus_pa,
+                  'Effective bulk modulus beta (paper: 7e8 Pa).', 'Pa', 1e7, 1e10),
+    ParameterSpec('pressure_time_constant_s', _CJ.pressure_time_constant_s,
+                  'Pressure time constant T3 = Vt / (4 beta ct), which fixes the oil volume Vt '
+                  '(paper: 11.2 ms).', 's', 1e-4, 1.0),
+    ParameterSpec('piston_area_m2', _CJ.piston_area_m2, 'Effective piston area a.', 'm^2',
+                  1e-6, 1e-1),
+    ParameterSpec('moving_mass_kg', _CJ.moving_mass_kg, 'Mass of piston and rods m.', 'kg',
+                  1e-3, 1e4),
     ParameterSpec('disturbance_enabled', False,
                   'Move the rod by v(t) = amplitude sin(2 pi f (t - start)) from start on.'),
     ParameterSpec('disturbance_amplitude_m', 0.03, 'Amplitude of the rod-position disturbance.',
@@ -63,6 +88,7 @@ def build_config(values: Mapping[str, Any]) -> ForceActuatorConfig:
     params = dataclasses.replace(
         _CJ,
         supply_pressure_pa=float(values['supply_pressure_pa']),
+        **{name: float(values[name]) for name in _MODEL_PARAMETERS},
         viscous_friction_n_s_per_m=float(values['viscous_friction_n_s_per_m']),
         transport_delay_s=float(values['transport_delay_s']))
     return ForceActuatorConfig(
