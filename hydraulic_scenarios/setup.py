@@ -21,6 +21,7 @@ setup(
     entry_points={
         'console_scripts': [
             'force_scenario = hydraulic_scenarios.force_scenario:main',
+            'force_identification = hydraulic_scenarios.force_identification:main',
             'pwm_scenario = hydraulic_scenarios.pwm_scenario:main',
             'stewart_scenario = hydraulic_scenarios.stewart_scenario:main',
             'crane_scenario = hydraulic_scenarios.crane_scenario:main',

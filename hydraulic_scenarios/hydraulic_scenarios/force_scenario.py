@@ -24,7 +24,7 @@ import json
 import sys
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -84,12 +84,14 @@ ForceRun = ScenarioRun
 def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = True,
                        during_run: Callable[[GraphProbe, float], None] | None = None,
                        connect_timeout_s: float = 60.0,
-                       before_start: Callable[[GraphProbe], None] | None = None) -> ForceRun:
+                       before_start: Callable[[GraphProbe], None] | None = None,
+                       extra_nodes: Sequence[NodeSpec] = ()) -> ForceRun:
     """Run the scenario through the ROS graph.
 
     ``before_start(probe)`` runs once everything is connected and before the plant's first
     step (e.g. to discover a service: that takes seconds of wall time, during which a running
     lockstep loop would simulate on); ``during_run(probe, sim_time_s)`` is polled while it runs.
+    ``extra_nodes`` start after the controller (e.g. an ``identifier`` that pushes into it).
     """
     controller = NodeSpec('force_controller', 'hydraulic_controllers', 'force_controller', {
         'reference_force_n': scenario.reference_force_n,
@@ -107,7 +109,7 @@ def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = 
         **scenario.plant_parameters})
     return run_lockstep_scenario(
         out_dir, plant, scenario.duration_s,
-        [STATE_TOPIC, COMMAND_TOPIC, STATUS_TOPIC, PLANT_STATUS_TOPIC], [controller],
+        [STATE_TOPIC, COMMAND_TOPIC, STATUS_TOPIC, PLANT_STATUS_TOPIC], [controller, *extra_nodes],
         progress=progress, connect_timeout_s=connect_timeout_s, before_start=before_start,
         during_run=during_run)
 
