@@ -23,6 +23,7 @@ def node_tables():
     from hydraulic_controllers.crane_controller_node import CRANE_CONTROLLER_PARAMETERS
     from hydraulic_controllers.force_controller_node import FORCE_CONTROLLER_PARAMETERS
     from hydraulic_identification.excitation_node import EXCITATION_PARAMETERS
+    from hydraulic_identification.force_excitation_node import FORCE_EXCITATION_PARAMETERS
     from hydraulic_identification.identifier_node import IDENTIFIER_PARAMETERS
     from hydraulic_identification.bag_recorder_node import RECORDER_PARAMETERS
     from hydraulic_plant_sim.plant_sim_node import SIM_PARAMETERS
@@ -40,6 +41,7 @@ def node_tables():
         ('hydraulic_identification', 'bag_recorder', list(RECORDER_PARAMETERS)),
         ('hydraulic_controllers', 'crane_controller', list(CRANE_CONTROLLER_PARAMETERS)),
         ('hydraulic_identification', 'excitation', list(EXCITATION_PARAMETERS)),
+        ('hydraulic_identification', 'force_excitation', list(FORCE_EXCITATION_PARAMETERS)),
         ('hydraulic_identification', 'identifier', list(IDENTIFIER_PARAMETERS)),
         ('hydraulic_controllers', 'pwm_force_controller', list(PWM_FORCE_CONTROLLER_PARAMETERS)),
         ('stewart_observer', 'pose_observer', list(POSE_OBSERVER_PARAMETERS)),

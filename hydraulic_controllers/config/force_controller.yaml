@@ -24,6 +24,20 @@ force_controller:
     delay_compensation: true
     # Working point of the linearised design model. [N]
     working_force_n: 500.0
+    # Design model: first valve time constant T1 (paper: 5.7 ms). [s]
+    model_valve_time_constant_1_s: 0.0057
+    # Design model: second valve time constant T2 (paper: 1.2 ms). [s]
+    model_valve_time_constant_2_s: 0.0012
+    # Design model: pressure time constant T3 = Vt / (4 beta ct) (paper: 11.2 ms). [s]
+    model_pressure_time_constant_s: 0.0112
+    # Design model: total leakage ct incl. kqp (paper: 3.5e-12). [(m^3/s)/Pa]
+    model_total_leakage_m3_per_s_pa: 3.5e-12
+    # Design model: flow gain coefficient, kq = coeff sqrt(ps - pm) (paper: 2.79e-5). [(m^3/s)/(A Pa^0.5)]
+    model_flow_gain_coefficient: 2.79e-05
+    # Design model: piston area a (paper: 2.13e-4). [m^2]
+    model_piston_area_m2: 0.000213
+    # Design model: supply pressure ps (paper: 70 bar). [Pa]
+    model_supply_pressure_pa: 7000000.0
     # Velocity feed-forward: the paper's constant a/kq, or the orifice equation with the measured load pressure.
     feedforward_model: linear
     # Largest valve current commanded. [A]

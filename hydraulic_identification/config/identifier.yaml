@@ -12,3 +12,15 @@ identifier:
     controller_node: ''
     # Wall time to wait for the controller's SetParameters answer. [s]
     push_timeout_s: 5.0
+    # ActuatorState topic in the bag when an IdentifyForceModel request leaves it empty.
+    force_state_topic: /actuator_state
+    # ValveCommand topic in the bag when an IdentifyForceModel request leaves it empty.
+    force_command_topic: /valve_command
+    # Window start of a request with start_time 0 (past the force excitation's settling). [s]
+    force_start_time_s: 0.2
+    # Piston area given to the force identification (request value 0). [m^2]
+    force_piston_area_m2: 0.000213
+    # Supply pressure given to the force identification (request value 0). [Pa]
+    force_supply_pressure_pa: 7000000.0
+    # Node to push the identified force model into on apply (e.g. /force_controller; "": none).
+    force_controller_node: ''

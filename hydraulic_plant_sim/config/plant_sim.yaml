@@ -52,6 +52,22 @@ plant_sim:
     viscous_friction_n_s_per_m: 20.0
     # Delay of the fluid channels between valve and cylinder. [s]
     transport_delay_s: 0.0003
+    # First servovalve time constant T1 (paper: 5.7 ms). [s]
+    valve_time_constant_1_s: 0.0057
+    # Second servovalve time constant T2 (paper: 1.2 ms). [s]
+    valve_time_constant_2_s: 0.0012
+    # Servovalve flow gain coefficient, kq = coeff sqrt(ps - pm) (paper: 2.79e-5). [(m^3/s)/(A Pa^0.5)]
+    flow_gain_coefficient: 2.79e-05
+    # Total leakage ct incl. the valve's kqp at the working point (paper: 3.5e-12). [(m^3/s)/Pa]
+    total_leakage_m3_per_s_pa: 3.5e-12
+    # Effective bulk modulus beta (paper: 7e8 Pa). [Pa]
+    bulk_modulus_pa: 700000000.0
+    # Pressure time constant T3 = Vt / (4 beta ct), which fixes the oil volume Vt (paper: 11.2 ms). [s]
+    pressure_time_constant_s: 0.0112
+    # Effective piston area a. [m^2]
+    piston_area_m2: 0.000213
+    # Mass of piston and rods m. [kg]
+    moving_mass_kg: 1.3
     # Move the rod by v(t) = amplitude sin(2 pi f (t - start)) from start on.
     disturbance_enabled: false
     # Amplitude of the rod-position disturbance. [m]

@@ -19,6 +19,8 @@ from hydraulic_scenarios.launch_free import child_environment, executable_comman
 REPO = Path(__file__).resolve().parents[2]
 FORCE_BAG = REPO / 'bags' / 'force_feedback_lockstep'      # a bag without the crane topics
 PACKAGES = {'identify_bag': 'hydraulic_identification', 'salvage_bag': 'hydraulic_identification',
+            'identify_force_bag': 'hydraulic_identification',
+            'force_identification': 'hydraulic_scenarios',
             'force_scenario': 'hydraulic_scenarios', 'pwm_scenario': 'hydraulic_scenarios',
             'stewart_scenario': 'hydraulic_scenarios', 'crane_scenario': 'hydraulic_scenarios'}
 
@@ -59,6 +61,14 @@ CASES = [
     ('salvage_bag', ['EMPTY'], 'EMPTY'),
     ('salvage_bag', ['MISSING'], 'MISSING'),
     ('salvage_bag', ['FORCE_BAG', '--bogus'], '--bogus'),
+    ('identify_force_bag', ['MISSING'], 'MISSING'),
+    ('identify_force_bag', ['EMPTY'], 'EMPTY'),
+    ('identify_force_bag', ['TEXT'], 'TEXT'),
+    ('identify_force_bag', ['FORCE_BAG', '--area', '-1'], "--area: '-1'"),
+    ('identify_force_bag', ['FORCE_BAG', '--state-topic', '/nothing'], '/nothing'),
+    ('force_identification', ['--plants', '0'], "--plants: '0'"),
+    ('force_identification', ['--spread', '0.9'], '--spread'),
+    ('force_identification', ['--docs-from', 'MISSING'], 'MISSING'),
     ('force_scenario', ['--reference', 'abc'], "--reference: 'abc'"),
     ('force_scenario', ['--periods', '0'], "--periods: '0'"),
     ('force_scenario', ['--delay', '-1'], "--delay: '-1'"),

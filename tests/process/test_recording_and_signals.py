@@ -39,10 +39,11 @@ def test_every_executable_is_where_ros2_run_looks():
         'hydraulic_controllers': ['crane_controller', 'force_controller', 'pwm_force_controller',
                                   'stewart_controller'],
         'stewart_observer': ['pose_observer'],
-        'hydraulic_identification': ['bag_recorder', 'excitation', 'identifier', 'identify_bag',
+        'hydraulic_identification': ['bag_recorder', 'excitation', 'force_excitation',
+                                     'identifier', 'identify_bag', 'identify_force_bag',
                                      'salvage_bag'],
-        'hydraulic_scenarios': ['crane_scenario', 'force_scenario', 'pwm_scenario',
-                                'stewart_scenario'],
+        'hydraulic_scenarios': ['crane_scenario', 'force_identification', 'force_scenario',
+                                'pwm_scenario', 'stewart_scenario'],
     }
     for package, names in executables.items():
         marker = REPO / 'install' / package / 'share' / 'ament_index' / 'resource_index' / \
