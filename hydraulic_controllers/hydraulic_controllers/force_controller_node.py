@@ -52,12 +52,12 @@ from hydraulic_controllers.core.conrad_jensen_force import (FEEDFORWARD_MODELS, 
                                                             design_force_control)
 from hydraulic_controllers.core.force_feedback import ForceFeedbackConfig, paper_gain_in_amperes
 
-__all__ = ['ForceControllerNode', 'FORCE_CONTROLLER_PARAMETERS', 'MODEL_PARAMETERS',
+__all__ = ['ForceControllerNode', 'FORCE_CONTROLLER_PARAMETERS', 'DESIGN_MODEL_FIELDS',
            'design_model', 'main']
 
 _CJ = ConradJensenParameters()
 #: force_controller parameter -> ConradJensenParameters field of the design model.
-MODEL_PARAMETERS = {
+DESIGN_MODEL_FIELDS = {
     'model_valve_time_constant_1_s': 'valve_time_constant_1_s',
     'model_valve_time_constant_2_s': 'valve_time_constant_2_s',
     'model_pressure_time_constant_s': 'pressure_time_constant_s',
@@ -71,7 +71,7 @@ MODEL_PARAMETERS = {
 def design_model(values: Mapping[str, Any]) -> ConradJensenParameters:
     """The design model from the ``model_*`` parameters (the paper's constants otherwise)."""
     return dataclasses.replace(_CJ, **{field: float(values[name])
-                                       for name, field in MODEL_PARAMETERS.items()})
+                                       for name, field in DESIGN_MODEL_FIELDS.items()})
 
 FORCE_CONTROLLER_PARAMETERS = ParameterTable([
     ParameterSpec('strategy', 'force_feedback', 'Control strategy (Conrad & Jensen 1-5).',

@@ -197,6 +197,11 @@ def run_plant(index: int, factors: dict[str, float], out_dir: Path, strategy: st
                                      before_start=before_start, extra_nodes=extra)
             metrics = analyse_force_run(load_force_run(run.bag_path), scenario)
             figures[design] = metrics['disturbance']['amplitude_pct_of_reference']
+            record.setdefault('step', {})[design] = {
+                'settling_time_s': metrics['step']['settling_time_s'],
+                'overshoot_pct': metrics['step']['overshoot_pct']}
+            # A recorder that falls behind on a loaded machine drops samples: say so.
+            record.setdefault('missing_samples', {})[design] = metrics['missing_samples']
         except LaunchError as error:
             figures[design] = math.nan
             record.setdefault('failures', {})[design] = ' '.join(str(error).split())[:400]
@@ -217,8 +222,19 @@ def run_plant(index: int, factors: dict[str, float], out_dir: Path, strategy: st
 
 def table(records: list[dict]) -> str:
     lines = [f'{"plant":>5s} {"T1":>6s} {"T2":>6s} {"T3":>6s} {"ct":>6s} {"coeff":>6s} '
-             f'{"C":>6s}   {"paper":>8s} {"true":>8s} {"ident.":>8s} {"id/true":>8s}  verdict',
-             f'{"":5s} {"identified - true [%]":^41s}   {"disturbance figure [% of 500 N]":^35s}']
+             f'{"C":>6s}   {"paper":>7s} {"true":>7s} {"ident.":>7s} {"id/true":>8s}   '
+             f'{"settling / overshoot":^30s}  verdict',
+             f'{"":5s} {"identified - true [%]":^41s}   {"disturbance figure [%]":^31s}   '
+             f'{"[ms] / [%]: paper, true, ident.":^30s}']
+
+    def step(record: dict, design: str) -> str:
+        values = record.get('step', {}).get(design)
+        if not values:
+            return f'{"-":>9s}'
+        settling = values['settling_time_s']
+        text = '  >win' if settling is None else f'{settling * 1e3:5.0f}'
+        return f'{text}/{values["overshoot_pct"]:<3.1f}'
+
     for r in records:
         e = r['parameter_error_pct']
         d = r['disturbance_pct']
@@ -226,9 +242,12 @@ def table(records: list[dict]) -> str:
             f'{r["index"]:5d} {e["valve_time_constant_1_s"]:+6.1f} '
             f'{e["valve_time_constant_2_s"]:+6.1f} {e["pressure_time_constant_s"]:+6.1f} '
             f'{e["total_leakage_m3_per_s_pa"]:+6.1f} {e["flow_gain_coefficient"]:+6.1f} '
-            f'{e["capacitance_m3_per_pa"]:+6.1f}   {d["paper"]:8.2f} {d["true"]:8.2f} '
-            f'{d["identified"]:8.2f} {100 * r["identified_vs_true_rel"]:+7.1f}%  '
+            f'{e["capacitance_m3_per_pa"]:+6.1f}   {d["paper"]:7.2f} {d["true"]:7.2f} '
+            f'{d["identified"]:7.2f} {100 * r["identified_vs_true_rel"]:+7.1f}%  '
+            + ' '.join(step(r, design) for design in DESIGNS) + '  '
             + ('pass' if r['passes'] else 'FAIL')
+            + ''.join(f' ({n} samples of {design} not recorded)'
+                      for design, n in r.get('missing_samples', {}).items() if n)
             + (' (paper degrades)' if r['paper_degrades'] else ''))
     return '\n'.join(lines)
 

@@ -14,8 +14,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from hydraulic_controllers.core.conrad_jensen_force import ForceControlSpec, design_force_control
-from hydraulic_controllers.force_controller_node import (MODEL_PARAMETERS, ForceControllerNode,
-                                                         design_model)
+from hydraulic_controllers.force_controller_node import (DESIGN_MODEL_FIELDS,
+                                                         ForceControllerNode, design_model)
 from hydraulic_identification.core.force_model import CONTROLLER_MODEL_PARAMETERS
 from hydraulic_identification.identifier_node import IdentifierNode
 from hydraulic_interfaces.msg import ActuatorState, ForceActuatorModel, ForceControllerDesign
@@ -28,7 +28,7 @@ PAPER = ConradJensenParameters()
 
 
 def test_the_identifier_pushes_the_controller_parameters_the_controller_declares():
-    assert CONTROLLER_MODEL_PARAMETERS == MODEL_PARAMETERS
+    assert CONTROLLER_MODEL_PARAMETERS == DESIGN_MODEL_FIELDS
 
 
 def test_default_design_model_is_the_papers_constants_exactly():
@@ -140,7 +140,8 @@ def test_a_push_takes_effect_whole_between_two_cycles_or_not_at_all(ros_context)
         truth = ConradJensenParameters(valve_time_constant_1_s=6.5e-3,
                                        pressure_time_constant_s=9e-3,
                                        total_leakage_m3_per_s_pa=4e-12)
-        pushed = {name: float(getattr(truth, field)) for name, field in MODEL_PARAMETERS.items()}
+        pushed = {name: float(getattr(truth, field))
+                  for name, field in DESIGN_MODEL_FIELDS.items()}
         # One value out of range: the whole set is refused and the design kept.
         bad = {**pushed, 'model_pressure_time_constant_s': 5.0}
         result = node.set_parameters_atomically([Parameter(k, value=v) for k, v in bad.items()])

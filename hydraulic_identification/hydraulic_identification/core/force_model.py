@@ -599,7 +599,7 @@ def design_parameters(fit: ForceModelFit,
 
 
 #: force_controller's design-model parameters (hydraulic_controllers.force_controller_node
-#: MODEL_PARAMETERS; a test keeps the two equal) -> ConradJensenParameters fields.
+#: DESIGN_MODEL_FIELDS; a test keeps the two equal) -> ConradJensenParameters fields.
 CONTROLLER_MODEL_PARAMETERS = {
     'model_valve_time_constant_1_s': 'valve_time_constant_1_s',
     'model_valve_time_constant_2_s': 'valve_time_constant_2_s',

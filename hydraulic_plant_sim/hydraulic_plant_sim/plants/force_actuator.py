@@ -25,9 +25,10 @@ __all__ = ['PARAMETERS', 'PLANT', 'build_config', 'fill_state']
 _CJ = ConradJensenParameters()
 _FA = ForceActuatorConfig()
 #: ConradJensenParameters fields that are plant_sim parameters of the same name.
-_MODEL_PARAMETERS = ('valve_time_constant_1_s', 'valve_time_constant_2_s', 'flow_gain_coefficient',
-                     'total_leakage_m3_per_s_pa', 'bulk_modulus_pa', 'pressure_time_constant_s',
-                     'piston_area_m2', 'moving_mass_kg')
+_PAPER_CONSTANT_OPTIONS = ('valve_time_constant_1_s', 'valve_time_constant_2_s',
+                           'flow_gain_coefficient', 'total_leakage_m3_per_s_pa',
+                           'bulk_modulus_pa', 'pressure_time_constant_s', 'piston_area_m2',
+                           'moving_mass_kg')
 
 PARAMETERS = (
     ParameterSpec('supply_pressure_pa', _CJ.supply_pressure_pa,
@@ -88,7 +89,7 @@ def build_config(values: Mapping[str, Any]) -> ForceActuatorConfig:
     params = dataclasses.replace(
         _CJ,
         supply_pressure_pa=float(values['supply_pressure_pa']),
-        **{name: float(values[name]) for name in _MODEL_PARAMETERS},
+        **{name: float(values[name]) for name in _PAPER_CONSTANT_OPTIONS},
         viscous_friction_n_s_per_m=float(values['viscous_friction_n_s_per_m']),
         transport_delay_s=float(values['transport_delay_s']))
     return ForceActuatorConfig(
