@@ -54,6 +54,7 @@ from hydraulic_controllers.core.stewart_backstepping import (BacksteppingConfig,
                                                              BacksteppingController,
                                                              ReferenceSample,
                                                              blended_reference, default_gains,
+                                                             default_integral_limit,
                                                              pitch_oscillation_reference,
                                                              table_4_2_reference)
 
@@ -61,6 +62,7 @@ __all__ = ['STEWART_CONTROLLER_PARAMETERS', 'StewartControllerNode', 'main']
 
 REFERENCES = ('table_4_2', 'pitch_oscillation', 'topic', 'hold')
 _KP, _KD, _LAM = (list(map(float, gains)) for gains in default_gains(StewartGeometry()))
+_INTEGRAL_LIMIT = list(default_integral_limit(StewartGeometry()))
 
 STEWART_CONTROLLER_PARAMETERS = ParameterTable([
     ParameterSpec('reference_source', 'table_4_2', 'Posture reference.', choices=REFERENCES),
@@ -74,6 +76,13 @@ STEWART_CONTROLLER_PARAMETERS = ParameterTable([
                   '-40 rad/s with lam = 20/s, home inertia).', 'N/m, N m/rad'),
     ParameterSpec('kd', _KD, 'Kd of (4.14) on s = e\' + lam e.', 'N s/m, N m s/rad'),
     ParameterSpec('lam', _LAM, 'Lambda of s = e\' + lam e (not printed in the source).', '1/s'),
+    ParameterSpec('ki', [0.0] * 6,
+                  'Ki of the integral action added to (4.14), - Ki integral(e) (not in the '
+                  'thesis; 0: its law, gravity by the model\'s G only; the oil-column gain '
+                  'rule gives omega^3 M).', 'N/(m s), N m/(rad s)'),
+    ParameterSpec('integral_limit', _INTEGRAL_LIMIT,
+                  'Largest |Ki integral(e)| per axis (default twice the model\'s weight, 2 m g, '
+                  'and 2 m g r_p per rotation).', 'N, N m'),
     ParameterSpec('k_tau', 150.0, 'K_tau of (4.15): rate of the force loop.', '1/s', 1.0, 5000.0),
     ParameterSpec('current_limit_a', 0.01, 'Largest valve current commanded.', 'A', 1e-5, 0.01),
     ParameterSpec('leg_rate_filter_hz', 0.0,
@@ -125,7 +134,8 @@ class StewartControllerNode(ControllerNode):
     def build_config(values: Mapping[str, Any]) -> StewartControllerConfig:
         backstepping = BacksteppingConfig(
             kp=_six('kp', values['kp']), kd=_six('kd', values['kd']),
-            lam=_six('lam', values['lam']),
+            lam=_six('lam', values['lam']), ki=_six('ki', values['ki']),
+            integral_limit=_six('integral_limit', values['integral_limit']),
             k_tau=float(values['k_tau']), current_limit_a=float(values['current_limit_a']),
             leg_rate_filter_hz=float(values['leg_rate_filter_hz']))
         return StewartControllerConfig(

@@ -23,6 +23,19 @@ parameter. The defaults place each axis' ideal closed loop ``M e'' + (M Lambda +
 (Kd Lambda + Kp) e = 0`` at a double pole ``-omega`` (``omega = 40 rad/s``) with
 ``Lambda = omega / 2``, for the home-posture inertia (see :func:`default_gains`).
 
+Optional integral action (not in the thesis, whose (4.14) compensates gravity with the
+model's ``G(q_hat)`` only, so a plant heavier than the model settles ``dm g / Kp`` low in z):
+``- Ki integral(e)`` is added to the bracket of (4.14), the integral frozen while the
+controller does not run and each axis' term clamped to ``integral_limit``. Default ``Ki = 0``
+(the thesis' law).
+
+Gains by a stated rule (:func:`oil_column_gains`): the slowest oil-column mode ``omega_h`` of
+the platform at a working posture (generalised eigenvalues of ``J^T diag(k_i) J`` against
+``M``, ``k_i = beta (A1^2 / V1 + A2^2 / V2)`` the oil-column stiffness of leg ``i``) sets the
+force loop ``K_tau = omega_h`` and the posture loop a factor ``ratio`` (3) below it: every
+axis at a triple pole ``-omega_h / ratio`` (``Lambda = omega / 2``, with integral action) or a
+double pole (without).
+
 Reference (Table 4.2): surge ``0.05 cos 7t``, sway ``0.05 sin 7t`` m, heave 0.85 m, roll
 ``0.262 cos 5t``, pitch ``0.262 sin 5t`` rad, yaw 0. From the fully contracted start it
 jumps 0.3 m in heave; the controller blends from the posture at the start to the reference
@@ -43,7 +56,10 @@ from hydraulic_models.stewart.hydraulics import StewartActuatorParameters
 from hydraulic_models.stewart.kinematics import jacobian
 
 __all__ = ['BacksteppingConfig', 'BacksteppingController', 'BacksteppingOutput',
-           'ReferenceSample', 'blended_reference', 'default_gains', 'pitch_oscillation_reference',
+           'ReferenceSample', 'blended_reference', 'default_gains', 'default_integral_limit',
+           'oil_column_frequencies',
+           'oil_column_gains', 'OilColumnGains', 'pitch_oscillation_reference',
+           'steady_heave_error',
            'table_4_2_reference']
 
 
@@ -90,6 +106,102 @@ def default_gains(geometry: StewartGeometry, omega_rad_s: float = 40.0):
     return kp, kd, lam
 
 
+def oil_column_frequencies(geometry: StewartGeometry, actuator: StewartActuatorParameters,
+                           posture) -> np.ndarray:
+    """Natural frequencies [rad/s] (6, ascending) of the platform on its six oil columns at
+    ``posture`` (at rest, valves closed): ``sqrt`` of the generalised eigenvalues of
+    ``K = J^T diag(k_i) J`` against ``M(q)``, ``k_i = beta (A1^2 / V1 + A2^2 / V2)``."""
+    from hydraulic_models.stewart.kinematics import leg_lengths
+
+    q = np.asarray(posture, dtype=float)
+    jac = jacobian(geometry, q)
+    displacement = np.clip(leg_lengths(geometry, q) - geometry.nominal_leg_length_m, 0.0,
+                           actuator.stroke_m)
+    volume_1, volume_2 = actuator.volumes(displacement)
+    stiffness = actuator.bulk_modulus_pa * (actuator.cap_area_m2 ** 2 / volume_1
+                                            + actuator.rod_area_m2 ** 2 / volume_2)
+    inertia = inertia_matrix(geometry, q)
+    # M^-1/2 K M^-1/2 (M is block-diagonal and positive definite): symmetric eigenproblem.
+    root = np.linalg.cholesky(inertia)
+    inverse_root = np.linalg.inv(root)
+    eigenvalues = np.linalg.eigvalsh(inverse_root @ (jac.T * stiffness) @ jac @ inverse_root.T)
+    return np.sqrt(np.maximum(eigenvalues, 0.0))
+
+
+class OilColumnGains(NamedTuple):
+    """Gains of :func:`oil_column_gains` and where they come from."""
+
+    kp: tuple
+    kd: tuple
+    lam: tuple
+    ki: tuple
+    k_tau: float
+    omega_rad_s: float              # the posture loop's pole
+    oil_column_rad_s: float         # the slowest oil-column mode at the working posture
+
+
+def oil_column_gains(geometry: StewartGeometry, actuator: StewartActuatorParameters, posture,
+                     ratio: float = 3.0, integral: bool = True) -> OilColumnGains:
+    """The stated gain rule: ``K_tau = omega_h`` (the slowest oil-column mode at ``posture``)
+    and each axis of the ideal loop at a pole ``-omega``, ``omega = omega_h / ratio``,
+    ``Lambda = omega / 2``, diagonal of ``M(posture)``. With ``integral``: a triple pole of
+    ``M e''' + (M Lambda + Kd) e'' + (Kd Lambda + Kp) e' + Ki e = 0``, i.e. ``Kd = 2.5 omega M``,
+    ``Kp = 1.75 omega^2 M``, ``Ki = omega^3 M``; without: the double pole of
+    :func:`default_gains`."""
+    if not (math.isfinite(ratio) and ratio >= 1.0):
+        raise ValueError(f'ratio must be >= 1, got {ratio!r}')
+    q = np.asarray(posture, dtype=float)
+    omega_h = float(oil_column_frequencies(geometry, actuator, q)[0])
+    omega = omega_h / ratio
+    inertia = np.diag(inertia_matrix(geometry, q))
+    lam = np.full(6, 0.5 * omega)
+    if integral:
+        kd = 3.0 * omega * inertia - inertia * lam
+        kp = 3.0 * omega ** 2 * inertia - kd * lam
+        ki = omega ** 3 * inertia
+    else:
+        kd = 2.0 * omega * inertia - inertia * lam
+        kp = omega ** 2 * inertia - kd * lam
+        ki = np.zeros(6)
+    return OilColumnGains(tuple(kp.tolist()), tuple(kd.tolist()), tuple(lam.tolist()),
+                          tuple(ki.tolist()), omega_h, omega, omega_h)
+
+
+def steady_heave_error(plant_mass_kg: float, model_mass_kg: float, kp_z: float, kd_z: float,
+                       lam_z: float, observer_eigenvalues_per_s, integral: bool = False,
+                       gravity_m_s2: float = 9.81) -> float:
+    """Predicted steady z error (truth - reference) [m] of a plant of ``plant_mass_kg`` held
+    at rest by the law (4.14) + (4.15) with a ``model_mass_kg`` model, on the observer (4.16).
+
+    The observer, whose model is the lighter platform, reads the unbalanced force as an
+    acceleration ``a = dm g / m``: in steady state its estimate lies ``a / k2`` above the
+    truth and its velocity estimate is ``b = k1 a / k2`` (``s^2 + k1 s + k2`` its error
+    polynomial). The law then balances ``dm g`` with ``Kp e_hat + Kd (b + lam e_hat)`` and the
+    ``M q_r''`` term's ``- m lam b``: ``e_hat = -(dm g + (Kd + m lam) b) / (Kp + Kd lam)``.
+    Integral action makes ``e_hat = 0``; the observer's ``a / k2`` stays.
+    """
+    first, second = (float(v) for v in observer_eigenvalues_per_s)
+    k1, k2 = -(first + second), first * second
+    weight_error = (plant_mass_kg - model_mass_kg) * gravity_m_s2
+    acceleration = weight_error / model_mass_kg
+    estimate_above_truth = acceleration / k2
+    rate_bias = k1 * acceleration / k2
+    estimate_error = 0.0 if integral else -(
+        weight_error + (kd_z + model_mass_kg * lam_z) * rate_bias) / (kp_z + kd_z * lam_z)
+    return estimate_error - estimate_above_truth
+
+
+def default_integral_limit(geometry: StewartGeometry) -> tuple:
+    """Twice the model's weight ``2 m g`` [N] per translation and its moment at the platform
+    radius ``2 m g r_p`` [N m] per rotation. More than the payload's weight is needed: with a
+    payload of a third of the model's mass the integral also has to carry the ``Kd`` and
+    ``M q_r''`` terms of the observer's velocity bias (:func:`steady_heave_error`), about as
+    much again (1.7 kN for 50 kg on 150 kg with the oil-column gains)."""
+    weight = 2.0 * geometry.mass_kg * geometry.gravity_m_s2
+    moment = weight * geometry.platform_radius_m
+    return (weight,) * 3 + (moment,) * 3
+
+
 def _vector(name, value, positive=True):
     array = np.array(value, dtype=float).reshape(-1)
     if array.size == 1:
@@ -109,6 +221,10 @@ class BacksteppingConfig:
     ----------
     kp, kd, lam : tuple of 6 floats
         ``Kp`` [N/m, N m/rad], ``Kd`` [N s/m, N m s/rad], ``Lambda`` [1/s] (diagonals).
+    ki : tuple of 6 floats
+        ``Ki`` [N/(m s), N m/(rad s)] of the optional integral action (0: the thesis' law).
+    integral_limit : tuple of 6 floats
+        Largest ``|Ki integral(e)|`` per axis [N, N m].
     k_tau : float or tuple of 6
         ``K_tau`` [1/s], the force-loop rate.
     geometry, actuator : the model the controller uses.
@@ -121,6 +237,8 @@ class BacksteppingConfig:
     """
 
     kp: tuple = tuple(default_gains(StewartGeometry())[0])
+    ki: tuple = (0.0,) * 6
+    integral_limit: tuple = default_integral_limit(StewartGeometry())
     kd: tuple = tuple(default_gains(StewartGeometry())[1])
     lam: tuple = tuple(default_gains(StewartGeometry())[2])
     k_tau: float = 150.0
@@ -130,8 +248,10 @@ class BacksteppingConfig:
     leg_rate_filter_hz: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ('kp', 'kd', 'lam', 'k_tau'):
+        for name in ('kp', 'kd', 'lam', 'k_tau', 'integral_limit'):
             _vector(name, getattr(self, name))
+        if np.any(_vector('ki', self.ki, positive=False) < 0.0):
+            raise ValueError(f'ki must be >= 0, got {self.ki!r}')
         if not (math.isfinite(self.leg_rate_filter_hz) and self.leg_rate_filter_hz >= 0.0):
             raise ValueError(f'leg_rate_filter_hz must be >= 0, got {self.leg_rate_filter_hz!r}')
         if not (math.isfinite(self.current_limit_a) and self.current_limit_a > 0.0):
@@ -162,6 +282,9 @@ class BacksteppingController:
         self._kp, self._kd = _vector('kp', config.kp), _vector('kd', config.kd)
         self._lam, self._k_tau = _vector('lam', config.lam), _vector('k_tau', config.k_tau)
         self._k_tau_list = self._k_tau.tolist()
+        self._ki = _vector('ki', config.ki, positive=False)
+        self._integral_limit = _vector('integral_limit', config.integral_limit)
+        self._integrating = bool(np.any(self._ki > 0.0))
         actuator = config.actuator
         self._force_range = (-actuator.supply_pressure_pa * actuator.rod_area_m2,
                              actuator.supply_pressure_pa * actuator.cap_area_m2)
@@ -174,6 +297,7 @@ class BacksteppingController:
         """Forget the previous desired force (the next ``tau_d'`` is 0)."""
         self._previous_desired = None
         self._previous_lengths = None
+        self._integral = np.zeros(6)
 
     def desired_force(self, posture, rate, reference: ReferenceSample):
         """Platform law (4.14): ``(tau_d, e, s, J)``."""
@@ -195,6 +319,8 @@ class BacksteppingController:
         # M q_r'' + C q_r' + G (dynamics.inverse_dynamics: M, C in products, closed form).
         generalised = (inverse_dynamics(geometry, posture, rate, reference_accel, reference_rate)
                        - self._kp * error - self._kd * sliding)
+        if self._integrating:
+            generalised = generalised - self._integral_term()
         # J^T tau_d = generalised and J^T x = s, one factorisation for both.
         solved = np.linalg.solve(jac.T, np.array((generalised, sliding)).T)
         # Ask for no force the cylinder cannot make ([-Ps A2, Ps A1]): beyond it the actuator
@@ -209,8 +335,14 @@ class BacksteppingController:
         config = self._config
         actuator = config.actuator
         rate = np.asarray(rate, float)
-        desired, error, sliding, jac, jts = self._platform_law(np.asarray(posture, float), rate,
-                                                               reference)
+        posture = np.asarray(posture, float)
+        if self._integrating:
+            # Integral of e up to this sample (rectangle rule), clamped so that no axis' term
+            # exceeds its limit (anti-windup).
+            bound = self._integral_limit / np.maximum(self._ki, 1e-300)
+            self._integral = np.clip(self._integral + (posture - reference.value) * dt_s,
+                                     -bound, bound)
+        desired, error, sliding, jac, jts = self._platform_law(posture, rate, reference)
         if self._previous_desired is None:
             desired_rate = [0.0] * 6
         else:
@@ -272,6 +404,16 @@ class BacksteppingController:
                 saturated += 1
             current.append(min(max(value, -limit), limit))
         return BacksteppingOutput(np.array(current), np.array(desired), error, saturated)
+
+
+    def _integral_term(self) -> np.ndarray:
+        """``Ki integral(e)`` [N, N m] (6,)."""
+        return self._ki * self._integral
+
+    @property
+    def integral_term(self) -> np.ndarray:
+        """The integral action's current generalised force ``Ki integral(e)`` (6,)."""
+        return self._integral_term().copy()
 
 
 def _root(drop: float, transition: float) -> float:

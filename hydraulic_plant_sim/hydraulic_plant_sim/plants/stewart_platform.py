@@ -44,6 +44,21 @@ PARAMETERS = (
                   'Stewart platform: true platform mass (the observer and controller keep '
                   'their own model: set this to simulate a payload they do not know).', 'kg',
                   10.0, 2000.0, read_only=True),
+    ParameterSpec('stewart_platform_inertia_kg_m2', list(_DEFAULT.geometry.inertia_kg_m2),
+                  'Stewart platform: true principal moments of inertia about the centre of mass'
+                  ', platform axes (observer and controller keep their own model).', 'kg m^2',
+                  read_only=True),
+    ParameterSpec('stewart_platform_radius_m', _DEFAULT.geometry.platform_radius_m,
+                  'Stewart platform: true radius of the platform joint circle; the base radius '
+                  'follows so that the legs stay l0 long at home (observer and controller keep '
+                  'their own geometry).', 'm', 0.05, 0.5, read_only=True),
+    ParameterSpec('stewart_base_half_angle_rad', _DEFAULT.geometry.base_half_angle_rad,
+                  'Stewart platform: true half azimuth between the two base joints of a pair '
+                  '(observer and controller keep their own geometry).', 'rad', 0.0, 1.0,
+                  read_only=True),
+    ParameterSpec('stewart_servo_gain_m_per_a', _DEFAULT.actuator.servo_gain_m_per_a,
+                  'Stewart platform: true spool opening per valve current ka of every valve '
+                  '(the controller keeps its own).', 'm/A', 1e-3, 10.0, read_only=True),
     ParameterSpec('stewart_initial_rod_pressure_pa', _DEFAULT.initial_rod_pressure_pa,
                   'Stewart platform: rod-side pressure at the start (cap side holds the '
                   'platform at rest at the fully contracted posture).', 'Pa', 0.0, 6.5e6,
@@ -78,10 +93,18 @@ def build_config(values: Mapping[str, Any]) -> StewartPlatformConfig:
         supply_pressure_pa=float(values['stewart_supply_pressure_pa']),
         dead_volume_m3=float(values['stewart_dead_volume_m3']),
         internal_leakage_m3_per_s_pa=float(values['stewart_internal_leakage_m3_per_s_pa']),
-        stroke_m=float(values['stewart_stroke_m']))
-    geometry = dataclasses.replace(_DEFAULT.geometry,
-                                   mass_kg=float(values['stewart_platform_mass_kg']),
-                                   stroke_m=float(values['stewart_stroke_m']))
+        stroke_m=float(values['stewart_stroke_m']),
+        servo_gain_m_per_a=float(values['stewart_servo_gain_m_per_a']))
+    inertia = values['stewart_platform_inertia_kg_m2']
+    if len(inertia) != 3:
+        raise ValueError(f'stewart_platform_inertia_kg_m2 needs 3 principal moments, got '
+                         f'{len(inertia)}')
+    geometry = dataclasses.replace(
+        _DEFAULT.geometry, mass_kg=float(values['stewart_platform_mass_kg']),
+        stroke_m=float(values['stewart_stroke_m']),
+        inertia_kg_m2=tuple(float(v) for v in inertia),
+        platform_radius_m=float(values['stewart_platform_radius_m']),
+        base_half_angle_rad=float(values['stewart_base_half_angle_rad']))
     return StewartPlatformConfig(
         geometry=geometry, actuator=actuator,
         max_substep_s=float(values['stewart_max_substep_s']),
