@@ -14,6 +14,10 @@ stewart_controller:
     kd: [9000.0, 9000.0, 9000.0, 450.0, 450.0, 750.0]
     # Lambda of s = e' + lam e (not printed in the source). [1/s]
     lam: [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]
+    # Ki of the integral action added to (4.14), - Ki integral(e) (not in the thesis; 0: its law, gravity by the model's G only; the oil-column gain rule gives omega^3 M). [N/(m s), N m/(rad s)]
+    ki: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    # Largest |Ki integral(e)| per axis (default twice the model's weight, 2 m g, and 2 m g r_p per rotation). [N, N m]
+    integral_limit: [2943.0, 2943.0, 2943.0, 735.75, 735.75, 735.75]
     # K_tau of (4.15): rate of the force loop. [1/s]
     k_tau: 150.0
     # Largest valve current commanded. [A]

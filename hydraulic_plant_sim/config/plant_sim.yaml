@@ -76,6 +76,14 @@ plant_sim:
     stewart_internal_leakage_m3_per_s_pa: 0.0
     # Stewart platform: true platform mass (the observer and controller keep their own model: set this to simulate a payload they do not know). [kg] (read-only)
     stewart_platform_mass_kg: 150.0
+    # Stewart platform: true principal moments of inertia about the centre of mass, platform axes (observer and controller keep their own model). [kg m^2] (read-only)
+    stewart_platform_inertia_kg_m2: [7.5, 7.5, 12.5]
+    # Stewart platform: true radius of the platform joint circle; the base radius follows so that the legs stay l0 long at home (observer and controller keep their own geometry). [m] (read-only)
+    stewart_platform_radius_m: 0.25
+    # Stewart platform: true half azimuth between the two base joints of a pair (observer and controller keep their own geometry). [rad] (read-only)
+    stewart_base_half_angle_rad: 0.2617993877991494
+    # Stewart platform: true spool opening per valve current ka of every valve (the controller keeps its own). [m/A] (read-only)
+    stewart_servo_gain_m_per_a: 0.1
     # Stewart platform: rod-side pressure at the start (cap side holds the platform at rest at the fully contracted posture). [Pa] (read-only)
     stewart_initial_rod_pressure_pa: 2000000.0
     # Stewart platform: standard deviation of the LVDT noise. [m]

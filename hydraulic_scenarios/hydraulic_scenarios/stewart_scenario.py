@@ -9,6 +9,16 @@ and ``plant_sim`` (model ``stewart_platform``, lockstep, 1 kHz) as separate proc
 * ``pitch`` - up 0.1 m, then a 0.0873 rad, 2 rad/s pitch oscillation: observer vs
   Newton-Raphson (section 4.4.1, Fig. 4.8), with LVDT and force noise by default.
 
+Plant (``--plant``): ``mismatch`` (default, the headline) differs from the model the observer
+and the controller use by the amounts of :data:`PLANT_MISMATCH` (mass +20 %, inertia +20 %,
+valve gain -10 %, joint positions moved by 2.5-4 mm), with noise on every sensor (LVDT 10 um,
+force 10 N, pressures 10 kPa); ``matched`` is the model itself (the labelled variant).
+Gains (``--gains``): ``oil_column`` (default) by the stated rule of
+:func:`hydraulic_controllers.core.stewart_backstepping.oil_column_gains` at the Table 4.2
+working posture (force loop at the slowest oil-column mode, posture loop a factor 3 below, a
+triple pole with integral action); ``thesis_law`` the same rule without integral action (the
+thesis' (4.14), gravity by the model's ``G`` alone); ``default`` the controller's defaults.
+
 The figures are computed from the bag alone (:mod:`.core.stewart_run_analysis`); output under
 ``--out``: ``metrics.json``, ``tracking_errors.png``, ``estimation_errors.png``,
 ``leg_force.png``, ``observer_vs_newton_raphson.png``, the bag and one log per node.
@@ -17,6 +27,7 @@ The figures are computed from the bag alone (:mod:`.core.stewart_run_analysis`);
 from __future__ import annotations
 
 import json
+import math
 import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -26,6 +37,10 @@ import numpy as np
 from hydraulic_common.cli import (ArgumentParser, non_negative_float, output_directory,
                                   positive_float)
 from hydraulic_common.atomic_file import write_atomically
+from hydraulic_controllers.core.stewart_backstepping import oil_column_gains
+from hydraulic_models.stewart.geometry import StewartGeometry
+from hydraulic_models.stewart.hydraulics import StewartActuatorParameters
+from stewart_observer.core.observer import ObserverConfig
 from hydraulic_scenarios.launch_free import (GraphProbe, NodeSpec, ProcessGroup, ScenarioRun,
                                              run_lockstep_scenario)
 from hydraulic_identification.core.bag_io import reports_bag_errors
@@ -33,9 +48,44 @@ from hydraulic_scenarios.core.stewart_run_analysis import (AXES, TOPICS, analyse
                                                            load_stewart_run, report,
                                                            time_estimators)
 
-__all__ = ['StewartScenario', 'run_stewart_scenario', 'plot_stewart_run', 'main']
+__all__ = ['GAINS', 'PLANTS', 'PLANT_MISMATCH', 'HEADLINE_NOISE', 'rule_gains',
+           'StewartScenario', 'run_stewart_scenario', 'plot_stewart_run', 'main']
 
 EXPERIMENTS = ('tracking', 'pitch')
+PLANTS = ('mismatch', 'matched')
+GAINS = ('oil_column', 'thesis_law', 'default')
+
+_MODEL = StewartGeometry()
+_MODEL_ACTUATOR = StewartActuatorParameters()
+#: The headline plant's departures from the observer's and controller's model, as plant_sim
+#: parameters. Mass and inertia +20 % (an unknown payload); every valve's gain ka -10 % (an
+#: amplifier / spool tolerance); platform joint circle +1 % (+2.5 mm; the base radius follows
+#: so that the legs stay l0 long at home, -2.4 mm) and the base joints of a pair 0.5 deg
+#: further apart (each moved 3.9 mm along its circle): a calibration error of a few mm.
+PLANT_MISMATCH = {
+    'stewart_platform_mass_kg': 1.2 * _MODEL.mass_kg,
+    'stewart_platform_inertia_kg_m2': [1.2 * value for value in _MODEL.inertia_kg_m2],
+    'stewart_servo_gain_m_per_a': 0.9 * _MODEL_ACTUATOR.servo_gain_m_per_a,
+    'stewart_platform_radius_m': 1.01 * _MODEL.platform_radius_m,
+    'stewart_base_half_angle_rad': _MODEL.base_half_angle_rad + math.radians(0.5),
+}
+#: Sensor noise (standard deviations) of the headline runs: LVDT, force, chamber pressures.
+HEADLINE_NOISE = {'leg_length_noise_m': 1e-5, 'force_noise_n': 10.0, 'pressure_noise_pa': 1e4}
+#: The posture the gain rule is evaluated at: Table 4.2's centre (the slowest oil column of
+#: both experiments, legs longest).
+GAIN_RULE_POSTURE = (0.0, 0.0, 0.85, 0.0, 0.0, 0.0)
+GAIN_RULE_RATIO = 3.0
+
+
+def rule_gains(integral: bool = True) -> tuple[dict, dict]:
+    """stewart_controller parameters of the stated gain rule, and what it was computed from."""
+    gains = oil_column_gains(_MODEL, _MODEL_ACTUATOR, GAIN_RULE_POSTURE, GAIN_RULE_RATIO,
+                             integral=integral)
+    parameters = {'kp': list(gains.kp), 'kd': list(gains.kd), 'lam': list(gains.lam),
+                  'ki': list(gains.ki), 'k_tau': gains.k_tau}
+    return parameters, {'posture': list(GAIN_RULE_POSTURE), 'ratio': GAIN_RULE_RATIO,
+                        'oil_column_rad_s': gains.oil_column_rad_s,
+                        'omega_rad_s': gains.omega_rad_s, 'integral': integral}
 
 
 @dataclass(frozen=True)
@@ -45,6 +95,7 @@ class StewartScenario:
     initial_estimate_error: tuple = (0.1, 0.0, 0.1, 0.0, 0.0, 0.0)   # x y z roll pitch yaw
     leg_length_noise_m: float = 0.0
     force_noise_n: float = 0.0
+    pressure_noise_pa: float = 0.0
     lockstep_command_delay_s: float = 0.001
     controller_parameters: dict = field(default_factory=dict)
     plant_parameters: dict = field(default_factory=dict)
@@ -104,6 +155,7 @@ def run_stewart_scenario(scenario: StewartScenario, out_dir: Path, progress: boo
         'lockstep_wait_for_subscribers': 3,
         'stewart_leg_length_noise_m': scenario.leg_length_noise_m,
         'stewart_force_noise_n': scenario.force_noise_n,
+        'stewart_pressure_noise_pa': scenario.pressure_noise_pa,
         **scenario.plant_parameters})
     return run_lockstep_scenario(
         out_dir, plant, scenario.duration_s, list(TOPICS.values()) + ['/plant_status'], nodes,
@@ -207,10 +259,22 @@ def main(argv: list[str] | None = None) -> int:
                         help='output directory (default out/stewart_<experiment>)')
     parser.add_argument('--duration', type=positive_float, default=None,
                         help='simulated time [s] (default 4 for tracking, 6 for pitch)')
+    parser.add_argument('--plant', choices=PLANTS, default='mismatch',
+                        help='mismatch: the plant differs from the model (PLANT_MISMATCH); '
+                             'matched: the plant is the model (default mismatch)')
+    parser.add_argument('--plant-mass', type=positive_float, default=None,
+                        help='override the plant\'s mass [kg] (model: 150)')
+    parser.add_argument('--plant-servo-gain', type=positive_float, default=None,
+                        help='override the plant\'s valve gain ka [m/A] (model: 0.1)')
+    parser.add_argument('--gains', choices=GAINS, default='oil_column',
+                        help='oil_column: the stated rule with integral action; thesis_law: '
+                             'the rule without it; default: the controller\'s defaults')
     parser.add_argument('--leg-noise', type=non_negative_float, default=None,
-                        help='LVDT noise std [m] (default 0 tracking, 1e-5 pitch)')
+                        help='LVDT noise std [m] (default 1e-5)')
     parser.add_argument('--force-noise', type=non_negative_float, default=None,
-                        help='force noise std [N] (default 0 tracking, 5 pitch)')
+                        help='force noise std [N] (default 10)')
+    parser.add_argument('--pressure-noise', type=non_negative_float, default=None,
+                        help='chamber-pressure noise std [Pa] (default 1e4)')
     parser.add_argument('--thesis-start', action='store_true',
                         help='control from the first sample on the unconverged estimate, '
                              'reference applied as a jump (start_when_converged:=false, '
@@ -218,22 +282,42 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--no-progress', action='store_true')
     args = parser.parse_args(argv)
     pitch = args.experiment == 'pitch'
+    plant_parameters = dict(PLANT_MISMATCH) if args.plant == 'mismatch' else {}
+    if args.plant_mass is not None:
+        plant_parameters['stewart_platform_mass_kg'] = args.plant_mass
+    if args.plant_servo_gain is not None:
+        plant_parameters['stewart_servo_gain_m_per_a'] = args.plant_servo_gain
+    controller_parameters, gain_rule = ({}, None) if args.gains == 'default' else rule_gains(
+        integral=args.gains == 'oil_column')
+    if args.thesis_start:
+        controller_parameters.update({'start_when_converged': False, 'blend_s': 0.0})
+
+    def noise(value, key):
+        return value if value is not None else HEADLINE_NOISE[key]
+
     scenario = StewartScenario(
         experiment=args.experiment,
         duration_s=args.duration or (6.0 if pitch else 4.0),
         initial_estimate_error=(0.0,) * 6 if pitch else (0.1, 0.0, 0.1, 0.0, 0.0, 0.0),
-        leg_length_noise_m=args.leg_noise if args.leg_noise is not None else (
-            1e-5 if pitch else 0.0),
-        force_noise_n=args.force_noise if args.force_noise is not None else (
-            5.0 if pitch else 0.0),
-        controller_parameters={'start_when_converged': False, 'blend_s': 0.0}
-        if args.thesis_start else {})
+        leg_length_noise_m=noise(args.leg_noise, 'leg_length_noise_m'),
+        force_noise_n=noise(args.force_noise, 'force_noise_n'),
+        pressure_noise_pa=noise(args.pressure_noise, 'pressure_noise_pa'),
+        controller_parameters=controller_parameters, plant_parameters=plant_parameters)
     out = args.out or Path(f'out/stewart_{args.experiment}')
     run_info = run_stewart_scenario(scenario, out, progress=not args.no_progress)
     data = load_stewart_run(run_info.bag_path)
     metrics = analyse_stewart_run(data, transient_s=2.0 if not pitch else 1.0)
     metrics['timing'] = time_estimators(data)
     metrics['scenario'] = asdict(scenario)
+    metrics['conditions'] = {'plant': args.plant, 'gains': args.gains, 'gain_rule': gain_rule,
+                             'model': {'mass_kg': _MODEL.mass_kg,
+                                       'inertia_kg_m2': list(_MODEL.inertia_kg_m2),
+                                       'servo_gain_m_per_a': _MODEL_ACTUATOR.servo_gain_m_per_a,
+                                       'platform_radius_m': _MODEL.platform_radius_m,
+                                       'base_half_angle_rad': _MODEL.base_half_angle_rad,
+                                       'gravity_m_s2': _MODEL.gravity_m_s2},
+                             'observer_eigenvalues_per_s': list(
+                                 ObserverConfig().eigenvalues_per_s)}
     metrics['wall_time_s'] = run_info.wall_time_s
     write_atomically(out / 'metrics.json', json.dumps(metrics, indent=2) + '\n')
     paths = plot_stewart_run(data, metrics, out)

@@ -153,3 +153,26 @@ def test_sensor_noise_is_seeded_and_leaves_the_truth_alone():
 def test_config_rejects_a_rod_pressure_that_cannot_hold_the_platform():
     with pytest.raises(ValueError, match='initial_rod_pressure_pa'):
         StewartPlatformConfig(initial_rod_pressure_pa=7e6)
+
+
+def test_plant_parameters_default_to_the_model_and_can_make_the_plant_differ_from_it():
+    import math
+
+    from hydraulic_plant_sim.plants.stewart_platform import PARAMETERS, build_config
+
+    values = {spec.name: spec.default for spec in PARAMETERS}
+    assert build_config(values) == CONFIG
+    mismatched = build_config({**values, 'stewart_platform_inertia_kg_m2': [9.0, 9.0, 15.0],
+                               'stewart_servo_gain_m_per_a': 0.09,
+                               'stewart_platform_radius_m': 0.2525,
+                               'stewart_base_half_angle_rad': math.radians(15.5)})
+    assert mismatched.geometry.inertia_kg_m2 == (9.0, 9.0, 15.0)
+    assert mismatched.actuator.servo_gain_m_per_a == 0.09
+    # Joints moved by millimetres, legs still l0 long at home.
+    moved = np.linalg.norm(mismatched.geometry.base_joints_m - CONFIG.geometry.base_joints_m,
+                           axis=1)
+    assert np.all((moved > 1e-3) & (moved < 1e-2))
+    np.testing.assert_allclose(leg_lengths(mismatched.geometry, mismatched.geometry.home_posture),
+                               CONFIG.geometry.nominal_leg_length_m, rtol=1e-12)
+    with pytest.raises(ValueError, match='inertia'):
+        build_config({**values, 'stewart_platform_inertia_kg_m2': [9.0, 9.0]})
