@@ -16,8 +16,8 @@ stewart_controller:
     lam: [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]
     # Ki of the integral action added to (4.14), - Ki integral(e) (not in the thesis; 0: its law, gravity by the model's G only; the oil-column gain rule gives omega^3 M). [N/(m s), N m/(rad s)]
     ki: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-    # Largest |Ki integral(e)| per axis (default twice the model's weight, 2 m g, and 2 m g r_p per rotation). [N, N m]
-    integral_limit: [2943.0, 2943.0, 2943.0, 735.75, 735.75, 735.75]
+    # Largest |Ki integral(e)| per axis (default the model's weight m g, and m g r_p per rotation). [N, N m]
+    integral_limit: [1471.5, 1471.5, 1471.5, 367.875, 367.875, 367.875]
     # K_tau of (4.15): rate of the force loop. [1/s]
     k_tau: 150.0
     # Largest valve current commanded. [A]

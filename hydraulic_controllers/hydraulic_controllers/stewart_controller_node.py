@@ -81,8 +81,8 @@ STEWART_CONTROLLER_PARAMETERS = ParameterTable([
                   'thesis; 0: its law, gravity by the model\'s G only; the oil-column gain '
                   'rule gives omega^3 M).', 'N/(m s), N m/(rad s)'),
     ParameterSpec('integral_limit', _INTEGRAL_LIMIT,
-                  'Largest |Ki integral(e)| per axis (default twice the model\'s weight, 2 m g, '
-                  'and 2 m g r_p per rotation).', 'N, N m'),
+                  'Largest |Ki integral(e)| per axis (default the model\'s weight m g, and '
+                  'm g r_p per rotation).', 'N, N m'),
     ParameterSpec('k_tau', 150.0, 'K_tau of (4.15): rate of the force loop.', '1/s', 1.0, 5000.0),
     ParameterSpec('current_limit_a', 0.01, 'Largest valve current commanded.', 'A', 1e-5, 0.01),
     ParameterSpec('leg_rate_filter_hz', 0.0,

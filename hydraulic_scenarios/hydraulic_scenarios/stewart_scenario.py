@@ -37,7 +37,8 @@ import numpy as np
 from hydraulic_common.cli import (ArgumentParser, non_negative_float, output_directory,
                                   positive_float)
 from hydraulic_common.atomic_file import write_atomically
-from hydraulic_controllers.core.stewart_backstepping import oil_column_gains
+from hydraulic_controllers.core.stewart_backstepping import (default_integral_limit,
+                                                             oil_column_gains)
 from hydraulic_models.stewart.geometry import StewartGeometry
 from hydraulic_models.stewart.hydraulics import StewartActuatorParameters
 from stewart_observer.core.observer import ObserverConfig
@@ -82,7 +83,8 @@ def rule_gains(integral: bool = True) -> tuple[dict, dict]:
     gains = oil_column_gains(_MODEL, _MODEL_ACTUATOR, GAIN_RULE_POSTURE, GAIN_RULE_RATIO,
                              integral=integral)
     parameters = {'kp': list(gains.kp), 'kd': list(gains.kd), 'lam': list(gains.lam),
-                  'ki': list(gains.ki), 'k_tau': gains.k_tau}
+                  'ki': list(gains.ki), 'k_tau': gains.k_tau,
+                  'integral_limit': list(default_integral_limit(_MODEL))}
     return parameters, {'posture': list(GAIN_RULE_POSTURE), 'ratio': GAIN_RULE_RATIO,
                         'oil_column_rad_s': gains.oil_column_rad_s,
                         'omega_rad_s': gains.omega_rad_s, 'integral': integral}

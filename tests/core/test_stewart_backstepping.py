@@ -188,8 +188,10 @@ def _held_heave(plant_mass_kg, integral, seconds=2.5):
     plant = StewartPlatformModel(dataclasses.replace(
         PLANT, geometry=dataclasses.replace(GEOMETRY, mass_kg=plant_mass_kg)))
     gains = oil_column_gains(GEOMETRY, PLANT.actuator, [0, 0, 0.85, 0, 0, 0], integral=integral)
+    # The clamp wide enough for this payload (the default m g carries 44 kg here).
     controller = BacksteppingController(BacksteppingConfig(
-        kp=gains.kp, kd=gains.kd, lam=gains.lam, ki=gains.ki, k_tau=gains.k_tau))
+        kp=gains.kp, kd=gains.kd, lam=gains.lam, ki=gains.ki, k_tau=gains.k_tau,
+        integral_limit=tuple(2.0 * value for value in BacksteppingConfig().integral_limit)))
     observer = PoseObserver(ObserverConfig(), HOME)
     target = ReferenceSample(HOME + [0, 0, 0.1, 0, 0, 0], np.zeros(6), np.zeros(6))
     pending, errors = np.zeros(6), []
@@ -226,3 +228,15 @@ def test_a_heavier_plant_settles_where_the_linear_analysis_predicts_and_integral
                                integral=True)
     assert abs(offset_integral) < 0.15 * abs(predicted)
     assert abs(offset_integral) > 0.5 * abs(floor)
+
+
+def test_the_heave_prediction_counts_only_what_the_integral_clamp_lets_it_carry():
+    from hydraulic_controllers.core.stewart_backstepping import steady_heave_error
+
+    args = (200.0, 150.0, 1e5, 5e3, 10.0, (-45.0, -96.0))
+    free = steady_heave_error(*args, integral=True)
+    without = steady_heave_error(*args)
+    assert steady_heave_error(*args, integral=True, integral_limit_n=1e9) == free
+    assert steady_heave_error(*args, integral=True, integral_limit_n=0.0) == pytest.approx(
+        without)
+    assert without < steady_heave_error(*args, integral=True, integral_limit_n=500.0) < free

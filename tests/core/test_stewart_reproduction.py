@@ -32,7 +32,8 @@ def _metrics(name: str, index: int) -> dict:
                      'controller_parameters': {
                          'kp': [157528.0] * 3 + [7876.0] * 2 + [13127.0],
                          'kd': [9186.0] * 6, 'lam': [12.25] * 6,
-                         'ki': [2205141.0 if integral else 0.0] * 6, 'k_tau': 73.5}},
+                         'ki': [2205141.0 if integral else 0.0] * 6, 'k_tau': 73.5,
+                         'integral_limit': [1471.5] * 3 + [367.9] * 3}},
         'conditions': {'plant': 'mismatch', 'gains': 'oil_column',
                        'gain_rule': {'posture': [0.0, 0.0, 0.85, 0.0, 0.0, 0.0], 'ratio': 3.0,
                                      'oil_column_rad_s': 73.49, 'omega_rad_s': 24.50,
@@ -101,6 +102,8 @@ def test_render_gives_every_block_from_the_metrics_files(out_dir):
     row = next(line for line in blocks['tracking'].splitlines() if line.startswith('| x |'))
     assert row == '| x | +-4 mm | 1.00 mm | 3.00 mm | 5.00 mm |'
     assert 'x 0.25' in blocks['tracking']                     # 1 mm / 4 mm
+    # Headline errors 1, 2, 3, 4, 5, 6 mm / mrad: x 0.25, y 0.4, roll 0.13, pitch 0.17, yaw 0.6.
+    assert 'missed on x, roll, pitch (why' in blocks['tracking']
     assert '**prediction**' in blocks['tracking']
     assert '0.104 s | never |' in blocks['estimation']       # matched run 2 never settled
     assert '**built in by a calibration**' in blocks['estimation']

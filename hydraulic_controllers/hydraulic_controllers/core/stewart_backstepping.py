@@ -169,7 +169,7 @@ def oil_column_gains(geometry: StewartGeometry, actuator: StewartActuatorParamet
 
 def steady_heave_error(plant_mass_kg: float, model_mass_kg: float, kp_z: float, kd_z: float,
                        lam_z: float, observer_eigenvalues_per_s, integral: bool = False,
-                       gravity_m_s2: float = 9.81) -> float:
+                       gravity_m_s2: float = 9.81, integral_limit_n: float = math.inf) -> float:
     """Predicted steady z error (truth - reference) [m] of a plant of ``plant_mass_kg`` held
     at rest by the law (4.14) + (4.15) with a ``model_mass_kg`` model, on the observer (4.16).
 
@@ -178,7 +178,9 @@ def steady_heave_error(plant_mass_kg: float, model_mass_kg: float, kp_z: float, 
     truth and its velocity estimate is ``b = k1 a / k2`` (``s^2 + k1 s + k2`` its error
     polynomial). The law then balances ``dm g`` with ``Kp e_hat + Kd (b + lam e_hat)`` and the
     ``M q_r''`` term's ``- m lam b``: ``e_hat = -(dm g + (Kd + m lam) b) / (Kp + Kd lam)``.
-    Integral action makes ``e_hat = 0``; the observer's ``a / k2`` stays.
+    Integral action makes ``e_hat = 0`` as long as the force it has to carry,
+    ``dm g + (Kd + m lam) b``, is within ``integral_limit_n``; beyond, the rest is balanced as
+    without it. The observer's ``a / k2`` stays.
     """
     first, second = (float(v) for v in observer_eigenvalues_per_s)
     k1, k2 = -(first + second), first * second
@@ -186,18 +188,21 @@ def steady_heave_error(plant_mass_kg: float, model_mass_kg: float, kp_z: float, 
     acceleration = weight_error / model_mass_kg
     estimate_above_truth = acceleration / k2
     rate_bias = k1 * acceleration / k2
-    estimate_error = 0.0 if integral else -(
-        weight_error + (kd_z + model_mass_kg * lam_z) * rate_bias) / (kp_z + kd_z * lam_z)
+    needed = weight_error + (kd_z + model_mass_kg * lam_z) * rate_bias
+    if integral:
+        needed = math.copysign(max(abs(needed) - integral_limit_n, 0.0), needed)
+    estimate_error = -needed / (kp_z + kd_z * lam_z)
     return estimate_error - estimate_above_truth
 
 
 def default_integral_limit(geometry: StewartGeometry) -> tuple:
-    """Twice the model's weight ``2 m g`` [N] per translation and its moment at the platform
-    radius ``2 m g r_p`` [N m] per rotation. More than the payload's weight is needed: with a
-    payload of a third of the model's mass the integral also has to carry the ``Kd`` and
-    ``M q_r''`` terms of the observer's velocity bias (:func:`steady_heave_error`), about as
-    much again (1.7 kN for 50 kg on 150 kg with the oil-column gains)."""
-    weight = 2.0 * geometry.mass_kg * geometry.gravity_m_s2
+    """The model's weight ``m g`` [N] per translation and its moment at the platform radius
+    ``m g r_p`` [N m] per rotation. A payload needs more than its weight: the integral also
+    carries the ``Kd`` and ``M q_r''`` terms of the observer's velocity bias
+    (:func:`steady_heave_error`), so this covers a payload of about 30 % of the model's
+    mass with the oil-column gains (44 kg; 50 kg on 150 kg needs 1.7 kN). Twice this made the
+    mismatched Table 4.2 run ring (CHANGELOG, issue 17)."""
+    weight = geometry.mass_kg * geometry.gravity_m_s2
     moment = weight * geometry.platform_radius_m
     return (weight,) * 3 + (moment,) * 3
 

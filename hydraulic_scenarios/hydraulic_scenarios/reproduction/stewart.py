@@ -148,10 +148,14 @@ def _tracking(runs: dict) -> str:
     head = runs['mismatch_tracking']['tracking']['max_abs_error']
     ratios = ', '.join(f'{axis} {head[axis] / THESIS["tracking"][axis]:.2g}'
                        for axis in _AXES if THESIS['tracking'][axis])
+    outside = [axis for axis in _AXES if THESIS['tracking'][axis]
+               and not 1.0 / 3.0 <= head[axis] / THESIS['tracking'][axis] <= 3.0]
+    verdict = ('met on every axis' if not outside else
+               'missed on ' + ', '.join(outside) + ' (why: below the table)')
     lines += ['', f'Headline / thesis: {ratios}. Kind: **prediction** (nothing is fitted to '
               'the thesis\' figures: the gains come from the rule, the mismatch amounts are '
               'our choice). Aimed for: the thesis\' order of magnitude (within a factor 3 '
-              'either way), not a match.']
+              f'either way), not a match: {verdict}.']
     return '\n'.join(lines)
 
 
@@ -222,14 +226,18 @@ def _gravity(runs: dict) -> str:
             scenario['plant_parameters']['stewart_platform_mass_kg'],
             conditions['model']['mass_kg'], gains['kp'][2], gains['kd'][2], gains['lam'][2],
             conditions['observer_eigenvalues_per_s'], integral=integral,
-            gravity_m_s2=conditions['model']['gravity_m_s2'])
+            gravity_m_s2=conditions['model']['gravity_m_s2'],
+            integral_limit_n=gains['integral_limit'][2])
+        if integral:
+            label += f', clamped at {gains["integral_limit"][2]:.0f} N'
         lines.append(f'| {label}, Kp_z = {gains["kp"][2]:.0f} N/m | {predicted * 1e3:.2f} mm | '
                      f'{metrics["tracking"]["mean_error"]["z"] * 1e3:.2f} mm | '
                      f'{metrics["tracking"]["max_abs_error"]["z"] * 1e3:.2f} mm |')
     lines += ['', 'Predicted by `steady_heave_error` (the law and the observer linearised at '
               'rest: the weight the model lacks, and the observer reading it as an '
               'acceleration, which biases its velocity estimate by k1 a / k2 and its '
-              'position by a / k2). Kind: **prediction** (no fit). Aimed for: the mean within '
+              'position by a / k2; an integral at its clamp carries only the clamp). Kind: '
+              '**prediction** (no fit). Aimed for: the mean within '
               '10 % of the prediction (for the thesis\' law; Table 4.2 moves the platform, '
               'the prediction is for rest).']
     return '\n'.join(lines)
