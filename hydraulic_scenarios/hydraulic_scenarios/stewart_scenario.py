@@ -11,7 +11,7 @@ and ``plant_sim`` (model ``stewart_platform``, lockstep, 1 kHz) as separate proc
 
 Plant (``--plant``): ``mismatch`` (default, the headline) differs from the model the observer
 and the controller use by the amounts of :data:`PLANT_MISMATCH` (mass +20 %, inertia +20 %,
-valve gain -10 %, joint positions moved by 2.5-4 mm), with noise on every sensor (LVDT 10 um,
+valve gain -10 %, joint positions moved by 2.5-5.3 mm), with noise on every sensor (LVDT 10 um,
 force 10 N, pressures 10 kPa); ``matched`` is the model itself (the labelled variant).
 Gains (``--gains``): ``oil_column`` (default) by the stated rule of
 :func:`hydraulic_controllers.core.stewart_backstepping.oil_column_gains` at the Table 4.2
@@ -61,8 +61,9 @@ _MODEL_ACTUATOR = StewartActuatorParameters()
 #: The headline plant's departures from the observer's and controller's model, as plant_sim
 #: parameters. Mass and inertia +20 % (an unknown payload); every valve's gain ka -10 % (an
 #: amplifier / spool tolerance); platform joint circle +1 % (+2.5 mm; the base radius follows
-#: so that the legs stay l0 long at home, -2.4 mm) and the base joints of a pair 0.5 deg
-#: further apart (each moved 3.9 mm along its circle): a calibration error of a few mm.
+#: so that the legs stay l0 long at home, +3.6 mm) and the base joints of a pair 0.5 deg
+#: further apart: each base joint moved 5.3 mm, each platform joint 2.5 mm (a calibration
+#: error of a few mm).
 PLANT_MISMATCH = {
     'stewart_platform_mass_kg': 1.2 * _MODEL.mass_kg,
     'stewart_platform_inertia_kg_m2': [1.2 * value for value in _MODEL.inertia_kg_m2],

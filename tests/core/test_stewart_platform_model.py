@@ -171,7 +171,7 @@ def test_plant_parameters_default_to_the_model_and_can_make_the_plant_differ_fro
     # Joints moved by millimetres, legs still l0 long at home.
     moved = np.linalg.norm(mismatched.geometry.base_joints_m - CONFIG.geometry.base_joints_m,
                            axis=1)
-    assert np.all((moved > 1e-3) & (moved < 1e-2))
+    np.testing.assert_allclose(moved, 5.3e-3, atol=0.05e-3)   # as PLANT_MISMATCH says
     np.testing.assert_allclose(leg_lengths(mismatched.geometry, mismatched.geometry.home_posture),
                                CONFIG.geometry.nominal_leg_length_m, rtol=1e-12)
     with pytest.raises(ValueError, match='inertia'):
