@@ -6,6 +6,8 @@ excitation:
     amplitude: 0.8
     # Frequency of the input (paper: the bandwidth 0.2 Hz, and 0.1 Hz as a check). [Hz]
     frequency_hz: 0.2
+    # sine: offset + amplitude sin(2 pi frequency_hz t); ramp: offset + amplitude t / duration_s (frequency_hz unused; paper Fig. 7).
+    waveform: sine
     # Constant added to the sinusoid (normalised).
     offset: 0.0
     # Excitation time from the first sample; then the input is 0. [s]

@@ -5,9 +5,10 @@ Answers every ``crane_joint_measurement`` sample with one ``valve_command``
 
     u(t) = offset + amplitude sin(2 pi frequency t),   t = sample time - first sample time
 
-for ``duration_s``; from then on ``u = 0``, and with ``exit_when_done`` the node exits (code 0)
-after answering the first sample past the end with 0. On SIGINT/SIGTERM it sends a final 0.
-A non-finite sample time is answered with 0.
+(``waveform:=ramp``: ``u(t) = offset + amplitude t / duration_s``, the paper's low-rate input
+ramp of Fig. 7) for ``duration_s``; from then on ``u = 0``, and with ``exit_when_done`` the node
+exits (code 0) after answering the first sample past the end with 0. On SIGINT/SIGTERM it
+sends a final 0. A non-finite sample time is answered with 0.
 
 Inputs as every controller (:mod:`hydraulic_common.controller_node`): nothing is sent
 before the first fresh sample; samples stamped in the future or older than
@@ -42,6 +43,10 @@ EXCITATION_PARAMETERS = ParameterTable([
     ParameterSpec('frequency_hz', 0.2,
                   'Frequency of the input (paper: the bandwidth 0.2 Hz, and 0.1 Hz as a check).',
                   'Hz', 1e-4, 100.0),
+    ParameterSpec('waveform', 'sine',
+                  'sine: offset + amplitude sin(2 pi frequency_hz t); ramp: offset + amplitude '
+                  't / duration_s (frequency_hz unused; paper Fig. 7).',
+                  choices=('sine', 'ramp')),
     ParameterSpec('offset', 0.0, 'Constant added to the sinusoid (normalised).', '', -1.0, 1.0),
     ParameterSpec('duration_s', 25.0,
                   'Excitation time from the first sample; then the input is 0.', 's',
@@ -65,12 +70,15 @@ class ExcitationConfig:
     valve_count: int
     valve_index: int
     exit_when_done: bool
+    waveform: str = 'sine'
     guard: GuardConfig = GuardConfig()
 
     def __post_init__(self) -> None:
         if self.amplitude + abs(self.offset) > 1.0 + 1e-12:
             raise ValueError(f'amplitude + |offset| = {self.amplitude + abs(self.offset):g} '
                              f'exceeds the valve range 1')
+        if self.waveform not in ('sine', 'ramp'):
+            raise ValueError(f"waveform must be 'sine' or 'ramp', got {self.waveform!r}")
         if self.valve_index >= self.valve_count:
             raise ValueError(f'valve_index {self.valve_index} needs valve_count > '
                              f'{self.valve_index}, got {self.valve_count}')
@@ -79,6 +87,8 @@ class ExcitationConfig:
         """The normalised input at time ``t_s`` since the start (0 outside [0, duration))."""
         if not (math.isfinite(t_s) and 0.0 <= t_s < self.duration_s):
             return 0.0
+        if self.waveform == 'ramp':
+            return self.offset + self.amplitude * t_s / self.duration_s
         return self.offset + self.amplitude * math.sin(2.0 * math.pi * self.frequency_hz * t_s)
 
 
@@ -109,9 +119,10 @@ class ExcitationNode(ControllerNode):
     def on_configure(self, config: ExcitationConfig) -> None:
         self._start_s: float | None = None
         self._done = False
-        self.get_logger().info(
-            f'excitation u = {config.offset:g} + {config.amplitude:g} sin(2 pi '
-            f'{config.frequency_hz:g} t) for {config.duration_s:g} s from the first sample')
+        shape = (f'{config.amplitude:g} t / {config.duration_s:g}' if config.waveform == 'ramp'
+                 else f'{config.amplitude:g} sin(2 pi {config.frequency_hz:g} t)')
+        self.get_logger().info(f'excitation u = {config.offset:g} + {shape} for '
+                               f'{config.duration_s:g} s from the first sample')
 
     def strategy(self) -> str:
         return 'excitation'

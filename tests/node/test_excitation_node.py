@@ -10,7 +10,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hydraulic_common.conversions import seconds_to_stamp
-from hydraulic_identification.excitation_node import ExcitationNode
+from hydraulic_identification.excitation_node import ExcitationConfig, ExcitationNode
 from hydraulic_interfaces.msg import CraneJointMeasurement, ValveCommand
 from sim_clock import SIM_TIME, SimClock
 
@@ -81,3 +81,15 @@ def test_shutdown_sends_a_final_zero_answering_the_last_sample(loop, spin_until)
     final = commands[-1]
     assert (final.sensor_sequence, list(final.current)) == (1, [0.0, 0.0])
     assert final.unit == ValveCommand.UNIT_NORMALIZED
+
+
+def test_the_ramp_waveform_rises_linearly_from_the_offset():
+    # Paper Fig. 7: a low-rate input ramp from rest; 0 again from duration_s on.
+    config = ExcitationConfig(amplitude=0.5, frequency_hz=1.0, offset=0.1, duration_s=2.0,
+                              valve_count=1, valve_index=0, exit_when_done=True,
+                              waveform='ramp')
+    assert [config.input_at(t) for t in (0.0, 1.0, 1.5)] == pytest.approx([0.1, 0.35, 0.475])
+    assert config.input_at(2.0) == 0.0 and config.input_at(-0.1) == 0.0
+    with pytest.raises(ValueError, match='waveform'):
+        ExcitationConfig(amplitude=0.5, frequency_hz=1.0, offset=0.0, duration_s=2.0,
+                         valve_count=1, valve_index=0, exit_when_done=True, waveform='square')
