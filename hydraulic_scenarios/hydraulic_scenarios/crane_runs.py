@@ -10,6 +10,7 @@ command line is :mod:`hydraulic_scenarios.crane_scenario`; the auto-tune loop
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,12 +21,13 @@ from hydraulic_common.atomic_file import write_atomically
 from hydraulic_scenarios.launch_free import NodeSpec, run_lockstep_scenario
 from hydraulic_identification.core.bag_io import BagError, read_bag, stamp_s
 from hydraulic_identification.core.crane_bag import load_crane_experiment
-from hydraulic_identification.core.minimal_model import identify_minimal_model
+from hydraulic_identification.core.minimal_model import IdentificationData, identify_minimal_model
 from hydraulic_identification.identify_bag import plot_identification, table_row
 from hydraulic_models.crane import PAPER_PEAK_ERROR_REDUCTION_PCT, PAPER_TABLE_I
 
-__all__ = ['IdentificationRun', 'TrackingRun', 'analyse_tracking', 'load_tracking',
-           'plot_tracking', 'record_identification', 'record_tracking', 'run_identification',
+__all__ = ['IdentificationRun', 'RampRun', 'TrackingRun', 'analyse_ramp', 'analyse_tracking',
+           'identify', 'identify_recording', 'load_tracking', 'plot_tracking',
+           'record_identification', 'record_tracking', 'run_identification', 'run_ramp',
            'run_tracking']
 
 MEASUREMENT_TOPIC = '/crane_joint_measurement'
@@ -97,17 +99,33 @@ def record_identification(run: IdentificationRun, out_dir: Path, progress: bool 
                    [excitation], 'excite', subscribers=2, progress=progress)
 
 
-def run_identification(run: IdentificationRun, out_dir: Path, progress: bool = True) -> dict:
+#: The identification every crane run uses: bag data in, a result object out (its
+#: ``as_dict()``, ``verdict`` and ``residual_rms_m`` are what the runs report).
+identify = identify_minimal_model
+
+
+def identify_recording(run: IdentificationRun, out_dir: Path, progress: bool = True,
+                       plots: bool = True, write_metrics: bool = True):
+    """Excite, record, identify: ``(data, fit, metrics)``; ``metrics.json`` and Figs. 3-5
+    in ``out_dir`` (unless ``write_metrics`` / ``plots`` is false)."""
     started = time.monotonic()
     bag_path = record_identification(run, out_dir, progress)
-    data = load_crane_experiment(bag_path)
-    fit = identify_minimal_model(data)
-    title = f'excitation {run.frequency_hz:g} Hz, amplitude {run.amplitude:g}'
-    plot_identification(fit, Path(out_dir), title)
+    data: IdentificationData = load_crane_experiment(bag_path)
+    fit = identify(data)
+    if plots:
+        title = f'excitation {run.frequency_hz:g} Hz, amplitude {run.amplitude:g}'
+        plot_identification(fit, Path(out_dir), title)
     metrics = {'run': run.__dict__ | {'duration_s': run.duration_s}, 'fit': fit.as_dict(),
                'paper': PAPER_TABLE_I.get(run.frequency_hz), 'bag': str(bag_path),
+               'stroke_range_m': [float(data.stroke_m.min()), float(data.stroke_m.max())],
                'wall_time_s': time.monotonic() - started}
-    write_atomically(Path(out_dir) / 'metrics.json', json.dumps(metrics, indent=2) + '\n')
+    if write_metrics:
+        write_atomically(Path(out_dir) / 'metrics.json', json.dumps(metrics, indent=2) + '\n')
+    return data, fit, metrics
+
+
+def run_identification(run: IdentificationRun, out_dir: Path, progress: bool = True) -> dict:
+    _data, fit, metrics = identify_recording(run, out_dir, progress)
     print(table_row(fit, f'{run.frequency_hz:g} Hz'))
     return metrics
 
@@ -200,6 +218,10 @@ def plot_tracking(runs: list[tuple[TrackingRun, dict]], path: Path, title: str) 
     plt.close(figure)
 
 
+def _plant_label(parameters: dict) -> str:
+    return ', '.join(f'{k}:={v}' for k, v in parameters.items()) or 'defaults'
+
+
 def run_tracking(runs: list[TrackingRun], out_dir: Path, progress: bool = True) -> dict:
     out_dir = Path(out_dir)
     results = []
@@ -214,7 +236,7 @@ def run_tracking(runs: list[TrackingRun], out_dir: Path, progress: bool = True) 
               f'peak error {metrics["peak_error_true_m"] * 1e3:.2f} mm (true stroke), '
               f'{metrics["peak_error_measured_m"] * 1e3:.2f} mm (encoder), peak |u| '
               f'{metrics["peak_command"]:.2f}')
-    summary = {'runs': [m for _r, _d, m in results]}
+    summary = {'plant': runs[0].plant_parameters, 'runs': [m for _r, _d, m in results]}
     by_ff = {r.feedforward_enabled: m for r, _d, m in results}
     if set(by_ff) == {True, False}:
         for which in ('true', 'measured'):
@@ -225,6 +247,160 @@ def run_tracking(runs: list[TrackingRun], out_dir: Path, progress: bool = True) 
               f'(true stroke), {summary["peak_error_reduction_measured_pct"]:.0f} % (encoder)'
               f'   (paper: about {PAPER_PEAK_ERROR_REDUCTION_PCT:g} %)')
     plot_tracking([(r, d) for r, d, _m in results], out_dir / 'tracking.png',
-                  f'trajectory {runs[0].trajectory} (lockstep, crane_joint defaults)')
+                  f'trajectory {runs[0].trajectory} (lockstep, crane_joint '
+                  f'{_plant_label(runs[0].plant_parameters)})')
     write_atomically(out_dir / 'metrics.json', json.dumps(summary, indent=2) + '\n')
     return summary
+
+
+# --- the ramp test (paper Fig. 7) ---------------------------------------------------------
+@dataclass(frozen=True)
+class RampRun:
+    """Open-loop input ramp ``u = amplitude t / duration_s`` from rest (paper Fig. 7)."""
+
+    amplitude: float = 0.5
+    duration_s: float = 20.0
+    onset_threshold_m: float = 1e-4      # true stroke: motion counts from this on
+    encoder_threshold_m: float = 1e-3    # encoder: at least this (noise + vibration ~0.4 mm)
+    lockstep_command_delay_s: float = 0.001
+    plant_parameters: dict = field(default_factory=dict)
+
+    @property
+    def rate_per_s(self) -> float:
+        return self.amplitude / self.duration_s
+
+
+def record_ramp(run: RampRun, out_dir: Path, progress: bool = True) -> Path:
+    excitation = NodeSpec('excitation', 'hydraulic_identification', 'excitation', {
+        'waveform': 'ramp', 'amplitude': run.amplitude, 'duration_s': run.duration_s},
+        exits_by_itself=True)
+    return _record(run, out_dir, [MEASUREMENT_TOPIC, COMMAND_TOPIC, TRUTH_TOPIC,
+                                  PLANT_STATUS_TOPIC], [excitation], 'ramp', subscribers=2,
+                   progress=progress)
+
+
+def load_ramp(bag_path: Path) -> dict[str, np.ndarray]:
+    """Per command: time, input, true stroke; per encoder update: time, value (from the bag)."""
+    messages = read_bag(bag_path, {
+        COMMAND_TOPIC: 'hydraulic_interfaces/msg/ValveCommand',
+        MEASUREMENT_TOPIC: 'hydraulic_interfaces/msg/CraneJointMeasurement',
+        TRUTH_TOPIC: 'hydraulic_interfaces/msg/ActuatorState'}).messages
+    commands = {}
+    for message in messages[COMMAND_TOPIC]:
+        commands.setdefault(message.sensor_sequence, (stamp_s(message.header.stamp),
+                                                      float(message.current[0])))
+    truth = {}
+    for message in messages[TRUTH_TOPIC]:
+        truth.setdefault(round(stamp_s(message.header.stamp) * 1e3), message.position)
+    encoder = {}
+    for message in messages[MEASUREMENT_TOPIC]:
+        encoder.setdefault(message.stroke_update_count, (stamp_s(message.stroke_stamp),
+                                                         float(message.stroke)))
+    if not commands or not truth:
+        raise BagError(f'{bag_path}: no commands or no truth recorded')
+    command_time, command = (np.array(v) for v in zip(*sorted(commands.values())))
+    encoder_time, encoder_value = (np.array(v) for v in zip(*sorted(encoder.values())))
+    return {'time_s': command_time, 'input': command,
+            'true_stroke_m': np.array([truth.get(round(t * 1e3), np.nan) for t in command_time]),
+            'encoder_time_s': encoder_time, 'encoder_m': encoder_value}
+
+
+def analyse_ramp(data: dict[str, np.ndarray], run: RampRun) -> dict:
+    """Input at the onset of motion (true stroke; encoder) against the true W/2."""
+    from hydraulic_plant_sim.plants.crane_joint import PARAMETERS, build_config
+
+    values = {spec.name: spec.default for spec in PARAMETERS} | dict(run.plant_parameters)
+    config = build_config(values)
+    t0 = data['time_s'][0]
+    true = data['true_stroke_m']
+    moved = np.flatnonzero(np.abs(true - true[0]) > run.onset_threshold_m)
+    onset_true = None if len(moved) == 0 else int(moved[0])
+    # The encoder: its value against the mean of its first second (noise 0.2 mm + 0.3 mm
+    # vibration: the threshold is 3 x that noise or the true-stroke threshold, the larger).
+    et, ev = data['encoder_time_s'], data['encoder_m']
+    rest = ev[et < et[0] + 1.0]
+    threshold = max(run.encoder_threshold_m, 3.0 * float(np.std(rest)))
+    moved_encoder = np.flatnonzero(np.abs(ev - rest.mean()) > threshold)
+    onset_encoder_s = None if len(moved_encoder) == 0 else float(et[moved_encoder[0]])
+
+    def input_at(time_s: float) -> float:
+        return float(data['input'][max(np.searchsorted(data['time_s'], time_s, 'right') - 1, 0)])
+
+    half_width = 0.5 * config.dead_zone_width
+    lag_s = config.aggregated_lag_s(0.0) + run.lockstep_command_delay_s
+    result = {
+        'ramp_rate_per_s': run.rate_per_s, 'amplitude': run.amplitude,
+        'duration_s': run.duration_s, 'onset_threshold_m': run.onset_threshold_m,
+        'true_half_dead_zone': half_width,
+        # The input the valve sees lags the command: at the ramp's rate that is rate x lag.
+        'lag_s': lag_s, 'lag_input': run.rate_per_s * lag_s,
+        # A minimal-model joint (the dead zone alone, true K, W, lag) moves the threshold
+        # after the band's edge when K r t^2 / 2 = threshold: u = W/2 + r lag + sqrt(2 r thr / K).
+        'minimal_model_onset_input': half_width + run.rate_per_s * lag_s + math.sqrt(
+            2.0 * run.rate_per_s * run.onset_threshold_m / config.gain_m_per_s),
+        'breakaway_force_n': config.breakaway_force_n,
+        'paper_half_dead_zone': 0.5 * PAPER_TABLE_I[0.2]['dead_zone_width'],
+        'final_stroke_change_m': float(true[-1] - true[0]),
+    }
+    if onset_true is not None:
+        result['onset_time_true_s'] = float(data['time_s'][onset_true] - t0)
+        result['onset_input_true'] = float(data['input'][onset_true])
+        result['onset_excess_true'] = result['onset_input_true'] - half_width
+        result['onset_beyond_minimal_model'] = (result['onset_input_true']
+                                                - result['minimal_model_onset_input'])
+    if onset_encoder_s is not None:
+        result['onset_time_encoder_s'] = onset_encoder_s - t0
+        result['onset_input_encoder'] = input_at(onset_encoder_s)
+        result['onset_excess_encoder'] = result['onset_input_encoder'] - half_width
+        result['encoder_threshold_m'] = threshold
+    return result
+
+
+def plot_ramp(runs: list[tuple[str, dict, dict]], path: Path) -> None:
+    """Stroke against time beside the input scaled by 0.1 (as the paper's Fig. 7)."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    figure, axis = plt.subplots(figsize=(9, 4.5))
+    for index, (label, data, metrics) in enumerate(runs):
+        colour = f'C{index}'
+        t = data['time_s'] - data['time_s'][0]
+        axis.plot(data['encoder_time_s'] - data['time_s'][0],
+                  (data['encoder_m'] - data['encoder_m'][0]) * 1e3, color=colour, lw=0.5,
+                  alpha=0.5)
+        axis.plot(t, (data['true_stroke_m'] - data['true_stroke_m'][0]) * 1e3, color=colour,
+                  lw=1.2, label=f'{label}: stroke change (true; thin: encoder)')
+        if 'onset_time_true_s' in metrics:
+            axis.axvline(metrics['onset_time_true_s'], color=colour, ls=':', lw=1.0)
+    data = runs[0][1]
+    axis.plot(data['time_s'] - data['time_s'][0], data['input'] * 0.1 * 1e3, 'k--', lw=1.0,
+              label='input u x 0.1 (in thousandths)')
+    axis.set_xlabel('time [s]')
+    axis.set_ylabel('stroke change [mm]; 0.1 u [1e-3]')
+    axis.set_title('ramp input from rest (paper Fig. 7); dotted: onset of motion', fontsize=10)
+    axis.grid(True, alpha=0.3)
+    axis.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
+def run_ramp(runs: dict[str, RampRun], out_dir: Path, progress: bool = True) -> dict:
+    """Each named ramp run, its onset analysis, one plot and ``metrics.json``."""
+    out_dir = Path(out_dir)
+    results, plotted = {}, []
+    for name, run in runs.items():
+        bag = record_ramp(run, out_dir / name, progress)
+        data = load_ramp(bag)
+        metrics = analyse_ramp(data, run) | {'bag': str(bag), 'plant': run.plant_parameters}
+        results[name] = metrics
+        plotted.append((name, data, metrics))
+        onset = metrics.get('onset_input_true')
+        print(f'ramp {name}: motion (> {run.onset_threshold_m * 1e3:g} mm) from u = '
+              + (f'{onset:.3f}' if onset is not None else 'never')
+              + f' (true W/2 = {metrics["true_half_dead_zone"]:.3f}; a minimal-model joint: '
+                f'{metrics["minimal_model_onset_input"]:.3f})')
+    plot_ramp(plotted, out_dir / 'ramp.png')
+    write_atomically(out_dir / 'metrics.json', json.dumps({'runs': results}, indent=2) + '\n')
+    return results

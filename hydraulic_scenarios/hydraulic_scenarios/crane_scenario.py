@@ -5,7 +5,12 @@ Subcommands (each writes bags, logs, figures and ``metrics.json`` under ``--out`
 * ``identify --frequency 0.2``: ``plant_sim`` (model ``crane_joint``) + ``excitation`` +
   ``bag_recorder``; the plant runs the excitation's duration, then the bag is identified
   offline (paper Figs. 3-5 and a Table I row).
-* ``table1``: ``identify`` at 0.2 Hz and at 0.1 Hz, and Table I with the paper's columns.
+* ``table1``: ``identify`` at 0.2 Hz and at 0.1 Hz, Table I with the paper's columns, and the
+  cross-validation: the model identified at each frequency predicts the other's record
+  (prediction RMS, against the noise floor); everything in ``metrics.json``.
+* ``ramp``: the paper's Fig. 7, an open-loop input ramp from rest (``excitation
+  waveform:=ramp``): at which input the joint starts to move, against the true W/2; once on
+  the ``--plant`` plant, and with ``--beside-default`` once more on the default plant.
 * ``track --trajectory A``: ``plant_sim`` + ``crane_controller`` + ``bag_recorder``; with
   ``--compare`` once with feedback only and once with feed-forward + feedback, and the peak
   tracking error of each (paper Fig. 8: about 50 % less with the feed-forward).
@@ -27,12 +32,15 @@ from hydraulic_common.cli import (ArgumentParser, fail, output_directory, positi
                                   positive_int)
 from hydraulic_common.atomic_file import write_atomically
 from hydraulic_identification.core.bag_io import BagError
+from hydraulic_identification.core.cross_validation import cross_validate
 from hydraulic_identification.core.minimal_model import IdentificationError
 from hydraulic_models.crane import PAPER_TABLE_I
 
 from hydraulic_scenarios.crane_autotune import run_autotune
-from hydraulic_scenarios.crane_runs import (IdentificationRun, TrackingRun, run_identification,
+from hydraulic_scenarios.crane_runs import (IdentificationRun, RampRun, TrackingRun,
+                                            identify_recording, run_identification, run_ramp,
                                             run_tracking)
+from hydraulic_identification.identify_bag import table_row
 from hydraulic_scenarios.launch_free import LaunchError
 
 __all__ = ['format_table_one', 'main']
@@ -64,10 +72,17 @@ def main(argv: list[str] | None = None) -> int:
     track.add_argument('--periods', type=positive_float, default=1.5)
     autotune = sub.add_parser('autotune', help='excite, identify, push, track A')
     autotune.add_argument('--periods', type=positive_float, default=1.5)
+    ramp = sub.add_parser('ramp', help='input ramp from rest: onset of motion (Fig. 7)')
+    ramp.add_argument('--amplitude', type=positive_float, default=0.5,
+                      help='input at the end of the ramp (default 0.5)')
+    ramp.add_argument('--duration', type=positive_float, default=20.0,
+                      help='ramp time [s] (default 20: 0.025 per second)')
+    ramp.add_argument('--beside-default', action='store_true',
+                      help='run the default plant too, for comparison')
     for command in (identify, table, autotune):
         command.add_argument('--amplitude', type=positive_float, default=0.8)
         command.add_argument('--excitation-periods', type=positive_int, default=5)
-    for command in (identify, table, track, autotune):
+    for command in (identify, table, track, autotune, ramp):
         command.add_argument('--out', type=output_directory, default=None)
         command.add_argument('--plant', action='append', default=[],
                              help='plant_sim parameter name:=value (repeatable)')
@@ -82,15 +97,12 @@ def main(argv: list[str] | None = None) -> int:
                                                  args.excitation_periods,
                                                  plant_parameters=plant), out, progress)
         elif args.command == 'table1':
-            results = {}
-            for frequency in (0.2, 0.1):
-                results[frequency] = run_identification(
-                    IdentificationRun(frequency, args.amplitude, args.excitation_periods,
-                                      plant_parameters=plant),
-                    out / f'{frequency:g}hz', progress)['fit']
-            print(format_table_one(results))
-            write_atomically(out / 'table1.json', json.dumps(
-                {f'{f:g}': r for f, r in results.items()}, indent=2) + '\n')
+            run_table_one(out, args.amplitude, args.excitation_periods, plant, progress)
+        elif args.command == 'ramp':
+            runs = {'plant': RampRun(args.amplitude, args.duration, plant_parameters=plant)}
+            if args.beside_default:
+                runs['default'] = RampRun(args.amplitude, args.duration)
+            run_ramp(runs, out, progress)
         elif args.command == 'track':
             runs = [TrackingRun(args.trajectory, False, args.periods, plant_parameters=plant),
                     TrackingRun(args.trajectory, True, args.periods, plant_parameters=plant)]
@@ -104,6 +116,36 @@ def main(argv: list[str] | None = None) -> int:
     except (BagError, IdentificationError, LaunchError) as error:
         fail('crane_scenario', str(error))
     return 0
+
+
+def run_table_one(out: Path, amplitude: float, periods: int, plant: dict,
+                  progress: bool = True) -> dict:
+    """Identify at 0.2 and 0.1 Hz; Table I and the cross-validation into ``metrics.json``."""
+    records = {}
+    for frequency in (0.2, 0.1):
+        data, fit, metrics = identify_recording(
+            IdentificationRun(frequency, amplitude, periods, plant_parameters=plant),
+            out / f'{frequency:g}hz', progress)
+        print(table_row(fit, f'{frequency:g} Hz'))
+        records[frequency] = (data, fit, metrics)
+    results = {frequency: record[1].as_dict() for frequency, record in records.items()}
+    print(format_table_one(results))
+    crossing = {}
+    for source, target in ((0.2, 0.1), (0.1, 0.2)):
+        check = cross_validate(records[source][1], records[target][0], records[target][1])
+        crossing[f'{source:g}->{target:g}'] = check
+        print(f'model of {source:g} Hz predicts the {target:g} Hz record: RMS '
+              f'{check["prediction_rms_m"] * 1e3:.2f} mm = '
+              f'{check["prediction_to_noise_ratio"]:.1f} x its noise floor '
+              f'({check["own_residual_rms_m"] * 1e3:.2f} mm its own fit)')
+    summary = {'plant': plant, 'amplitude': amplitude, 'periods': periods,
+               'fits': {f'{f:g}': r for f, r in results.items()},
+               'paper': {f'{f:g}': v for f, v in PAPER_TABLE_I.items()},
+               'cross_validation': crossing,
+               'runs': {f'{f:g}': r[2] for f, r in records.items()}}
+    write_atomically(out / 'metrics.json', json.dumps(summary, indent=2) + '\n')
+    write_atomically(out / 'table1.json', json.dumps(summary['fits'], indent=2) + '\n')
+    return summary
 
 
 def format_table_one(results: dict[float, dict]) -> str:
