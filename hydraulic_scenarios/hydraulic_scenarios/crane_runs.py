@@ -357,7 +357,7 @@ def analyse_ramp(data: dict[str, np.ndarray], run: RampRun) -> dict:
 
 
 def plot_ramp(runs: list[tuple[str, dict, dict]], path: Path) -> None:
-    """Stroke against time beside the input scaled by 0.1 (as the paper's Fig. 7)."""
+    """Stroke change and input against time (the paper's Fig. 7 shows both, opposite)."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -373,14 +373,17 @@ def plot_ramp(runs: list[tuple[str, dict, dict]], path: Path) -> None:
                   lw=1.2, label=f'{label}: stroke change (true; thin: encoder)')
         if 'onset_time_true_s' in metrics:
             axis.axvline(metrics['onset_time_true_s'], color=colour, ls=':', lw=1.0)
-    data = runs[0][1]
-    axis.plot(data['time_s'] - data['time_s'][0], data['input'] * 0.1 * 1e3, 'k--', lw=1.0,
-              label='input u x 0.1 (in thousandths)')
     axis.set_xlabel('time [s]')
-    axis.set_ylabel('stroke change [mm]; 0.1 u [1e-3]')
-    axis.set_title('ramp input from rest (paper Fig. 7); dotted: onset of motion', fontsize=10)
+    axis.set_ylabel('stroke change [mm]')
     axis.grid(True, alpha=0.3)
-    axis.legend(fontsize=8)
+    axis.legend(fontsize=8, loc='upper left')
+    data = runs[0][1]
+    right = axis.twinx()
+    right.plot(data['time_s'] - data['time_s'][0], data['input'], 'k--', lw=1.0)
+    right.axhline(runs[0][2]['true_half_dead_zone'], color='0.5', lw=0.8, ls='-.')
+    right.set_ylabel('input u (dashed); true W/2 (dash-dot)')
+    right.set_ylim(0.0, 1.05 * float(np.max(data['input'])))
+    axis.set_title('ramp input from rest (paper Fig. 7); dotted: onset of motion', fontsize=10)
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
@@ -395,7 +398,7 @@ def run_ramp(runs: dict[str, RampRun], out_dir: Path, progress: bool = True) -> 
         data = load_ramp(bag)
         metrics = analyse_ramp(data, run) | {'bag': str(bag), 'plant': run.plant_parameters}
         results[name] = metrics
-        plotted.append((name, data, metrics))
+        plotted.append((f'crane_joint {_plant_label(run.plant_parameters)}', data, metrics))
         onset = metrics.get('onset_input_true')
         print(f'ramp {name}: motion (> {run.onset_threshold_m * 1e3:g} mm) from u = '
               + (f'{onset:.3f}' if onset is not None else 'never')

@@ -89,6 +89,7 @@ def test_a_writer_killed_mid_write_leaves_the_old_file_whole(tmp_path):
     'hydraulic_scenarios/hydraulic_scenarios/crane_runs.py',
     'hydraulic_scenarios/hydraulic_scenarios/crane_scenario.py',
     'hydraulic_scenarios/hydraulic_scenarios/crane_autotune.py',
+    'hydraulic_scenarios/hydraulic_scenarios/crane_study.py',
     'bench/__main__.py', 'bench/soak.py'])
 def test_scenarios_and_bench_write_their_reports_atomically(source):
     text = (REPO / source).read_text()

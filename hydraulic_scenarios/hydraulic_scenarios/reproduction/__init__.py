@@ -1,0 +1,1 @@
+"""Per-source reproduction runs and the doc blocks rendered from their metrics.json."""
