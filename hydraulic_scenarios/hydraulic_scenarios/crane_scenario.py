@@ -99,6 +99,9 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == 'table1':
             run_table_one(out, args.amplitude, args.excitation_periods, plant, progress)
         elif args.command == 'ramp':
+            if args.amplitude > 1.0:
+                fail('crane_scenario', f'--amplitude must be <= 1 (the valve range), got '
+                                       f'{args.amplitude:g}')
             runs = {'plant': RampRun(args.amplitude, args.duration, plant_parameters=plant)}
             if args.beside_default:
                 runs['default'] = RampRun(args.amplitude, args.duration)

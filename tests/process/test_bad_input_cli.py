@@ -20,7 +20,8 @@ REPO = Path(__file__).resolve().parents[2]
 FORCE_BAG = REPO / 'bags' / 'force_feedback_lockstep'      # a bag without the crane topics
 PACKAGES = {'identify_bag': 'hydraulic_identification', 'salvage_bag': 'hydraulic_identification',
             'force_scenario': 'hydraulic_scenarios', 'pwm_scenario': 'hydraulic_scenarios',
-            'stewart_scenario': 'hydraulic_scenarios', 'crane_scenario': 'hydraulic_scenarios'}
+            'stewart_scenario': 'hydraulic_scenarios', 'crane_scenario': 'hydraulic_scenarios',
+            'crane_study': 'hydraulic_scenarios'}
 
 
 @pytest.fixture(scope='module')
@@ -78,6 +79,9 @@ CASES = [
     ('crane_scenario', ['track', '--periods', 'abc'], "--periods: 'abc'"),
     ('crane_scenario', ['identify', '--plant', 'no_assignment'], 'no_assignment'),
     ('crane_scenario', ['table1', '--out', 'TEXT'], 'TEXT'),
+    ('crane_scenario', ['ramp', '--amplitude', '1.5'], '--amplitude must be <= 1'),
+    ('crane_study', ['--plants', '0'], "--plants: '0'"),
+    ('crane_study', ['--amplitude', '2'], '--amplitude must be <= 1'),
     ('bench', ['--duration', 'abc'], "--duration: 'abc'"),
     ('bench', ['--repeats', '0'], "--repeats: '0'"),
     ('bench', ['--out', 'TEXT'], 'TEXT'),

@@ -42,8 +42,8 @@ PLANT_RANGES = (
     ('viscous_friction_n_s_per_m', 0.7e5, 1.5e5, 'b, 1e5 N s/m: hydraulic-mode damping'),
     ('coulomb_friction_n', 1000.0, 3000.0, 'Fc, preset 2 kN: 0.5-1.5 % of the rated force'),
     ('stiction_force_n', 1.0, 2.0, 'Fs / Fc, preset 1.5'),
-    ('area_ratio', 0.75, 1.0, 'annulus / piston, preset 0.9 (0.64 a 100/60 cylinder is too '
-                              'asymmetric for a 3-period record: it drifts to the end stop)'),
+    ('area_ratio', 0.75, 1.0, 'annulus / piston as the valve sees it, preset 0.9 (a spool '
+                              'partly matched to a 100/60 cylinder, 0.64 bare; our range)'),
     ('load_dependent_gain', 0.75, None, 'probability of no pressure compensator; preset: on'),
 )
 
@@ -158,10 +158,13 @@ def plot_study(plants: list[dict], summary: dict, path, title: str) -> None:
     for axis, key, scale, label in panels:
         values = np.array([p['comparison']['errors'][key] for p in done]) * scale
         axis.axhline(0.0, color='k', lw=0.6)
-        axis.bar(index[adequate], values[adequate], color='tab:green', label='adequate')
-        axis.bar(index[~adequate], values[~adequate], color='tab:red', label='inadequate')
+        for mask, colour, name in ((adequate, 'tab:green', 'adequate'),
+                                   (~adequate, 'tab:red', 'inadequate')):
+            if np.any(mask):
+                axis.bar(index[mask], values[mask], color=colour, label=name)
         axis.set_ylabel(label)
         axis.set_xlabel('plant')
+        axis.set_xticks(index[::max(1, len(index) // 10)])
         axis.grid(True, alpha=0.3)
     axes[0, 0].legend(fontsize=8)
     counts = summary['verdict_counts']
