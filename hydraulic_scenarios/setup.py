@@ -26,6 +26,7 @@ setup(
             'stewart_scenario = hydraulic_scenarios.stewart_scenario:main',
             'crane_scenario = hydraulic_scenarios.crane_scenario:main',
             'reproduce = hydraulic_scenarios.reproduce:main',
+            'crane_study = hydraulic_scenarios.crane_study:main',
         ],
     },
 )

@@ -22,7 +22,8 @@ PACKAGES = {'identify_bag': 'hydraulic_identification', 'salvage_bag': 'hydrauli
             'identify_force_bag': 'hydraulic_identification',
             'force_identification': 'hydraulic_scenarios',
             'force_scenario': 'hydraulic_scenarios', 'pwm_scenario': 'hydraulic_scenarios',
-            'stewart_scenario': 'hydraulic_scenarios', 'crane_scenario': 'hydraulic_scenarios'}
+            'stewart_scenario': 'hydraulic_scenarios', 'crane_scenario': 'hydraulic_scenarios',
+            'crane_study': 'hydraulic_scenarios'}
 
 
 @pytest.fixture(scope='module')
@@ -88,6 +89,9 @@ CASES = [
     ('crane_scenario', ['track', '--periods', 'abc'], "--periods: 'abc'"),
     ('crane_scenario', ['identify', '--plant', 'no_assignment'], 'no_assignment'),
     ('crane_scenario', ['table1', '--out', 'TEXT'], 'TEXT'),
+    ('crane_scenario', ['ramp', '--amplitude', '1.5'], '--amplitude must be <= 1'),
+    ('crane_study', ['--plants', '0'], "--plants: '0'"),
+    ('crane_study', ['--amplitude', '2'], '--amplitude must be <= 1'),
     ('bench', ['--duration', 'abc'], "--duration: 'abc'"),
     ('bench', ['--repeats', '0'], "--repeats: '0'"),
     ('bench', ['--out', 'TEXT'], 'TEXT'),
