@@ -24,6 +24,7 @@ setup(
             'pwm_scenario = hydraulic_scenarios.pwm_scenario:main',
             'stewart_scenario = hydraulic_scenarios.stewart_scenario:main',
             'crane_scenario = hydraulic_scenarios.crane_scenario:main',
+            'compose = hydraulic_scenarios.compose:main',
         ],
     },
 )

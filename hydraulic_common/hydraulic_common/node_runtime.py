@@ -23,7 +23,7 @@ import signal
 import sys
 import threading
 import time
-from typing import Callable
+from typing import Callable, Sequence
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -33,7 +33,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from hydraulic_common.realtime import apply_realtime_priority
 
-__all__ = ['run_node', 'StoppableNode', 'make_executor', 'EXECUTOR_VARIABLE']
+__all__ = ['run_node', 'run_nodes', 'StoppableNode', 'make_executor', 'EXECUTOR_VARIABLE']
 
 _POLL_S = 0.05  # [s] latency from a signal to the start of the shutdown
 _DRAIN_LIMIT_S = 2.0  # [s] longest a node may keep draining its subscriptions after a stop
@@ -81,6 +81,29 @@ def make_executor(context=None):
 
 def run_node(node_factory: Callable[[], StoppableNode], args: list[str] | None = None) -> int:
     """Create the node, spin it, stop it on SIGINT/SIGTERM or ``finish()``; return the exit code."""
+    return run_nodes([node_factory], args)
+
+
+def _owns_loop(node) -> bool:
+    """Whether ``node`` runs a loop of its own in :meth:`StoppableNode.spin` (the plant)."""
+    return type(node).spin is not StoppableNode.spin
+
+
+def run_nodes(node_factories: Sequence[Callable[[], StoppableNode]],
+              args: list[str] | None = None) -> int:
+    """Create every node, spin them all on ONE executor in this thread, stop them on
+    SIGINT/SIGTERM; return the first non-zero exit code of a node, else 0.
+
+    One node (``run_node``) is the ordinary process. Several are a composed process
+    (``hydraulic_scenarios``' ``compose``): each factory builds its node with its own
+    arguments. A node that finishes by itself (``finish(0)``, e.g. the plant at its
+    ``duration_s``) is shut down and removed alone, as if its process had exited, and the
+    others run on; the process ends when no node is left, on a signal (every node drains and
+    shuts down, the last created first), or when a node finishes with a non-zero code (it takes
+    the others with it: the price of sharing a process). A node with a loop of its own (the
+    realtime plant) runs it in this thread, and the executor's wait inside it dispatches every
+    node's callbacks; at most one such node drives the loop, a second one falls back to a
+    thread of its own (``PlantSimNode``'s fallback)."""
     # Before rclpy.init: the DDS threads inherit the scheduling policy.
     scheduling = apply_realtime_priority()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -90,37 +113,101 @@ def run_node(node_factory: Callable[[], StoppableNode], args: list[str] | None =
         stop.set()
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    node = None
+    nodes: list[StoppableNode] = []
     executor = None
-    exit_code = 0
+    exit_codes: list[int] = []
     try:
         try:
-            node = node_factory()
+            for factory in node_factories:
+                nodes.append(factory())
         except (ValueError, ParameterException) as error:
             # A bad start-up configuration (our validation, or rclpy's range/type checks of
             # the descriptors): say why, do not run with it.
             print(f'[FATAL] {error}', file=sys.stderr, flush=True)
             return 2
         if scheduling:
-            node.get_logger().info(f'scheduling: {scheduling}')
+            nodes[0].get_logger().info(f'scheduling: {scheduling}')
         # What start-up built lives as long as the node: keep it out of every later collection.
         gc.collect()
         gc.freeze()
         executor = make_executor()
-        executor.add_node(node)
-        node.spin(executor,
-                  lambda: not stop.is_set() and not node.finished.is_set() and rclpy.ok())
-        exit_code = node.exit_code
-        drain_deadline = time.monotonic() + _DRAIN_LIMIT_S
-        while node.still_receiving() and time.monotonic() < drain_deadline and rclpy.ok():
-            executor.spin_once(timeout_sec=0.01)
-        node.on_shutdown()
+        for node in nodes:
+            executor.add_node(node)
+        live = list(nodes)
+
+        def retire_finished(keep=None) -> bool:
+            """Shut down the nodes that finished by themselves (all but ``keep``, whose loop
+            is running); False once the process should end (a failed node, or none left)."""
+            for node in [n for n in live if n.finished.is_set() and n is not keep]:
+                if node.exit_code != 0:
+                    return False            # shut down below, with the others
+                live.remove(node)
+                exit_codes.append(node.exit_code)
+                _shut_down(executor, node, live)
+                node.destroy_node()
+                nodes.remove(node)
+            return bool(live)
+
+        def running(keep=None) -> bool:
+            return not stop.is_set() and rclpy.ok() and retire_finished(keep)
+
+        while running():
+            owner = next((n for n in live if _owns_loop(n)), None)
+            if owner is None:
+                while running():
+                    executor.spin_once(timeout_sec=_POLL_S)
+                break
+            # The owner's loop sees the others' ends through running(); its own ends it.
+            owner.spin(executor, lambda: running(owner) and not owner.finished.is_set())
+            if not owner.finished.is_set():
+                break
+        while live:                         # the last created first
+            node = live.pop()
+            if node.finished.is_set():
+                exit_codes.append(node.exit_code)
+            _shut_down(executor, node, live)
     finally:
         if executor is not None:
             executor.shutdown()
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    return exit_code
+    return next((code for code in exit_codes if code != 0), 0)
+
+
+def _shut_down(executor, node: StoppableNode, others: Sequence[StoppableNode]) -> None:
+    """Drain ``node`` and run its ``on_shutdown``. With ``others`` in the process, they go on
+    taking their messages meanwhile (``on_shutdown`` runs in a thread of its own, the node
+    out of the executor), as they would in processes of their own: the plant's wait for its
+    readers' acknowledgements must not hold the recorder's callbacks."""
+    _drain(executor, [node])
+    if not others:
+        node.on_shutdown()
+        return
+    executor.remove_node(node)
+    failure: list[BaseException] = []
+
+    def shut_down() -> None:
+        try:
+            node.on_shutdown()
+        except BaseException as error:  # noqa: BLE001 - raised again in the caller's thread
+            failure.append(error)
+
+    thread = threading.Thread(target=shut_down, name=f'{node.get_name()}_shutdown', daemon=True)
+    thread.start()
+    while thread.is_alive():
+        executor.spin_once(timeout_sec=0.01)
+    thread.join()
+    if failure:
+        raise failure[0]
+
+
+def _drain(executor, nodes: Sequence[StoppableNode]) -> None:
+    """Keep spinning while any of ``nodes`` still receives (a recorder), at most
+    ``_DRAIN_LIMIT_S``."""
+    drain_deadline = time.monotonic() + _DRAIN_LIMIT_S
+    while (any(node.still_receiving() for node in nodes) and time.monotonic() < drain_deadline
+           and rclpy.ok()):
+        executor.spin_once(timeout_sec=0.01)

@@ -33,7 +33,7 @@ from hydraulic_models.crane import PAPER_TABLE_I
 from hydraulic_scenarios.crane_autotune import run_autotune
 from hydraulic_scenarios.crane_runs import (IdentificationRun, TrackingRun, run_identification,
                                             run_tracking)
-from hydraulic_scenarios.launch_free import LaunchError
+from hydraulic_scenarios.launch_free import LaunchError, add_layout_option, apply_layout_option
 
 __all__ = ['format_table_one', 'main']
 
@@ -72,7 +72,9 @@ def main(argv: list[str] | None = None) -> int:
         command.add_argument('--plant', action='append', default=[],
                              help='plant_sim parameter name:=value (repeatable)')
         command.add_argument('--no-progress', action='store_true')
+        add_layout_option(command)
     args = parser.parse_args(argv)
+    apply_layout_option(args)
     out = args.out or Path('out/crane') / args.command
     plant = _plant_parameters(args.plant)
     progress = not args.no_progress

@@ -31,7 +31,8 @@ import numpy as np
 from hydraulic_common.cli import (ArgumentParser, finite_float, non_negative_float,
                                   output_directory, positive_int)
 from hydraulic_common.atomic_file import write_atomically
-from hydraulic_scenarios.launch_free import GraphProbe, NodeSpec, ScenarioRun, run_lockstep_scenario
+from hydraulic_scenarios.launch_free import (GraphProbe, NodeSpec, ScenarioRun, add_layout_option,
+                                             apply_layout_option, run_lockstep_scenario)
 from hydraulic_identification.core.bag_io import reports_bag_errors
 from hydraulic_scenarios.core.force_run_analysis import (COMMAND_TOPIC, PAPER_DISTURBANCE_PCT,
                                                          PAPER_SETTLING_S, STATE_TOPIC,
@@ -253,7 +254,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--no-static-check', action='store_true',
                         help='skip the constant-load-offset runs')
     parser.add_argument('--no-progress', action='store_true')
+    add_layout_option(parser)
     args = parser.parse_args(argv)
+    apply_layout_option(args)
     controller = {} if args.gain is None else {'proportional_gain_a_per_n': args.gain}
     if args.feedforward_model:
         controller['feedforward_model'] = args.feedforward_model

@@ -36,7 +36,9 @@ from typing import Callable, Mapping, Sequence, TextIO
 
 __all__ = ['LaunchError', 'WaitTimeout', 'NodeProcess', 'ProcessGroup', 'GraphProbe',
            'ProgressBar', 'NodeSpec', 'ScenarioRun', 'BAG_RECORDER', 'run_lockstep_scenario',
-           'check_exit_codes', 'executable_command', 'child_environment', 'ros_args']
+           'check_exit_codes', 'executable_command', 'child_environment', 'ros_args',
+           'LAYOUT_VARIABLE', 'LAYOUTS', 'scenario_layout', 'compose_arguments',
+           'add_layout_option', 'apply_layout_option']
 
 
 class LaunchError(RuntimeError):
@@ -421,12 +423,65 @@ class NodeSpec:
     remappings: Mapping[str, str] = field(default_factory=dict)
     exits_by_itself: bool = False
 
+    def arguments(self, defaults: Mapping[str, object] | None = None,
+                  overrides: Mapping[str, object] | None = None) -> list[str]:
+        """Its ``--ros-args``: its parameters over ``defaults``, under ``overrides``."""
+        parameters = {**(defaults or {}), **self.parameters, **(overrides or {})}
+        return ros_args(parameters, dict(self.remappings))
+
     def start(self, group: ProcessGroup, defaults: Mapping[str, object] | None = None,
               overrides: Mapping[str, object] | None = None) -> NodeProcess:
         """Start this node in ``group``: its parameters over ``defaults``, under ``overrides``."""
-        parameters = {**(defaults or {}), **self.parameters, **(overrides or {})}
         return group.start(self.name, self.package, self.executable,
-                           ros_args(parameters, dict(self.remappings)))
+                           self.arguments(defaults, overrides))
+
+
+#: Environment variable choosing how :func:`run_lockstep_scenario` runs the nodes:
+#: ``separate`` (the default: one process each) or ``composed`` (one process, ``compose``).
+LAYOUT_VARIABLE = 'HYDRAULIC_SCENARIO_LAYOUT'
+LAYOUTS = ('separate', 'composed')
+
+
+def scenario_layout(environ: Mapping[str, str] = os.environ) -> str:
+    """The layout :data:`LAYOUT_VARIABLE` asks for; LaunchError for an unknown one."""
+    layout = environ.get(LAYOUT_VARIABLE, '') or 'separate'
+    if layout not in LAYOUTS:
+        raise LaunchError(f'{LAYOUT_VARIABLE}={layout!r}: not one of {", ".join(LAYOUTS)}')
+    return layout
+
+
+def add_layout_option(parser) -> None:
+    """``--composed`` for a scenario's command line (see :func:`apply_layout_option`)."""
+    parser.add_argument('--composed', action='store_true',
+                        help='run the nodes in one process (compose) instead of one each')
+
+
+def apply_layout_option(args) -> None:
+    """``--composed`` given: every run of this process composed (:data:`LAYOUT_VARIABLE`)."""
+    if getattr(args, 'composed', False):
+        os.environ[LAYOUT_VARIABLE] = 'composed'
+
+
+def compose_arguments(nodes: Sequence[tuple[NodeSpec, list[str]]]) -> list[str]:
+    """The command line of ``compose`` loading each (spec, its ``--ros-args``) in order."""
+    words: list[str] = []
+    for spec, arguments in nodes:
+        words += [spec.executable, *arguments, '--']
+    return words
+
+
+class _ComposedStart:
+    """Collects the nodes a scenario starts, to start them as one ``compose`` process."""
+
+    def __init__(self) -> None:
+        self.nodes: list[tuple[NodeSpec, list[str]]] = []
+
+    def add(self, spec: NodeSpec, defaults=None, overrides=None) -> None:
+        self.nodes.append((spec, spec.arguments(defaults, overrides)))
+
+    def start(self, group: ProcessGroup) -> NodeProcess:
+        return group.start('composed', 'hydraulic_scenarios', 'compose',
+                           compose_arguments(self.nodes))
 
 
 #: The recorder every scenario uses; the runner adds ``topics`` and ``output_path``.
@@ -466,7 +521,7 @@ def run_lockstep_scenario(
         before_start: Callable[[GraphProbe], None] | None = None,
         during_run: Callable[[GraphProbe, float], None] | None = None,
         after_plant: Callable[[GraphProbe, ProcessGroup], None] | None = None,
-        progress_topic: str = '/plant_status') -> ScenarioRun:
+        progress_topic: str = '/plant_status', composed: bool | None = None) -> ScenarioRun:
     """Run one lockstep experiment through the ROS graph and return where its bag is.
 
     In order: ``recorder`` (bag ``out_dir/bag``, replaced if there; ``record_topics``), each of
@@ -491,7 +546,13 @@ def run_lockstep_scenario(
     own, matched before the run); ``before_start(probe)`` once connected, before the plant's
     first step; ``during_run(probe, sim_time_s)`` polled while it runs; ``after_plant(probe,
     group)`` when the plant has finished, before the others are stopped.
+
+    ``composed`` (default: :data:`LAYOUT_VARIABLE` says): every node in one ``compose``
+    process instead (same names, topics, parameters; the log ``logs/composed.log``); the plant
+    counts as finished once its last ``plant_status`` (stamped ``duration_s``) has arrived.
     """
+    if composed is None:
+        composed = scenario_layout() == 'composed'
     out_dir = Path(out_dir)
     bag_path = out_dir / 'bag'
     if bag_path.exists():
@@ -506,15 +567,30 @@ def run_lockstep_scenario(
             on_probe(probe)
         with ProcessGroup(out_dir / 'logs') as group:
             sim_time = {'use_sim_time': True}
-            recorder_process = recorder.start(group, sim_time, {
-                'topics': list(record_topics), 'output_path': str(bag_path)})
+            recorder_overrides = {'topics': list(record_topics), 'output_path': str(bag_path)}
+            plant_overrides = {'mode': 'lockstep', 'start_paused': True, 'duration_s': duration_s}
             waited_for = []
-            for node in nodes:
-                process = node.start(group, sim_time)
-                if node.exits_by_itself:
-                    waited_for.append(process)
-            plant_process = plant.start(group, overrides={
-                'mode': 'lockstep', 'start_paused': True, 'duration_s': duration_s})
+            if composed:
+                # One process: recorder, nodes, plant in the order they start separately.
+                composition = _ComposedStart()
+                composition.add(recorder, sim_time, recorder_overrides)
+                for node in nodes:
+                    composition.add(node, sim_time)
+                composition.add(plant, overrides=plant_overrides)
+                recorder_process = plant_process = composition.start(group)
+            else:
+                recorder_process = recorder.start(group, sim_time, recorder_overrides)
+                for node in nodes:
+                    process = node.start(group, sim_time)
+                    if node.exits_by_itself:
+                        waited_for.append(process)
+                plant_process = plant.start(group, overrides=plant_overrides)
+
+            def plant_done() -> bool:
+                if composed:   # its last plant_status carries the end of the run
+                    return probe.clock_s >= duration_s - 1e-6
+                return plant_process.process.poll() == 0
+
             try:
                 probe.wait_until(probe.latched_flag(ready_topic), connect_timeout_s,
                                  f'{recorder.name} to be ready ({ready_topic} true)', group)
@@ -526,8 +602,7 @@ def run_lockstep_scenario(
                 before_start(probe)
             # The plant has started if its simulated time moves or it has finished already.
             probe.call_trigger(start_service, connect_timeout_s, group=group,
-                               got_through=lambda: probe.clock_s > 0.0
-                               or plant_process.process.poll() == 0)
+                               got_through=lambda: probe.clock_s > 0.0 or plant_done())
             bar = ProgressBar(duration_s, label, progress_stream or sys.stderr) \
                 if progress else None
 
@@ -538,9 +613,17 @@ def run_lockstep_scenario(
                 if during_run is not None:
                     during_run(probe, probe.clock_s)
 
-            group.wait(plant_process,
-                       60.0 * duration_s + 60.0 if run_timeout_s is None else run_timeout_s,
-                       poll)
+            run_timeout = 60.0 * duration_s + 60.0 if run_timeout_s is None else run_timeout_s
+            if composed:
+                deadline_s = time.monotonic() + run_timeout
+                while not plant_done():
+                    if time.monotonic() > deadline_s:
+                        raise LaunchError(f'the plant has not finished after {run_timeout:g} '
+                                          f's:\n{plant_process.log_tail()}')
+                    group.check_alive()
+                    poll()
+            else:
+                group.wait(plant_process, run_timeout, poll)
             for process in waited_for:
                 group.wait(process, exit_timeout_s)
             if after_plant is not None:

@@ -36,7 +36,8 @@ from hydraulic_common.cli import (ArgumentParser, finite_float, output_directory
                                   positive_float_list)
 from hydraulic_common.atomic_file import write_atomically
 from hydraulic_models.yaman import KGF_N, YamanParameters
-from hydraulic_scenarios.launch_free import NodeSpec, run_lockstep_scenario
+from hydraulic_scenarios.launch_free import (NodeSpec, add_layout_option, apply_layout_option,
+                                             run_lockstep_scenario)
 from hydraulic_identification.core.bag_io import reports_bag_errors
 from hydraulic_scenarios.core.pwm_run_analysis import (COMMAND_TOPIC, PAPER_BAND_UM,
                                                        PAPER_PISTON_BAND_MM,
@@ -376,7 +377,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--duration', type=positive_float, default=4.0,
                         help='pulse study: simulated time per run [s]')
     parser.add_argument('--no-progress', action='store_true')
+    add_layout_option(parser)
     args = parser.parse_args(argv)
+    apply_layout_option(args)
     variants = tuple(v for v in args.variants.split(',') if v)
     unknown = [v for v in variants if v not in VARIANTS]
     if unknown:

@@ -27,6 +27,7 @@ from hydraulic_common.cli import (ArgumentParser, non_negative_float, output_dir
                                   positive_float)
 from hydraulic_common.atomic_file import write_atomically
 from hydraulic_scenarios.launch_free import (GraphProbe, NodeSpec, ProcessGroup, ScenarioRun,
+                                             add_layout_option, apply_layout_option,
                                              run_lockstep_scenario)
 from hydraulic_identification.core.bag_io import reports_bag_errors
 from hydraulic_scenarios.core.stewart_run_analysis import (AXES, TOPICS, analyse_stewart_run,
@@ -216,7 +217,9 @@ def main(argv: list[str] | None = None) -> int:
                              'reference applied as a jump (start_when_converged:=false, '
                              'blend_s:=0), as the thesis\' simulation')
     parser.add_argument('--no-progress', action='store_true')
+    add_layout_option(parser)
     args = parser.parse_args(argv)
+    apply_layout_option(args)
     pitch = args.experiment == 'pitch'
     scenario = StewartScenario(
         experiment=args.experiment,
