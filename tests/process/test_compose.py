@@ -1,0 +1,112 @@
+"""compose: several nodes in one process, each with exactly its own names, parameters and
+services, and the same lockstep results as separate processes."""
+
+from __future__ import annotations
+
+import importlib.util
+import signal
+import subprocess
+from pathlib import Path
+
+import numpy as np
+from rcl_interfaces.srv import GetParameters
+
+from hydraulic_scenarios.compose import NODES
+from hydraulic_scenarios.force_scenario import ForceScenario, load_force_run, run_force_scenario
+from hydraulic_scenarios.launch_free import (LAYOUT_VARIABLE, GraphProbe, ProcessGroup,
+                                             executable_command, ros_args)
+
+
+def _parameters(probe: GraphProbe, node: str, names: list[str]) -> dict[str, object]:
+    client = probe.node.create_client(GetParameters, f'{node}/get_parameters')
+    probe.wait_until(client.service_is_ready, 30.0, f'{node}/get_parameters')
+    future = client.call_async(GetParameters.Request(names=names))
+    probe.wait_until(future.done, 30.0, f'the parameters of {node}')
+    values = {}
+    for name, value in zip(names, future.result().values):
+        values[name] = {1: value.bool_value, 2: value.integer_value, 3: value.double_value,
+                        4: value.string_value}.get(value.type)
+    probe.node.destroy_client(client)
+    return values
+
+
+def test_each_node_has_its_own_names_parameters_and_services(tmp_path):
+    # A params file for every node (/**) given to ONE controller: the other must not see it.
+    params = tmp_path / 'left.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    reference_force_n: 321.0\n')
+    arguments = (['plant_sim'] + ros_args({'mode': 'lockstep', 'status_rate_hz': 5.0},
+                                          {'__ns': '/left'}) + ['--']
+                 + ['force_controller', '--ros-args', '--params-file', str(params),
+                    '-r', '__ns:=/left', '--']
+                 + ['force_controller'] + ros_args({'strategy': 'state_feedback'},
+                                                   {'__node': 'other_controller'}))
+    probe = GraphProbe('compose_probe', sim_time_topic=None)
+    try:
+        with ProcessGroup(tmp_path / 'logs') as group:
+            composed = group.start('composed', 'hydraulic_scenarios', 'compose', arguments)
+            wanted = {('plant_sim', '/left'), ('force_controller', '/left'),
+                      ('other_controller', '/')}
+            probe.wait_until(
+                lambda: wanted <= set(probe.node.get_node_names_and_namespaces()),
+                30.0, 'the three composed nodes', group)
+            assert _parameters(probe, '/left/force_controller',
+                               ['reference_force_n', 'strategy']) == {
+                'reference_force_n': 321.0, 'strategy': 'force_feedback'}
+            assert _parameters(probe, '/other_controller', ['reference_force_n', 'strategy']) == {
+                'reference_force_n': 0.0, 'strategy': 'state_feedback'}
+            assert _parameters(probe, '/left/plant_sim', ['mode', 'status_rate_hz']) == {
+                'mode': 'lockstep', 'status_rate_hz': 5.0}
+            services = {name for name, _types in probe.node.get_service_names_and_types()}
+            assert {'/left/plant_sim/start', '/left/force_controller/set_parameters',
+                    '/other_controller/set_parameters'} <= services
+            assert '/plant_sim/start' not in services
+            # Topics follow each node's own namespace: the renamed controller is at the root.
+            probe.wait_until(lambda: probe.subscribers('/left/actuator_state')
+                             == {'force_controller'} and probe.subscribers('/actuator_state')
+                             == {'other_controller'}, 30.0, 'the subscriptions', group)
+            assert probe.publishers('/left/actuator_state') == {'plant_sim'}
+            assert group.stop(composed, signal.SIGINT) == 0
+    finally:
+        probe.close()
+    log = (tmp_path / 'logs' / 'composed.log').read_text()
+    # Every node's shutdown ran (the controllers' final command, the plant's report).
+    assert log.count('answered 0 samples; final command 0 A') == 2
+    assert '[left.plant_sim]: stopped at step' in log
+
+
+def test_every_node_named_is_a_class_of_its_module():
+    # Read, not imported (importing all nine nodes costs seconds): the class is defined there.
+    for name, (module, cls) in NODES.items():
+        source = Path(importlib.util.find_spec(module).origin).read_text()
+        assert f'\nclass {cls}(' in source, name
+
+
+def test_bad_command_lines_are_refused_with_one_line():
+    command = executable_command('hydraulic_scenarios', 'compose')
+    for arguments, expected in ((['no_such_node'], "'no_such_node' is not a node"),
+                                ([], 'no node given')):
+        result = subprocess.run(command + arguments, capture_output=True, text=True,
+                                timeout=60)
+        assert result.returncode == 2
+        assert result.stderr.strip().count('\n') == 0 and expected in result.stderr
+    # A bad parameter of one node: the process refuses to start, naming it.
+    result = subprocess.run(command + ['force_controller', '--ros-args', '-p',
+                                       'strategy:=nonsense'],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and 'strategy' in result.stderr
+
+
+def test_lockstep_results_are_bit_identical_separate_or_composed(tmp_path, monkeypatch):
+    scenario = ForceScenario(reference_force_n=500.0, step_duration_s=0.1,
+                             disturbance_periods=2, disturbance_frequency_hz=10.0,
+                             controller_parameters={'strategy': 'state_feedback_integral'})
+    monkeypatch.setenv(LAYOUT_VARIABLE, 'separate')
+    separate = run_force_scenario(scenario, tmp_path / 'separate', progress=False)
+    monkeypatch.setenv(LAYOUT_VARIABLE, 'composed')
+    composed = run_force_scenario(scenario, tmp_path / 'composed', progress=False)
+    assert set(separate.exit_codes) == {'bag_recorder', 'force_controller', 'plant_sim'}
+    assert composed.exit_codes == {'composed': 0}
+    first, second = load_force_run(separate.bag_path), load_force_run(composed.bag_path)
+    assert len(first['force_n']) == 301
+    for key in ('time_s', 'force_n', 'valve_current_a', 'pressure_a_pa', 'command_current_a'):
+        np.testing.assert_array_equal(first[key], second[key], err_msg=key)
