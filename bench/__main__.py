@@ -28,8 +28,8 @@ from bench.cores import core_step_costs
 from bench.report import format_report
 from bench.stats import loop_figures, median_of_runs
 
-LOOPS = ('graph_recorder_off', 'graph_recorder_on', 'graph_skip', 'naive_rclpy', 'udp',
-         'sleep_floor')
+LOOPS = ('graph_recorder_off', 'graph_recorder_on', 'composed_recorder_off',
+         'composed_recorder_on', 'graph_skip', 'naive_rclpy', 'udp', 'sleep_floor')
 # graph_skip: the graph (recorder off) with plant_sim's other overrun policy, for the trade-off
 # (rate against stale steps) in the same run; as long as a baseline run.
 _SKIP_POLICY = {'realtime_overrun_policy': 'skip'}
@@ -61,6 +61,21 @@ def _run_floor(out_dir: Path, duration_s: float) -> graph.GraphRun:
     return graph.GraphRun(figures, {})
 
 
+def _disturbance(out_dir: Path, repeats: int) -> dict:
+    """Conrad & Jensen's disturbance experiment in realtime, separate and composed
+    (``repeats`` runs each, interleaved), beside the lockstep figure of the same run."""
+    _progress('disturbance experiment, lockstep')
+    result = {'lockstep': graph.lockstep_disturbance(out_dir / 'lockstep'),
+              'realtime_separate': [], 'realtime_composed': []}
+    for repeat in range(repeats):
+        for layout in ('separate', 'composed'):
+            _progress(f'disturbance experiment, realtime {layout} {repeat + 1}/{repeats} '
+                      f'(load {_loadavg()[0]:.2f})')
+            result[f'realtime_{layout}'].append(graph.run_realtime_disturbance(
+                out_dir / f'{layout}_{repeat}', composed=layout == 'composed'))
+    return result
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(prog='bench', description=__doc__.split('\n\n')[0])
 
@@ -79,7 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--watchdog-trials', type=positive_int,
                         default=env('BENCH_WATCHDOG_TRIALS', 5, positive_int))
     parser.add_argument('--skip', action='append', default=[],
-                        choices=('loops', 'cores', 'scenarios', 'identification', 'watchdog'))
+                        choices=('loops', 'disturbance', 'cores', 'scenarios', 'identification',
+                                 'watchdog'))
     args = parser.parse_args(argv)
     if args.priority:
         os.environ['HYDRAULIC_REALTIME_PRIORITY'] = str(args.priority)
@@ -104,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
         for repeat in range(args.repeats):
             # Interleaved, so that a change of the machine's load touches every loop alike.
             for name in LOOPS:
-                baseline = not name.startswith('graph') or name == 'graph_skip'
+                baseline = not name.startswith(('graph', 'composed')) or name == 'graph_skip'
                 seconds = args.baseline_duration if baseline else args.duration
                 _progress(f'repeat {repeat + 1}/{args.repeats}: {name} for {seconds:g} s '
                           f'(load {_loadavg()[0]:.2f})')
@@ -113,6 +129,9 @@ def main(argv: list[str] | None = None) -> int:
                     run = graph.run_graph(out_dir, seconds, record=False)
                 elif name == 'graph_recorder_on':
                     run = graph.run_graph(out_dir, seconds, record=True)
+                elif name.startswith('composed'):
+                    run = graph.run_graph(out_dir, seconds, record=name.endswith('_on'),
+                                          composed=True)
                 elif name == 'graph_skip':
                     run = graph.run_graph(out_dir, seconds, record=False,
                                           plant_parameters=_SKIP_POLICY)
@@ -130,9 +149,9 @@ def main(argv: list[str] | None = None) -> int:
                    for process in (loop_runs[0].cpu_percent if loop_runs else {})}
             entry = {'figures': median_of_runs(run.loop for run in loop_runs),
                      'cpu_percent_median': cpu}
-            if name.startswith('graph'):
+            if name.startswith(('graph', 'composed')):
                 entry['extra'] = median_of_runs(run.extra for run in loop_runs)
-            if name == 'graph_recorder_on':
+            if name.endswith('_recorder_on'):
                 entry['recorder'] = [run.recorder for run in loop_runs]
             result['loops'][name] = entry
         result['machine']['load_during'] = {'min': min(loads), 'median': statistics.median(loads),
@@ -140,13 +159,17 @@ def main(argv: list[str] | None = None) -> int:
     if 'cores' not in args.skip:
         _progress('core step costs')
         result['cores'] = core_step_costs()
+    if 'disturbance' not in args.skip:
+        result['disturbance'] = _disturbance(args.out / 'disturbance', args.repeats)
     if 'scenarios' not in args.skip:
-        result['scenarios'] = {}
+        result['scenarios'], result['scenarios_composed'] = {}, {}
         for name in offline.SCENARIOS:
-            _progress(f'lockstep scenario {name}')
             slug = name.split()[0]
-            result['scenarios'][name] = offline.scenario_real_time_factor(
-                name, args.out / 'scenarios' / slug)
+            for layout in ('separate', 'composed'):
+                _progress(f'lockstep scenario {name}, {layout}')
+                key = 'scenarios' if layout == 'separate' else 'scenarios_composed'
+                result[key][name] = offline.scenario_real_time_factor(
+                    name, args.out / 'scenarios' / layout / slug, composed=layout == 'composed')
     if 'identification' not in args.skip:
         _progress('identification of 100 s of 1 kHz data')
         result['identification'] = offline.identification_time()

@@ -26,8 +26,8 @@ from hydraulic_scenarios.launch_free import (GraphProbe, LaunchError, ProcessGro
 from bench.stats import loop_figures
 from bench.udp_pingpong import free_udp_port
 
-__all__ = ['GraphRun', 'run_graph', 'run_naive_rclpy', 'run_udp', 'run_watchdog',
-           'watchdog_times', 'RECORDED_TOPICS']
+__all__ = ['GraphRun', 'run_graph', 'run_realtime_disturbance', 'lockstep_disturbance',
+           'run_naive_rclpy', 'run_udp', 'run_watchdog', 'watchdog_times', 'RECORDED_TOPICS']
 
 WARMUP_S = 1.0       # [s] left out at the start of every run (discovery, first allocations)
 TAIL_S = 0.5         # [s] the plant runs on after the measured window (CPU is read before)
@@ -132,19 +132,41 @@ def start_realtime_plant(group: ProcessGroup, timing_path: Path, duration_s: flo
 
 def run_graph(out_dir: Path, duration_s: float, record: bool,
               env: dict[str, str] | None = None,
-              plant_parameters: dict[str, object] | None = None) -> GraphRun:
+              plant_parameters: dict[str, object] | None = None,
+              composed: bool = False) -> GraphRun:
     """plant_sim (realtime) + force_controller (+ bag_recorder) for ``duration_s`` measured
-    (``plant_parameters``: further plant_sim parameters, e.g. for an A/B comparison)."""
+    (``plant_parameters``: further plant_sim parameters, e.g. for an A/B comparison), as
+    separate processes or (``composed``) all in one ``compose`` process."""
     timing_path, bag_path = output_paths(out_dir)
+    timing_path.unlink(missing_ok=True)      # composed: its appearance marks the plant's end
+    plant_arguments = ros_args({'mode': 'realtime', 'start_paused': True,
+                                'duration_s': WARMUP_S + duration_s + TAIL_S,
+                                'timing_log_path': str(timing_path), **(plant_parameters or {})})
+    controller_arguments = ros_args(_controller_parameters())
+    recorder_arguments = ros_args({'topics': list(RECORDED_TOPICS), 'output_path': str(bag_path)})
     probe = GraphProbe('bench_probe')
     try:
         with ProcessGroup(out_dir / 'logs', env=child_environment(env)) as group:
-            if record:
-                recorder, ready = start_recorder(group, probe, bag_path)
-            plant = start_realtime_plant(group, timing_path, WARMUP_S + duration_s + TAIL_S,
-                                         plant_parameters)
-            controller = group.start('force_controller', 'hydraulic_controllers',
-                                     'force_controller', ros_args(_controller_parameters()))
+            ready = probe.latched_flag('/bag_recorder/ready') if record else None
+            if composed:
+                words = (['bag_recorder', *recorder_arguments, '--'] if record else []) + [
+                    'plant_sim', *plant_arguments, '--', 'force_controller',
+                    *controller_arguments]
+                plant = controller = recorder = group.start(
+                    'composed', 'hydraulic_scenarios', 'compose', words)
+                pids = {'composed': plant.process.pid}
+            else:
+                if record:
+                    recorder = group.start('bag_recorder', 'hydraulic_identification',
+                                           'bag_recorder', recorder_arguments)
+                plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
+                                    plant_arguments)
+                controller = group.start('force_controller', 'hydraulic_controllers',
+                                         'force_controller', controller_arguments)
+                pids = {'plant_sim': plant.process.pid,
+                        'force_controller': controller.process.pid}
+                if record:
+                    pids['bag_recorder'] = recorder.process.pid
             subscribers = 2 if record else 1
             probe.wait_until(
                 lambda: (len(probe.subscribers('/actuator_state')) >= subscribers
@@ -153,9 +175,6 @@ def run_graph(out_dir: Path, duration_s: float, record: bool,
             if record:
                 probe.wait_until(ready, 60.0, 'bag_recorder ready', group)
             probe.spin_for(1.0)       # matching completes a little after discovery
-            pids = {'plant_sim': plant.process.pid, 'force_controller': controller.process.pid}
-            if record:
-                pids['bag_recorder'] = recorder.process.pid
             cpu = CpuWindow(pids)
             probe.call_trigger('/plant_sim/start', 30.0)
             started_s = time.monotonic()
@@ -163,10 +182,15 @@ def run_graph(out_dir: Path, duration_s: float, record: bool,
             cpu.begin()
             _sleep_until(started_s + WARMUP_S + duration_s)
             cpu_percent = cpu.end()
-            group.wait(plant, 30.0)
-            group.stop(controller)
-            if record:
-                group.stop(recorder)
+            if composed:              # the plant's timing log is written when it has finished
+                probe.wait_until(lambda: timing_path.exists(), 30.0, 'the plant to finish',
+                                 group)
+                probe.spin_for(0.5)   # the recorder takes what the plant sent last
+            else:
+                group.wait(plant, 30.0)
+                group.stop(controller)
+                if record:
+                    group.stop(recorder)
             group.stop_all()
     finally:
         probe.close()
@@ -187,6 +211,44 @@ def run_graph(out_dir: Path, duration_s: float, record: bool,
                                 'written': int(written.get(topic, 0))}
                         for topic in RECORDED_TOPICS}
     return run
+
+
+def run_realtime_disturbance(out_dir: Path, composed: bool) -> dict:
+    """Conrad & Jensen's disturbance experiment (strategy 4, ``state_feedback_integral``,
+    500 N, rod moved 0.03 m at 1 Hz, 1 s step + 3 periods) with the plant in realtime, through
+    the graph separate or composed; its force amplitude from the bag (time = sequence / rate)."""
+    from hydraulic_scenarios.force_scenario import (analyse_force_run, load_force_run,
+                                                    run_force_scenario)
+
+    scenario = disturbance_scenario()
+    run = run_force_scenario(scenario, out_dir, progress=False, mode='realtime',
+                             composed=composed)
+    data = load_force_run(run.bag_path)
+    data['time_s'] = data['sequence'] / scenario.sample_rate_hz
+    metrics = analyse_force_run(data, scenario)
+    return {'amplitude_pct': metrics['disturbance']['amplitude_pct_of_reference'],
+            'missing_samples': metrics['missing_samples'],
+            'unanswered_samples': metrics['unanswered_samples'], 'wall_s': run.wall_time_s}
+
+
+def lockstep_disturbance(out_dir: Path) -> dict:
+    """The same experiment in lockstep (separate processes; composed is bit-identical)."""
+    from hydraulic_scenarios.force_scenario import (analyse_force_run, load_force_run,
+                                                    run_force_scenario)
+
+    scenario = disturbance_scenario()
+    run = run_force_scenario(scenario, out_dir, progress=False, composed=False)
+    metrics = analyse_force_run(load_force_run(run.bag_path), scenario)
+    return {'amplitude_pct': metrics['disturbance']['amplitude_pct_of_reference'],
+            'wall_s': run.wall_time_s}
+
+
+def disturbance_scenario():
+    from hydraulic_scenarios.force_scenario import ForceScenario
+
+    return ForceScenario(reference_force_n=500.0, disturbance_amplitude_m=0.03,
+                         disturbance_frequency_hz=1.0, disturbance_periods=3,
+                         controller_parameters={'strategy': 'state_feedback_integral'})
 
 
 def _python_module(module: str, *arguments: str) -> list[str]:

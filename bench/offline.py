@@ -40,12 +40,15 @@ SCENARIOS = {
 _FINISHED = re.compile(r'simulated ([0-9.eE+-]+) s in (\d+) steps and ([0-9.eE+-]+) s of wall time')
 
 
-def scenario_real_time_factor(name: str, out_dir: Path, timeout_s: float = 600.0) -> dict:
-    """Run one scenario of :data:`SCENARIOS`; its plant loops' real-time factor."""
+def scenario_real_time_factor(name: str, out_dir: Path, timeout_s: float = 600.0,
+                              composed: bool = False) -> dict:
+    """Run one scenario of :data:`SCENARIOS` (``composed``: its nodes in one process); its
+    plant loops' real-time factor."""
     package, executable, arguments = SCENARIOS[name]
     out_dir.mkdir(parents=True, exist_ok=True)
     command = executable_command(package, executable) + [
-        argument.format(out=out_dir) for argument in arguments]
+        argument.format(out=out_dir) for argument in arguments] + (
+        ['--composed'] if composed else [])
     started_s = time.monotonic()
     with open(out_dir / 'scenario.log', 'wb') as log:
         result = subprocess.run(command, stdout=log, stderr=subprocess.STDOUT,

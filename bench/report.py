@@ -22,12 +22,15 @@ _LOOP_ROWS = (
     ('unanswered_share', 'samples never answered', '%', 'low'),
 )
 _COLUMNS = (('graph_recorder_on', 'ours+rec'), ('graph_recorder_off', 'ours'),
+            ('composed_recorder_on', 'comp+rec'), ('composed_recorder_off', 'composed'),
             ('graph_skip', 'ours,skip'), ('naive_rclpy', 'naive'), ('udp', 'udp'),
             ('sleep_floor', 'floor'))
 # Ratio columns (ours / baseline): with the recorder (the issue's target setting) and without
 # it (like for like: the baselines record nothing).
 _RATIOS = (('graph_recorder_on', 'naive_rclpy', 'rec/naive'),
            ('graph_recorder_off', 'naive_rclpy', 'ours/naive'),
+           ('composed_recorder_on', 'naive_rclpy', 'c+rec/naive'),
+           ('composed_recorder_off', 'naive_rclpy', 'comp/naive'),
            ('graph_recorder_on', 'udp', 'rec/udp'))
 _TARGETS = {'rate_ratio': '>=0.999', 'period_error_p99_us': '<=100', 'round_trip_p50_us': '<=300',
             'round_trip_p99_us': '<=800', 'stale_share': '<=0.1'}
@@ -64,7 +67,7 @@ def _loops_table(result: dict) -> list[str]:
     lines = [header, '-' * len(header)]
     for key, label, unit, _better in _LOOP_ROWS:
         values = [median.get(name, {}).get(key, math.nan) for name, _l in _COLUMNS]
-        low, high = spread['graph_recorder_on'].get(key, (math.nan, math.nan))
+        low, high = spread.get('graph_recorder_on', {}).get(key, (math.nan, math.nan))
         ratios = [_ratio(median.get(ours, {}).get(key, math.nan),
                          median.get(base, {}).get(key, math.nan)) for ours, base, _l in _RATIOS]
         lines.append(
@@ -82,14 +85,36 @@ def _loops_table(result: dict) -> list[str]:
                                                        for process, value in cpu.items()))
     lines.append('CPU % of one core (median): ' + '; '.join(cpu_parts))
     lines.extend(_wins_against_naive(loops))
-    recorder_runs = loops['graph_recorder_on'].get('recorder', [])
-    if recorder_runs:
-        parts = []
-        for topic in recorder_runs[0]:
-            lost = [max(0, run[topic]['expected'] - run[topic]['written']) for run in recorder_runs]
-            expected = [run[topic]['expected'] for run in recorder_runs]
-            parts.append(f'{topic} {sum(lost)}/{sum(expected)}')
-        lines.append('recorder lost/expected (all runs): ' + ', '.join(parts))
+    for name, label in (('graph_recorder_on', 'separate'), ('composed_recorder_on', 'composed')):
+        recorder_runs = loops.get(name, {}).get('recorder', [])
+        if recorder_runs:
+            parts = []
+            for topic in recorder_runs[0]:
+                lost = [max(0, run[topic]['expected'] - run[topic]['written'])
+                        for run in recorder_runs]
+                expected = [run[topic]['expected'] for run in recorder_runs]
+                parts.append(f'{topic} {sum(lost)}/{sum(expected)}')
+            lines.append(f'recorder lost/expected (all runs, {label}): ' + ', '.join(parts))
+    return lines
+
+
+def _disturbance_lines(disturbance: dict) -> list[str]:
+    """Realtime force amplitude (median of runs, range) beside the lockstep figure."""
+    lockstep = disturbance['lockstep']['amplitude_pct']
+    lines = ['Conrad & Jensen disturbance (strategy 4 state_feedback_integral, 500 N, 0.03 m at '
+             f'1 Hz): force amplitude, % of 500 N; lockstep {lockstep:.3f}']
+    for layout in ('separate', 'composed'):
+        runs = disturbance.get(f'realtime_{layout}', [])
+        if not runs:
+            continue
+        values = sorted(run['amplitude_pct'] for run in runs)
+        median = values[len(values) // 2] if len(values) % 2 else \
+            0.5 * (values[len(values) // 2 - 1] + values[len(values) // 2])
+        unanswered = sum(run['unanswered_samples'] for run in runs)
+        missing = sum(run['missing_samples'] for run in runs)
+        lines.append(f'  realtime {layout:9s} {median:.3f} (runs {values[0]:.3f}..{values[-1]:.3f}'
+                     f'; {median / lockstep - 1.0:+.1%} vs lockstep; samples unanswered '
+                     f'{unanswered}, missing from the bag {missing}, all runs)')
     return lines
 
 
@@ -104,7 +129,9 @@ def _wins_against_naive(loops: dict) -> list[str]:
         return []
     naive = loops['naive_rclpy']['figures']
     lines = []
-    for name, label in (('graph_recorder_off', 'ours'), ('graph_recorder_on', 'ours+rec')):
+    for name, label in (('graph_recorder_off', 'ours'), ('graph_recorder_on', 'ours+rec'),
+                        ('composed_recorder_off', 'composed'),
+                        ('composed_recorder_on', 'comp+rec')):
         if name not in loops:
             continue
         parts = []
@@ -137,14 +164,22 @@ def format_report(result: dict) -> str:
                      for part in ('plant', 'controller', 'cycle')]
             lines.append(f'{name:58s} ' + ' '.join(f'{c:>15s}' for c in cells))
         lines.append('')
+    if 'disturbance' in result:
+        lines += _disturbance_lines(result['disturbance']) + ['']
     if 'scenarios' in result:
-        header = (f'{"lockstep scenario":34s} {"runs":>4s} {"sim [s]":>8s} {"loop [s]":>9s} '
-                  f'{"RTF":>6s} {"whole [s]":>9s} {"exit":>4s}')
+        header = (f'{"lockstep scenario":34s} {"layout":>9s} {"runs":>4s} {"sim [s]":>8s} '
+                  f'{"loop [s]":>9s} {"RTF":>6s} {"whole [s]":>9s} {"exit":>4s}')
         lines += [header, '-' * len(header)]
         for name, figures in result['scenarios'].items():
-            lines.append(f'{name:34s} {figures["plant_runs"]:4d} {figures["simulated_s"]:8.2f} '
-                         f'{figures["loop_wall_s"]:9.2f} {figures["real_time_factor"]:6.2f} '
-                         f'{figures["scenario_wall_s"]:9.1f} {figures["exit_code"]:4d}')
+            for layout, entry in (('separate', figures),
+                                  ('composed', result.get('scenarios_composed', {}).get(name))):
+                if entry is None:
+                    continue
+                lines.append(
+                    f'{name:34s} {layout:>9s} {entry["plant_runs"]:4d} '
+                    f'{entry["simulated_s"]:8.2f} {entry["loop_wall_s"]:9.2f} '
+                    f'{entry["real_time_factor"]:6.2f} {entry["scenario_wall_s"]:9.1f} '
+                    f'{entry["exit_code"]:4d}')
         lines.append('')
     if 'identification' in result:
         ident = result['identification']

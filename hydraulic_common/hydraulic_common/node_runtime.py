@@ -37,6 +37,7 @@ __all__ = ['run_node', 'run_nodes', 'StoppableNode', 'make_executor', 'EXECUTOR_
 
 _POLL_S = 0.05  # [s] latency from a signal to the start of the shutdown
 _DRAIN_LIMIT_S = 2.0  # [s] longest a node may keep draining its subscriptions after a stop
+_SETTLE_S = 0.05      # [s] composed: spin at least this long before a node's drain is judged
 
 
 class StoppableNode(Node):
@@ -143,9 +144,9 @@ def run_nodes(node_factories: Sequence[Callable[[], StoppableNode]],
                     return False            # shut down below, with the others
                 live.remove(node)
                 exit_codes.append(node.exit_code)
+                # Destroyed at the end with the others: the EventsExecutor may still hold an
+                # event of its (cancelled) timers, which must not find its handles gone.
                 _shut_down(executor, node, live)
-                node.destroy_node()
-                nodes.remove(node)
             return bool(live)
 
         def running(keep=None) -> bool:
@@ -178,36 +179,27 @@ def run_nodes(node_factories: Sequence[Callable[[], StoppableNode]],
 
 
 def _shut_down(executor, node: StoppableNode, others: Sequence[StoppableNode]) -> None:
-    """Drain ``node`` and run its ``on_shutdown``. With ``others`` in the process, they go on
-    taking their messages meanwhile (``on_shutdown`` runs in a thread of its own, the node
-    out of the executor), as they would in processes of their own: the plant's wait for its
-    readers' acknowledgements must not hold the recorder's callbacks."""
+    """Drain ``node``, run its ``on_shutdown`` in this thread (no callback of its own runs
+    meanwhile, as in a process of its own) and, with ``others`` still running, take it out of
+    the executor (its timers cancelled). The others' messages that arrived meanwhile are
+    taken before any of them is judged quiet (:func:`_drain`)."""
     _drain(executor, [node])
-    if not others:
-        node.on_shutdown()
-        return
-    executor.remove_node(node)
-    failure: list[BaseException] = []
-
-    def shut_down() -> None:
-        try:
-            node.on_shutdown()
-        except BaseException as error:  # noqa: BLE001 - raised again in the caller's thread
-            failure.append(error)
-
-    thread = threading.Thread(target=shut_down, name=f'{node.get_name()}_shutdown', daemon=True)
-    thread.start()
-    while thread.is_alive():
-        executor.spin_once(timeout_sec=0.01)
-    thread.join()
-    if failure:
-        raise failure[0]
+    node.on_shutdown()
+    if others:
+        for timer in node.timers:
+            timer.cancel()
+        executor.remove_node(node)
 
 
 def _drain(executor, nodes: Sequence[StoppableNode]) -> None:
     """Keep spinning while any of ``nodes`` still receives (a recorder), at most
-    ``_DRAIN_LIMIT_S``."""
-    drain_deadline = time.monotonic() + _DRAIN_LIMIT_S
+    ``_DRAIN_LIMIT_S``; in a process of several nodes, first for ``_SETTLE_S`` whatever they
+    say (a node's shutdown may have held the executor while messages arrived)."""
+    now = time.monotonic()
+    drain_deadline = now + _DRAIN_LIMIT_S
+    if len(executor.get_nodes()) > 1:
+        while time.monotonic() < now + _SETTLE_S and rclpy.ok():
+            executor.spin_once(timeout_sec=0.01)
     while (any(node.still_receiving() for node in nodes) and time.monotonic() < drain_deadline
            and rclpy.ok()):
         executor.spin_once(timeout_sec=0.01)

@@ -341,9 +341,18 @@ class PlantSimNode(StoppableNode):
             return
 
         # The loop's wait is the executor's: a command is taken the moment it arrives, in this
-        # thread, with no hand-over between two threads per step.
+        # thread, with no hand-over between two threads per step. A spin_once runs one
+        # callback; sharing the executor with other nodes (compose), "take what has arrived"
+        # (a zero wait, when behind) runs as many as a step gives rise to: one per node and
+        # one per node's answer.
+        polls = 2 * len(executor.get_nodes()) - 1
+
         def wait(timeout_s: float) -> None:   # take commands until the timeout
-            executor.spin_once(timeout_sec=timeout_s)
+            if timeout_s > 0.0 or polls == 1:
+                executor.spin_once(timeout_sec=timeout_s)
+            else:
+                for _ in range(polls):
+                    executor.spin_once(timeout_sec=0.0)
             if not running():
                 self._stop.set()
 

@@ -85,8 +85,11 @@ ForceRun = ScenarioRun
 def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = True,
                        during_run: Callable[[GraphProbe, float], None] | None = None,
                        connect_timeout_s: float = 60.0,
-                       before_start: Callable[[GraphProbe], None] | None = None) -> ForceRun:
-    """Run the scenario through the ROS graph.
+                       before_start: Callable[[GraphProbe], None] | None = None,
+                       mode: str = 'lockstep', composed: bool | None = None) -> ForceRun:
+    """Run the scenario through the ROS graph (``mode``, ``composed``: see
+    :func:`~hydraulic_scenarios.launch_free.run_lockstep_scenario`; in ``realtime`` the
+    samples' stamps are wall-clock time, their simulated time is sequence / sample rate).
 
     ``before_start(probe)`` runs once everything is connected and before the plant's first
     step (e.g. to discover a service: that takes seconds of wall time, during which a running
@@ -110,7 +113,7 @@ def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = 
         out_dir, plant, scenario.duration_s,
         [STATE_TOPIC, COMMAND_TOPIC, STATUS_TOPIC, PLANT_STATUS_TOPIC], [controller],
         progress=progress, connect_timeout_s=connect_timeout_s, before_start=before_start,
-        during_run=during_run)
+        during_run=during_run, mode=mode, composed=composed)
 
 
 def plot_force_run(run: dict[str, np.ndarray], metrics: dict, scenario: ForceScenario,

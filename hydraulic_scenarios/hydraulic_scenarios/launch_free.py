@@ -38,7 +38,7 @@ __all__ = ['LaunchError', 'WaitTimeout', 'NodeProcess', 'ProcessGroup', 'GraphPr
            'ProgressBar', 'NodeSpec', 'ScenarioRun', 'BAG_RECORDER', 'run_lockstep_scenario',
            'check_exit_codes', 'executable_command', 'child_environment', 'ros_args',
            'LAYOUT_VARIABLE', 'LAYOUTS', 'scenario_layout', 'compose_arguments',
-           'add_layout_option', 'apply_layout_option']
+           'add_layout_option', 'apply_layout_option', 'ComposedStart']
 
 
 class LaunchError(RuntimeError):
@@ -281,6 +281,7 @@ class GraphProbe:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.clock_s = 0.0
+        self.plant_step = -1       # the latest PlantStatus.step (sim_time_topic a status)
 
         from hydraulic_common.conversions import stamp_to_seconds
 
@@ -289,6 +290,7 @@ class GraphProbe:
 
         def on_status(message) -> None:
             self.clock_s = stamp_to_seconds(message.header.stamp)
+            self.plant_step = max(self.plant_step, int(message.step))
 
         if sim_time_topic == '/clock':
             self.node.create_subscription(Clock, '/clock', on_clock, 10)
@@ -470,7 +472,7 @@ def compose_arguments(nodes: Sequence[tuple[NodeSpec, list[str]]]) -> list[str]:
     return words
 
 
-class _ComposedStart:
+class ComposedStart:
     """Collects the nodes a scenario starts, to start them as one ``compose`` process."""
 
     def __init__(self) -> None:
@@ -521,7 +523,8 @@ def run_lockstep_scenario(
         before_start: Callable[[GraphProbe], None] | None = None,
         during_run: Callable[[GraphProbe, float], None] | None = None,
         after_plant: Callable[[GraphProbe, ProcessGroup], None] | None = None,
-        progress_topic: str = '/plant_status', composed: bool | None = None) -> ScenarioRun:
+        progress_topic: str = '/plant_status', composed: bool | None = None,
+        mode: str = 'lockstep') -> ScenarioRun:
     """Run one lockstep experiment through the ROS graph and return where its bag is.
 
     In order: ``recorder`` (bag ``out_dir/bag``, replaced if there; ``record_topics``), each of
@@ -549,8 +552,15 @@ def run_lockstep_scenario(
 
     ``composed`` (default: :data:`LAYOUT_VARIABLE` says): every node in one ``compose``
     process instead (same names, topics, parameters; the log ``logs/composed.log``); the plant
-    counts as finished once its last ``plant_status`` (stamped ``duration_s``) has arrived.
+    counts as finished once its ``plant_status`` (``progress_topic``) reports the last step.
+
+    ``mode`` ``realtime``: the same run with the plant on the wall clock and the nodes on
+    their system clock (no ``use_sim_time``); the progress bar is off.
     """
+    if mode not in ('lockstep', 'realtime'):
+        raise LaunchError(f'mode {mode!r}: not lockstep or realtime')
+    lockstep = mode == 'lockstep'
+    progress = progress and lockstep
     if composed is None:
         composed = scenario_layout() == 'composed'
     out_dir = Path(out_dir)
@@ -566,13 +576,13 @@ def run_lockstep_scenario(
         if on_probe is not None:
             on_probe(probe)
         with ProcessGroup(out_dir / 'logs') as group:
-            sim_time = {'use_sim_time': True}
+            sim_time = {'use_sim_time': True} if lockstep else {}
             recorder_overrides = {'topics': list(record_topics), 'output_path': str(bag_path)}
-            plant_overrides = {'mode': 'lockstep', 'start_paused': True, 'duration_s': duration_s}
+            plant_overrides = {'mode': mode, 'start_paused': True, 'duration_s': duration_s}
             waited_for = []
             if composed:
                 # One process: recorder, nodes, plant in the order they start separately.
-                composition = _ComposedStart()
+                composition = ComposedStart()
                 composition.add(recorder, sim_time, recorder_overrides)
                 for node in nodes:
                     composition.add(node, sim_time)
@@ -586,9 +596,12 @@ def run_lockstep_scenario(
                         waited_for.append(process)
                 plant_process = plant.start(group, overrides=plant_overrides)
 
+            final_step = round(duration_s * float(plant.parameters.get('sample_rate_hz',
+                                                                       1000.0)))
+
             def plant_done() -> bool:
-                if composed:   # its last plant_status carries the end of the run
-                    return probe.clock_s >= duration_s - 1e-6
+                if composed:   # its last plant_status: the run's last step
+                    return probe.plant_step >= final_step
                 return plant_process.process.poll() == 0
 
             try:
@@ -602,7 +615,8 @@ def run_lockstep_scenario(
                 before_start(probe)
             # The plant has started if its simulated time moves or it has finished already.
             probe.call_trigger(start_service, connect_timeout_s, group=group,
-                               got_through=lambda: probe.clock_s > 0.0 or plant_done())
+                               got_through=lambda: (lockstep and probe.clock_s > 0.0)
+                               or plant_done())
             bar = ProgressBar(duration_s, label, progress_stream or sys.stderr) \
                 if progress else None
 
