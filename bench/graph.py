@@ -36,11 +36,32 @@ RECORDED_TOPICS = ('/actuator_state', '/valve_command', '/plant_status',
 _CLOCK_TICKS_S = os.sysconf('SC_CLK_TCK')
 
 
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time of process ``pid`` so far [s]."""
+def _stat_fields(pid: int) -> list[str]:
     with open(f'/proc/{pid}/stat') as stat:
-        fields = stat.read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / _CLOCK_TICKS_S
+        return stat.read().rsplit(')', 1)[1].split()
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of process ``pid`` and its descendants so far [s] (a node
+    started through ``ros2 run`` is the wrapper's child)."""
+    children: dict[int, list[int]] = {}
+    for entry in Path('/proc').iterdir():
+        if entry.name.isdigit():
+            try:
+                children.setdefault(int(_stat_fields(int(entry.name))[1]), []).append(
+                    int(entry.name))
+            except (OSError, IndexError, ValueError):
+                continue
+    total, pending = 0.0, [pid]
+    while pending:
+        current = pending.pop()
+        try:
+            fields = _stat_fields(current)
+        except OSError:
+            continue
+        total += (int(fields[11]) + int(fields[12])) / _CLOCK_TICKS_S
+        pending += children.get(current, [])
+    return total
 
 
 class CpuWindow:
