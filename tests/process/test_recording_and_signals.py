@@ -41,7 +41,7 @@ def test_every_executable_is_where_ros2_run_looks():
         'stewart_observer': ['pose_observer'],
         'hydraulic_identification': ['bag_recorder', 'excitation', 'identifier', 'identify_bag',
                                      'salvage_bag'],
-        'hydraulic_scenarios': ['crane_scenario', 'force_scenario', 'pwm_scenario',
+        'hydraulic_scenarios': ['compose', 'crane_scenario', 'force_scenario', 'pwm_scenario',
                                 'stewart_scenario'],
     }
     for package, names in executables.items():
