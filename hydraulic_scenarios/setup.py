@@ -27,6 +27,7 @@ setup(
             'crane_scenario = hydraulic_scenarios.crane_scenario:main',
             'reproduce = hydraulic_scenarios.reproduce:main',
             'crane_study = hydraulic_scenarios.crane_study:main',
+            'compose = hydraulic_scenarios.compose:main',
         ],
     },
 )

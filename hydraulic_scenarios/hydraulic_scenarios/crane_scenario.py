@@ -41,7 +41,7 @@ from hydraulic_scenarios.crane_runs import (IdentificationRun, RampRun, Tracking
                                             identify_recording, run_identification, run_ramp,
                                             run_tracking)
 from hydraulic_identification.identify_bag import table_row
-from hydraulic_scenarios.launch_free import LaunchError
+from hydraulic_scenarios.launch_free import LaunchError, add_layout_option, apply_layout_option
 
 __all__ = ['format_table_one', 'main']
 
@@ -87,7 +87,9 @@ def main(argv: list[str] | None = None) -> int:
         command.add_argument('--plant', action='append', default=[],
                              help='plant_sim parameter name:=value (repeatable)')
         command.add_argument('--no-progress', action='store_true')
+        add_layout_option(command)
     args = parser.parse_args(argv)
+    apply_layout_option(args)
     out = args.out or Path('out/crane') / args.command
     plant = _plant_parameters(args.plant)
     progress = not args.no_progress

@@ -31,7 +31,8 @@ import numpy as np
 from hydraulic_common.cli import (ArgumentParser, finite_float, non_negative_float,
                                   output_directory, positive_int)
 from hydraulic_common.atomic_file import write_atomically
-from hydraulic_scenarios.launch_free import GraphProbe, NodeSpec, ScenarioRun, run_lockstep_scenario
+from hydraulic_scenarios.launch_free import (GraphProbe, NodeSpec, ScenarioRun, add_layout_option,
+                                             apply_layout_option, run_lockstep_scenario)
 from hydraulic_identification.core.bag_io import reports_bag_errors
 from hydraulic_scenarios.core.force_run_analysis import (COMMAND_TOPIC, PAPER_DISTURBANCE_PCT,
                                                          PAPER_SETTLING_S, STATE_TOPIC,
@@ -85,8 +86,11 @@ def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = 
                        during_run: Callable[[GraphProbe, float], None] | None = None,
                        connect_timeout_s: float = 60.0,
                        before_start: Callable[[GraphProbe], None] | None = None,
-                       extra_nodes: Sequence[NodeSpec] = ()) -> ForceRun:
-    """Run the scenario through the ROS graph.
+                       extra_nodes: Sequence[NodeSpec] = (), mode: str = 'lockstep',
+                       composed: bool | None = None) -> ForceRun:
+    """Run the scenario through the ROS graph (``mode``, ``composed``: see
+    :func:`~hydraulic_scenarios.launch_free.run_lockstep_scenario`; in ``realtime`` the
+    samples' stamps are wall-clock time, their simulated time is sequence / sample rate).
 
     ``before_start(probe)`` runs once everything is connected and before the plant's first
     step (e.g. to discover a service: that takes seconds of wall time, during which a running
@@ -111,7 +115,7 @@ def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = 
         out_dir, plant, scenario.duration_s,
         [STATE_TOPIC, COMMAND_TOPIC, STATUS_TOPIC, PLANT_STATUS_TOPIC], [controller, *extra_nodes],
         progress=progress, connect_timeout_s=connect_timeout_s, before_start=before_start,
-        during_run=during_run)
+        during_run=during_run, mode=mode, composed=composed)
 
 
 def plot_force_run(run: dict[str, np.ndarray], metrics: dict, scenario: ForceScenario,
@@ -256,7 +260,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--no-static-check', action='store_true',
                         help='skip the constant-load-offset runs')
     parser.add_argument('--no-progress', action='store_true')
+    add_layout_option(parser)
     args = parser.parse_args(argv)
+    apply_layout_option(args)
     controller = {} if args.gain is None else {'proportional_gain_a_per_n': args.gain}
     if args.feedforward_model:
         controller['feedforward_model'] = args.feedforward_model

@@ -36,7 +36,8 @@ from hydraulic_common.cli import (ArgumentParser, finite_float, output_directory
                                   positive_float_list)
 from hydraulic_common.atomic_file import write_atomically
 from hydraulic_models.yaman import KGF_N, YamanParameters
-from hydraulic_scenarios.launch_free import NodeSpec, run_lockstep_scenario
+from hydraulic_scenarios.launch_free import (NodeSpec, add_layout_option, apply_layout_option,
+                                             run_lockstep_scenario)
 from hydraulic_identification.core.bag_io import reports_bag_errors
 from hydraulic_scenarios.core.pwm_run_analysis import (COMMAND_TOPIC, PAPER_BAND_UM,
                                                        PAPER_PISTON_BAND_MM,
@@ -386,6 +387,7 @@ def main(argv: list[str] | None = None) -> int:
                              'the rated 13.25 mA); the controller\'s mean current is limited '
                              'to it')
     parser.add_argument('--no-progress', action='store_true')
+    add_layout_option(parser)
     args = parser.parse_args(argv)
     chain: tuple[dict, dict] = ({}, {})
     if args.amplifier_gain is not None:
@@ -397,6 +399,7 @@ def main(argv: list[str] | None = None) -> int:
                          f'current {Y.rated_current_a} A')
         pulsed[0]['current_limit_a'] = args.pulse_amplitude
         pulsed[1]['pwm_amplitude_a'] = args.pulse_amplitude
+    apply_layout_option(args)
     variants = tuple(v for v in args.variants.split(',') if v)
     unknown = [v for v in variants if v not in VARIANTS]
     if unknown:

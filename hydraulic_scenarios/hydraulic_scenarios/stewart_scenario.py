@@ -43,6 +43,7 @@ from hydraulic_models.stewart.geometry import StewartGeometry
 from hydraulic_models.stewart.hydraulics import StewartActuatorParameters
 from stewart_observer.core.observer import ObserverConfig
 from hydraulic_scenarios.launch_free import (GraphProbe, NodeSpec, ProcessGroup, ScenarioRun,
+                                             add_layout_option, apply_layout_option,
                                              run_lockstep_scenario)
 from hydraulic_identification.core.bag_io import reports_bag_errors
 from hydraulic_scenarios.core.stewart_run_analysis import (AXES, TOPICS, analyse_stewart_run,
@@ -283,7 +284,9 @@ def main(argv: list[str] | None = None) -> int:
                              'reference applied as a jump (start_when_converged:=false, '
                              'blend_s:=0), as the thesis\' simulation')
     parser.add_argument('--no-progress', action='store_true')
+    add_layout_option(parser)
     args = parser.parse_args(argv)
+    apply_layout_option(args)
     pitch = args.experiment == 'pitch'
     plant_parameters = dict(PLANT_MISMATCH) if args.plant == 'mismatch' else {}
     if args.plant_mass is not None:

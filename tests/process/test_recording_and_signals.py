@@ -42,8 +42,9 @@ def test_every_executable_is_where_ros2_run_looks():
         'hydraulic_identification': ['bag_recorder', 'excitation', 'force_excitation',
                                      'identifier', 'identify_bag', 'identify_force_bag',
                                      'salvage_bag'],
-        'hydraulic_scenarios': ['crane_scenario', 'crane_study', 'force_identification',
-                                'force_scenario', 'pwm_scenario', 'reproduce',
+        'hydraulic_scenarios': ['compose', 'crane_scenario', 'crane_study',
+                                'force_identification', 'force_scenario', 'pwm_scenario',
+                                'reproduce',
                                 'stewart_scenario'],
     }
     for package, names in executables.items():
