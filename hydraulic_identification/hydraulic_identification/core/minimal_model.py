@@ -344,7 +344,8 @@ class FitQuality:
     ljung_box_p_value : float
         ``P(chi^2(whiteness_lags) > Q)``; NaN when not tested.
     parameter_correlation : ndarray, shape (3, 3)
-        Correlations of K, Td, W from the covariance at the solution.
+        Correlations of K, Td, W from the covariance at the solution (the extended model's:
+        shape (5, 5), K+, K-, Td, W+, W-).
     adequate : bool
     verdict : str
         ``'adequate'`` or ``'inadequate'``.
@@ -385,7 +386,8 @@ def assess_fit(sample_time_s: np.ndarray, measured_m: np.ndarray, residuals_m: n
                segment: np.ndarray | None = None, covariance: np.ndarray | None = None,
                max_residual_to_noise: float = MAX_RESIDUAL_TO_NOISE,
                block_s: float = WHITENESS_BLOCK_S, lags: int = WHITENESS_LAGS,
-               significance: float = WHITENESS_SIGNIFICANCE) -> FitQuality:
+               significance: float = WHITENESS_SIGNIFICANCE, parameter_count: int = 3,
+               model: str = 'minimal') -> FitQuality:
     """Judge a fit by its residuals: noise floor, residual ratio, whiteness, correlations.
 
     Parameters
@@ -398,6 +400,11 @@ def assess_fit(sample_time_s: np.ndarray, measured_m: np.ndarray, residuals_m: n
         Of the parameters, K, Td, W first (NaN correlations without it).
     max_residual_to_noise, block_s, lags, significance
         Thresholds (module constants by default; see the module notes).
+    parameter_count : int
+        How many leading parameters of ``covariance`` the correlations cover (3: K, Td, W;
+        the extended model's 5: K+, K-, Td, W+, W-).
+    model : str
+        The model's name in the reason (``'minimal'``, ``'extended'``).
     """
     t = np.asarray(sample_time_s, dtype=float)
     residuals = np.asarray(residuals_m, dtype=float)
@@ -415,11 +422,12 @@ def assess_fit(sample_time_s: np.ndarray, measured_m: np.ndarray, residuals_m: n
         p_value = float(chi2.sf(q, used_lags))
     else:
         used_lags, block_r, q, p_value = 0, np.zeros(0), math.nan, math.nan
-    correlation = np.full((3, 3), np.nan)
-    if covariance is not None and np.all(np.isfinite(covariance[:3, :3])):
-        scale = np.sqrt(np.clip(np.diag(covariance)[:3], 0.0, None))
+    p = parameter_count
+    correlation = np.full((p, p), np.nan)
+    if covariance is not None and np.all(np.isfinite(covariance[:p, :p])):
+        scale = np.sqrt(np.clip(np.diag(covariance)[:p], 0.0, None))
         with np.errstate(divide='ignore', invalid='ignore'):
-            correlation = covariance[:3, :3] / np.outer(scale, scale)
+            correlation = covariance[:p, :p] / np.outer(scale, scale)
     sample_r = _autocorrelation(residuals, 5) if len(residuals) > 5 else np.zeros(0)
 
     ratio_text = (f'residual RMS {rms * 1e3:.3g} mm = {ratio:.3g} x the noise floor '
@@ -436,7 +444,7 @@ def assess_fit(sample_time_s: np.ndarray, measured_m: np.ndarray, residuals_m: n
         if used_lags and not p_value >= significance:
             problems.append('residuals not white: ' + white_text)
         adequate = not problems
-        reason = ('; '.join(problems) + ': the minimal model does not explain the data'
+        reason = ('; '.join(problems) + f': the {model} model does not explain the data'
                   if problems else f'{ratio_text}; {white_text}')
     return FitQuality(
         noise_floor_m=floor, residual_rms_m=rms, residual_to_noise_ratio=ratio,
