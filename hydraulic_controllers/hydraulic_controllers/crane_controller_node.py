@@ -5,6 +5,10 @@ Answers every ``crane_joint_measurement`` sample with one ``valve_command`` (nor
 
     u = sat(Psi(F dx_ref/dt + P (x_ref - x)))        (paper Fig. 6, eq. (4))
 
+With ``direction_dependent`` the feed-forward and the inverse dead zone use the extended
+model's K+/K- and W+/W- (:mod:`hydraulic_controllers.core.crane_feedforward`); off (default)
+the law is the paper's, bit for bit.
+
 All of K, Td, W, P, F, alpha, ``feedforward_enabled`` and the tuning can be changed at run
 time (``ros2 param set``, or the ``identifier`` pushing an identified model). With ``tuning``
 ``crossover`` or ``phase_margin`` P is derived from K (and Td); with ``feedforward_from_gain``
@@ -81,6 +85,20 @@ CRANE_CONTROLLER_PARAMETERS = ParameterTable([
                   1e-3, 100.0),
     ParameterSpec('phase_margin_deg', 80.0, 'Target phase margin for tuning phase_margin.',
                   'deg', 1.0, 89.0),
+    ParameterSpec('direction_dependent', False,
+                  'Use K+/K- and W+/W- below (the identifier\'s extended model) instead of K and '
+                  'W for the feed-forward and the inverse dead zone (false: the paper\'s '
+                  'symmetric law exactly).'),
+    ParameterSpec('gain_extending_m_per_s', PAPER_TUNING['gain'],
+                  'K+ of the extended model (u > 0; direction_dependent).', 'm/s', 1e-6, 10.0),
+    ParameterSpec('gain_retracting_m_per_s', PAPER_TUNING['gain'],
+                  'K- of the extended model (u < 0; direction_dependent).', 'm/s', 1e-6, 10.0),
+    ParameterSpec('dead_zone_width_extending', PAPER_TUNING['dead_zone_width'],
+                  'W+: inverse dead zone for u* >= 0, edge at W+/2 (direction_dependent).', '',
+                  0.0, 1.99),
+    ParameterSpec('dead_zone_width_retracting', PAPER_TUNING['dead_zone_width'],
+                  'W-: inverse dead zone for u* < 0, edge at -W-/2 (direction_dependent).', '',
+                  0.0, 1.99),
     ParameterSpec('trajectory', 'hold',
                   'Reference: hold the start stroke, trajectory A or B about it, or ~/reference.',
                   choices=TRAJECTORY_CHOICES),
@@ -121,7 +139,12 @@ class CraneControllerNode(ControllerNode):
                 feedforward_enabled=bool(values['feedforward_enabled']),
                 feedforward_from_gain=bool(values['feedforward_from_gain']),
                 tuning=values['tuning'], crossover_hz=float(values['crossover_hz']),
-                phase_margin_deg=float(values['phase_margin_deg'])),
+                phase_margin_deg=float(values['phase_margin_deg']),
+                direction_dependent=bool(values['direction_dependent']),
+                gain_extending=float(values['gain_extending_m_per_s']),
+                gain_retracting=float(values['gain_retracting_m_per_s']),
+                dead_zone_width_extending=float(values['dead_zone_width_extending']),
+                dead_zone_width_retracting=float(values['dead_zone_width_retracting'])),
             guard=guard_config(values))
 
     # --- parameters ------------------------------------------------------------------------
@@ -147,7 +170,12 @@ class CraneControllerNode(ControllerNode):
         self._margin_pub.publish(Float64(data=margin))
         self.get_logger().info(
             f'tuning: K = {control.gain:.4g} m/s, Td = {control.dead_time_s:.3g} s, '
-            f'W = {control.dead_zone_width:.3g}; P = {control.effective_proportional_gain:.4g} '
+            f'W = {control.dead_zone_width:.3g}'
+            + (f' (direction dependent: K+ {control.gain_extending:.4g}, K- '
+               f'{control.gain_retracting:.4g} m/s, W+ {control.dead_zone_width_extending:.3g}, '
+               f'W- {control.dead_zone_width_retracting:.3g})'
+               if control.direction_dependent else '')
+            + f'; P = {control.effective_proportional_gain:.4g} '
             f'1/m ({control.tuning}), F = {control.effective_feedforward_gain:.4g} s/m; '
             f'crossover {control.crossover_rad_s:.3g} rad/s, phase margin '
             f'{math.degrees(margin):.1f} deg' + ('' if margin > 0 else ' (UNSTABLE model loop)'))

@@ -22,12 +22,24 @@ that node through its standard parameter service as ``gain_m_per_s``, ``dead_tim
 together between two control cycles, or not at all. The answer says whether the controller
 accepted them.
 
+**Model choice** (request ``model``): ``""``/``auto`` fits the minimal and the extended model
+(direction-dependent K+/K-, W+/W-: :mod:`hydraulic_identification.core.extended_model`) and
+keeps the minimal one if adequate, else the one of lower BIC; ``minimal`` fits only the minimal
+one. The answer's ``model`` says which (``model_kind``), with both verdicts and both BICs; its
+quality fields are the chosen model's, and that verdict gates ``apply``. An extended model is
+pushed as ``direction_dependent = true`` with ``gain_extending_m_per_s``,
+``gain_retracting_m_per_s``, ``dead_zone_width_extending``, ``dead_zone_width_retracting``
+(and K, W as the means of the two directions, Td), a minimal one with
+``direction_dependent = false`` - all in the same atomic call. ``receive_times`` times the
+samples by the bag's receive times instead of the encoder's stamps.
+
 The fit runs inside the service call (100 s of 1 kHz data take well under a second), so the
 node answers nothing else meanwhile.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
@@ -40,11 +52,11 @@ from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
 from hydraulic_common.qos import LATCHED_QOS
 from hydraulic_identification.core.bag_io import BagError
+from hydraulic_identification.core.extended_model import identify_crane_model
 from hydraulic_identification.core.crane_bag import (DEFAULT_COMMAND_TOPIC,
                                                      DEFAULT_MEASUREMENT_TOPIC,
                                                      load_crane_experiment)
-from hydraulic_identification.core.minimal_model import (IdentificationError,
-                                                         identify_minimal_model)
+from hydraulic_identification.core.minimal_model import IdentificationError
 from hydraulic_interfaces.msg import MinimalModel
 from hydraulic_interfaces.srv import IdentifyMinimalModel
 
@@ -99,6 +111,75 @@ def _fill_quality(model: MinimalModel, quality) -> None:
     model.verdict_reason = quality.reason
 
 
+_MODEL_CHOICES = {'': 'always', 'auto': 'always', 'minimal': 'never'}
+
+
+def _fill_choice(model: MinimalModel, selection, sample_times: str) -> None:
+    """The fields of the chosen model and of the choice (MinimalModel.msg documents them)."""
+    chosen, minimal, extended = selection.model, selection.minimal, selection.extended
+    model.gain = chosen.gain
+    model.dead_time = chosen.dead_time_s
+    model.dead_zone_width = chosen.dead_zone_width
+    model.residual_rms = chosen.residual_rms_m
+    model.sample_count = chosen.sample_count
+    model.iterations = chosen.iterations
+    model.success = chosen.success
+    model.message = chosen.message
+    _fill_quality(model, chosen.quality)
+    model.model_kind = selection.chosen
+    model.criterion = selection.criterion
+    model.choice_reason = selection.reason
+    model.minimal_criterion = selection.minimal_bic
+    model.extended_criterion = selection.extended_bic
+    model.minimal_adequate = minimal.adequate
+    model.minimal_verdict = minimal.verdict
+    model.minimal_verdict_reason = minimal.quality.reason
+    model.minimal_residual_rms = minimal.residual_rms_m
+    model.extended_verdict = selection.extended_verdict
+    model.extended_verdict_reason = (extended.quality.reason if extended is not None
+                                     else selection.extended_note)
+    model.extended_residual_rms = extended.residual_rms_m if extended is not None else math.nan
+    model.sample_times = sample_times
+    if selection.chosen == 'extended':
+        model.gain_stderr = math.hypot(chosen.gain_extending_stderr,
+                                       chosen.gain_retracting_stderr) / 2.0
+        model.dead_time_stderr = chosen.dead_time_stderr_s
+        model.dead_zone_width_stderr = math.hypot(chosen.dead_zone_width_extending_stderr,
+                                                  chosen.dead_zone_width_retracting_stderr) / 2.0
+        model.gain_dead_time_correlation = math.nan     # 5 x 5 in the fit: not one K, W
+        model.gain_dead_zone_width_correlation = math.nan
+        model.dead_time_dead_zone_width_correlation = math.nan
+        for name in ('gain_extending', 'gain_retracting', 'dead_zone_width_extending',
+                     'dead_zone_width_retracting'):
+            setattr(model, name, getattr(chosen, name))
+            setattr(model, name + '_stderr', getattr(chosen, name + '_stderr'))
+    else:
+        model.gain_stderr = chosen.gain_stderr
+        model.dead_time_stderr = chosen.dead_time_stderr_s
+        model.dead_zone_width_stderr = chosen.dead_zone_width_stderr
+        model.gain_extending = model.gain_retracting = chosen.gain
+        model.dead_zone_width_extending = model.dead_zone_width_retracting = \
+            chosen.dead_zone_width
+        model.gain_extending_stderr = model.gain_retracting_stderr = chosen.gain_stderr
+        model.dead_zone_width_extending_stderr = model.dead_zone_width_retracting_stderr = \
+            chosen.dead_zone_width_stderr
+
+
+def _push_parameters(model: MinimalModel) -> list[Parameter]:
+    """What the controller gets: K, Td, W and the direction-dependent model, in one call."""
+    extended = model.model_kind == 'extended'
+    parameters = [_double('gain_m_per_s', model.gain), _double('dead_time_s', model.dead_time),
+                  _double('dead_zone_width', model.dead_zone_width),
+                  Parameter(name='direction_dependent', value=ParameterValue(
+                      type=ParameterType.PARAMETER_BOOL, bool_value=extended))]
+    if extended:
+        parameters += [_double('gain_extending_m_per_s', model.gain_extending),
+                       _double('gain_retracting_m_per_s', model.gain_retracting),
+                       _double('dead_zone_width_extending', model.dead_zone_width_extending),
+                       _double('dead_zone_width_retracting', model.dead_zone_width_retracting)]
+    return parameters
+
+
 def _double(name: str, value: float) -> Parameter:
     return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
                                                      double_value=float(value)))
@@ -124,13 +205,19 @@ class IdentifierNode(StoppableNode):
 
     def _on_identify(self, request, response):
         config = self._config
+        sample_times = 'receive' if request.receive_times else 'encoder'
         try:
+            if request.model not in _MODEL_CHOICES:
+                raise IdentificationError(f'model must be "", "auto" or "minimal", got '
+                                          f'{request.model!r}')
             data = load_crane_experiment(request.bag_path,
                                          request.command_topic or config.command_topic,
                                          request.measurement_topic or config.measurement_topic,
                                          int(request.valve_index), float(request.start_time),
-                                         float(request.end_time))
-            fit = identify_minimal_model(data, method=config.method)
+                                         float(request.end_time), sample_times)
+            selection = identify_crane_model(data, method=config.method,
+                                             extended=_MODEL_CHOICES[request.model])
+            fit = selection.model
         except (BagError, IdentificationError) as error:
             response.success = False
             response.message = str(error)
@@ -145,24 +232,20 @@ class IdentifierNode(StoppableNode):
         model = response.model
         model.header.stamp = self.get_clock().now().to_msg()
         model.joint = request.joint
-        model.gain = fit.gain
-        model.dead_time = fit.dead_time_s
-        model.dead_zone_width = fit.dead_zone_width
-        model.gain_stderr = fit.gain_stderr
-        model.dead_time_stderr = fit.dead_time_stderr_s
-        model.dead_zone_width_stderr = fit.dead_zone_width_stderr
-        model.residual_rms = fit.residual_rms_m
-        model.sample_count = fit.sample_count
-        model.iterations = fit.iterations
-        model.success = fit.success
-        model.message = fit.message
         model.source = data.source
-        _fill_quality(model, fit.quality)
+        _fill_choice(model, selection, sample_times)
         response.success = fit.success
-        summary = (f'K = {fit.gain:.4g} m/s, Td = {fit.dead_time_s:.4g} s, '
-                   f'W = {fit.dead_zone_width:.4g} from {fit.sample_count} samples '
+        parameters = (f'K+ = {fit.gain_extending:.4g}, K- = {fit.gain_retracting:.4g} m/s, '
+                      f'Td = {fit.dead_time_s:.4g} s, W+ = {fit.dead_zone_width_extending:.4g}, '
+                      f'W- = {fit.dead_zone_width_retracting:.4g}'
+                      if selection.chosen == 'extended' else
+                      f'K = {fit.gain:.4g} m/s, Td = {fit.dead_time_s:.4g} s, '
+                      f'W = {fit.dead_zone_width:.4g}')
+        summary = (f'{selection.chosen} model: {parameters} from {fit.sample_count} samples '
                    f'({fit.iterations} iterations, {fit.compute_time_s:.2f} s); '
-                   f'{fit.quality.verdict}: {fit.quality.reason}')
+                   f'{fit.quality.verdict}: {fit.quality.reason}; choice: {selection.reason}; '
+                   f'minimal {selection.minimal.verdict}, extended '
+                   f'{selection.extended_verdict}')
         if not fit.success:
             response.message = f'not converged: {fit.message} ({summary})'
         elif request.apply and not fit.quality.adequate and not request.apply_inadequate:
@@ -175,7 +258,7 @@ class IdentifierNode(StoppableNode):
             self._model_pub.publish(model)
             summary += '; published on ' + self._model_pub.topic_name
             if config.controller_node:
-                pushed, reason = self._push(config, fit)
+                pushed, reason = self._push(config, model)
                 summary += (f'; pushed into {config.controller_node}' if pushed else
                             f'; NOT pushed into {config.controller_node}: {reason}')
                 response.success = pushed
@@ -185,7 +268,7 @@ class IdentifierNode(StoppableNode):
         self.get_logger().info(response.message)
         return response
 
-    def _push(self, config: IdentifierConfig, fit) -> tuple[bool, str]:
+    def _push(self, config: IdentifierConfig, model: MinimalModel) -> tuple[bool, str]:
         service = config.controller_node.rstrip('/') + '/set_parameters_atomically'
         client = self._push_clients.get(service)
         if client is None:
@@ -193,9 +276,8 @@ class IdentifierNode(StoppableNode):
             self._push_clients[service] = client
         if not client.wait_for_service(timeout_sec=config.push_timeout_s):
             return False, f'service {service} not available'
-        future = client.call_async(SetParametersAtomically.Request(parameters=[
-            _double('gain_m_per_s', fit.gain), _double('dead_time_s', fit.dead_time_s),
-            _double('dead_zone_width', fit.dead_zone_width)]))
+        future = client.call_async(SetParametersAtomically.Request(
+            parameters=_push_parameters(model)))
         self._push_executor.spin_until_future_complete(future, config.push_timeout_s)
         if not future.done() or future.result() is None:
             return False, f'no answer from {service} within {config.push_timeout_s:g} s'

@@ -7,7 +7,11 @@ Prints a Table-I-like row (with standard errors), the fit's quality and its verd
 paper's three figures as PNG into ``--out``: measured vs fitted stroke (Fig. 3,
 ``fig3_stroke_fit.png``), parameter convergence over the iterations (Fig. 4,
 ``fig4_convergence.png``), residual histogram (Fig. 5, ``fig5_residuals.png``), and
-``identification.json`` (the fit and its quality). Needs no ROS (reads the bag with
+``identification.json`` (the fit and its quality). With ``--model auto`` (default) it also fits
+the extended model (direction-dependent K+/K-, W+/W-) and keeps the minimal one if adequate,
+else the one of lower BIC; it prints both rows, both verdicts, both BICs and the choice, and the
+figures show the chosen model. ``--sample-times receive`` times the samples by the bag's
+receive times instead of the encoder's stamps (default). Needs no ROS (reads the bag with
 ``rosbags``). A missing, truncated or corrupt bag, one that was never closed (see
 ``salvage_bag``), a missing, empty or mistyped topic or too little excitation gives one line on
 stderr and exit code 2, and writes nothing. Every output is written to a temporary file and
@@ -27,14 +31,16 @@ from hydraulic_common.cli import (ArgumentParser, finite_float, non_negative_flo
 from hydraulic_identification.core.bag_io import (atomic_output, reports_bag_errors,
                                                   write_atomically)
 from hydraulic_identification.core.crane_bag import (DEFAULT_COMMAND_TOPIC,
-                                                     DEFAULT_MEASUREMENT_TOPIC,
+                                                     DEFAULT_MEASUREMENT_TOPIC, SAMPLE_TIMES,
                                                      load_crane_experiment)
+from hydraulic_identification.core.extended_model import (CraneModelSelection, ExtendedModelFit,
+                                                          identify_crane_model)
 from hydraulic_models.crane import PAPER_TABLE_I
 
-from hydraulic_identification.core.minimal_model import (IdentificationError, MinimalModelFit,
-                                                         identify_minimal_model)
+from hydraulic_identification.core.minimal_model import IdentificationError, MinimalModelFit
 
-__all__ = ['table_row', 'quality_line', 'plot_identification', 'main']
+__all__ = ['table_row', 'extended_row', 'quality_line', 'choice_lines', 'plot_identification',
+           'main']
 
 
 def table_row(fit: MinimalModelFit, label: str = 'identified') -> str:
@@ -47,13 +53,43 @@ def table_row(fit: MinimalModelFit, label: str = 'identified') -> str:
             f'{"converged" if fit.success else "NOT converged"})')
 
 
-def quality_line(fit: MinimalModelFit) -> str:
+def extended_row(fit: ExtendedModelFit, label: str = 'extended') -> str:
+    return (f'{label:<14} K+ = {fit.gain_extending:.4f} +- {fit.gain_extending_stderr:.4f}, '
+            f'K- = {fit.gain_retracting:.4f} +- {fit.gain_retracting_stderr:.4f} m/s   '
+            f'Td = {fit.dead_time_s:.3f} +- {fit.dead_time_stderr_s:.3f} s   '
+            f'W+ = {fit.dead_zone_width_extending:.3f} +- '
+            f'{fit.dead_zone_width_extending_stderr:.3f}, W- = '
+            f'{fit.dead_zone_width_retracting:.3f} +- {fit.dead_zone_width_retracting_stderr:.3f}'
+            f'   (rms {fit.residual_rms_m * 1e3:.2f} mm, {fit.iterations} iterations, '
+            f'{"converged" if fit.success else "NOT converged"})')
+
+
+def quality_line(fit: MinimalModelFit | ExtendedModelFit, label: str = 'fit quality') -> str:
     """The verdict and its figures, plus the parameter correlations."""
     quality = fit.quality
     correlation = quality.parameter_correlation
-    return (f'fit quality: {quality.verdict.upper()} - {quality.reason}; correlations '
-            f'K-Td {correlation[0, 1]:+.3f}, K-W {correlation[0, 2]:+.3f}, '
-            f'Td-W {correlation[1, 2]:+.3f}')
+    if correlation.shape == (5, 5):
+        names = ('K+', 'K-', 'Td', 'W+', 'W-')
+        pairs = ', '.join(f'{names[i]}-{names[j]} {correlation[i, j]:+.3f}'
+                          for i, j in ((0, 1), (0, 3), (1, 4), (2, 3)))
+    else:
+        pairs = (f'K-Td {correlation[0, 1]:+.3f}, K-W {correlation[0, 2]:+.3f}, '
+                 f'Td-W {correlation[1, 2]:+.3f}')
+    return f'{label}: {quality.verdict.upper()} - {quality.reason}; correlations {pairs}'
+
+
+def choice_lines(selection: CraneModelSelection) -> list[str]:
+    """The extended row and verdict (if fitted) and the choice with both criteria."""
+    lines = []
+    if selection.extended is not None:
+        lines += [extended_row(selection.extended),
+                  quality_line(selection.extended, 'extended fit quality')]
+    else:
+        lines.append(f'extended model {selection.extended_note}')
+    lines.append(f'chosen: {selection.chosen.upper()} model ({selection.verdict}) - '
+                 f'{selection.reason}; {selection.criterion} minimal {selection.minimal_bic:.6g}'
+                 f', extended {selection.extended_bic:.6g}')
+    return lines
 
 
 def plot_identification(fit: MinimalModelFit, out_dir: Path, title: str = '') -> list[Path]:
@@ -68,12 +104,17 @@ def plot_identification(fit: MinimalModelFit, out_dir: Path, title: str = '') ->
 
     figure, axis = plt.subplots(figsize=(9, 4))
     axis.plot(t, fit.measured_m * 1e3, lw=0.8, label='measured (encoder)')
-    axis.plot(t, fit.fitted_m * 1e3, lw=1.2, label='minimal model')
+    extended = isinstance(fit, ExtendedModelFit)
+    axis.plot(t, fit.fitted_m * 1e3, lw=1.2,
+              label='extended model' if extended else 'minimal model')
     axis.set_xlabel('time [s]')
     axis.set_ylabel('stroke [mm]')
-    axis.set_title((title + '\n' if title else '') +
-                   f'K = {fit.gain:.4f} m/s, Td = {fit.dead_time_s:.3f} s, '
-                   f'W = {fit.dead_zone_width:.3f}', fontsize=10)
+    axis.set_title((title + '\n' if title else '') + (
+        f'K+ = {fit.gain_extending:.4f}, K- = {fit.gain_retracting:.4f} m/s, Td = '
+        f'{fit.dead_time_s:.3f} s, W+ = {fit.dead_zone_width_extending:.3f}, W- = '
+        f'{fit.dead_zone_width_retracting:.3f}' if extended else
+        f'K = {fit.gain:.4f} m/s, Td = {fit.dead_time_s:.3f} s, '
+        f'W = {fit.dead_zone_width:.3f}'), fontsize=10)
     axis.legend(fontsize=8)
     axis.grid(True, alpha=0.3)
     figure.tight_layout()
@@ -84,8 +125,15 @@ def plot_identification(fit: MinimalModelFit, out_dir: Path, title: str = '') ->
 
     figure, axes = plt.subplots(3, 1, figsize=(6, 6), sharex=True)
     iterations = np.arange(len(fit.history))
-    for axis, column, label in zip(axes, range(3), ('K [m/s]', 'Td [s]', 'W [1]')):
-        axis.plot(iterations, fit.history[:, column], 'o-')
+    if isinstance(fit, ExtendedModelFit):
+        columns = (((0, 'K+'), (1, 'K-')), ((2, 'Td'),), ((3, 'W+'), (4, 'W-')))
+    else:
+        columns = (((0, ''),), ((1, ''),), ((2, ''),))
+    for axis, curves, label in zip(axes, columns, ('K [m/s]', 'Td [s]', 'W [1]')):
+        for column, name in curves:
+            axis.plot(iterations, fit.history[:, column], 'o-', label=name or None)
+        if len(curves) > 1:
+            axis.legend(fontsize=8)
         axis.set_ylabel(label)
         axis.grid(True, alpha=0.3)
     axes[-1].set_xlabel('iteration')
@@ -128,7 +176,14 @@ def main(argv: list[str] | None = None) -> int:
                         help='window start, s after the first message')
     parser.add_argument('--end', type=non_negative_float, default=0.0,
                         help='window end (0: to the end)')
-    parser.add_argument('--method', choices=('trf', 'lm'), default='trf')
+    parser.add_argument('--method', choices=('trf', 'lm'), default='trf',
+                        help='least squares of the minimal fit (the extended one: trf)')
+    parser.add_argument('--model', choices=('auto', 'minimal'), default='auto',
+                        help='auto: fit the extended model too and choose (default); '
+                             'minimal: the minimal model only')
+    parser.add_argument('--sample-times', choices=SAMPLE_TIMES, default='encoder',
+                        help="encoder: the encoder's stroke_stamp (default, exact); receive: "
+                             "the bag's receive times, as a host sees them")
     parser.add_argument('--initial-guess', type=finite_float, nargs=3, metavar=('K', 'TD', 'W'),
                         help='start the iteration here instead of the data-derived guess '
                              '(the initial stroke is the first sample); shows a longer '
@@ -142,10 +197,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--no-figures', action='store_true')
     args = parser.parse_args(argv)
     data = load_crane_experiment(args.bag, args.command_topic, args.measurement_topic,
-                                 args.valve_index, args.start, args.end)
+                                 args.valve_index, args.start, args.end, args.sample_times)
     guess = None if args.initial_guess is None else (*args.initial_guess,
                                                       float(data.stroke_m[0]))
-    fit = identify_minimal_model(data, method=args.method, initial_guess=guess)
+    selection = identify_crane_model(data, method=args.method, initial_guess=guess,
+                                     extended='always' if args.model == 'auto' else 'never')
+    fit = selection.minimal
     paper = PAPER_TABLE_I.get(args.frequency) if args.frequency is not None else None
     if paper:
         print(f'{"paper " + str(args.frequency) + " Hz":<14} K = {paper["gain"]:.4f}'
@@ -153,12 +210,20 @@ def main(argv: list[str] | None = None) -> int:
               f'{paper["dead_zone_width"]:.3f}')
     print(table_row(fit))
     print(quality_line(fit))
-    print(f'fit time {fit.compute_time_s:.2f} s for {data.duration_s:.1f} s of data')
+    for line in choice_lines(selection):
+        print(line)
+    fit_time_s = fit.compute_time_s + (selection.extended.compute_time_s
+                                       if selection.extended is not None else 0.0)
+    print(f'fit time {fit_time_s:.2f} s for {data.duration_s:.1f} s of data '
+          f'({args.sample_times} sample times)')
     out = args.out or Path('out/identify_bag') / args.bag.resolve().name
     out.mkdir(parents=True, exist_ok=True)
-    write_atomically(out / 'identification.json', json.dumps(fit.as_dict(), indent=2) + '\n')
+    # The minimal fit's keys at the top (as before), the choice beside them.
+    result = fit.as_dict() | {'sample_times': args.sample_times,
+                              'selection': selection.as_dict()}
+    write_atomically(out / 'identification.json', json.dumps(result, indent=2) + '\n')
     if not args.no_figures:
-        paths = plot_identification(fit, out, args.bag.name)
+        paths = plot_identification(selection.model, out, args.bag.name)
         print('wrote ' + ', '.join(str(p) for p in paths))
     return 0
 

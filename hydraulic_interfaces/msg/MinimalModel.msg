@@ -30,3 +30,33 @@ float64 dead_time_dead_zone_width_correlation # correlation of Td and W
 bool adequate                     # residual within the noise floor's limit and white
 string verdict                    # "adequate" or "inadequate"
 string verdict_reason             # the figures behind the verdict
+
+# Model choice (identify_crane_model): the minimal model above, or the extended one below.
+# With model_kind "extended" the fields above (gain .. dead_zone_width_stderr, residual_rms,
+# iterations, success, message and the fit quality) describe the extended fit, gain and
+# dead_zone_width being the means of its two directions; with "minimal" the extended fields
+# repeat K and W for both directions.
+string model_kind                 # "minimal" or "extended"
+string criterion                  # information criterion of the choice: "BIC"
+string choice_reason              # why this model was chosen
+float64 minimal_criterion         # BIC of the minimal fit [1] (lower is better)
+float64 extended_criterion        # BIC of the extended fit [1]; NaN when not fitted
+bool minimal_adequate             # verdict of the minimal fit
+string minimal_verdict            # "adequate" / "inadequate"
+string minimal_verdict_reason
+float64 minimal_residual_rms      # [m]
+string extended_verdict           # "adequate" / "inadequate" / "not fitted"
+string extended_verdict_reason    # or why it was not fitted
+float64 extended_residual_rms     # [m]; NaN when not fitted
+# Extended model: dx/dt = K+ (u - W+/2) for u > W+/2, K- (u + W-/2) for u < -W-/2, else 0
+float64 gain_extending            # K+ (u > 0) [m/s]
+float64 gain_retracting           # K- (u < 0) [m/s]
+float64 dead_zone_width_extending   # W+: the dead zone's edge at u = W+/2 [1]
+float64 dead_zone_width_retracting  # W-: its edge at u = -W-/2 [1]
+float64 gain_extending_stderr     # [m/s]
+float64 gain_retracting_stderr    # [m/s]
+float64 dead_zone_width_extending_stderr   # [1]
+float64 dead_zone_width_retracting_stderr  # [1]
+# Timing of the encoder samples the fit used: "encoder" (stroke_stamp, exact) or "receive"
+# (the bag's receive time of the first message carrying each update, as a host sees it)
+string sample_times

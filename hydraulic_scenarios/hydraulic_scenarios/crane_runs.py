@@ -20,7 +20,7 @@ from hydraulic_common.atomic_file import write_atomically
 from hydraulic_scenarios.launch_free import NodeSpec, run_lockstep_scenario
 from hydraulic_identification.core.bag_io import BagError, read_bag, stamp_s
 from hydraulic_identification.core.crane_bag import load_crane_experiment
-from hydraulic_identification.core.minimal_model import identify_minimal_model
+from hydraulic_identification.core.extended_model import identify_crane_model
 from hydraulic_identification.identify_bag import plot_identification, table_row
 from hydraulic_models.crane import PAPER_PEAK_ERROR_REDUCTION_PCT, PAPER_TABLE_I
 
@@ -101,10 +101,13 @@ def run_identification(run: IdentificationRun, out_dir: Path, progress: bool = T
     started = time.monotonic()
     bag_path = record_identification(run, out_dir, progress)
     data = load_crane_experiment(bag_path)
-    fit = identify_minimal_model(data)
+    selection = identify_crane_model(data)
+    fit = selection.minimal
     title = f'excitation {run.frequency_hz:g} Hz, amplitude {run.amplitude:g}'
     plot_identification(fit, Path(out_dir), title)
+    # 'fit': the minimal model (Table I); 'selection': the extended model and the choice.
     metrics = {'run': run.__dict__ | {'duration_s': run.duration_s}, 'fit': fit.as_dict(),
+               'selection': selection.as_dict(),
                'paper': PAPER_TABLE_I.get(run.frequency_hz), 'bag': str(bag_path),
                'wall_time_s': time.monotonic() - started}
     write_atomically(Path(out_dir) / 'metrics.json', json.dumps(metrics, indent=2) + '\n')

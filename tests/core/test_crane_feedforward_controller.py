@@ -91,3 +91,45 @@ def test_loop_tuned_from_the_fit_is_stable_and_the_feedforward_helps(changes):
         assert second < 1.2 * first + 1e-3, 'the error grows: unstable'
         errors[enabled] = second
     assert errors[True] < 0.6 * errors[False]
+
+
+def test_direction_dependent_law_with_symmetric_values_is_the_symmetric_law_bit_for_bit():
+    from hydraulic_controllers.core.crane_feedforward import (CraneController,
+                                                              CraneControllerConfig)
+
+    plain = CraneController(CraneControllerConfig())
+    switched = CraneController(CraneControllerConfig(direction_dependent=True))
+    for x_ref, v_ref, x in [(0.31, 0.01, 0.3), (0.29, -0.012, 0.3), (0.3, 0.0, 0.3),
+                            (0.3, 1e-5, 0.30001), (0.5, 0.1, 0.1), (0.1, -0.1, 0.5)]:
+        assert switched.update(x_ref, v_ref, x) == plain.update(x_ref, v_ref, x)
+
+
+def test_direction_dependent_law_scales_each_direction_and_uses_its_width():
+    import math
+
+    from hydraulic_controllers.core.crane_feedforward import (CraneController,
+                                                              CraneControllerConfig)
+
+    config = CraneControllerConfig(gain=0.033, direction_dependent=True, gain_extending=0.030,
+                                   gain_retracting=0.036, dead_zone_width_extending=0.4,
+                                   dead_zone_width_retracting=0.6, proportional_gain=0.0,
+                                   feedforward_from_gain=True)
+    controller = CraneController(config)
+    for v_ref, gain, width in ((0.005, 0.030, 0.4), (-0.005, 0.036, 0.6)):
+        u, u_star = controller.update(0.3, v_ref, 0.3)
+        assert u_star == pytest.approx(v_ref / 0.033)
+        # F K / K+- = 1 / K+-: the feed-forward inverts that direction's gain.
+        scaled = v_ref / gain
+        assert u == pytest.approx(scaled + 0.5 * width * math.tanh(0.5 * config.alpha * scaled))
+
+
+@pytest.mark.parametrize('name, value', [
+    ('gain_extending', 0.0), ('gain_retracting', float('nan')), ('gain_extending', float('inf')),
+    ('dead_zone_width_extending', 2.0), ('dead_zone_width_retracting', -0.1),
+    ('dead_zone_width_retracting', float('nan')),
+])
+def test_bad_direction_dependent_parameters_are_refused(name, value):
+    from hydraulic_controllers.core.crane_feedforward import CraneControllerConfig
+
+    with pytest.raises(ValueError, match=name):
+        CraneControllerConfig(direction_dependent=True, **{name: value})

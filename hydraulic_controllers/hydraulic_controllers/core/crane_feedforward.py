@@ -12,6 +12,17 @@ so the crossover is ``wc = P K`` and the phase margin ``pi - pi/2 - wc Td`` (eq.
 The paper puts ``wc`` at the bandwidth (``P = 1/K = 30``, 84.5 deg), then uses ``P = 50``
 (82.3 deg), and ``F = 1/K = 30`` (the feed-forward inverts the integrator's gain).
 
+**Direction-dependent model** (``direction_dependent``; the identifier's extended model
+``K+ / K-``, ``W+ / W-``): ``u*`` is a velocity demand in units of the nominal gain ``K``
+(``K u*`` [m/s]), so each direction rescales it by ``K / K+`` (``u* >= 0``) or ``K / K-``
+(``u* < 0``) - the feed-forward becomes ``F K / K+-`` and the loop gain stays ``P K`` both ways -
+and the inverse dead zone uses that direction's width::
+
+    u1 = u* K / K+-,      u = sat(u1 + 0.5 W+- tanh(alpha u1 / 2))
+
+continuous at ``u* = 0``. Off (the default) the law is eq. (4) as above, operation for
+operation, so results without it stay bit-identical.
+
 References
 ----------
 .. [1] "Minimal-model for robust control design of large-scale hydraulic machines" (HMF 2020-K4
@@ -24,7 +35,7 @@ import math
 from dataclasses import dataclass
 
 __all__ = ['TUNINGS', 'CraneControllerConfig', 'CraneController', 'inverse_dead_zone',
-           'SinusoidTrajectory', 'TRAJECTORIES', 'PAPER_TUNING']
+           'asymmetric_inverse_dead_zone', 'SinusoidTrajectory', 'TRAJECTORIES', 'PAPER_TUNING']
 
 TUNINGS = ('manual', 'crossover', 'phase_margin')
 
@@ -35,6 +46,13 @@ PAPER_TUNING = {'gain': 0.033, 'dead_time_s': 0.093, 'dead_zone_width': 0.52,
 
 def inverse_dead_zone(u_star: float, width: float, alpha: float) -> float:
     """Sigmoid inverse dead zone, paper eq. (4)."""
+    return u_star + 0.5 * width * math.tanh(0.5 * alpha * u_star)
+
+
+def asymmetric_inverse_dead_zone(u_star: float, width_extending: float,
+                                 width_retracting: float, alpha: float) -> float:
+    """Eq. (4) with the width of the direction of ``u_star`` (``W+`` for ``u* >= 0``)."""
+    width = width_extending if u_star >= 0.0 else width_retracting
     return u_star + 0.5 * width * math.tanh(0.5 * alpha * u_star)
 
 
@@ -87,6 +105,13 @@ class CraneControllerConfig:
         ``phase_margin`` (``wc = (pi/2 - margin) / Td``, ``P = wc / K``).
     crossover_hz, phase_margin_deg : float
         Targets of the two derived tunings.
+    direction_dependent : bool
+        True: use ``gain_extending`` / ``gain_retracting`` and the two widths (module notes);
+        False: ``gain`` and ``dead_zone_width`` both ways (paper eq. (4)).
+    gain_extending, gain_retracting : float
+        ``K+`` (``u > 0``) and ``K-`` (``u < 0``) [m/s per unit input].
+    dead_zone_width_extending, dead_zone_width_retracting : float
+        ``W+`` and ``W-`` [1], each in [0, 2).
     """
 
     gain: float = PAPER_TUNING['gain']
@@ -100,9 +125,20 @@ class CraneControllerConfig:
     tuning: str = 'manual'
     crossover_hz: float = 0.2
     phase_margin_deg: float = 80.0
+    direction_dependent: bool = False
+    gain_extending: float = PAPER_TUNING['gain']
+    gain_retracting: float = PAPER_TUNING['gain']
+    dead_zone_width_extending: float = PAPER_TUNING['dead_zone_width']
+    dead_zone_width_retracting: float = PAPER_TUNING['dead_zone_width']
 
     def __post_init__(self) -> None:
         _positive('gain', self.gain)
+        _positive('gain_extending', self.gain_extending)
+        _positive('gain_retracting', self.gain_retracting)
+        for name in ('dead_zone_width_extending', 'dead_zone_width_retracting'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0.0 <= value < 2.0):
+                raise ValueError(f'{name} must be in [0, 2), got {value!r}')
         _positive('alpha', self.alpha)
         _positive('crossover_hz', self.crossover_hz)
         if not (math.isfinite(self.dead_time_s) and self.dead_time_s >= 0.0):
@@ -168,7 +204,13 @@ class CraneController:
         config = self.config
         u_star = (config.effective_feedforward_gain * reference_velocity_m_s
                   + config.effective_proportional_gain * (reference_m - measured_m))
-        u = inverse_dead_zone(u_star, config.dead_zone_width, config.alpha)
+        if config.direction_dependent:
+            scaled = u_star * (config.gain / (config.gain_extending if u_star >= 0.0
+                                              else config.gain_retracting))
+            u = asymmetric_inverse_dead_zone(scaled, config.dead_zone_width_extending,
+                                             config.dead_zone_width_retracting, config.alpha)
+        else:
+            u = inverse_dead_zone(u_star, config.dead_zone_width, config.alpha)
         if math.isnan(u):
             # Finite but absurd inputs can overflow to inf - inf; max(-1, nan) would be -1.
             return 0.0, 0.0

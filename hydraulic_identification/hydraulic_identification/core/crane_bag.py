@@ -24,8 +24,12 @@ from hydraulic_identification.core.bag_io import (BagError, McapBagWriter, read_
 from hydraulic_identification.core.minimal_model import (IdentificationData, IdentificationError,
                                                          segment_by_command_gaps)
 
-__all__ = ['DEFAULT_COMMAND_TOPIC', 'DEFAULT_MEASUREMENT_TOPIC', 'compact_bag',
+__all__ = ['DEFAULT_COMMAND_TOPIC', 'DEFAULT_MEASUREMENT_TOPIC', 'SAMPLE_TIMES', 'compact_bag',
            'load_crane_experiment']
+
+#: How the samples are timed: the encoder's own ``stroke_stamp`` and the commands'
+#: ``header.stamp`` (default, exact), or the bag's receive times of the messages.
+SAMPLE_TIMES = ('encoder', 'receive')
 
 DEFAULT_COMMAND_TOPIC = '/valve_command'
 DEFAULT_MEASUREMENT_TOPIC = '/crane_joint_measurement'
@@ -36,7 +40,7 @@ _MEASUREMENT_TYPE = 'hydraulic_interfaces/msg/CraneJointMeasurement'
 def load_crane_experiment(path: Path | str, command_topic: str = DEFAULT_COMMAND_TOPIC,
                           measurement_topic: str = DEFAULT_MEASUREMENT_TOPIC,
                           valve_index: int = 0, start_s: float = 0.0,
-                          end_s: float = 0.0) -> IdentificationData:
+                          end_s: float = 0.0, sample_times: str = 'encoder') -> IdentificationData:
     """The held input and the encoder samples of one joint from a bag.
 
     Parameters
@@ -50,28 +54,39 @@ def load_crane_experiment(path: Path | str, command_topic: str = DEFAULT_COMMAND
     start_s, end_s : float
         Window of encoder samples, seconds after the bag's first message (``end_s = 0``: to
         the end). Inputs before the window still count (the stroke integrates them).
+    sample_times : {'encoder', 'receive'}
+        ``encoder`` (default): each encoder value at its ``stroke_stamp``, each command from
+        the stamp of the sample it answers. ``receive``: as a host without the encoder's
+        update stamps sees them - each encoder value at the bag's receive time of the first
+        message that carries it, each command from its own receive time.
     """
     command_topic = command_topic or DEFAULT_COMMAND_TOPIC
     measurement_topic = measurement_topic or DEFAULT_MEASUREMENT_TOPIC
+    if sample_times not in SAMPLE_TIMES:
+        raise IdentificationError(f'sample_times must be one of {", ".join(SAMPLE_TIMES)}, got '
+                                  f'{sample_times!r}')
     if start_s < 0.0 or end_s < 0.0 or (end_s and end_s <= start_s):
         raise IdentificationError(f'window [{start_s:g}, {end_s:g}] s is empty or negative')
-    messages, _timestamps, start_ns = read_bag(path, {command_topic: _COMMAND_TYPE,
-                                                      measurement_topic: _MEASUREMENT_TYPE})
+    messages, timestamps, start_ns = read_bag(path, {command_topic: _COMMAND_TYPE,
+                                                     measurement_topic: _MEASUREMENT_TYPE})
+    receive = sample_times == 'receive'
     commands: dict[int, tuple[float, float]] = {}
     if valve_index < 0:
         raise IdentificationError(f'valve_index must be >= 0, got {valve_index}')
-    for command in messages[command_topic]:
+    for command, received_ns in zip(messages[command_topic], timestamps[command_topic]):
         if valve_index >= len(command.current):
             raise IdentificationError(
                 f'valve_index {valve_index} is beyond the {len(command.current)} valve(s) of '
                 f'{command_topic}')
         # The first answer to a sample counts (a node's final 0 repeats the last sequence).
         commands.setdefault(command.sensor_sequence,
-                            (stamp_s(command.header.stamp), float(command.current[valve_index])))
+                            (received_ns * 1e-9 if receive else stamp_s(command.header.stamp),
+                             float(command.current[valve_index])))
     samples: dict[int, tuple[float, float]] = {}
-    for sample in messages[measurement_topic]:
+    for sample, received_ns in zip(messages[measurement_topic], timestamps[measurement_topic]):
         samples.setdefault(sample.stroke_update_count,
-                           (stamp_s(sample.stroke_stamp), float(sample.stroke)))
+                           (received_ns * 1e-9 if receive else stamp_s(sample.stroke_stamp),
+                            float(sample.stroke)))
     command_time, command = (require_finite(path, f'{command_topic} (stamp, current)', v)
                              for v in zip(*sorted(commands.values())))
     sample_time, stroke = (require_finite(path, f'{measurement_topic} (stroke_stamp, stroke)', v)
@@ -107,7 +122,9 @@ def load_crane_experiment(path: Path | str, command_topic: str = DEFAULT_COMMAND
     note = f'; {gaps} gap(s) in the commands' if gaps else ''
     return IdentificationData(command_time, command, sample_time[inside], stroke[inside],
                               source=f'{path} ({command_topic}[{valve_index}], '
-                                     f'{measurement_topic}{note})', segment=kept)
+                                     f'{measurement_topic}{note}'
+                                     + ('; receive times' if receive else '') + ')',
+                              segment=kept)
 
 
 def compact_bag(source: Path | str, target: Path | str, topics: list[str]) -> Path:
