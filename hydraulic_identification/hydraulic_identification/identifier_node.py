@@ -30,8 +30,8 @@ quality fields are the chosen model's, and that verdict gates ``apply``. An exte
 pushed as ``direction_dependent = true`` with ``gain_extending_m_per_s``,
 ``gain_retracting_m_per_s``, ``dead_zone_width_extending``, ``dead_zone_width_retracting``
 (and K, W as the means of the two directions, Td), a minimal one with
-``direction_dependent = false`` - all in the same atomic call. ``receive_times`` times the
-samples by the bag's receive times instead of the encoder's stamps.
+``direction_dependent = false`` - all in the same atomic call. ``sample_times`` (``publish``,
+``receive``) times the samples as a host sees them instead of by the encoder's stamps.
 
 The fit runs inside the service call (100 s of 1 kHz data take well under a second), so the
 node answers nothing else meanwhile.
@@ -205,7 +205,7 @@ class IdentifierNode(StoppableNode):
 
     def _on_identify(self, request, response):
         config = self._config
-        sample_times = 'receive' if request.receive_times else 'encoder'
+        sample_times = request.sample_times or 'encoder'
         try:
             if request.model not in _MODEL_CHOICES:
                 raise IdentificationError(f'model must be "", "auto" or "minimal", got '

@@ -10,8 +10,8 @@ paper's three figures as PNG into ``--out``: measured vs fitted stroke (Fig. 3,
 ``identification.json`` (the fit and its quality). With ``--model auto`` (default) it also fits
 the extended model (direction-dependent K+/K-, W+/W-) and keeps the minimal one if adequate,
 else the one of lower BIC; it prints both rows, both verdicts, both BICs and the choice, and the
-figures show the chosen model. ``--sample-times receive`` times the samples by the bag's
-receive times instead of the encoder's stamps (default). Needs no ROS (reads the bag with
+figures show the chosen model. ``--sample-times publish`` (or ``receive``) times the samples as
+a host sees them instead of by the encoder's stamps (default). Needs no ROS (reads the bag with
 ``rosbags``). A missing, truncated or corrupt bag, one that was never closed (see
 ``salvage_bag``), a missing, empty or mistyped topic or too little excitation gives one line on
 stderr and exit code 2, and writes nothing. Every output is written to a temporary file and
@@ -182,8 +182,9 @@ def main(argv: list[str] | None = None) -> int:
                         help='auto: fit the extended model too and choose (default); '
                              'minimal: the minimal model only')
     parser.add_argument('--sample-times', choices=SAMPLE_TIMES, default='encoder',
-                        help="encoder: the encoder's stroke_stamp (default, exact); receive: "
-                             "the bag's receive times, as a host sees them")
+                        help="encoder: the encoder's stroke_stamp (default, exact); publish: "
+                             "the publish time of the first message carrying each encoder "
+                             "value, as a host sees it; receive: the bag's receive times")
     parser.add_argument('--initial-guess', type=finite_float, nargs=3, metavar=('K', 'TD', 'W'),
                         help='start the iteration here instead of the data-derived guess '
                              '(the initial stroke is the first sample); shows a longer '

@@ -57,6 +57,7 @@ float64 gain_extending_stderr     # [m/s]
 float64 gain_retracting_stderr    # [m/s]
 float64 dead_zone_width_extending_stderr   # [1]
 float64 dead_zone_width_retracting_stderr  # [1]
-# Timing of the encoder samples the fit used: "encoder" (stroke_stamp, exact) or "receive"
-# (the bag's receive time of the first message carrying each update, as a host sees it)
+# Timing of the samples the fit used: "encoder" (stroke_stamp, exact), "publish" (the publish
+# time of the first message carrying each encoder value, as a host sees it) or "receive" (the
+# bag's receive times)
 string sample_times

@@ -7,7 +7,9 @@ the machine. The stroke comes from ``CraneJointMeasurement``: one sample per enc
 (``stroke_update_count``), timed by the encoder's own ``stroke_stamp``.
 
 Every way a bag can be unusable ends in one :class:`BagError` from the shared reader
-:func:`~hydraulic_identification.core.bag_io.read_bag` (missing, not a bag, never closed,
+:func:`~hydraulic_identification.core.bag_io.read_bag` (through
+:func:`~hydraulic_identification.core.bag_io.read_bag_columns`, which decodes only the fields
+used, with numpy; the same checks) (missing, not a bag, never closed,
 truncated, corrupt, topic missing - listing the topics present, wrong type, empty) or
 :class:`~hydraulic_identification.core.minimal_model.IdentificationError` (too little data in
 the window), with a message that says what to do.
@@ -19,17 +21,19 @@ from pathlib import Path
 
 import numpy as np
 
-from hydraulic_identification.core.bag_io import (BagError, McapBagWriter, read_bag,
-                                                  require_finite, stamp_s)
+from hydraulic_identification.core.bag_io import (BagError, McapBagWriter, read_bag_columns,
+                                                  require_finite)
 from hydraulic_identification.core.minimal_model import (IdentificationData, IdentificationError,
                                                          segment_by_command_gaps)
 
 __all__ = ['DEFAULT_COMMAND_TOPIC', 'DEFAULT_MEASUREMENT_TOPIC', 'SAMPLE_TIMES', 'compact_bag',
            'load_crane_experiment']
 
-#: How the samples are timed: the encoder's own ``stroke_stamp`` and the commands'
-#: ``header.stamp`` (default, exact), or the bag's receive times of the messages.
-SAMPLE_TIMES = ('encoder', 'receive')
+#: How the samples are timed (see :func:`load_crane_experiment`): the encoder's own
+#: ``stroke_stamp`` (default, exact), the publish time of the first message carrying each
+#: encoder value (what a host sees, without the encoder's update stamps), or the bag's
+#: receive times.
+SAMPLE_TIMES = ('encoder', 'publish', 'receive')
 
 DEFAULT_COMMAND_TOPIC = '/valve_command'
 DEFAULT_MEASUREMENT_TOPIC = '/crane_joint_measurement'
@@ -54,11 +58,15 @@ def load_crane_experiment(path: Path | str, command_topic: str = DEFAULT_COMMAND
     start_s, end_s : float
         Window of encoder samples, seconds after the bag's first message (``end_s = 0``: to
         the end). Inputs before the window still count (the stroke integrates them).
-    sample_times : {'encoder', 'receive'}
+    sample_times : {'encoder', 'publish', 'receive'}
         ``encoder`` (default): each encoder value at its ``stroke_stamp``, each command from
-        the stamp of the sample it answers. ``receive``: as a host without the encoder's
-        update stamps sees them - each encoder value at the bag's receive time of the first
-        message that carries it, each command from its own receive time.
+        the stamp of the sample it answers. ``publish``: as a host without the encoder's
+        update stamps sees them - each encoder value at the ``header.stamp`` (publish time)
+        of the first message that carries it, so 0-1 ms after the first 1 kHz tick after the
+        update (a real host adds its transport latency, which counts into Td). ``receive``:
+        values and commands at the bag's receive times; meaningful only for a recording of
+        a real-time loop (under lockstep the recorder's clock runs up to seconds ahead of the
+        messages it takes late).
     """
     command_topic = command_topic or DEFAULT_COMMAND_TOPIC
     measurement_topic = measurement_topic or DEFAULT_MEASUREMENT_TOPIC
@@ -67,43 +75,74 @@ def load_crane_experiment(path: Path | str, command_topic: str = DEFAULT_COMMAND
                                   f'{sample_times!r}')
     if start_s < 0.0 or end_s < 0.0 or (end_s and end_s <= start_s):
         raise IdentificationError(f'window [{start_s:g}, {end_s:g}] s is empty or negative')
-    messages, timestamps, start_ns = read_bag(path, {command_topic: _COMMAND_TYPE,
-                                                     measurement_topic: _MEASUREMENT_TYPE})
-    receive = sample_times == 'receive'
-    commands: dict[int, tuple[float, float]] = {}
+    command_fields = ('header.stamp.sec', 'header.stamp.nanosec', 'sensor_sequence', 'current')
+    sample_fields = ('stroke_update_count', 'stroke_stamp.sec', 'stroke_stamp.nanosec', 'stroke',
+                     'header.stamp.sec', 'header.stamp.nanosec')
+    columns, timestamps, start_ns = read_bag_columns(
+        path, {command_topic: _COMMAND_TYPE, measurement_topic: _MEASUREMENT_TYPE},
+        {command_topic: command_fields, measurement_topic: sample_fields})
+    receive = sample_times != 'encoder'
     if valve_index < 0:
         raise IdentificationError(f'valve_index must be >= 0, got {valve_index}')
-    for command, received_ns in zip(messages[command_topic], timestamps[command_topic]):
-        if valve_index >= len(command.current):
-            raise IdentificationError(
-                f'valve_index {valve_index} is beyond the {len(command.current)} valve(s) of '
-                f'{command_topic}')
-        # The first answer to a sample counts (a node's final 0 repeats the last sequence).
-        commands.setdefault(command.sensor_sequence,
-                            (received_ns * 1e-9 if receive else stamp_s(command.header.stamp),
-                             float(command.current[valve_index])))
-    samples: dict[int, tuple[float, float]] = {}
-    for sample, received_ns in zip(messages[measurement_topic], timestamps[measurement_topic]):
-        samples.setdefault(sample.stroke_update_count,
-                           (received_ns * 1e-9 if receive else stamp_s(sample.stroke_stamp),
-                            float(sample.stroke)))
-    command_time, command = (require_finite(path, f'{command_topic} (stamp, current)', v)
-                             for v in zip(*sorted(commands.values())))
-    sample_time, stroke = (require_finite(path, f'{measurement_topic} (stroke_stamp, stroke)', v)
-                           for v in zip(*sorted(samples.values())))
+    answers = columns[command_topic]
+    currents = answers['current']
+    if valve_index >= currents.shape[1]:
+        raise IdentificationError(
+            f'valve_index {valve_index} is beyond the {currents.shape[1]} valve(s) of '
+            f'{command_topic}')
+    # The first answer to a sample counts (a node's final 0 repeats the last sequence); the
+    # first message of each encoder update carries its value.
+    _, first = np.unique(answers['sensor_sequence'], return_index=True)
+    command_time = (answers['header.stamp.sec'][first]
+                    + answers['header.stamp.nanosec'][first] * 1e-9)
+    command_received = (timestamps[command_topic][first] * 1e-9 if sample_times == 'receive'
+                        else command_time)
+    command = currents[first, valve_index].astype(float)
+    samples = columns[measurement_topic]
+    _, first = np.unique(samples['stroke_update_count'], return_index=True)
+    sample_time = (samples['stroke_stamp.sec'][first]
+                   + samples['stroke_stamp.nanosec'][first] * 1e-9)
+    sample_received = (timestamps[measurement_topic][first] * 1e-9
+                       if sample_times == 'receive' else
+                       samples['header.stamp.sec'][first]
+                       + samples['header.stamp.nanosec'][first] * 1e-9)
+    stroke = samples['stroke'][first].astype(float)
+    order = np.lexsort((command, command_time))
+    command_time, command = (require_finite(path, f'{command_topic} (stamp, current)', v[order])
+                             for v in (command_time, command))
+    command_received = command_received[order]
+    order = np.lexsort((stroke, sample_time))
+    sample_time, stroke = (require_finite(path, f'{measurement_topic} (stroke_stamp, stroke)',
+                                          v[order]) for v in (sample_time, stroke))
+    sample_received = sample_received[order]
     # Repeated stamps (a restarted plant, a duplicated answer): keep the first of each.
     command_keep = np.concatenate([[True], np.diff(command_time) > 0.0])
     sample_keep = np.concatenate([[True], np.diff(sample_time) > 0.0])
     command_time, command = command_time[command_keep], command[command_keep]
     sample_time, stroke = sample_time[sample_keep], stroke[sample_keep]
+    command_received = command_received[command_keep]
+    sample_received = sample_received[sample_keep]
     # Beyond the last command the input is unknown (the bag lost the end, or the commanding
     # node stopped): only samples up to one encoder interval after it are used.
     covered = sample_time <= command_time[-1] + 0.012
     sample_time, stroke = sample_time[covered], stroke[covered]
+    sample_received = sample_received[covered]
     # Where commands are missing (a recorder that fell behind drops messages), the input is
     # unknown: samples that depend on it are left out, and those later than the longest dead
-    # time after the gap start a new segment with a stroke offset of its own.
+    # time after the gap start a new segment with a stroke offset of its own. (Gaps are found
+    # from the stamps also with receive times: a recorder receives in bursts, so the receive
+    # times' steps say nothing about lost messages.)
     segment, usable, gaps = segment_by_command_gaps(command_time, sample_time)
+    if receive:
+        # As a host sees them: the same samples and commands at their receive times; one
+        # received no later than an earlier one (same burst) is left out.
+        command_keep = command_received > np.maximum.accumulate(
+            np.concatenate([[-np.inf], command_received[:-1]]))
+        command_time, command = command_received[command_keep], command[command_keep]
+        sample_keep = sample_received > np.maximum.accumulate(
+            np.concatenate([[-np.inf], sample_received[:-1]]))
+        sample_time, stroke = sample_received[sample_keep], stroke[sample_keep]
+        segment, usable = segment[sample_keep], usable[sample_keep]
     # Window relative to the bag's first message (bag time = the recorder's clock, which is
     # the simulated time under use_sim_time, as are the stamps).
     origin_s = start_ns * 1e-9
@@ -123,7 +162,7 @@ def load_crane_experiment(path: Path | str, command_topic: str = DEFAULT_COMMAND
     return IdentificationData(command_time, command, sample_time[inside], stroke[inside],
                               source=f'{path} ({command_topic}[{valve_index}], '
                                      f'{measurement_topic}{note}'
-                                     + ('; receive times' if receive else '') + ')',
+                                     + (f'; {sample_times} times' if receive else '') + ')',
                               segment=kept)
 
 

@@ -540,8 +540,11 @@ def _initial_guess(data: IdentificationData) -> tuple[np.ndarray, float]:
     for width in np.linspace(0.0, 0.9 * width_limit, 10):
         integrals = _Integrals(data, width)
         for dead_time_s in np.linspace(0.0, 0.5, 11):
-            c = integrals.at(data.sample_time_s - dead_time_s)[0]
-            c_ref = integrals.at(data.segment_start_s - dead_time_s)[0]
+            # Only C is needed here (the same interpolation as _Integrals.at's first output).
+            c = np.interp(data.sample_time_s - dead_time_s, integrals.knots, integrals.c,
+                          left=0.0)
+            c_ref = np.interp(data.segment_start_s - dead_time_s, integrals.knots, integrals.c,
+                              left=0.0)
             basis = np.column_stack([c - c_ref[segment], indicators])
             solution, *_ = np.linalg.lstsq(basis, stroke, rcond=None)
             if not solution[0] > 0.0:
