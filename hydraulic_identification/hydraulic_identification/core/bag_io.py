@@ -950,9 +950,21 @@ def _fast_columns(path: Path, expected: Mapping[str, str],
     if not files or any(f.suffix != '.mcap' for f in files):
         raise _NotFast('not MCAP')
     try:
+        # What rosbags' reader takes from metadata.yaml, checked as strictly as it does.
         info = YAML(typ='safe').load((path / 'metadata.yaml').read_text())
         info = info['rosbag2_bagfile_information']
         listed = sorted(info['relative_file_paths'])
+        if not (int(info['version']) <= 9 and info['storage_identifier'] == 'mcap'
+                and (info.get('compression_mode', '') or 'none').lower() == 'none'):
+            raise _NotFast('metadata: version, storage or compression')
+        declared = {}
+        for entry in info['topics_with_message_count']:
+            topic = entry['topic_metadata']
+            if topic['serialization_format'] != 'cdr':
+                raise _NotFast('metadata: not CDR')
+            parse_qos(topic.get('offered_qos_profiles', []))
+            declared[topic['name']] = (topic['type'], int(entry['message_count']))
+        int(info['duration']['nanoseconds'])
         start_ns = int(info['starting_time']['nanoseconds_since_epoch'])
         if not int(info['message_count']):
             start_ns = 2**63 - 1
@@ -977,6 +989,13 @@ def _fast_columns(path: Path, expected: Mapping[str, str],
         buffers.append(buffer)
         base += len(buffer)
     buffer = buffers[0] if len(buffers) == 1 else np.concatenate(buffers)
+    # The topics, types and counts of metadata.yaml (what read_bag sees) must be the file's.
+    if any(topic not in declared for topic in expected):
+        raise _NotFast('a topic metadata.yaml does not list')
+    for topic, (msgtype, count) in declared.items():
+        if topic in expected and (types.get(topic, ('',))[0] != msgtype or count != sum(
+                len(piece[0]) for piece in found[topic])):
+            raise _NotFast('metadata.yaml differs from the MCAP file')
     columns: dict[str, dict[str, np.ndarray]] = {}
     timestamps: dict[str, np.ndarray] = {}
     for topic, msgtype in expected.items():
