@@ -122,3 +122,11 @@ def test_an_inadequate_fit_is_printed_and_recorded_as_such(tmp_path, capsys):
     result = json.loads((tmp_path / 'out' / 'identification.json').read_text())
     assert result['success'] and result['verdict'] == 'inadequate'
     assert result['quality']['residual_to_noise_ratio'] > 10.0
+    # ... and the extended model, which explains it, is chosen (printout and json).
+    assert 'extended fit quality: ADEQUATE' in out and 'chosen: EXTENDED model (adequate)' in out
+    selection = result['selection']
+    assert selection['chosen'] == 'extended' and selection['criterion'] == 'BIC'
+    assert selection['minimal_verdict'] == 'inadequate'
+    assert selection['extended_verdict'] == 'adequate'
+    assert selection['extended_bic'] < selection['minimal_bic']
+    assert result['sample_times'] == 'encoder'
