@@ -26,6 +26,16 @@ crane_controller:
     crossover_hz: 0.2
     # Target phase margin for tuning phase_margin. [deg]
     phase_margin_deg: 80.0
+    # Use K+/K- and W+/W- below (the identifier's extended model) instead of K and W for the feed-forward and the inverse dead zone (false: the paper's symmetric law exactly).
+    direction_dependent: false
+    # K+ of the extended model (u > 0; direction_dependent). [m/s]
+    gain_extending_m_per_s: 0.033
+    # K- of the extended model (u < 0; direction_dependent). [m/s]
+    gain_retracting_m_per_s: 0.033
+    # W+: inverse dead zone for u* >= 0, edge at W+/2 (direction_dependent).
+    dead_zone_width_extending: 0.52
+    # W-: inverse dead zone for u* < 0, edge at -W-/2 (direction_dependent).
+    dead_zone_width_retracting: 0.52
     # Reference: hold the start stroke, trajectory A or B about it, or ~/reference.
     trajectory: hold
     # trajectory topic: a reference older than this gives u = 0. [s]
