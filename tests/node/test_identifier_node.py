@@ -98,6 +98,8 @@ def test_without_apply_nothing_is_published(identifier, bag, spin_until):
     ({'measurement_topic': '/other'}, 'it has'),
     ({'start_time': 100.0}, 'encoder samples in the window'),
     ({'valve_index': 3}, 'valve_index'),
+    ({'model': 'bogus'}, 'model must be'),
+    ({'sample_times': 'bogus'}, 'sample_times must be one of encoder, publish, receive'),
 ])
 def test_failures_are_answers_with_the_reason(identifier, bag, fields, words):
     call, _models = identifier
