@@ -344,7 +344,8 @@ class FitQuality:
     ljung_box_p_value : float
         ``P(chi^2(whiteness_lags) > Q)``; NaN when not tested.
     parameter_correlation : ndarray, shape (3, 3)
-        Correlations of K, Td, W from the covariance at the solution.
+        Correlations of K, Td, W from the covariance at the solution (the extended model's:
+        shape (5, 5), K+, K-, Td, W+, W-).
     adequate : bool
     verdict : str
         ``'adequate'`` or ``'inadequate'``.
@@ -386,8 +387,8 @@ def assess_fit(sample_time_s: np.ndarray, measured_m: np.ndarray, residuals_m: n
                max_residual_to_noise: float = MAX_RESIDUAL_TO_NOISE,
                block_s: float = WHITENESS_BLOCK_S, lags: int = WHITENESS_LAGS,
                significance: float = WHITENESS_SIGNIFICANCE, noise_floor: float = 0.0,
-               unit: tuple[str, float] = ('mm', 1e3),
-               model_name: str = 'the minimal model',
+               unit: tuple[str, float] = ('mm', 1e3), parameter_count: int = 3,
+               model: str = 'minimal', model_name: str | None = None,
                negligible_residual: float = _NEGLIGIBLE_RESIDUAL_M) -> FitQuality:
     """Judge a fit by its residuals: noise floor, residual ratio, whiteness, correlations.
 
@@ -406,8 +407,14 @@ def assess_fit(sample_time_s: np.ndarray, measured_m: np.ndarray, residuals_m: n
         the larger of it and the estimate (a noise-free record would have a floor of ~0).
     unit : (name, scale)
         How the reason prints the values (``value * scale`` then the name).
+    parameter_count : int
+        How many leading parameters of ``covariance`` the correlations cover (3: K, Td, W;
+        the extended model's 5: K+, K-, Td, W+, W-).
+    model : str
+        The crane model's name in the reason (``'minimal'``, ``'extended'``).
     model_name, negligible_residual
-        For the reason; a residual RMS at or below ``negligible_residual`` is rounding.
+        For the reason: the model's full name (default ``f'the {model} model'``); a residual
+        RMS at or below ``negligible_residual`` is rounding.
     """
     t = np.asarray(sample_time_s, dtype=float)
     residuals = np.asarray(residuals_m, dtype=float)
@@ -428,11 +435,12 @@ def assess_fit(sample_time_s: np.ndarray, measured_m: np.ndarray, residuals_m: n
         p_value = float(chi2.sf(q, used_lags))
     else:
         used_lags, block_r, q, p_value = 0, np.zeros(0), math.nan, math.nan
-    correlation = np.full((3, 3), np.nan)
-    if covariance is not None and np.all(np.isfinite(covariance[:3, :3])):
-        scale = np.sqrt(np.clip(np.diag(covariance)[:3], 0.0, None))
+    p = parameter_count
+    correlation = np.full((p, p), np.nan)
+    if covariance is not None and np.all(np.isfinite(covariance[:p, :p])):
+        scale = np.sqrt(np.clip(np.diag(covariance)[:p], 0.0, None))
         with np.errstate(divide='ignore', invalid='ignore'):
-            correlation = covariance[:3, :3] / np.outer(scale, scale)
+            correlation = covariance[:p, :p] / np.outer(scale, scale)
     sample_r = _autocorrelation(residuals, 5) if len(residuals) > 5 else np.zeros(0)
 
     ratio_text = (f'residual RMS {rms * unit_scale:.3g} {unit_name} = {ratio:.3g} x the noise '
@@ -450,7 +458,8 @@ def assess_fit(sample_time_s: np.ndarray, measured_m: np.ndarray, residuals_m: n
         if used_lags and not p_value >= significance:
             problems.append('residuals not white: ' + white_text)
         adequate = not problems
-        reason = ('; '.join(problems) + f': {model_name} does not explain the data'
+        name = model_name or f'the {model} model'
+        reason = ('; '.join(problems) + f': {name} does not explain the data'
                   if problems else f'{ratio_text}; {white_text}')
     return FitQuality(
         noise_floor_m=floor, residual_rms_m=rms, residual_to_noise_ratio=ratio,
@@ -546,8 +555,11 @@ def _initial_guess(data: IdentificationData) -> tuple[np.ndarray, float]:
     for width in np.linspace(0.0, 0.9 * width_limit, 10):
         integrals = _Integrals(data, width)
         for dead_time_s in np.linspace(0.0, 0.5, 11):
-            c = integrals.at(data.sample_time_s - dead_time_s)[0]
-            c_ref = integrals.at(data.segment_start_s - dead_time_s)[0]
+            # Only C is needed here (the same interpolation as _Integrals.at's first output).
+            c = np.interp(data.sample_time_s - dead_time_s, integrals.knots, integrals.c,
+                          left=0.0)
+            c_ref = np.interp(data.segment_start_s - dead_time_s, integrals.knots, integrals.c,
+                              left=0.0)
             basis = np.column_stack([c - c_ref[segment], indicators])
             solution, *_ = np.linalg.lstsq(basis, stroke, rcond=None)
             if not solution[0] > 0.0:
