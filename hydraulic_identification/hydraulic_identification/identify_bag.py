@@ -173,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--measurement-topic', default=DEFAULT_MEASUREMENT_TOPIC)
     parser.add_argument('--valve-index', type=non_negative_int, default=0)
     parser.add_argument('--start', type=non_negative_float, default=0.0,
-                        help='window start, s after the first message')
+                        help='window start, s after the first command or encoder sample')
     parser.add_argument('--end', type=non_negative_float, default=0.0,
                         help='window end (0: to the end)')
     parser.add_argument('--method', choices=('trf', 'lm'), default='trf',

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import sys
 import types
 from pathlib import Path
@@ -13,6 +14,10 @@ from hydraulic_scenarios import reproduce
 from hydraulic_scenarios.reproduce import ReproduceError, rewrite_blocks
 
 REPO_DOCS = Path(__file__).resolve().parents[2] / 'docs' / 'reproduction'
+#: hydraulic_scenarios' executables (its setup.py console scripts), which RUNS may name.
+SCENARIO_EXECUTABLES = set(re.findall(
+    r"'(\w+) = hydraulic_scenarios\.",
+    (Path(__file__).resolve().parents[2] / 'hydraulic_scenarios' / 'setup.py').read_text()))
 
 PAGE = """# Fake source
 
@@ -131,7 +136,7 @@ def test_the_sources_are_the_pages_and_their_blocks_have_markers():
         text = (docs / f'{source}.md').read_text()
         assert reproduce._MARKER.search(text), f'{source}.md has no reproduce markers'
         for run in module.RUNS:
-            assert run[0].endswith('_scenario') and '{out}' in ' '.join(run)
+            assert run[0] in SCENARIO_EXECUTABLES and '{out}' in ' '.join(run), run
 
 
 # --- render() of the sources on synthetic metrics.json ----------------------------------------

@@ -56,8 +56,8 @@ def load_crane_experiment(path: Path | str, command_topic: str = DEFAULT_COMMAND
     valve_index : int
         Entry of ``ValveCommand.current`` driving this joint.
     start_s, end_s : float
-        Window of encoder samples, seconds after the bag's first message (``end_s = 0``: to
-        the end). Inputs before the window still count (the stroke integrates them).
+        Window of encoder samples, seconds after the first command or sample (``end_s = 0``:
+        to the end). Inputs before the window still count (the stroke integrates them).
     sample_times : {'encoder', 'publish', 'receive'}
         ``encoder`` (default): each encoder value at its ``stroke_stamp``, each command from
         the stamp of the sample it answers. ``publish``: as a host without the encoder's
@@ -78,7 +78,7 @@ def load_crane_experiment(path: Path | str, command_topic: str = DEFAULT_COMMAND
     command_fields = ('header.stamp.sec', 'header.stamp.nanosec', 'sensor_sequence', 'current')
     sample_fields = ('stroke_update_count', 'stroke_stamp.sec', 'stroke_stamp.nanosec', 'stroke',
                      'header.stamp.sec', 'header.stamp.nanosec')
-    columns, timestamps, start_ns = read_bag_columns(
+    columns, timestamps, _start_ns = read_bag_columns(
         path, {command_topic: _COMMAND_TYPE, measurement_topic: _MEASUREMENT_TYPE},
         {command_topic: command_fields, measurement_topic: sample_fields})
     receive = sample_times != 'encoder'
@@ -143,9 +143,11 @@ def load_crane_experiment(path: Path | str, command_topic: str = DEFAULT_COMMAND
             np.concatenate([[-np.inf], sample_received[:-1]]))
         sample_time, stroke = sample_received[sample_keep], stroke[sample_keep]
         segment, usable = segment[sample_keep], usable[sample_keep]
-    # Window relative to the bag's first message (bag time = the recorder's clock, which is
-    # the simulated time under use_sim_time, as are the stamps).
-    origin_s = start_ns * 1e-9
+    # Window relative to the first command or sample, on the time base of the samples: not
+    # the bag's first receive time, which under use_sim_time is the recorder's clock when it
+    # took its first message and so depends on how far behind the recorder ran (two runs of
+    # the same lockstep experiment would cut their windows differently).
+    origin_s = min(float(command_time[0]), float(sample_time[0]))
     relative = sample_time - origin_s
     inside = relative >= start_s
     if end_s:
