@@ -273,9 +273,9 @@ def run_watchdog(out_dir: Path, trials: int, command_timeout_s: float = 0.02) ->
     def on_status(message) -> None:
         accepted['count'] = message.commands_accepted
 
-    from hydraulic_common.qos import STATUS_QOS
+    from hydraulic_common.qos import STREAM_SUBSCRIBER_QOS
     from hydraulic_interfaces.msg import PlantStatus
-    probe.node.create_subscription(PlantStatus, '/plant_status', on_status, STATUS_QOS)
+    probe.node.create_subscription(PlantStatus, '/plant_status', on_status, STREAM_SUBSCRIBER_QOS)
     kills: list[float] = []
     try:
         with ProcessGroup(out_dir / 'logs') as group:

@@ -104,14 +104,14 @@ class _PlantWatch:
     """plant_status (10 Hz) through the probe: steps and commands accepted, for progress."""
 
     def __init__(self, probe: GraphProbe) -> None:
-        from hydraulic_common.qos import STATUS_QOS
+        from hydraulic_common.qos import STREAM_SUBSCRIBER_QOS
         from hydraulic_interfaces.msg import PlantStatus
 
         self.step = 0
         self.accepted = 0
         self.trips = 0
         probe.node.create_subscription(PlantStatus, '/plant_status', self._on_status,
-                                       STATUS_QOS)
+                                       STREAM_SUBSCRIBER_QOS)
 
     def _on_status(self, message) -> None:
         self.step, self.accepted = message.step, message.commands_accepted
@@ -372,8 +372,12 @@ def _bag_figures(bag_path: Path, log: dict[str, np.ndarray], kills: list[dict]) 
                                'lost': max(0, wanted - int(sequence.size))}
                 continue
             missing = np.setdiff1d(expected[topic], sequence)
+            # Each sample once: a publisher's history resent to the recorder twice would show.
+            duplicated = int(sequence.size - np.unique(sequence).size)
             lost[topic] = {'expected': int(expected[topic].size), 'written': int(sequence.size),
-                           'lost': int(missing.size)}
+                           'lost': int(missing.size), 'duplicated': duplicated}
+            if duplicated:
+                validity['problems'].append(f'{topic}: {duplicated} sample(s) recorded twice')
             if missing.size and topic != '/actuator_state':
                 lost[topic].update(_where_lost(missing, sequence, kills_sequence))
             if topic == '/force_controller/status':
@@ -455,6 +459,7 @@ def format_summary(report: dict, verdicts: list[tuple[str, bool, str]]) -> str:
                      + ', '.join(f'{v:.2f}' for v in dog['silent_to_zero_ms']))
     lines.append('messages lost: ' + ', '.join(
         f'{topic} {entry["lost"]}/{entry["expected"]}'
+        + (f' ({entry["duplicated"]} recorded twice)' if entry.get('duplicated') else '')
         + (f' ({entry["before_recorder_matched"]} sent by a new controller before the '
            f'recorder had matched it)' if entry.get('before_recorder_matched') else '')
         for topic, entry in report.get('lost', {}).items()))

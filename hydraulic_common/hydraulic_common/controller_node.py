@@ -59,7 +59,7 @@ from hydraulic_common.log_throttle import LogThrottle
 from hydraulic_common.guarded_controller import InputGuard
 from hydraulic_common.node_runtime import StoppableNode
 from hydraulic_common.parameters import ParameterTable, declare_table
-from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS
+from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS, STREAM_SUBSCRIBER_QOS
 from hydraulic_common.valve_output import ValveCommandOutput
 
 __all__ = ['ControllerNode', 'Cycle', 'INVALID_SENSOR']
@@ -131,7 +131,8 @@ class ControllerNode(StoppableNode):
             event_callbacks=SubscriptionEventCallbacks(
                 incompatible_qos=self._on_incompatible_qos))
         if self.has_reference:
-            self.create_subscription(Reference, '~/reference', self._on_reference, STATUS_QOS)
+            self.create_subscription(Reference, '~/reference', self._on_reference,
+                                     STREAM_SUBSCRIBER_QOS)
         self._diagnostics = ControllerDiagnostics()
         self._diagnostics_publisher = DiagnosticsPublisher(
             self, self.get_fully_qualified_name(), self._diagnostic_reports,

@@ -5,33 +5,64 @@ The 1 kHz streams (sensor samples, valve commands, controller status) are RELIAB
 * publishers keep the last ``STREAM_HISTORY`` samples, so a reader that falls behind for a
   moment - the bag recorder while it writes a chunk - still receives every sample (a reliable
   KEEP_LAST writer resends only what is still in its history);
-* controllers and plants subscribe with a short queue: in lockstep only one sample is ever
-  outstanding, and in realtime a backlog of old samples is worth nothing to a control loop.
+* publishers are TRANSIENT_LOCAL: a reader that asks for it (the bag recorder does when every
+  publisher of a topic offers it, as ``ros2 bag record`` does) receives on matching what the
+  writer published before, up to that history. A controller restarted while a recording runs
+  commands the plant before the recorder's DDS participant has matched its writers (2.8 s on
+  a loaded machine, ``make soak``); with VOLATILE writers those samples were lost to the bag;
+* controllers and plants subscribe VOLATILE with a short queue: in lockstep only one sample is
+  ever outstanding, and in realtime a backlog of old samples is worth nothing to a control
+  loop. Other subscribers of a whole stream (a probe of ``plant_status``, a controller's
+  ``~/reference``) use ``STREAM_SUBSCRIBER_QOS``: volatile, so they match any publisher and
+  take nothing from before they subscribed.
 
-A reliable publisher is compatible with both reliable and best-effort subscribers
-(``ros2 bag record`` included).
+A reliable transient-local publisher is compatible with reliable and best-effort, volatile and
+transient-local subscribers (``ros2 bag record`` and ``ros2 topic echo`` included: both then
+subscribe transient-local and first receive up to their queue depth of older samples).
 
 Why not best effort for the streams: it saves little per publish, but a lost sample or answer
-would be a lockstep timeout and a different result, and a hole in the recording. The deep
-history costs nothing measurable: Fast DDS keeps only what is unacknowledged.
+would be a lockstep timeout and a different result, and a hole in the recording.
+
+What TRANSIENT_LOCAL costs (Fast DDS 2.14, measured in ``docs/safety.md``, Soak): a volatile
+writer drops a sample once every reader has acknowledged it, a transient-local one keeps its
+full history - a few MB per 1 kHz writer, filled in its first ``STREAM_HISTORY_S``, and the
+removal of its oldest sample at every publish. A volatile writer holds the same history for a
+reader that died until its DDS lease ends (a controller killed): the same bounded pool, filled
+at the first kill instead of at the start. ``plant_status`` publishers use
+:func:`stream_publisher_qos` of their rate, so that their history too spans
+``STREAM_HISTORY_S`` and is full within it.
 """
+
+import math
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-__all__ = ['STREAM_HISTORY', 'STREAM_PUBLISHER_QOS', 'CONTROL_SUBSCRIBER_QOS', 'RECORDER_QOS',
-           'STATUS_QOS', 'LATCHED_QOS']
+__all__ = ['STREAM_HISTORY_S', 'STREAM_HISTORY', 'STREAM_PUBLISHER_QOS', 'STREAM_SUBSCRIBER_QOS',
+           'CONTROL_SUBSCRIBER_QOS', 'RECORDER_QOS', 'STATUS_QOS', 'LATCHED_QOS',
+           'stream_publisher_qos']
 
-STREAM_HISTORY = 10000  # samples: ten seconds at 1 kHz (a recorder on a loaded machine lags)
+STREAM_HISTORY_S = 10.0  # [s] a stream writer's history (a recorder on a loaded machine lags)
+STREAM_HISTORY = 10000   # samples: STREAM_HISTORY_S at 1 kHz
 
-STREAM_PUBLISHER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_HISTORY,
-                                  reliability=ReliabilityPolicy.RELIABLE,
-                                  durability=DurabilityPolicy.VOLATILE)
+
+def stream_publisher_qos(rate_hz: float) -> QoSProfile:
+    """``STREAM_PUBLISHER_QOS`` for a topic published at ``rate_hz``: a history of
+    ``STREAM_HISTORY_S`` (at least one sample, at most ``STREAM_HISTORY``)."""
+    depth = min(STREAM_HISTORY, max(1, math.ceil(STREAM_HISTORY_S * rate_hz)))
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+STREAM_PUBLISHER_QOS = stream_publisher_qos(1000.0)
+STREAM_SUBSCRIBER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_HISTORY,
+                                   reliability=ReliabilityPolicy.RELIABLE,
+                                   durability=DurabilityPolicy.VOLATILE)
 CONTROL_SUBSCRIBER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
                                     reliability=ReliabilityPolicy.RELIABLE,
                                     durability=DurabilityPolicy.VOLATILE)
-RECORDER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_HISTORY,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
+# The recorder adapts reliability and durability to the publishers' offers (bag_recorder).
+RECORDER_QOS = STREAM_SUBSCRIBER_QOS
 STATUS_QOS = STREAM_PUBLISHER_QOS
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,

@@ -22,7 +22,8 @@ from hydraulic_common.diagnostics import DiagnosticsPublisher, diagnostics_param
 from hydraulic_common.log_throttle import LogThrottle
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
-from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS, STREAM_PUBLISHER_QOS
+from hydraulic_common.qos import (CONTROL_SUBSCRIBER_QOS, STREAM_PUBLISHER_QOS,
+                                  stream_publisher_qos)
 from hydraulic_common.timing_log import StepTimingLog
 from hydraulic_common.valve_command import CommandGate, CommandRejected
 from hydraulic_interfaces.msg import PlantStatus, ValveCommand
@@ -205,7 +206,10 @@ class PlantSimNode(StoppableNode):
                                               STREAM_PUBLISHER_QOS))
                        for output in self._plant.extra_outputs
                        if not output.switch or getattr(self._sim, output.switch)]
-        self._status_pub = self.create_publisher(PlantStatus, 'plant_status', STATUS_QOS)
+        # Its history spans STREAM_HISTORY_S at the initial status_rate_hz (transient local: a
+        # deeper one would fill the plant's memory for minutes at 10 Hz).
+        self._status_pub = self.create_publisher(
+            PlantStatus, 'plant_status', stream_publisher_qos(self._sim.status_rate_hz))
         self._clock_pub = self.create_publisher(Clock, '/clock', 10) if self._lockstep else None
         self._timing = (StepTimingLog(self._sim.timing_log_path, self._sim.period_s)
                         if self._sim.timing_log_path else None)

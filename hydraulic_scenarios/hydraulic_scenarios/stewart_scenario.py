@@ -73,14 +73,14 @@ def run_stewart_scenario(scenario: StewartScenario, out_dir: Path, progress: boo
     latest = {'sequence': -1}
 
     def follow_newton_raphson(probe: GraphProbe) -> None:
-        from hydraulic_common.qos import STREAM_PUBLISHER_QOS
+        from hydraulic_common.qos import STREAM_SUBSCRIBER_QOS
         from hydraulic_interfaces.msg import PlatformPoseEstimate
 
         def on_newton_raphson(message) -> None:
             latest['sequence'] = max(latest['sequence'], int(message.sensor_sequence))
 
         probe.node.create_subscription(PlatformPoseEstimate, TOPICS['newton_raphson'],
-                                       on_newton_raphson, STREAM_PUBLISHER_QOS)
+                                       on_newton_raphson, STREAM_SUBSCRIBER_QOS)
 
     def wait_for_observer(probe: GraphProbe, group: ProcessGroup) -> None:
         # pose_observer is not what the lockstep plant waits for: let it catch up (its

@@ -1,5 +1,6 @@
-"""bag_recorder in-process: a latched topic's message published before the recorder started is
-in the bag (transient-local subscription), and each topic's publishers' QoS is recorded."""
+"""bag_recorder in-process: a latched topic's message and a stream's samples published before
+the recorder started are in the bag, each once (transient-local subscription), and each topic's
+publishers' QoS is recorded."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from hydraulic_identification.core.bag_io import read_bag
 
 LATCHED = '/recorder_test/design'
 STREAM = '/recorder_test/stream'
+EARLY_SAMPLES = 300
 
 
 def _offered(bag: Path) -> dict[str, list[dict]]:
@@ -24,7 +26,7 @@ def _offered(bag: Path) -> dict[str, list[dict]]:
             for t in info['rosbag2_bagfile_information']['topics_with_message_count']}
 
 
-def test_a_latched_message_from_before_the_start_is_recorded_with_its_qos(
+def test_messages_from_before_the_start_are_recorded_once_with_their_qos(
         ros_context, ros_executor, spin_until, tmp_path):
     import rclpy
 
@@ -32,6 +34,11 @@ def test_a_latched_message_from_before_the_start_is_recorded_with_its_qos(
     latched = publisher_node.create_publisher(String, LATCHED, LATCHED_QOS)
     stream = publisher_node.create_publisher(String, STREAM, STREAM_PUBLISHER_QOS)
     latched.publish(String(data='design 1'))     # before the recorder exists
+    # A stream publisher that started before the recorder matched it (a controller restarted
+    # during a recording): its samples from before are in the bag too, in order and once.
+    early = [f'sample {i}' for i in range(EARLY_SAMPLES)]
+    for text in early:
+        stream.publish(String(data=text))
     bag = tmp_path / 'bag'
     recorder = BagRecorderNode(context=ros_context, parameter_overrides=[
         Parameter('output_path', value=str(bag)), Parameter('topics', value=[LATCHED, STREAM])])
@@ -42,9 +49,10 @@ def test_a_latched_message_from_before_the_start_is_recorded_with_its_qos(
         durability = {sub.topic_name: sub.qos_profile.durability
                       for sub in recorder._recordings}
         assert durability == {LATCHED: DurabilityPolicy.TRANSIENT_LOCAL,
-                              STREAM: DurabilityPolicy.VOLATILE}
-        stream.publish(String(data='sample 1'))
-        assert spin_until(lambda: [c.written for c in recorder._sink.counts] == [1, 1]), \
+                              STREAM: DurabilityPolicy.TRANSIENT_LOCAL}
+        stream.publish(String(data='sample last'))
+        assert spin_until(lambda: [c.written for c in recorder._sink.counts]
+                          == [1, EARLY_SAMPLES + 1]), \
             [(c.topic, c.written) for c in recorder._sink.counts]
         recorder.on_shutdown()
     finally:
@@ -54,12 +62,12 @@ def test_a_latched_message_from_before_the_start_is_recorded_with_its_qos(
         publisher_node.destroy_node()
     messages = read_bag(bag, [LATCHED, STREAM]).messages
     assert [m.data for m in messages[LATCHED]] == ['design 1']
-    assert [m.data for m in messages[STREAM]] == ['sample 1']
+    assert [m.data for m in messages[STREAM]] == [*early, 'sample last']
     offered = _offered(bag)
     assert [(q['reliability'], q['durability']) for q in offered[LATCHED]] == [
         ('reliable', 'transient_local')]
     assert [(q['reliability'], q['durability']) for q in offered[STREAM]] == [
-        ('reliable', 'volatile')]
+        ('reliable', 'transient_local')]
 
 
 def test_the_request_matches_every_publisher_as_ros2_bag_record_does():
