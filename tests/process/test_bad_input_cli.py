@@ -39,7 +39,7 @@ def _fill(places: dict[str, str], text: str) -> str:
 
 
 def _command(program: str) -> list[str]:
-    if program in ('bench', 'bench.soak'):
+    if program in ('bench', 'bench.soak', 'bench.writer_history'):
         return [sys.executable, '-m', program]
     return executable_command(PACKAGES[program], program)
 
@@ -83,6 +83,8 @@ CASES = [
     ('bench', ['--out', 'TEXT'], 'TEXT'),
     ('bench.soak', ['--duration', 'abc'], "--duration: 'abc'"),
     ('bench.soak', ['--duration', '30', '--settle', '60'], 'settle_s'),
+    ('bench.writer_history', ['--variants', 'volatile:abc'], "'volatile:abc'"),
+    ('bench.writer_history', ['--kills', '0'], "--kills: '0'"),
 ]
 
 
