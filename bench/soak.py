@@ -291,9 +291,11 @@ def _window_figures(log: dict[str, np.ndarray], settings: SoakSettings) -> list[
     return windows
 
 
-def _sequences(bag_path: Path, topic: str) -> np.ndarray:
+def _sequences(bag_path: Path, topic: str) -> tuple[np.ndarray, int]:
     """Sequence numbers of ``topic`` in the bag, in bag order (one topic at a time: a long
-    soak's messages would not all fit in memory as objects)."""
+    soak's messages would not all fit in memory as objects), and how many messages are in it
+    twice (the same sequence number and stamp: one message delivered twice; a controller's
+    zero command on a stale sensor repeats the sample's number with a later stamp)."""
     from hydraulic_identification.core.bag_io import read_bag
 
     messages = read_bag(bag_path, [topic]).messages[topic]
@@ -303,7 +305,9 @@ def _sequences(bag_path: Path, topic: str) -> np.ndarray:
         values = [m.sequence for m in messages]
     else:
         values = [m.sensor_sequence for m in messages]
-    return np.asarray(values, np.int64)
+    keys = {(value, m.header.stamp.sec, m.header.stamp.nanosec)
+            for value, m in zip(values, messages)}
+    return np.asarray(values, np.int64), len(values) - len(keys)
 
 
 OUTAGE_SAMPLES = 1000   # a gap over more samples than this in /valve_command: the controller's gone
@@ -365,19 +369,19 @@ def _bag_figures(bag_path: Path, log: dict[str, np.ndarray], kills: list[dict]) 
     validity: dict = {'readable': True, 'problems': []}
     try:
         for topic in RECORDED_TOPICS:
-            sequence = _sequences(bag_path, topic)
+            sequence, duplicated = _sequences(bag_path, topic)
+            # Each message once: a publisher's history resent to the recorder twice would show.
+            if duplicated:
+                validity['problems'].append(f'{topic}: {duplicated} message(s) recorded twice')
             if topic == '/plant_status':
                 wanted = int(log['statuses_published'])
                 lost[topic] = {'expected': wanted, 'written': int(sequence.size),
-                               'lost': max(0, wanted - int(sequence.size))}
+                               'lost': max(0, wanted - int(sequence.size)),
+                               'duplicated': duplicated}
                 continue
             missing = np.setdiff1d(expected[topic], sequence)
-            # Each sample once: a publisher's history resent to the recorder twice would show.
-            duplicated = int(sequence.size - np.unique(sequence).size)
             lost[topic] = {'expected': int(expected[topic].size), 'written': int(sequence.size),
                            'lost': int(missing.size), 'duplicated': duplicated}
-            if duplicated:
-                validity['problems'].append(f'{topic}: {duplicated} sample(s) recorded twice')
             if missing.size and topic != '/actuator_state':
                 lost[topic].update(_where_lost(missing, sequence, kills_sequence))
             if topic == '/force_controller/status':

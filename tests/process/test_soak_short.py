@@ -78,9 +78,8 @@ def test_short_soak_with_one_kill_writes_a_complete_report(tmp_path):
     assert 'rss_growth' in report['processes']['plant_sim']
     assert set(report['lost']) == set(TOPICS)
     assert all(entry['expected'] > 0 for entry in report['lost'].values())
-    # Whatever the load: no sample twice in the bag (the streams' history is resent on match).
-    assert [report['lost'][topic]['duplicated'] for topic in TOPICS
-            if topic != '/plant_status'] == [0, 0, 0]
+    # Whatever the load: no message twice in the bag (the streams' history is sent on match).
+    assert [report['lost'][topic]['duplicated'] for topic in TOPICS] == [0, 0, 0, 0]
     assert report['windows'] and all(0 < w['rate_ratio'] for w in report['windows'])
     assert report['watchdog']['measured'] == 1
     assert report['watchdog']['kill_to_zero_ms'][0] > 0
