@@ -23,14 +23,15 @@ subscribe transient-local and first receive up to their queue depth of older sam
 Why not best effort for the streams: it saves little per publish, but a lost sample or answer
 would be a lockstep timeout and a different result, and a hole in the recording.
 
-What TRANSIENT_LOCAL costs (Fast DDS 2.14, measured in ``docs/safety.md``, Soak): a volatile
-writer drops a sample once every reader has acknowledged it, a transient-local one keeps its
-full history - a few MB per 1 kHz writer, filled in its first ``STREAM_HISTORY_S``, and the
-removal of its oldest sample at every publish. A volatile writer holds the same history for a
-reader that died until its DDS lease ends (a controller killed): the same bounded pool, filled
-at the first kill instead of at the start. ``plant_status`` publishers use
-:func:`stream_publisher_qos` of their rate, so that their history too spans
-``STREAM_HISTORY_S`` and is full within it.
+What TRANSIENT_LOCAL costs (Fast DDS 2.14; ``python -m bench.writer_history``, figures in
+``docs/safety.md``, Soak): a volatile writer drops a sample once every reader has acknowledged
+it, a transient-local one keeps its full history - about 4 MB more per 1 kHz writer, filled in
+its first ``STREAM_HISTORY_S``, and 7-16 us more thread CPU per publish (it removes its oldest
+sample each time; less with a shallower history). A volatile writer also keeps up to that
+history for a reader that died (a controller killed) until its DDS lease ends: the same kind of
+memory, taken at the first kills instead of at the start. ``plant_status`` uses
+:func:`stream_publisher_qos` of its rate, so that its history too spans ``STREAM_HISTORY_S``
+and is full within it.
 """
 
 import math
