@@ -104,14 +104,14 @@ class _PlantWatch:
     """plant_status (10 Hz) through the probe: steps and commands accepted, for progress."""
 
     def __init__(self, probe: GraphProbe) -> None:
-        from hydraulic_common.qos import STATUS_QOS
+        from hydraulic_common.qos import STREAM_SUBSCRIBER_QOS
         from hydraulic_interfaces.msg import PlantStatus
 
         self.step = 0
         self.accepted = 0
         self.trips = 0
         probe.node.create_subscription(PlantStatus, '/plant_status', self._on_status,
-                                       STATUS_QOS)
+                                       STREAM_SUBSCRIBER_QOS)
 
     def _on_status(self, message) -> None:
         self.step, self.accepted = message.step, message.commands_accepted
@@ -291,9 +291,11 @@ def _window_figures(log: dict[str, np.ndarray], settings: SoakSettings) -> list[
     return windows
 
 
-def _sequences(bag_path: Path, topic: str) -> np.ndarray:
+def _sequences(bag_path: Path, topic: str) -> tuple[np.ndarray, int]:
     """Sequence numbers of ``topic`` in the bag, in bag order (one topic at a time: a long
-    soak's messages would not all fit in memory as objects)."""
+    soak's messages would not all fit in memory as objects), and how many messages are in it
+    twice (the same sequence number and stamp: one message delivered twice; a controller's
+    zero command on a stale sensor repeats the sample's number with a later stamp)."""
     from hydraulic_identification.core.bag_io import read_bag
 
     messages = read_bag(bag_path, [topic]).messages[topic]
@@ -303,7 +305,9 @@ def _sequences(bag_path: Path, topic: str) -> np.ndarray:
         values = [m.sequence for m in messages]
     else:
         values = [m.sensor_sequence for m in messages]
-    return np.asarray(values, np.int64)
+    keys = {(value, m.header.stamp.sec, m.header.stamp.nanosec)
+            for value, m in zip(values, messages)}
+    return np.asarray(values, np.int64), len(values) - len(keys)
 
 
 OUTAGE_SAMPLES = 1000   # a gap over more samples than this in /valve_command: the controller's gone
@@ -365,15 +369,19 @@ def _bag_figures(bag_path: Path, log: dict[str, np.ndarray], kills: list[dict]) 
     validity: dict = {'readable': True, 'problems': []}
     try:
         for topic in RECORDED_TOPICS:
-            sequence = _sequences(bag_path, topic)
+            sequence, duplicated = _sequences(bag_path, topic)
+            # Each message once: a publisher's history resent to the recorder twice would show.
+            if duplicated:
+                validity['problems'].append(f'{topic}: {duplicated} message(s) recorded twice')
             if topic == '/plant_status':
                 wanted = int(log['statuses_published'])
                 lost[topic] = {'expected': wanted, 'written': int(sequence.size),
-                               'lost': max(0, wanted - int(sequence.size))}
+                               'lost': max(0, wanted - int(sequence.size)),
+                               'duplicated': duplicated}
                 continue
             missing = np.setdiff1d(expected[topic], sequence)
             lost[topic] = {'expected': int(expected[topic].size), 'written': int(sequence.size),
-                           'lost': int(missing.size)}
+                           'lost': int(missing.size), 'duplicated': duplicated}
             if missing.size and topic != '/actuator_state':
                 lost[topic].update(_where_lost(missing, sequence, kills_sequence))
             if topic == '/force_controller/status':
@@ -455,6 +463,7 @@ def format_summary(report: dict, verdicts: list[tuple[str, bool, str]]) -> str:
                      + ', '.join(f'{v:.2f}' for v in dog['silent_to_zero_ms']))
     lines.append('messages lost: ' + ', '.join(
         f'{topic} {entry["lost"]}/{entry["expected"]}'
+        + (f' ({entry["duplicated"]} recorded twice)' if entry.get('duplicated') else '')
         + (f' ({entry["before_recorder_matched"]} sent by a new controller before the '
            f'recorder had matched it)' if entry.get('before_recorder_matched') else '')
         for topic, entry in report.get('lost', {}).items()))
