@@ -54,6 +54,8 @@ class YamanParameters:
     """Table 1 and the rig's instruments (SI)."""
 
     piston_area_m2: float = 2.69e-4                 # A, Table 1 (reading of "2.69E4")
+    piston_side_area_m2: float = 4.45e-4            # A1, cylinder data (single-rod)
+    annulus_area_m2: float = 3.18e-4                # A2, cylinder data (rod side)
     half_volume_m3: float = 3.43e-5                 # V, half-cylinder volume, Table 1
     bulk_modulus_pa: float = 1.72e9                 # beta, Table 1 ("B (Pa)")
     load_damping_n_s_per_m: float = 295.0           # B, Table 1

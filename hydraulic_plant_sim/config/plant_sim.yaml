@@ -118,6 +118,8 @@ plant_sim:
     pwm_cylinder_stroke_m: 0.0712
     # pwm_force_sensor: spool position (as equivalent current) of full opening, beyond which the flow saturates (the source: 13.6 mA). [A]
     pwm_flow_saturation_current_a: 0.0136
+    # pwm_force_sensor: model the single-rod cylinders (445 / 318 mm^2 piston / annulus side, two chamber pressures) instead of Table 1's one 269 mm^2 area. (read-only)
+    pwm_single_rod_areas: false
     # K0: stroke velocity per unit dead-zone output without load pressure (true K = K0 sqrt(1 - pL/ps) = 0.0333 m/s at the default load). [m/s]
     crane_no_load_gain_m_per_s: 0.04
     # W: total dead-zone width on the normalised spool position (true value).

@@ -26,6 +26,25 @@ zeta = 0.7).
 * LVDT: the deflection read by a 12-bit channel, rounded to ``lvdt_resolution_m`` (19.53 um)
   and limited to the +-20 mm stroke. Force = spring rate x *measured* deflection.
 
+Single-rod option (``single_rod_areas``, off by default): the rig's cylinders are single-rod
+(piston side ``A1`` = 445 mm^2, annulus ``A2`` = 318 mm^2, the source's cylinder data) where
+Table 1 gives one area. Each unit then carries both chamber pressures (deviations ``p1, p2``
+from the operating point) instead of ``PL``; the valve is the same symmetric linearised valve,
+split per port with ``Kc = 2 K2`` (so that ``QL = (Q1 + Q2) / 2 = Kh x - K2 PL``)::
+
+    Q1  = Kh x - Kc p1,          p1' = (beta / V) (Q1 - A1 y')
+    Q2  = Kh x + Kc p2,          p2' = (beta / V) (A2 y' - Q2)
+    M y'' + B y' = A1 p1 - A2 p2 - k delta
+
+with ``V`` = Table 1's half volume for either chamber (the line volumes are not given, and the
+half-stroke oil alone, 15.8 / 11.3 cm^3, is under half of it). With ``A1 = A2 = A`` this is the
+single-area model exactly (``p1 - p2`` obeys eq. (3), ``p1 + p2`` decays unseen). It stays
+linear, so the exact integration below holds unchanged (12 states). Operating point: ``x = 0``
+with the chambers at ``p1,0 = ps A2 / (A1 + A2)``, ``p2,0 = ps A1 / (A1 + A2)`` (force balance,
+sum ``ps`` as in the symmetric case); each chamber's absolute pressure is kept in ``[0, ps]``.
+The unloaded speed per spool is then ``Kh (A1 + A2) / (A1^2 + A2^2)``: the piston moves like
+one of 392 mm^2, not 269 mm^2. The disturbance loop's feed-forward keeps Table 1's ``A``.
+
 Physical limits (:mod:`hydraulic_plant_sim.core.limits`; reported per step for either unit,
 and counted):
 
@@ -73,13 +92,17 @@ from hydraulic_plant_sim.core.limits import (LIMIT_CAVITATION, LIMIT_END_STOP_EX
 from hydraulic_plant_sim.core.pwm import EDGE_TOLERANCE_S, PwmConfig, PwmModulator
 
 __all__ = ['PwmForceSensorConfig', 'PwmForceSensorMeasurement', 'PwmForceSensorModel',
-           'state_matrices', 'STATE_NAMES']
+           'state_matrices', 'STATE_NAMES', 'SINGLE_ROD_STATE_NAMES', 'chamber_operating_point']
 
 #: Order of the 10 states: controlled unit then disturbance unit.
 STATE_NAMES = ('spool_c', 'spool_rate_c', 'position_c', 'velocity_c', 'pressure_c',
                'spool_d', 'spool_rate_d', 'position_d', 'velocity_d', 'pressure_d')
+#: With ``single_rod_areas``: ``pressure_*`` is the piston-side chamber ``p1`` and two states
+#: follow, the annulus chambers ``p2`` (all deviations from the operating point).
+SINGLE_ROD_STATE_NAMES = STATE_NAMES + ('annulus_pressure_c', 'annulus_pressure_d')
 _X, _XD, _Y, _V, _P = range(5)
 _D = 5  # offset of the disturbance unit
+_P2 = 10  # annulus pressure of the controlled unit (single-rod); + 1: disturbance unit
 
 
 def _finite(name: str, value: float, low: float = -math.inf, high: float = math.inf,
@@ -119,6 +142,10 @@ class PwmForceSensorConfig:
         Spool position (as equivalent current) of full opening [A] (source: 13.6 mA).
     limit_substep_s : float
         Longest sub-piece while a limit is active [s].
+    single_rod_areas : bool
+        Model the single-rod cylinders (``params.piston_side_area_m2`` /
+        ``params.annulus_area_m2``, two chamber pressures per unit) instead of Table 1's one
+        area ``params.piston_area_m2``.
     """
 
     params: YamanParameters = field(default_factory=YamanParameters)
@@ -135,17 +162,21 @@ class PwmForceSensorConfig:
     end_stop_damping_n_s_per_m: float = 5.8e3
     flow_saturation_current_a: float = 13.6e-3
     limit_substep_s: float = 2e-5
+    single_rod_areas: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.params, YamanParameters):
             raise ValueError(f'params must be YamanParameters, got {self.params!r}')
         if not isinstance(self.pwm, PwmConfig):
             raise ValueError(f'pwm must be PwmConfig, got {self.pwm!r}')
+        if not isinstance(self.single_rod_areas, bool):
+            raise ValueError(f'single_rod_areas must be a bool, got {self.single_rod_areas!r}')
         if not isinstance(self.disturbance_enabled, bool):
             raise ValueError(f'disturbance_enabled must be a bool, got '
                              f'{self.disturbance_enabled!r}')
         p = self.params
-        for name in ('piston_area_m2', 'half_volume_m3', 'bulk_modulus_pa', 'piston_mass_kg',
+        for name in ('piston_area_m2', 'piston_side_area_m2', 'annulus_area_m2',
+                     'half_volume_m3', 'bulk_modulus_pa', 'piston_mass_kg',
                      'valve_flow_gain_m3_per_s_a', 'valve_natural_frequency_rad_s',
                      'valve_damping_ratio', 'rated_current_a'):
             _finite(f'params.{name}', getattr(p, name), 0.0, low_open=True)
@@ -178,12 +209,23 @@ class PwmForceSensorMeasurement(NamedTuple):
     valve_current_a: float           # controlled coil current at this instant (PWM output) [A]
     valve_current_mean_a: float      # commanded mean current [A]
     disturbance_current_a: float     # disturbance valve current [A]
-    pressure_c_pa: float             # load pressure of the controlled unit [Pa]
+    pressure_c_pa: float             # load pressure of the controlled unit [Pa] (p1 - p2)
     limits_active: int = 0           # either unit, over the last step (core.limits bits)
 
 
-def state_matrices(params: YamanParameters) -> tuple[np.ndarray, np.ndarray]:
-    """``(A, B)`` of ``s' = A s + B [u_c, u_d]`` in the order of :data:`STATE_NAMES`."""
+def chamber_operating_point(params: YamanParameters) -> tuple[float, float]:
+    """Single-rod: the chambers' absolute pressures ``(p1,0, p2,0)`` at rest [Pa]."""
+    a1, a2 = params.piston_side_area_m2, params.annulus_area_m2
+    return (params.supply_pressure_pa * a2 / (a1 + a2),
+            params.supply_pressure_pa * a1 / (a1 + a2))
+
+
+def state_matrices(params: YamanParameters,
+                   single_rod_areas: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of ``s' = A s + B [u_c, u_d]`` in the order of :data:`STATE_NAMES`
+    (:data:`SINGLE_ROD_STATE_NAMES` with ``single_rod_areas``)."""
+    if single_rod_areas:
+        return _single_rod_matrices(params)
     wn, zeta = params.valve_natural_frequency_rad_s, params.valve_damping_ratio
     hydraulic = 2.0 * params.bulk_modulus_pa / params.half_volume_m3    # 2 beta / V, eq. (3)
     area, mass = params.piston_area_m2, params.piston_mass_kg
@@ -208,11 +250,42 @@ def state_matrices(params: YamanParameters) -> tuple[np.ndarray, np.ndarray]:
     return a, b
 
 
+def _single_rod_matrices(params: YamanParameters) -> tuple[np.ndarray, np.ndarray]:
+    wn, zeta = params.valve_natural_frequency_rad_s, params.valve_damping_ratio
+    chamber = params.bulk_modulus_pa / params.half_volume_m3           # beta / V per chamber
+    a1, a2, mass = params.piston_side_area_m2, params.annulus_area_m2, params.piston_mass_kg
+    kh, kc = params.valve_flow_gain_m3_per_s_a, 2.0 * params.pressure_sensitivity_m3_per_s_pa
+    k = params.spring_rate_n_per_m
+    a = np.zeros((12, 12))
+    b = np.zeros((12, 2))
+    for unit, offset in enumerate((0, _D)):
+        other = _D - offset
+        x, xd, y, v, p1 = (offset + i for i in (_X, _XD, _Y, _V, _P))
+        p2 = _P2 + unit
+        a[x, xd] = 1.0
+        a[xd, x] = -wn * wn
+        a[xd, xd] = -2.0 * zeta * wn
+        b[xd, unit] = wn * wn
+        a[y, v] = 1.0
+        a[v, v] = -params.load_damping_n_s_per_m / mass
+        a[v, p1] = a1 / mass
+        a[v, p2] = -a2 / mass
+        a[v, y] = -k / mass
+        a[v, other + _Y] = -k / mass
+        a[p1, x] = chamber * kh
+        a[p1, p1] = -chamber * kc
+        a[p1, v] = -chamber * a1
+        a[p2, x] = -chamber * kh
+        a[p2, p2] = -chamber * kc
+        a[p2, v] = chamber * a2
+    return a, b
+
+
 class PwmForceSensorModel:
     """The rig, stepped by the simulator: ``step(mean_current_a, dt_s)``, ``measurement()``."""
 
     def __init__(self, config: PwmForceSensorConfig) -> None:
-        self.state = np.zeros(10)
+        self.state = np.zeros(12 if config.single_rod_areas else 10)
         self.time_s = 0.0
         self._mean_current_a = 0.0
         self._coil_current_a = 0.0
@@ -226,7 +299,8 @@ class PwmForceSensorModel:
 
     # --- configuration -------------------------------------------------------------------
     def _build(self, config: PwmForceSensorConfig) -> None:
-        self._a, self._b = state_matrices(config.params)
+        self._a, self._b = state_matrices(config.params, config.single_rod_areas)
+        self._single_rod = config.single_rod_areas
         self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         params = config.params
         self._half_stroke_m = 0.5 * config.cylinder_stroke_m
@@ -235,6 +309,14 @@ class PwmForceSensorModel:
         # Per unit of spool excess [A] the load pressure rate the saturated flow lacks.
         self._flow_pressure_gain = 2.0 * params.bulk_modulus_pa / params.half_volume_m3 \
             * params.valve_flow_gain_m3_per_s_a
+        if self._single_rod:
+            # Per chamber: beta Kh / V; deviations allowed between -p0 (0 Pa) and ps - p0.
+            self._flow_pressure_gain *= 0.5
+            p10, p20 = chamber_operating_point(params)
+            self._chamber_bounds = ((_P, -p10, params.supply_pressure_pa - p10),
+                                    (_D + _P, -p10, params.supply_pressure_pa - p10),
+                                    (_P2, -p20, params.supply_pressure_pa - p20),
+                                    (_P2 + 1, -p20, params.supply_pressure_pa - p20))
 
     @property
     def config(self) -> PwmForceSensorConfig:
@@ -242,6 +324,9 @@ class PwmForceSensorModel:
 
     def reconfigure(self, config: PwmForceSensorConfig) -> None:
         """New parameters, same state; a new carrier frequency starts a period now."""
+        if config.single_rod_areas != self._config.single_rod_areas:
+            raise ValueError('single_rod_areas cannot change on a running model (the states '
+                             'differ); build a new model')
         if config.params != self._config.params or \
                 config.cylinder_stroke_m != self._config.cylinder_stroke_m or \
                 config.flow_saturation_current_a != self._config.flow_saturation_current_a:
@@ -279,11 +364,12 @@ class PwmForceSensorModel:
         cached = self._cache.get(key)
         if cached is not None:
             return cached
-        augmented = np.zeros((12, 12))
-        augmented[:10, :10] = self._a * duration_s
-        augmented[:10, 10:] = self._b * duration_s
+        n = len(self._a)
+        augmented = np.zeros((n + 2, n + 2))
+        augmented[:n, :n] = self._a * duration_s
+        augmented[:n, n:] = self._b * duration_s
         exponential = expm(augmented)
-        result = (exponential[:10, :10].copy(), exponential[:10, 10:].copy())
+        result = (exponential[:n, :n].copy(), exponential[:n, n:].copy())
         if len(self._cache) < 256:
             self._cache[key] = result
         return result
@@ -303,6 +389,10 @@ class PwmForceSensorModel:
         """Whether a state is at or past a limit (then the exact linear step is not valid)."""
         stroke, spool, pressure = self._half_stroke_m, self._spool_limit_a, \
             self._pressure_limit_pa
+        if self._single_rod:
+            return (abs(state[_Y]) > stroke or abs(state[_D + _Y]) > stroke
+                    or abs(state[_X]) > spool or abs(state[_D + _X]) > spool
+                    or any(not low < state[i] < high for i, low, high in self._chamber_bounds))
         return (abs(state[_Y]) > stroke or abs(state[_D + _Y]) > stroke
                 or abs(state[_X]) > spool or abs(state[_D + _X]) > spool
                 or abs(state[_P]) >= pressure or abs(state[_D + _P]) >= pressure)
@@ -330,6 +420,7 @@ class PwmForceSensorModel:
         damping = config.end_stop_damping_n_s_per_m
         inverse_mass_h = h / config.params.piston_mass_kg
         limits = 0
+        single_rod = self._single_rod
         # The limits are checked and applied on Python floats (``tolist``): the same IEEE
         # operations as on numpy scalars, bit for bit, at a fraction of the cost - this loop
         # runs 50 times per 1 ms piece wherever the spool overshoots full opening (most steps
@@ -344,8 +435,13 @@ class PwmForceSensorModel:
                 spool = 0.5 * (previous[offset + _X] + values[offset + _X])
                 if abs(spool) > spool_limit:
                     limits |= LIMIT_SPOOL_SATURATED
-                    values[offset + _P] -= flow_gain * (spool - math.copysign(spool_limit, spool))
+                    excess = flow_gain * (spool - math.copysign(spool_limit, spool))
+                    values[offset + _P] -= excess
                     state[offset + _P] = values[offset + _P]
+                    if single_rod:             # the annulus port's flow saturates too
+                        annulus = _P2 + offset // _D
+                        values[annulus] += excess
+                        state[annulus] = values[annulus]
                 position = values[offset + _Y]
                 if abs(position) > stroke:
                     side = 1.0 if position > 0.0 else -1.0
@@ -358,11 +454,22 @@ class PwmForceSensorModel:
                     values[offset + _Y] = previous[offset + _Y] + h * values[offset + _V]
                     state[offset + _V] = values[offset + _V]
                     state[offset + _Y] = values[offset + _Y]
+                if single_rod:
+                    continue
                 pressure = values[offset + _P]
                 if abs(pressure) > pressure_limit:
                     limits |= LIMIT_CAVITATION
                     values[offset + _P] = math.copysign(pressure_limit, pressure)
                     state[offset + _P] = values[offset + _P]
+            if single_rod:
+                # Each chamber's absolute pressure in [0, ps]: at 0 the chamber cavitates, at
+                # ps it cannot rise further (the valve cannot push above supply).
+                for index, low, high in self._chamber_bounds:
+                    pressure = values[index]
+                    if not low <= pressure <= high:
+                        limits |= LIMIT_CAVITATION
+                        values[index] = min(high, max(low, pressure))
+                        state[index] = values[index]
         self._limits_active |= limits
         return state
 
@@ -423,5 +530,6 @@ class PwmForceSensorModel:
             valve_current_a=self.coil_current_now(),
             valve_current_mean_a=self._mean_current_a,
             disturbance_current_a=self._disturbance_current_a,
-            pressure_c_pa=float(self.state[_P]),
+            pressure_c_pa=float(self.state[_P] - self.state[_P2]) if self._single_rod
+            else float(self.state[_P]),
             limits_active=self._limits_active)

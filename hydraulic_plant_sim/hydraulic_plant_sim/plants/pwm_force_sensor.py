@@ -72,6 +72,10 @@ PARAMETERS = (
     ParameterSpec('pwm_flow_saturation_current_a', _DEFAULTS.flow_saturation_current_a,
                   'pwm_force_sensor: spool position (as equivalent current) of full opening, '
                   'beyond which the flow saturates (the source: 13.6 mA).', 'A', 1e-4, 0.1),
+    ParameterSpec('pwm_single_rod_areas', False,
+                  'pwm_force_sensor: model the single-rod cylinders (445 / 318 mm^2 piston / '
+                  'annulus side, two chamber pressures) instead of Table 1\'s one 269 mm^2 '
+                  'area.', read_only=True),
 )
 
 
@@ -90,7 +94,8 @@ def build_config(values: Mapping[str, Any]) -> PwmForceSensorConfig:
         disturbance_start_s=float(values['disturbance_piston_start_s']),
         disturbance_gain_a_per_m=float(values['disturbance_piston_gain_a_per_m']),
         cylinder_stroke_m=float(values['pwm_cylinder_stroke_m']),
-        flow_saturation_current_a=float(values['pwm_flow_saturation_current_a']))
+        flow_saturation_current_a=float(values['pwm_flow_saturation_current_a']),
+        single_rod_areas=bool(values['pwm_single_rod_areas']))
 
 
 def fill_state(message: ForceSensorState, measurement: PwmForceSensorMeasurement) -> None:
