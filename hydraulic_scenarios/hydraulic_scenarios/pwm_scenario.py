@@ -385,9 +385,14 @@ def main(argv: list[str] | None = None) -> int:
                         help='half pulse height at the coil [A] for the pulse study (default: '
                              'the rated 13.25 mA); the controller\'s mean current is limited '
                              'to it')
+    parser.add_argument('--single-rod', action='store_true',
+                        help='plant with the single-rod cylinders (445 / 318 mm^2) instead of '
+                             'Table 1\'s one area (pulse and step studies)')
     parser.add_argument('--no-progress', action='store_true')
     args = parser.parse_args(argv)
     chain: tuple[dict, dict] = ({}, {})
+    if args.single_rod:
+        chain[1]['pwm_single_rod_areas'] = True
     if args.amplifier_gain is not None:
         chain[0]['amplifier_gain_a_per_v'] = args.amplifier_gain
     pulsed = (dict(chain[0]), dict(chain[1]))

@@ -199,7 +199,10 @@ def test_yaman_render_from_synthetic_metrics(tmp_path):
             'range_rated': _pulse_metrics({50.0: 1000.0, 100.0: 500.0, 200.0: 200.0}, None),
             'range_fitted': _pulse_metrics({50.0: 130.0, 100.0: 80.0, 200.0: 26.0}, 1.5),
             'identified_step': _step_metrics({10.0: 0.174, 50.0: 0.094}),
-            'range_step': _step_metrics({10.0: None, 50.0: 0.072})}
+            'range_step': _step_metrics({10.0: None, 50.0: 0.072}),
+            'range_fitted_single_rod': _pulse_metrics({50.0: 110.0, 100.0: 60.0, 200.0: 40.0},
+                                                      0.3),
+            'range_step_single_rod': _step_metrics({10.0: 0.101, 50.0: 0.099})}
     for run, metrics in runs.items():
         (tmp_path / run).mkdir()
         (tmp_path / run / 'metrics.json').write_text(json.dumps(metrics))
@@ -210,8 +213,11 @@ def test_yaman_render_from_synthetic_metrics(tmp_path):
         in lines[2]
     assert '| - | 1000 (8.33x) |' in lines[3] and 'never / never / never' in lines[3]
     assert '| 130 (1.08x) | 80 (1.00x) | 26 (0.52x) | yes | 1.50 / 1.50 / 1.50 |' in lines[4]
+    assert 'single-rod' in lines[5] and \
+        '| 110 (0.92x) | 60 (0.75x) | 40 (0.80x) | yes | 0.30 / 0.30 / 0.30 |' in lines[5]
     step = blocks['step']
     assert '| 50 Hz | 72.0 | yes | 1.00 (1.5) |' in step and '| not reached | no |' in step
+    assert 'single-rod 445 / 318 mm^2 | prediction | 50 Hz | 99.0 | no |' in step
 
 
 def test_outside_a_checkout_without_docs_is_one_line_and_exit_2(monkeypatch, capsys, tmp_path):

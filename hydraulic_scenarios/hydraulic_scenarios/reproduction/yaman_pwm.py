@@ -8,7 +8,10 @@ The gain chain Kp = 20 (V/V, ADC counts to DAC counts) -> DAC volts -> servo amp
 * ``range_rated``: Ga = 5 mA/V, the lowest the amplifier allows, pulses at +-13.25 mA - every
   parameter as stated;
 * ``range_fitted``: Ga = 5 mA/V and the one unknown, the pulse height at the coil, fitted to
-  Fig. 14's 100 Hz band (80 um); 50 and 200 Hz are then the validation.
+  Fig. 14's 100 Hz band (80 um); 50 and 200 Hz are then the validation;
+* ``range_fitted_single_rod`` / ``range_step_single_rod``: ``range_fitted`` and the Ga = 5 mA/V
+  piston step with the plant's single-rod cylinders (445 / 318 mm^2, two chamber pressures)
+  instead of Table 1's one 269 mm^2 area, nothing refitted: what the areas alone change.
 
 Each configuration runs ``pwm_scenario``'s pulse study (force step to 20 N, band of the last
 2 s of 4 s); the two stated-range configurations with the rated pulses also run the piston
@@ -41,6 +44,11 @@ RUNS = [
     ['pwm_scenario', '--study', 'step', *_GA, '--out', '{out}/range_step', '--no-progress'],
     ['pwm_scenario', '--study', 'pulse', *_GA, *_PAPER_FREQUENCIES, '--pulse-amplitude',
      f'{FITTED_PULSE_AMPLITUDE_A:g}', '--out', '{out}/range_fitted', '--no-progress'],
+    ['pwm_scenario', '--study', 'pulse', *_GA, *_PAPER_FREQUENCIES, '--pulse-amplitude',
+     f'{FITTED_PULSE_AMPLITUDE_A:g}', '--single-rod', '--out', '{out}/range_fitted_single_rod',
+     '--no-progress'],
+    ['pwm_scenario', '--study', 'step', *_GA, '--single-rod', '--out',
+     '{out}/range_step_single_rod', '--no-progress'],
 ]
 
 CONFIGURATIONS = (
@@ -49,6 +57,8 @@ CONFIGURATIONS = (
     ('range_rated', 'Ga 5 mA/V, pulses +-13.25 mA (all as stated)', 'prediction'),
     ('range_fitted', f'Ga 5 mA/V, pulses +-{FITTED_PULSE_AMPLITUDE_A * 1e3:g} mA (fitted)',
      'fit at 100 Hz, prediction at 50 / 200 Hz'),
+    ('range_fitted_single_rod', f'Ga 5 mA/V, pulses +-{FITTED_PULSE_AMPLITUDE_A * 1e3:g} mA, '
+     'single-rod 445 / 318 mm^2', 'the fit above, areas changed (not refitted)'),
 )
 PAPER_MARGINAL_STABILITY_S = 8.0
 
@@ -89,7 +99,8 @@ def _step_table(out_dir: Path) -> str:
     for run, label, kind in (
             ('identified_step', 'Ga 1.145 mA/V (identified from tau = 70 ms)',
              'built in by calibration'),
-            ('range_step', 'Ga 5 mA/V (stated range)', 'prediction')):
+            ('range_step', 'Ga 5 mA/V (stated range)', 'prediction'),
+            ('range_step_single_rod', 'Ga 5 mA/V, single-rod 445 / 318 mm^2', 'prediction')):
         step = _load(out_dir, run)['step']
         for row in step['rows']:
             tau = row['time_constant_s']
