@@ -47,12 +47,6 @@ _ACK_BUDGET_NO_COMMANDS_S = 0.25
 # a recorder on a loaded machine can be more than a second behind, and the run's end must not
 # cost it the last samples.
 _ACK_BUDGET_FINISHED_S = 10.0
-# Lockstep steps as fast as the controller answers; a recorder on a loaded machine falls behind
-# and, more than STREAM_HISTORY samples behind, loses samples the writer's history no longer
-# holds. Every this many steps the plant waits (up to the timeout [s]) until every reader has
-# acknowledged what was published: simulated results do not change, the bag stays complete.
-_LOCKSTEP_CATCH_UP_STEPS = 1000
-_LOCKSTEP_CATCH_UP_TIMEOUT_S = 5.0
 
 SIM_PARAMETERS = ParameterTable([
     ParameterSpec('model', 'force_actuator', 'Plant model to simulate.',
@@ -248,7 +242,6 @@ class PlantSimNode(StoppableNode):
         self._clamped_log = LogThrottle(1.0)
         self._lag_log = LogThrottle(1.0)
         self._lockstep_log = LogThrottle(1.0)
-        self._catch_up_log = LogThrottle(1.0)
         self._limits_log = LogThrottle(1.0)
         self._next_status_step = self._sim.status_every_steps
         self._statuses_published = 0
@@ -505,28 +498,11 @@ class PlantSimNode(StoppableNode):
         try:
             config = self._sim
             self._advance(config)
-            if self._step % _LOCKSTEP_CATCH_UP_STEPS == 0 and not self._schedule.watchdog_active:
-                # (Not while no command comes: the commanding node is likely gone, and a
-                # reader gone without leaving would never acknowledge.)
-                self._let_readers_catch_up()
             return not self._duration_reached(config)
         except Exception as error:  # noqa: BLE001 - report, then stop the node
             self.get_logger().error(f'simulation loop failed: {error!r}')
             self.finish(1)
             return False
-
-    def _let_readers_catch_up(self) -> None:
-        deadline_s = time.monotonic() + _LOCKSTEP_CATCH_UP_TIMEOUT_S
-        behind = []
-        for publisher in [self._state_pub, self._status_pub] + [p for _o, _m, p in self._extra]:
-            remaining_s = max(0.0, deadline_s - time.monotonic())
-            if not publisher.wait_for_all_acked(Duration(seconds=remaining_s)):
-                behind.append(publisher.topic_name)
-        if behind and self._catch_up_log.due():
-            self.get_logger().warn(
-                f'lockstep: a reader of {", ".join(behind)} is more than '
-                f'{_LOCKSTEP_CATCH_UP_TIMEOUT_S:g} s behind at step {self._step} (gone without '
-                'leaving?); stepping on, it may lose samples')
 
     def _warn_lockstep_timeout(self, timeout_s: float) -> None:
         if self._lockstep_log.due():
