@@ -264,8 +264,11 @@ def test_kill_9_of_the_plant_stops_the_commands(tmp_path, loop):
         status = StatusTap(probe, f'/{loop.executable}/status') if loop.has_status else None
         with ProcessGroup(tmp_path / 'logs') as group:
             plant, node = _start_commanding(group, probe, tap, loop)
-            killed_at = time.time()
             _kill_9(plant)
+            # Once the kill has been waited for: a sample the plant published while the
+            # signal was on its way (stamped after a time taken before the kill) is in flight,
+            # not a command the controller made up.
+            killed_at = time.time()
             probe.spin_for(2.0)
             assert node.running(), f'{loop.executable} died with the plant:\n{node.log_tail()}'
             assert group.stop(node, signal.SIGINT) == 0, node.log_tail()
