@@ -42,7 +42,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from hydraulic_identification.core.minimal_model import (MAX_DEAD_TIME_S, MAX_DEAD_ZONE_WIDTH,
-                                                         FitQuality, IdentificationData,
+                                                         FitQuality, IdentificationData, JudgedFit,
                                                          IdentificationError,
                                                          InsufficientExcitationError,
                                                          MinimalModelFit, assess_fit,
@@ -135,7 +135,7 @@ def information_criteria(ssr: float, samples: int, parameters: int) -> tuple[flo
 
 
 @dataclass(frozen=True)
-class ExtendedModelFit:
+class ExtendedModelFit(JudgedFit):
     """Result of :func:`identify_extended_model`.
 
     ``gain`` and ``dead_zone_width`` are the means of the two directions (what a user of the
@@ -176,14 +176,6 @@ class ExtendedModelFit:
     @property
     def dead_zone_width(self) -> float:
         return 0.5 * (self.dead_zone_width_extending + self.dead_zone_width_retracting)
-
-    @property
-    def adequate(self) -> bool:
-        return bool(self.quality is not None and self.quality.adequate)
-
-    @property
-    def verdict(self) -> str:
-        return self.quality.verdict if self.quality is not None else 'not assessed'
 
     @property
     def residuals_m(self) -> np.ndarray:

@@ -59,7 +59,7 @@ from scipy.signal import csd, lfilter, welch
 from hydraulic_models.conrad_jensen import ConradJensenParameters
 
 from hydraulic_identification.core.bag_io import BagError, closed_loop_arrays
-from hydraulic_identification.core.minimal_model import (FitQuality, IdentificationError,
+from hydraulic_identification.core.minimal_model import (FitQuality, IdentificationError, JudgedFit,
                                                          InsufficientExcitationError,
                                                          assess_fit)
 
@@ -272,7 +272,7 @@ def _project(theta: np.ndarray, data: ForceExperiment, use: slice,
 
 
 @dataclass(frozen=True)
-class ForceModelFit:
+class ForceModelFit(JudgedFit):
     """Result of :func:`identify_force_model`; SI units, names as ConradJensenParameters."""
 
     valve_time_constant_1_s: float
@@ -306,14 +306,6 @@ class ForceModelFit:
     @property
     def valve_time_constant_sum_s(self) -> float:
         return self.valve_time_constant_1_s + self.valve_time_constant_2_s
-
-    @property
-    def adequate(self) -> bool:
-        return bool(self.quality is not None and self.quality.adequate)
-
-    @property
-    def verdict(self) -> str:
-        return self.quality.verdict if self.quality is not None else 'not assessed'
 
     @property
     def residuals_n(self) -> np.ndarray:

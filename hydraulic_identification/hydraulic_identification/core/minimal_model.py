@@ -62,7 +62,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.stats import chi2
 
-__all__ = ['FitQuality', 'IdentificationData', 'IdentificationError',
+__all__ = ['FitQuality', 'IdentificationData', 'IdentificationError', 'JudgedFit',
            'InsufficientExcitationError', 'MinimalModelFit', 'assess_fit',
            'estimate_noise_floor', 'identify_minimal_model', 'simulate_minimal_model',
            'dead_zone_array', 'segment_by_command_gaps', 'MAX_DEAD_TIME_S', 'PARAMETER_NAMES',
@@ -469,8 +469,21 @@ def assess_fit(sample_time_s: np.ndarray, measured_m: np.ndarray, residuals_m: n
         verdict='adequate' if adequate else 'inadequate', reason=reason)
 
 
+class JudgedFit:
+    """``adequate`` and ``verdict`` of a fit result from its ``quality`` (:class:`FitQuality`
+    or None: not assessed); shared by the crane's and the force actuator's fit results."""
+
+    @property
+    def adequate(self) -> bool:
+        return bool(self.quality is not None and self.quality.adequate)
+
+    @property
+    def verdict(self) -> str:
+        return self.quality.verdict if self.quality is not None else 'not assessed'
+
+
 @dataclass(frozen=True)
-class MinimalModelFit:
+class MinimalModelFit(JudgedFit):
     """Result of :func:`identify_minimal_model` (like scipy's ``OptimizeResult``).
 
     ``history`` has one row per iteration (the start first), columns :data:`PARAMETER_NAMES`
@@ -502,14 +515,6 @@ class MinimalModelFit:
     source: str = ''
     segment_count: int = 1            # stretches of known input (see IdentificationData)
     quality: FitQuality | None = field(default=None, repr=False)
-
-    @property
-    def adequate(self) -> bool:
-        return bool(self.quality is not None and self.quality.adequate)
-
-    @property
-    def verdict(self) -> str:
-        return self.quality.verdict if self.quality is not None else 'not assessed'
 
     @property
     def residuals_m(self) -> np.ndarray:
