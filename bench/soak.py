@@ -72,10 +72,20 @@ class SoakSettings:
                              f'({self.duration_s:g})')
 
 
-def proc_sample(pgid: int) -> tuple[float, int] | None:
-    """RSS [MB] and open file descriptors of the process group ``pgid`` (a node and, under
-    ``ros2 run``, its wrapper), summed; None once all of it has gone."""
-    rss_pages = fds = members = 0
+def _anonymous_kb(pid: int) -> int:
+    """Anonymous memory [kB] of ``pid`` (heap, DDS pools; not the pages of its files)."""
+    with open(f'/proc/{pid}/smaps_rollup') as f:
+        for line in f:
+            if line.startswith('Anonymous:'):
+                return int(line.split()[1])
+    return 0
+
+
+def proc_sample(pgid: int) -> tuple[float, int, float] | None:
+    """RSS [MB], open file descriptors and anonymous memory [MB] of the process group ``pgid``
+    (a node and, under ``ros2 run``, its wrapper), summed; None once all of it has gone. The
+    anonymous part tells a growing heap or DDS pool from pages of libraries read in late."""
+    rss_pages = fds = members = anonymous_kb = 0
     for entry in Path('/proc').iterdir():
         if not entry.name.isdigit():
             continue
@@ -85,10 +95,11 @@ def proc_sample(pgid: int) -> tuple[float, int] | None:
                 continue
             rss_pages += int((entry / 'statm').read_text().split()[1])
             fds += len(os.listdir(entry / 'fd'))
+            anonymous_kb += _anonymous_kb(int(entry.name))
             members += 1
         except (OSError, ValueError):        # gone meanwhile
             continue
-    return (rss_pages * _PAGE_BYTES / 1e6, fds) if members else None
+    return (rss_pages * _PAGE_BYTES / 1e6, fds, anonymous_kb * 1024 / 1e6) if members else None
 
 
 def _progress(text: str) -> None:
@@ -149,6 +160,7 @@ def run_soak(out_dir: Path, settings: SoakSettings) -> dict:
                          'force_controller_0': controller}
             probe.call_trigger('/plant_sim/start', 30.0, group=group)
             started_s = time.monotonic()
+            wall_minus_monotonic_s = time.time() - time.monotonic()
             end_s = started_s + WARMUP_S + settings.duration_s
             next_sample_s = started_s
             next_progress_s = started_s + settings.progress_period_s
@@ -209,6 +221,7 @@ def run_soak(out_dir: Path, settings: SoakSettings) -> dict:
     finally:
         probe.close()
     raw = {'settings': asdict(settings), 'started_s': started_s, 'kills': kills,
+           'wall_minus_monotonic_s': wall_minus_monotonic_s,
            'progress': progress, 'samples': samples,
            'machine': {'cpus': os.cpu_count(), 'load_after': _loadavg(),
                        'ros_domain_id': os.environ.get('ROS_DOMAIN_ID', '0'),
@@ -233,13 +246,65 @@ def analyse(out_dir: Path, raw: dict) -> dict:
         'processes': _process_figures(raw['samples'], log, raw['started_s'], settings.settle_s),
         'windows': _window_figures(log, settings),
         'watchdog': {'command_timeout_s': settings.command_timeout_s,
-                     **watchdog_times(log, [kill['monotonic_s'] for kill in kills])},
+                     **watchdog_times(log, [kill['monotonic_s'] for kill in kills]),
+                     'loop_stall_ms': _stalls_after(log, kills)},
         'plant': {'watchdog_trips': float(log['watchdog_trips']),
                   'samples_skipped': float(log['samples_skipped']),
                   'overruns': float(log['overruns'])},
     }
     report.update(_bag_figures(out_dir / 'bag', log, kills))
+    report['recorder_lag'] = _recorder_lag(out_dir / 'bag', raw, settings.sample_period_s)
     return report
+
+
+STALL_WINDOW_S = 2.0   # [s] after a kill in which the plant loop's longest pause is reported
+
+
+def _stalls_after(log: dict[str, np.ndarray], kills: list[dict]) -> list[float]:
+    """Per kill: the longest interval [ms] between two successive steps of the plant's loop
+    in the :data:`STALL_WINDOW_S` after it (a loop that stops - blocked in a call - delays
+    the watchdog's 0 A in wall time although it holds it after ``command_timeout_s`` of
+    simulated time)."""
+    step_s = np.asarray(log['step_s'], float)
+    stalls = []
+    for kill in kills:
+        begin, end = np.searchsorted(step_s, [kill['monotonic_s'],
+                                              kill['monotonic_s'] + STALL_WINDOW_S])
+        window = step_s[max(0, begin - 1):end + 1]
+        stalls.append(1e3 * float(np.diff(window).max()) if window.size >= 2 else float('nan'))
+    return stalls
+
+
+def _recorder_lag(bag_path: Path, raw: dict, bin_s: float) -> dict:
+    """How far the recorder ran behind the plant: per ``bin_s`` of the run, the median and
+    largest (receive time in the bag - the sample's stamp) of ``/actuator_state`` [ms]; both
+    are the system clock in realtime. Empty if the bag cannot be read (reported elsewhere)."""
+    from hydraulic_identification.core.bag_io import BagError, read_bag_columns
+
+    try:
+        columns = read_bag_columns(bag_path, {'/actuator_state': None}, {
+            '/actuator_state': ('header.stamp.sec', 'header.stamp.nanosec')})
+    except BagError:
+        return {}
+    fields = columns.columns['/actuator_state']
+    stamp_ns = (fields['header.stamp.sec'].astype(np.int64) * 1_000_000_000
+                + fields['header.stamp.nanosec'].astype(np.int64))
+    lag_ms = (columns.timestamps['/actuator_state'] - stamp_ns) / 1e6
+    offset_s = raw.get('wall_minus_monotonic_s')
+    if offset_s is None:            # a raw record of an older soak: the first sample is t = 0
+        t_s = (stamp_ns - stamp_ns[0]) / 1e9
+    else:
+        t_s = stamp_ns / 1e9 - offset_s - raw['started_s']
+    bins = np.floor(t_s / bin_s).astype(np.int64)
+    order = np.argsort(bins, kind='stable')
+    starts = np.flatnonzero(np.diff(bins[order], prepend=bins[order][0] - 1))
+    groups = np.split(lag_ms[order], starts[1:])
+    return {'bin_s': bin_s, 't_s': (bins[order][starts] * bin_s).tolist(),
+            'median_ms': [float(np.median(g)) for g in groups],
+            'max_ms': [float(g.max()) for g in groups],
+            'overall_median_ms': float(np.median(lag_ms)),
+            'overall_p99_ms': float(np.percentile(lag_ms, 99)),
+            'overall_max_ms': float(lag_ms.max())}
 
 
 def _timing_log_mb(log: dict[str, np.ndarray], until_s: float) -> float:
@@ -258,11 +323,15 @@ def _process_figures(samples: dict[str, list[list[float]]], log: dict[str, np.nd
         series = np.asarray(rows, float)
         entry: dict = {'t_s': series[:, 0].tolist(), 'rss_mb': series[:, 1].tolist(),
                        'fds': series[:, 2].astype(int).tolist()}
+        if series.shape[1] > 3:
+            entry['anonymous_mb'] = series[:, 3].tolist()
         settled = series[series[:, 0] >= series[0, 0] + settle_s]
         if settled.shape[0] >= 2:
             first, last = settled[0], settled[-1]
             entry['rss_growth'] = float((last[1] - first[1]) / first[1])
             entry['fd_growth'] = int(last[2] - first[2])
+            if series.shape[1] > 3:
+                entry['anonymous_growth_mb'] = float(last[3] - first[3])
             if name == 'plant_sim':
                 entry['rss_net_mb'] = [rss - _timing_log_mb(log, started_s + t)
                                        for t, rss in series[:, :2].tolist()]
@@ -446,9 +515,11 @@ def format_summary(report: dict, verdicts: list[tuple[str, bool, str]]) -> str:
         growth = entry.get('rss_growth')
         raw = (f' (raw {100 * entry["rss_growth_raw"]:+.2f} %, timing log '
                f'{entry["timing_log_mb"]:.1f} MB)' if 'rss_growth_raw' in entry else '')
+        anonymous = (f', anonymous {entry["anonymous_growth_mb"]:+.2f} MB'
+                     if 'anonymous_growth_mb' in entry else '')
         lines.append(f'{name:18s} {entry["rss_mb"][0]:7.1f}..{entry["rss_mb"][-1]:7.1f}   '
                      + (f'{100 * growth:+6.2f} %' if growth is not None else '     -  ')
-                     + f'   {entry["fds"][0]}..{entry["fds"][-1]}{raw}')
+                     + f'   {entry["fds"][0]}..{entry["fds"][-1]}{raw}{anonymous}')
     windows = report['windows']
     if windows:
         rates = [w['rate_ratio'] for w in windows]
@@ -461,6 +532,16 @@ def format_summary(report: dict, verdicts: list[tuple[str, bool, str]]) -> str:
         lines.append('kill -> 0 A [ms]: ' + ', '.join(f'{v:.2f}' for v in dog['kill_to_zero_ms'])
                      + '; silent -> 0 A [ms]: '
                      + ', '.join(f'{v:.2f}' for v in dog['silent_to_zero_ms']))
+    if dog.get('loop_stall_ms'):
+        lines.append(f'longest pause of the plant loop within {STALL_WINDOW_S:g} s of each kill '
+                     '[ms]: ' + ', '.join(f'{v:.1f}' for v in dog['loop_stall_ms']))
+    lag = report.get('recorder_lag')
+    if lag:
+        worst = int(np.argmax(lag['max_ms']))
+        lines.append(f'recorder behind the plant (bag receive time - stamp, /actuator_state): '
+                     f'median {lag["overall_median_ms"]:.2f} ms, p99 '
+                     f'{lag["overall_p99_ms"]:.1f} ms, max {lag["overall_max_ms"]:.0f} ms '
+                     f'(at {lag["t_s"][worst]:.0f} s)')
     lines.append('messages lost: ' + ', '.join(
         f'{topic} {entry["lost"]}/{entry["expected"]}'
         + (f' ({entry["duplicated"]} recorded twice)' if entry.get('duplicated') else '')
@@ -487,7 +568,7 @@ def plot_report(report: dict, path: Path) -> Path:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    figure, axes = plt.subplots(4, 1, figsize=(9, 11), constrained_layout=True)
+    figure, axes = plt.subplots(5, 1, figsize=(9, 13), constrained_layout=True)
     for name, entry in report['processes'].items():
         axes[0].plot(np.asarray(entry['t_s']) / 60, entry['rss_mb'], label=name)
         if 'rss_net_mb' in entry:
@@ -505,19 +586,33 @@ def plot_report(report: dict, path: Path) -> Path:
                label='stale share')
     axes[2].set_ylabel('rate / 1000 Hz')
     stale.set_ylabel('stale-command steps [%]', color='tab:red')
+    lag = report.get('recorder_lag') or {}
+    if lag:
+        t_lag = np.asarray(lag['t_s']) / 60
+        axes[3].semilogy(t_lag, np.maximum(lag['max_ms'], 1e-2),
+                         label=f'max per {lag["bin_s"]:g} s')
+        axes[3].semilogy(t_lag, np.maximum(lag['median_ms'], 1e-2), label='median')
+        axes[3].legend(fontsize=7)
+    axes[3].set_ylabel('recorder behind [ms]')
     for kill in report['kills']:
-        for ax in axes[:3]:
+        for ax in axes[:4]:
             ax.axvline(kill['t_s'] / 60, color='grey', lw=0.8, ls=':')
-    axes[2].set_xlabel('time [min] (dotted: controller kills)')
+    axes[3].set_xlabel('time [min] (dotted: controller kills)')
     dog = report['watchdog']
-    axes[3].bar(range(1, len(dog['kill_to_zero_ms']) + 1), dog['kill_to_zero_ms'])
-    axes[3].axhline(1e3 * dog['command_timeout_s'], color='k', ls='--',
+    kills = np.arange(1, len(dog['kill_to_zero_ms']) + 1)
+    axes[4].bar(kills - 0.2, dog['kill_to_zero_ms'], width=0.4, label='kill -> 0 A')
+    stalls = dog.get('loop_stall_ms', [])
+    if len(stalls) == len(kills):
+        axes[4].bar(kills + 0.2, stalls, width=0.4, color='tab:grey',
+                    label=f'longest plant loop pause within {STALL_WINDOW_S:g} s')
+    axes[4].axhline(1e3 * dog['command_timeout_s'], color='k', ls='--',
                     label='command_timeout_s')
-    axes[3].axhline(1e3 * (dog['command_timeout_s'] + WATCHDOG_MARGIN_S), color='tab:red',
+    axes[4].axhline(1e3 * (dog['command_timeout_s'] + WATCHDOG_MARGIN_S), color='tab:red',
                     ls=':', label='limit of the median')
-    axes[3].set_xlabel('kill')
-    axes[3].set_ylabel('kill -> 0 A [ms]')
-    axes[3].legend(fontsize=7)
+    axes[4].set_xticks(kills)
+    axes[4].set_xlabel('kill')
+    axes[4].set_ylabel('[ms]')
+    axes[4].legend(fontsize=7)
     figure.suptitle(f'soak: {report["settings"]["duration_s"]:g} s, '
                     f'{len(report["kills"])} controller kills')
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -5,9 +5,11 @@ One publisher process per variant (``--variants``, e.g. ``volatile:10000``) publ
 hydraulic_interfaces/ActuatorState at 1 kHz to its own topic; one subscriber process each
 (volatile, depth 5, as a controller subscribes) is killed every ``--kill-period`` and a new one
 started. Measured: the publisher's anonymous memory (``/proc/<pid>/smaps_rollup``) every
-second, and the thread CPU time of each ``publish()``. The variants run at the same time, so
-that the machine's load falls on all of them alike. Prints, per variant, the memory after the
-history has filled, before and after each kill, and the median publish cost.
+second, the thread CPU time of each ``publish()`` and its wall time (a ``publish()`` that
+waits, e.g. inside the DDS transport, shows as wall time without CPU). The variants run at the
+same time, so that the machine's load falls on all of them alike. Prints, per variant, the
+memory after the history has filled, before and after each kill, the median publish cost and
+every ``publish()`` that took over 10 ms.
 
 It answers ``docs/safety.md`` (Soak): where the plant's RSS steps at a controller kill come
 from, and what transient-local streams cost.
@@ -55,12 +57,16 @@ def publisher(topic: str, durability: str, depth: int, duration_s: float, out: P
     message = ActuatorState()
     # Preallocated and touched now: the instrument itself must not grow the memory measured.
     costs = np.ones(int(duration_s * 1000) + 1000, np.int64)
+    walls = np.ones(costs.size, np.int64)      # [ns] wall time of each publish()
+    begins = np.ones(costs.size, np.float64)   # [s] monotonic time each publish() began
     start_s = time.monotonic()
     count = 0
     while time.monotonic() - start_s < duration_s and count < costs.size:
         message.sequence = count
-        begin = time.thread_time_ns()
+        begin, begin_wall = time.thread_time_ns(), time.perf_counter_ns()
+        begins[count] = time.monotonic()
         pub.publish(message)
+        walls[count] = time.perf_counter_ns() - begin_wall
         costs[count] = time.thread_time_ns() - begin
         count += 1
         rclpy.spin_once(node, timeout_sec=0)
@@ -68,8 +74,12 @@ def publisher(topic: str, durability: str, depth: int, duration_s: float, out: P
         if delay > 0:
             time.sleep(delay)
     full = costs[int(WARMUP_S * 1000):count] / 1e3
+    slow = np.flatnonzero(walls[:count] > 10_000_000)        # publish() calls over 10 ms
     out.write_text(json.dumps({'published': count,
-                               'publish_cpu_us_median': float(np.median(full))}))
+                               'publish_cpu_us_median': float(np.median(full)),
+                               'publish_wall_us_median': float(np.median(walls[:count]) / 1e3),
+                               'slow_publishes': [[float(begins[i]), float(walls[i] / 1e6)]
+                                                  for i in slow]}))
 
 
 def subscriber(topic: str) -> None:
@@ -99,6 +109,7 @@ def run(variants: list[tuple[str, int]], kills: int, kill_period_s: float, out: 
                      'sub': _start('--subscriber', topic), 'memory': []})
     start_s = time.monotonic()
     kill_times: list[float] = []
+    kill_monotonic: list[float] = []
     next_kill_s = start_s + WARMUP_S + kill_period_s
     try:
         while any(r['pub'].poll() is None for r in runs):
@@ -110,6 +121,7 @@ def run(variants: list[tuple[str, int]], kills: int, kill_period_s: float, out: 
                     pass
             if now_s >= next_kill_s and len(kill_times) < kills:
                 kill_times.append(now_s - start_s)
+                kill_monotonic.append(now_s)
                 for r in runs:
                     r['sub'].send_signal(signal.SIGKILL)
                     r['sub'].wait()
@@ -127,8 +139,13 @@ def run(variants: list[tuple[str, int]], kills: int, kill_period_s: float, out: 
         marks = [WARMUP_S - 1.0] + [k - 1.0 for k in kill_times] + [kill_times[-1]
                                                                      + kill_period_s - 2.0]
         memory = [at(t) for t in marks]
+        result = json.loads(r['result'].read_text())
+        # Each publish() over 10 ms, as [s after the latest kill before it (None: before
+        # the first), wall ms].
+        slow = [[next((round(b - k, 3) for k in reversed(kill_monotonic) if k <= b), None), ms]
+                for b, ms in result.pop('slow_publishes')]
         report['variants'][r['name']] = {
-            **json.loads(r['result'].read_text()),
+            **result, 'slow_publishes': slow,
             'anonymous_mb_warm': memory[0],
             'step_per_kill_mb': [b - a for a, b in zip(memory[:-1], memory[1:])][1:],
             'samples': r['memory']}
@@ -166,7 +183,12 @@ def main(argv: list[str] | None = None) -> int:
     for name, entry in report['variants'].items():
         print(f'  {name:22s} full history {entry["anonymous_mb_warm"]:6.1f}, per kill '
               + ' '.join(f'{s:+.2f}' for s in entry['step_per_kill_mb'])
-              + f'; publish {entry["publish_cpu_us_median"]:.1f} us thread CPU (median)')
+              + f'; publish {entry["publish_cpu_us_median"]:.1f} us thread CPU, '
+              f'{entry["publish_wall_us_median"]:.1f} us wall (medians)')
+        for after_kill_s, wall_ms in entry['slow_publishes']:
+            where = 'before the first kill' if after_kill_s is None \
+                else f'{after_kill_s:.3f} s after a kill'
+            print(f'    publish() took {wall_ms:.1f} ms, {where}')
     return 0
 
 

@@ -196,3 +196,30 @@ def test_salvage_of_a_killed_recording_keeps_the_chunks_after_a_damaged_one(tmp_
     assert report.stopped == 'end of the complete chunks'
     assert [(c.topics, c.start_ns) for c in report.damaged] == [((TOPIC,), 1_001_000_000)]
     assert _sequences(report.target) == list(range(1001)) + list(range(1501, 2001))
+
+
+def test_packed_chunk_indexes_give_the_file_the_writers_own_list_gives(tmp_path, monkeypatch):
+    # 2.2 s flushed every 0.5 s: 5 chunks. The packed store must not change a byte of the file
+    # (the summary's chunk indexes included) and must hold far less than the objects would
+    # (same bag name: metadata names the file).
+    packed_bag, plain_bag = tmp_path / 'packed' / 'bag', tmp_path / 'plain' / 'bag'
+    sink = _record(packed_bag, close=False)
+    store = sink._mcap._chunk_indexes
+    sink.close()
+    assert len(store) == 5
+    assert store.nbytes / len(store) < 150          # the objects took about 760 B each
+    monkeypatch.setattr(bag_io, '_pack_chunk_indexes', lambda writer: None)
+    _record(plain_bag)
+    assert _storage(packed_bag).read_bytes() == _storage(plain_bag).read_bytes()
+    with _storage(packed_bag).open('rb') as stream:
+        summary = make_reader(stream).get_summary()
+    assert len(summary.chunk_indexes) == 5
+    assert [index.message_start_time for index in summary.chunk_indexes] == \
+        [0, 501_000_000, 1_001_000_000, 1_501_000_000, 2_001_000_000]
+
+
+def test_packing_refuses_a_writer_that_keeps_its_indexes_otherwise() -> None:
+    class Other:
+        pass
+    with pytest.raises(RuntimeError, match='mcap 1.6.0'):
+        bag_io._pack_chunk_indexes(Other())

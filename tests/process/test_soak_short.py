@@ -83,6 +83,15 @@ def test_short_soak_with_one_kill_writes_a_complete_report(tmp_path):
     assert report['windows'] and all(0 < w['rate_ratio'] for w in report['windows'])
     assert report['watchdog']['measured'] == 1
     assert report['watchdog']['kill_to_zero_ms'][0] > 0
+    # The plant loop's longest pause after the kill: at least one period, at most the window.
+    assert 0.5 < report['watchdog']['loop_stall_ms'][0] < 2000.0
+    for entry in report['processes'].values():
+        assert len(entry['anonymous_mb']) == len(entry['t_s'])
+        assert all(0 < anon <= rss for anon, rss in zip(entry['anonymous_mb'], entry['rss_mb']))
+    lag = report['recorder_lag']           # receive - stamp, one figure per 1-s sample period
+    assert len(lag['t_s']) == len(lag['max_ms']) == len(lag['median_ms']) >= 15
+    assert 0 < lag['overall_median_ms'] <= lag['overall_p99_ms'] <= lag['overall_max_ms']
+    assert all(-1.0 <= t <= 25.0 for t in lag['t_s'])       # on the run's own time axis
     assert report['bag']['readable']
     assert len(report['verdicts']) == 4
     for verdict in report['verdicts']:

@@ -56,6 +56,7 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, DataEnd, Footer, Message, MessageIndex, Schema
 from mcap.stream_reader import (CRCValidationError, StreamReader, breakup_chunk,
                                 get_chunk_data_stream)
+from mcap.data_stream import RecordBuilder
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType
 from mcap.writer import Writer as McapWriter
 from hydraulic_common.atomic_file import atomic_output, write_atomically
@@ -167,6 +168,57 @@ def _qos_yaml(profiles: Sequence[Qos]) -> str:
     return _yaml_text(dump_qos_v9(list(profiles))).strip()
 
 
+class _PackedChunkIndexes:
+    """The chunk indexes an MCAP writer keeps for its summary, held as their serialised records.
+
+    ``mcap.writer.Writer`` keeps one ``ChunkIndex`` object per chunk until :meth:`finish`
+    writes the summary: about 760 B each as Python objects, against about 100 B as the record
+    the summary will contain. A recorder that flushes every 0.5 s makes 7200 chunks an hour, so
+    the objects alone grew a 30-min recording's RSS by 2.7 MB (``make soak``). This list
+    stand-in serialises each index as it is appended and gives the summary back the same bytes
+    (one item whose ``write`` emits every record), so the file is byte for byte the one the
+    writer's own list would give (``tests/core/test_bag_crc.py``).
+    """
+
+    def __init__(self) -> None:
+        self._records = bytearray()
+        self._count = 0
+
+    def append(self, index) -> None:
+        builder = RecordBuilder()
+        index.write(builder)
+        self._records += builder.end()
+        self._count += 1
+
+    def __len__(self) -> int:
+        return self._count
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held (the records' size)."""
+        return len(self._records)
+
+    def __iter__(self):
+        if self._count:
+            yield self
+
+    def write(self, builder: RecordBuilder) -> None:
+        builder.write(self._records)
+
+
+def _pack_chunk_indexes(writer: McapWriter) -> _PackedChunkIndexes:
+    """Replace ``writer``'s chunk index list (mcap 1.6.0's private ``__chunk_indices``, used
+    only by its ``__finalize_chunk`` to append and by ``finish`` to iterate) by a
+    :class:`_PackedChunkIndexes`; fails loudly if a new mcap version renamed it."""
+    name = '_Writer__chunk_indices'
+    if not isinstance(getattr(writer, name, None), list) or getattr(writer, name):
+        raise RuntimeError('mcap.writer.Writer keeps its chunk indexes differently than '
+                           'mcap 1.6.0 (requirements.txt pins it): update _pack_chunk_indexes')
+    packed = _PackedChunkIndexes()
+    setattr(writer, name, packed)
+    return packed
+
+
 @dataclass
 class _McapTopic:
     topic: str
@@ -196,6 +248,7 @@ class McapBagWriter:
         self._mcap = McapWriter(self._file, chunk_size=chunk_size,
                                 compression=CompressionType.ZSTD, enable_crcs=True,
                                 enable_data_crcs=True)
+        self._chunk_indexes = _pack_chunk_indexes(self._mcap)
         self._mcap.start(profile=_MCAP_PROFILE,
                          library=f'{LIBRARY_IDENTIFIER} (hydraulic_identification)')
         self._schemas: dict[str, int] = {}
