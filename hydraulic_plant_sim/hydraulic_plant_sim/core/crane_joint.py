@@ -104,8 +104,9 @@ LOADER_CRANE_REALISM = {
     # 250 bar), breakaway 1.5 x the sliding value: our reading of the usual range.
     'coulomb_friction_n': 2000.0,
     'stiction_force_n': 3000.0,
-    # 100 mm bore, 60 mm rod: annulus / piston = 1 - 0.6^2 = 0.64; symmetric spool (a valve
-    # with flows matched to the cylinder would cancel part of it).
+    # 100 mm bore, 60 mm rod: annulus / piston = 1 - 0.6^2 = 0.64 with a symmetric spool; a
+    # valve whose flows are matched to the cylinder cancels it (1.0). 0.9 is our choice
+    # between the two: a valve partly matched to the cylinder.
     'area_ratio': 0.9,
     # Metering edge without pressure compensator: the gain follows the chamber pressure.
     'load_dependent_gain': True,
