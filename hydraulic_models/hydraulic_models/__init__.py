@@ -1,4 +1,4 @@
-"""The source documents' constants and models, ROS-free (numpy only, never rclpy).
+"""The source documents' constants and models, ROS-free (numpy and scipy, never rclpy).
 
 One home for what plant, controllers, observer and identification must agree on:
 

@@ -54,6 +54,7 @@ from hydraulic_models.stewart.dynamics import inertia_matrix, inverse_dynamics
 from hydraulic_models.stewart.geometry import StewartGeometry
 from hydraulic_models.stewart.hydraulics import StewartActuatorParameters
 from hydraulic_models.stewart.kinematics import jacobian
+from hydraulic_models.stewart.linalg import lu_factor, lu_solve
 
 __all__ = ['BacksteppingConfig', 'BacksteppingController', 'BacksteppingOutput',
            'ReferenceSample', 'blended_reference', 'default_gains', 'default_integral_limit',
@@ -326,13 +327,17 @@ class BacksteppingController:
                        - self._kp * error - self._kd * sliding)
         if self._integrating:
             generalised = generalised - self._integral_term()
-        # J^T tau_d = generalised and J^T x = s, one factorisation for both.
-        solved = np.linalg.solve(jac.T, np.array((generalised, sliding)).T)
+        # J^T tau_d = generalised and J^T x = s, one factorisation for both (LinAlgError if J
+        # is singular, as numpy.linalg.solve). One right-hand side per solve: with two, the
+        # LAPACK call goes through OpenBLAS' threaded dtrsm (100 times slower at 6 x 6).
+        factors = lu_factor(jac)
+        forces = lu_solve(factors, generalised, transposed=True)
         # Ask for no force the cylinder cannot make ([-Ps A2, Ps A1]): beyond it the actuator
         # law would only wind the valve against its limit.
         low, high = self._force_range
-        desired = [min(max(value, low), high) for value in solved[:, 0].tolist()]
-        return desired, error, sliding, jac, solved[:, 1].tolist()
+        desired = [min(max(value, low), high) for value in forces.tolist()]
+        return (desired, error, sliding, jac,
+                lu_solve(factors, sliding, transposed=True).tolist())
 
     def step(self, posture, rate, reference: ReferenceSample, leg_length_m, force_n,
              pressure_cap_pa, pressure_rod_pa, dt_s: float) -> BacksteppingOutput:

@@ -180,11 +180,13 @@ def leg_rate_jacobian_derivative(geometry: StewartGeometry, q, q_rate) -> np.nda
 def kinematic_terms(geometry: StewartGeometry, q, q_rate):
     """``l(q)``, ``J(q)`` and ``H(q, q')`` from one evaluation of the legs (the observer's need).
 
+    The three are views of one array (one conversion from floats instead of three).
     Raises :class:`SingularPostureError` (a ``ValueError``) where a leg has zero length."""
     lengths, j_rows, h_rows = _leg_terms(geometry, q, q_rate)
-    matrix = _matrix(j_rows)
+    values = np.array(lengths + j_rows + h_rows, dtype=float)
+    matrix = values[6:42].reshape(6, 6)
     _remember_jacobian(geometry, q, matrix.copy())
-    return np.array(lengths), matrix, _matrix(h_rows)
+    return values[:6], matrix, values[42:].reshape(6, 6)
 
 
 class ForwardKinematicsResult(NamedTuple):

@@ -11,7 +11,7 @@ and the observer (4.16) is ``x_hat' = f(x_hat) + g(x_hat) tau + Q(x_hat)^-1 K (y
 In the coordinates ``z = Phi(x)`` (leg lengths and leg rates) every leg is a double integrator
 and ``K = [k1 I; k2 I]`` places the error eigenvalues of each of the six 2 x 2 blocks at the
 roots of ``s^2 + k1 s + k2``: ``k1 = -(l1 + l2)``, ``k2 = l1 l2``. With ``Q^-1 = [[J^-1, 0],
-[-J^-1 H J^-1, J^-1]]`` the correction is two solves with ``J``.
+[-J^-1 H J^-1, J^-1]]`` the correction is two solves with ``J`` (one LU factorisation).
 
 Eigenvalues: the thesis prints them garbled, as "lambda = - x 15 3 32 T", for all six blocks.
 Read as ``-[15, 32]`` alone, a 0.1 m initial error would need 0.30 s to fall below 1 mm,
@@ -39,6 +39,7 @@ from hydraulic_models.stewart.dynamics import forward_dynamics
 from hydraulic_models.stewart.geometry import StewartGeometry
 from hydraulic_models.stewart.kinematics import (SingularPostureError, forward_kinematics,
                                                   kinematic_terms, leg_lengths)
+from hydraulic_models.stewart.linalg import lu_factor, lu_inverse, lu_solve
 
 __all__ = ['ObserverConfig', 'ObserverEstimate', 'PoseObserver', 'observer_gains',
            'predicted_leg_error']
@@ -198,17 +199,18 @@ class PoseObserver:
             raise ValueError('posture and rate must be 6-vectors')
         self._q = posture
         self._v = rate
-        # (q, v, kinematic_terms(q, v), J^-1) at the estimate, evaluated at the end of the
-        # last step for the condition check and reused by the next step's first stage.
+        # (q, v, kinematic_terms(q, v), LU factors of J) at the estimate, evaluated at the end
+        # of the last step for the condition check and reused by the next step's first stage.
         self._terms = None
         self._restart_pending = False
         self._restarts = getattr(self, '_restarts', 0)
         self._quiet_steps = 0
 
-    def rate(self, q, v, lengths, forces, terms=None, jac_inverse=None):
+    def rate(self, q, v, lengths, forces, terms=None, factors=None):
         """``x_hat'`` of (4.16) at ``x_hat = [q, v]``, inputs ``y = lengths``, ``tau = forces``
-        (``terms``: ``kinematic_terms(geometry, q, v)`` and ``jac_inverse``: the inverse of
-        its ``J``, if already evaluated)."""
+        (``terms``: ``kinematic_terms(geometry, q, v)`` and ``factors``: the LU factors of
+        its ``J`` (:func:`hydraulic_models.stewart.linalg.lu_factor`), if already
+        evaluated)."""
         geometry = self._geometry
         model_lengths, jac, rate_derivative = (kinematic_terms(geometry, q, v) if terms is None
                                                else terms)
@@ -216,10 +218,10 @@ class PoseObserver:
         accel = forward_dynamics(geometry, q, v, jac.T @ forces)
         innovation = lengths - model_lengths
         # Q^-1 K e = [J^-1 k1 e, J^-1 (k2 e - H J^-1 k1 e)]
-        if jac_inverse is None:
-            jac_inverse = np.linalg.inv(jac)
-        correction_q = jac_inverse @ (self._k1 * innovation)
-        correction_v = jac_inverse @ (self._k2 * innovation - rate_derivative @ correction_q)
+        if factors is None:
+            factors = lu_factor(jac)
+        correction_q = lu_solve(factors, self._k1 * innovation)
+        correction_v = lu_solve(factors, self._k2 * innovation - rate_derivative @ correction_q)
         return v + correction_q, accel + correction_v
 
     def estimate(self, lengths=None) -> ObserverEstimate:
@@ -270,20 +272,20 @@ class PoseObserver:
             self._restarts += 1
         q, v = self._q, self._v
         cached = self._terms
-        terms, jac_inverse = (cached[2:] if cached is not None and cached[0] is q
+        terms, factors = (cached[2:] if cached is not None and cached[0] is q
                               and cached[1] is v else (None, None))
         model_lengths = leg_lengths(self._geometry, q) if terms is None else terms[0]
         innovation = _norm(lengths - model_lengths)
         try:
             if self._config.integrator == 'euler':
-                dq, dv = self.rate(q, v, lengths, forces, terms, jac_inverse)
+                dq, dv = self.rate(q, v, lengths, forces, terms, factors)
                 q, v = q + dt_s * dq, v + dt_s * dv
             elif self._config.integrator == 'heun':
-                dq1, dv1 = self.rate(q, v, lengths, forces, terms, jac_inverse)
+                dq1, dv1 = self.rate(q, v, lengths, forces, terms, factors)
                 dq2, dv2 = self.rate(q + dt_s * dq1, v + dt_s * dv1, lengths, forces)
                 q, v = q + 0.5 * dt_s * (dq1 + dq2), v + 0.5 * dt_s * (dv1 + dv2)
             else:
-                dq1, dv1 = self.rate(q, v, lengths, forces, terms, jac_inverse)
+                dq1, dv1 = self.rate(q, v, lengths, forces, terms, factors)
                 half = 0.5 * dt_s
                 dq2, dv2 = self.rate(q + half * dq1, v + half * dv1, lengths, forces)
                 dq3, dv3 = self.rate(q + half * dq2, v + half * dv2, lengths, forces)
@@ -307,11 +309,12 @@ class PoseObserver:
                                 healthy=False)
         jac = terms[1]
         try:
-            jac_inverse = np.linalg.inv(jac)     # the next step's first stage needs it too
+            factors = lu_factor(jac)     # the next step's first stage needs them too
+            jac_inverse = lu_inverse(factors)
         except np.linalg.LinAlgError:
-            jac_inverse = None
+            factors = jac_inverse = None
         self._q, self._v = q, v
-        self._terms = (q, v, terms, jac_inverse)
+        self._terms = (q, v, terms, factors)
         limit = self._config.max_condition_number
         # cond(J) <= |J|_F |J^-1|_F: that bound below the limit settles the check without
         # the SVD (a tenth of the step's cost), which decides only near the limit - with the
