@@ -17,6 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 from hydraulic_models.stewart.geometry import StewartGeometry
+from hydraulic_models.stewart.linalg import condition_number, lu_factor, lu_solve
 
 __all__ = [
     'ForwardKinematicsResult',
@@ -261,14 +262,17 @@ def forward_kinematics(geometry: StewartGeometry, measured_lengths, initial_post
         lengths, j_rows, _ = _leg_terms(geometry, posture)
         return np.array(lengths) - measured, _matrix(j_rows)
 
+    def norm(vector):    # np.linalg.norm of a vector, without its dispatch
+        return math.sqrt(vector.dot(vector))
+
     try:
         residual, jac = residual_and_jacobian(q)
     except SingularPostureError as error:
         return ForwardKinematicsResult(q, False, 0, math.inf, math.inf, str(error))
-    residual_norm = float(np.linalg.norm(residual))
+    residual_norm = norm(residual)
     for iteration in range(1, max_iterations + 1):
         try:
-            step = np.linalg.solve(jac, residual)
+            step = lu_solve(lu_factor(jac), residual)   # np.linalg.solve's LAPACK calls
         except np.linalg.LinAlgError:
             return ForwardKinematicsResult(q, False, iteration, residual_norm, math.inf,
                                            'singular Jacobian')
@@ -281,11 +285,11 @@ def forward_kinematics(geometry: StewartGeometry, measured_lengths, initial_post
             residual, jac = residual_and_jacobian(q)
         except SingularPostureError as error:
             return ForwardKinematicsResult(q, False, iteration, math.inf, math.inf, str(error))
-        residual_norm = float(np.linalg.norm(residual))
+        residual_norm = norm(residual)
         if residual_norm <= tolerance_m:
             # Near a singularity Newton can still reach a small residual, at a posture far
             # from the true one (the leg lengths no longer pin it down): refuse it.
-            condition = float(np.linalg.cond(jac))
+            condition = condition_number(jac)
             if not condition < max_condition_number:
                 return ForwardKinematicsResult(q, False, iteration, residual_norm, condition,
                                                f'converged to a near-singular posture '

@@ -10,12 +10,13 @@ the results agree to rounding.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 from scipy.linalg.lapack import dgetrf, dgetri, dgetrs
 
-__all__ = ['LuFactors', 'lu_factor', 'lu_inverse', 'lu_solve']
+__all__ = ['LuFactors', 'condition_number', 'lu_factor', 'lu_inverse', 'lu_solve']
 
 
 class LuFactors(NamedTuple):
@@ -51,3 +52,10 @@ def lu_inverse(factors: LuFactors) -> np.ndarray:
     if info != 0:
         raise np.linalg.LinAlgError('Singular matrix')
     return inverse
+
+
+def condition_number(matrix) -> float:
+    """2-norm condition number, as ``numpy.linalg.cond`` (largest over smallest singular value;
+    inf if singular) without its checks for stacks and NaNs (for a finite matrix)."""
+    singular = np.linalg.svd(matrix, compute_uv=False)
+    return float(singular[0] / singular[-1]) if singular[-1] > 0.0 else math.inf

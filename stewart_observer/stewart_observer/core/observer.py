@@ -39,7 +39,7 @@ from hydraulic_models.stewart.dynamics import forward_dynamics
 from hydraulic_models.stewart.geometry import StewartGeometry
 from hydraulic_models.stewart.kinematics import (SingularPostureError, forward_kinematics,
                                                   kinematic_terms, leg_lengths)
-from hydraulic_models.stewart.linalg import lu_factor, lu_inverse, lu_solve
+from hydraulic_models.stewart.linalg import condition_number, lu_factor, lu_inverse, lu_solve
 
 __all__ = ['ObserverConfig', 'ObserverEstimate', 'PoseObserver', 'observer_gains',
            'predicted_leg_error']
@@ -155,13 +155,6 @@ def _norm(array: np.ndarray) -> float:
     root of the flattened array's dot product - without its dispatch (half the cost)."""
     flat = array.ravel()
     return math.sqrt(flat.dot(flat))
-
-
-def _condition_number(matrix: np.ndarray) -> float:
-    """2-norm condition number, as ``np.linalg.cond`` (largest over smallest singular value)
-    without its checks for stacks and NaNs (the posture is finite here)."""
-    singular = np.linalg.svd(matrix, compute_uv=False)
-    return float(singular[0] / singular[-1]) if singular[-1] > 0.0 else math.inf
 
 
 class PoseObserver:
@@ -321,7 +314,7 @@ class PoseObserver:
         # same outcome as always asking it (near the limit the bound exceeds cond(J) by far
         # more than rounding).
         if jac_inverse is None or not _norm(jac) * _norm(jac_inverse) < limit:
-            condition = _condition_number(jac)
+            condition = condition_number(jac)
             if not condition < limit:
                 self._restart_pending = True
                 return self._result(innovation, f'near-singular estimate (condition '
