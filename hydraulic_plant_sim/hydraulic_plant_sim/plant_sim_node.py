@@ -215,6 +215,7 @@ class PlantSimNode(StoppableNode):
         self._status_pub = self.create_publisher(
             PlantStatus, 'plant_status', stream_publisher_qos(self._sim.status_rate_hz))
         self._clock_pub = self.create_publisher(Clock, '/clock', 10) if self._lockstep else None
+        self._clock_msg = Clock()            # refilled per sample (publish serialises it)
         self._timing = (StepTimingLog(self._sim.timing_log_path, self._sim.period_s)
                         if self._sim.timing_log_path else None)
         self._take_command = self._on_command if self._timing is None \
@@ -522,7 +523,7 @@ class PlantSimNode(StoppableNode):
     def _publish_sample(self) -> None:
         message = self._state_msg
         if self._clock_pub is not None:
-            clock = Clock()
+            clock = self._clock_msg
             seconds_to_stamp(self._step * self._sim.period_s, clock.clock)
             self._clock_pub.publish(clock)
         self._stamp_now(message.header.stamp)
