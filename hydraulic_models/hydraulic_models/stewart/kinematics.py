@@ -17,6 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 from hydraulic_models.stewart.geometry import StewartGeometry
+from hydraulic_models.stewart.linalg import condition_number, lu_factor, lu_solve
 
 __all__ = [
     'ForwardKinematicsResult',
@@ -180,11 +181,13 @@ def leg_rate_jacobian_derivative(geometry: StewartGeometry, q, q_rate) -> np.nda
 def kinematic_terms(geometry: StewartGeometry, q, q_rate):
     """``l(q)``, ``J(q)`` and ``H(q, q')`` from one evaluation of the legs (the observer's need).
 
+    The three are views of one array (one conversion from floats instead of three).
     Raises :class:`SingularPostureError` (a ``ValueError``) where a leg has zero length."""
     lengths, j_rows, h_rows = _leg_terms(geometry, q, q_rate)
-    matrix = _matrix(j_rows)
+    values = np.array(lengths + j_rows + h_rows, dtype=float)
+    matrix = values[6:42].reshape(6, 6)
     _remember_jacobian(geometry, q, matrix.copy())
-    return np.array(lengths), matrix, _matrix(h_rows)
+    return values[:6], matrix, values[42:].reshape(6, 6)
 
 
 class ForwardKinematicsResult(NamedTuple):
@@ -259,14 +262,17 @@ def forward_kinematics(geometry: StewartGeometry, measured_lengths, initial_post
         lengths, j_rows, _ = _leg_terms(geometry, posture)
         return np.array(lengths) - measured, _matrix(j_rows)
 
+    def norm(vector):    # np.linalg.norm of a vector, without its dispatch
+        return math.sqrt(vector.dot(vector))
+
     try:
         residual, jac = residual_and_jacobian(q)
     except SingularPostureError as error:
         return ForwardKinematicsResult(q, False, 0, math.inf, math.inf, str(error))
-    residual_norm = float(np.linalg.norm(residual))
+    residual_norm = norm(residual)
     for iteration in range(1, max_iterations + 1):
         try:
-            step = np.linalg.solve(jac, residual)
+            step = lu_solve(lu_factor(jac), residual)   # np.linalg.solve's LAPACK calls
         except np.linalg.LinAlgError:
             return ForwardKinematicsResult(q, False, iteration, residual_norm, math.inf,
                                            'singular Jacobian')
@@ -279,11 +285,11 @@ def forward_kinematics(geometry: StewartGeometry, measured_lengths, initial_post
             residual, jac = residual_and_jacobian(q)
         except SingularPostureError as error:
             return ForwardKinematicsResult(q, False, iteration, math.inf, math.inf, str(error))
-        residual_norm = float(np.linalg.norm(residual))
+        residual_norm = norm(residual)
         if residual_norm <= tolerance_m:
             # Near a singularity Newton can still reach a small residual, at a posture far
             # from the true one (the leg lengths no longer pin it down): refuse it.
-            condition = float(np.linalg.cond(jac))
+            condition = condition_number(jac)
             if not condition < max_condition_number:
                 return ForwardKinematicsResult(q, False, iteration, residual_norm, condition,
                                                f'converged to a near-singular posture '
