@@ -12,7 +12,12 @@ Why the runtime looks as it does:
   ``HYDRAULIC_EXECUTOR=single`` selects the ``SingleThreadedExecutor`` instead;
 * the garbage collector's view of everything built at start-up is frozen (``gc.freeze()``): a
   full collection over rclpy, numpy and scipy's objects would stall the loop for tens of ms;
-* ``HYDRAULIC_REALTIME_PRIORITY`` asks for SCHED_FIFO (:mod:`hydraulic_common.realtime`).
+* ``HYDRAULIC_REALTIME_PRIORITY`` asks for SCHED_FIFO (:mod:`hydraulic_common.realtime`);
+* composed, a node off the control loop (``StoppableNode.own_thread``: the recorder) spins on
+  an executor of its own in a thread of its own, so that its callbacks (writing a bag,
+  compressing chunks) do not run between a sample and its answer (the two threads still
+  share the GIL: a callback of the recorder's that holds it when a command arrives delays the
+  loop's thread until it returns, see docs/performance.md).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import signal
 import sys
 import threading
 import time
+import traceback
 from typing import Callable, Sequence
 
 import rclpy
@@ -42,6 +48,11 @@ _SETTLE_S = 0.05      # [s] composed: spin at least this long before a node's dr
 
 class StoppableNode(Node):
     """A node that can end its own run (``finish()``) and clean up (``on_shutdown()``)."""
+
+    #: Composed with other nodes: spin on an executor of its own in a thread of its own (a
+    #: node off the control loop, whose callbacks must not delay the loop's: the recorder).
+    #: Alone in its process it makes no difference.
+    own_thread = False
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
@@ -95,7 +106,7 @@ def _owns_loop(node) -> bool:
 
 def run_nodes(node_factories: Sequence[Callable[[], StoppableNode]],
               args: list[str] | None = None) -> int:
-    """Create every node, spin them all on ONE executor in this thread, stop them on
+    """Create every node, spin them on ONE executor in this thread, stop them on
     SIGINT/SIGTERM; return the first non-zero exit code of a node, else 0.
 
     One node (``run_node``) is the ordinary process. Several are a composed process
@@ -107,7 +118,9 @@ def run_nodes(node_factories: Sequence[Callable[[], StoppableNode]],
     the others with it: the price of sharing a process). A node with a loop of its own (the
     realtime plant) runs it in this thread, and the executor's wait inside it dispatches every
     node's callbacks; at most one such node drives the loop, a second one falls back to a
-    thread of its own (``PlantSimNode``'s fallback)."""
+    thread of its own (``PlantSimNode``'s fallback). Composed, the nodes that ask for it
+    (``own_thread``: the recorder) spin on a second executor in a second thread
+    (:class:`_SideSpinner`); their shutdowns still run in this thread, in the same order."""
     # Before rclpy.init: the DDS threads inherit the scheduling policy.
     scheduling = apply_realtime_priority()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -119,6 +132,7 @@ def run_nodes(node_factories: Sequence[Callable[[], StoppableNode]],
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     nodes: list[StoppableNode] = []
     executor = None
+    side = None
     exit_codes: list[int] = []
     try:
         try:
@@ -135,9 +149,32 @@ def run_nodes(node_factories: Sequence[Callable[[], StoppableNode]],
         gc.collect()
         gc.freeze()
         executor = make_executor()
+        apart = [node for node in nodes if node.own_thread]
+        if len(apart) == len(nodes):        # alone, or nothing else to keep off: one thread
+            apart = []
+        if apart:
+            side = _SideSpinner(make_executor(), apart, stop)
         for node in nodes:
-            executor.add_node(node)
+            if node not in apart:
+                executor.add_node(node)
+        if side is not None:
+            side.start()
         live = list(nodes)
+
+        def executor_of(node):
+            return side.executor if side is not None and node in side.nodes else executor
+
+        def shut_down(node) -> None:
+            """``node`` out of ``live``: drained and shut down in this thread, its executor's
+            spinning thread (the side one) held meanwhile."""
+            if executor_of(node) is executor:
+                _shut_down(executor, node, [n for n in live if executor_of(n) is executor])
+                return
+            side.pause()
+            side.nodes.remove(node)
+            _shut_down(side.executor, node, side.nodes)
+            if side.nodes:
+                side.start()
 
         def retire_finished(keep=None) -> bool:
             """Shut down the nodes that finished by themselves (all but ``keep``, whose loop
@@ -149,14 +186,15 @@ def run_nodes(node_factories: Sequence[Callable[[], StoppableNode]],
                 exit_codes.append(node.exit_code)
                 # Destroyed at the end with the others: the EventsExecutor may still hold an
                 # event of its (cancelled) timers, which must not find its handles gone.
-                _shut_down(executor, node, live)
+                shut_down(node)
             return bool(live)
 
         def running(keep=None) -> bool:
             return not stop.is_set() and rclpy.ok() and retire_finished(keep)
 
         while running():
-            owner = next((n for n in live if _owns_loop(n)), None)
+            owner = next((n for n in live if _owns_loop(n) and executor_of(n) is executor),
+                         None)
             if owner is None:
                 while running():
                     executor.spin_once(timeout_sec=_POLL_S)
@@ -169,8 +207,13 @@ def run_nodes(node_factories: Sequence[Callable[[], StoppableNode]],
             node = live.pop()
             if node.finished.is_set():
                 exit_codes.append(node.exit_code)
-            _shut_down(executor, node, live)
+            shut_down(node)
+        if side is not None and side.failed:
+            exit_codes.append(1)
     finally:
+        if side is not None:
+            side.pause()
+            side.executor.shutdown()
         if executor is not None:
             executor.shutdown()
         for node in reversed(nodes):
@@ -179,6 +222,44 @@ def run_nodes(node_factories: Sequence[Callable[[], StoppableNode]],
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return next((code for code in exit_codes if code != 0), 0)
+
+
+class _SideSpinner:
+    """Composed: the nodes off the control loop on an executor of their own, spun by a thread
+    of their own between :meth:`start` and :meth:`pause` (the main thread shuts them down,
+    with the thread held). A callback that raises ends the process as in the main thread:
+    the traceback is printed, ``stop`` is set, :attr:`failed` says so (exit code 1)."""
+
+    def __init__(self, executor, nodes: Sequence[StoppableNode], stop: threading.Event) -> None:
+        self.executor = executor
+        self.nodes = list(nodes)
+        self.failed = False
+        self._stop = stop
+        self._paused = threading.Event()
+        self._thread: threading.Thread | None = None
+        for node in self.nodes:
+            executor.add_node(node)
+
+    def start(self) -> None:
+        self._paused.clear()
+        self._thread = threading.Thread(target=self._spin, name='composed_side', daemon=True)
+        self._thread.start()
+
+    def pause(self) -> None:
+        """Stop spinning (within ``_POLL_S``) and wait for the thread to end."""
+        self._paused.set()
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+
+    def _spin(self) -> None:
+        try:
+            while not self._paused.is_set() and rclpy.ok():
+                self.executor.spin_once(timeout_sec=_POLL_S)
+        except Exception:  # noqa: BLE001 - reported, then the process stops
+            traceback.print_exc()
+            self.failed = True
+            self._stop.set()
 
 
 def _shut_down(executor, node: StoppableNode, others: Sequence[StoppableNode]) -> None:

@@ -121,6 +121,10 @@ def _message_class(msgtype: str):
 
 
 class BagRecorderNode(StoppableNode):
+    #: Composed, it spins in a thread of its own: writing and compressing the bag is no part
+    #: of the control loop and must not run between a sample and its answer.
+    own_thread = True
+
     def __init__(self, **kwargs) -> None:
         super().__init__('bag_recorder', **kwargs)
         self._config = declare_table(self, RECORDER_PARAMETERS, _build_config,

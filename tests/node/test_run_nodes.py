@@ -3,6 +3,8 @@ finishes alone, a node that fails, the order of the shutdowns. Stand-in nodes, i
 
 from __future__ import annotations
 
+import threading
+
 from hydraulic_common.node_runtime import StoppableNode, run_nodes
 
 
@@ -60,3 +62,66 @@ def test_a_bad_start_up_value_stops_before_spinning(capsys):
     assert run_nodes([factory('fine', log, None), bad], args=['test']) == 2
     assert '[FATAL] gain: must be finite' in capsys.readouterr().err
     assert log == []
+
+
+class Apart(StandIn):
+    """A stand-in off the control loop (as the recorder): its own executor and thread."""
+
+    own_thread = True
+
+    def __init__(self, *args, threads: set, **kwargs):
+        self.threads = threads
+        super().__init__(*args, **kwargs)
+
+    def _tick(self) -> None:
+        self.threads.add(threading.get_ident())
+        super()._tick()
+
+
+class OnLoop(StandIn):
+    def __init__(self, *args, threads: set, **kwargs):
+        self.threads = threads
+        super().__init__(*args, **kwargs)
+
+    def _tick(self) -> None:
+        self.threads.add(threading.get_ident())
+        super()._tick()
+
+
+def test_a_node_off_the_loop_spins_in_a_thread_of_its_own_and_is_shut_down_in_order():
+    log: list = []
+    apart_threads: set = set()
+    loop_threads: set = set()
+    code = run_nodes([
+        lambda: Apart('recorder', log, 40, threads=apart_threads),
+        lambda: Apart('early', log, 3, threads=apart_threads),      # finishes alone
+        lambda: OnLoop('loop', log, 20, threads=loop_threads)], args=['test'])
+    assert code == 0
+    assert loop_threads == {threading.get_ident()}       # the loop's callbacks: this thread
+    # Theirs in another (and in this one only while a node's shutdown holds that thread).
+    assert apart_threads - {threading.get_ident()}
+    # The one off the loop that finished alone went alone, the other ran on after the loop.
+    assert log == [('finished', '/early'), ('shutdown', '/early', 1.0),
+                   ('finished', '/loop'), ('shutdown', '/loop', 1.0),
+                   ('finished', '/recorder'), ('shutdown', '/recorder', 1.0)]
+
+
+def test_alone_a_node_off_the_loop_spins_in_the_main_thread():
+    log: list = []
+    threads: set = set()
+    assert run_nodes([lambda: Apart('recorder', log, 3, threads=threads)], args=['test']) == 0
+    assert threads == {threading.get_ident()}
+
+
+class Failing(Apart):
+    def _tick(self) -> None:
+        raise RuntimeError('write failed')
+
+
+def test_a_failure_in_the_thread_off_the_loop_ends_the_process(capfd):
+    log: list = []
+    code = run_nodes([lambda: Failing('recorder', log, None, threads=set()),
+                      factory('loop', log, None)], args=['test'])
+    assert code == 1
+    assert 'RuntimeError: write failed' in capfd.readouterr().err
+    assert ('shutdown', '/loop', 1.0) in log
