@@ -11,7 +11,9 @@ Each word naming a node (:data:`NODES`: its executable's name) loads one node; t
 loaded twice under two names (``-r __node:=other``). Names, topics, parameters and services
 are the same as in separate processes; what changes is the transport: Fast DDS hands a
 message to a reader of the same process without the network stack, and no second process has
-to be woken (the round trip plant -> controller -> plant in `make bench`).
+to be woken (the round trip plant -> controller -> plant in `make bench`). A node off the
+control loop (``bag_recorder``) spins on an executor and a thread of its own, so that writing
+the bag does not delay the loop's callbacks (``StoppableNode.own_thread``).
 
 Run like one node (:func:`hydraulic_common.node_runtime.run_nodes`): SIGINT/SIGTERM stops all
 (the recorder drains, the last loaded first); a node that finishes by itself (the plant at
