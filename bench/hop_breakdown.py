@@ -11,7 +11,8 @@ two processes, each the real node (on the ``EventsExecutor``, which passes no DD
     -> command published  (``publish`` returned)       controller's callback left
     -> plant's callback entered           (DDS transit + the plant's wait/take: the "take")
 
-and prints the median / p90 of each segment, the controller's callback CPU (thread time) and
+and prints the median / p90 of each segment, the controller's callback CPU (thread time; of
+it, the command's ``send``) and
 the round trip (publish -> take) as the bench defines it. Nothing else subscribes to the
 loop's topics unless ``--record`` adds ``bag_recorder`` of the bench's four topics. The hooks
 cost a few clock reads and list appends per message, so the figures are a little above the
@@ -72,21 +73,25 @@ def _controller_node(out: str, ros_args: list[str]):
 
     class TimedController(ForceControllerNode):
         def __init__(self, **kwargs) -> None:
-            self._hop = {name: [] for name in ('seq', 'entry', 'sent', 'exit', 'cpu')}
+            self._hop = {name: [] for name in ('seq', 'entry', 'sent', 'exit', 'cpu',
+                                               'send_cpu')}
             super().__init__(**kwargs)
             send = self._output.send
 
             def timed_send(*args, **kwargs):
+                cpu = time.thread_time_ns()
                 send(*args, **kwargs)
                 self._sent_ns = time.monotonic_ns()
+                self._send_cpu_ns = time.thread_time_ns() - cpu
             self._output.send = timed_send
 
         def _on_sample(self, sample) -> None:
             entry = time.monotonic_ns()
             cpu = time.thread_time_ns()
-            self._sent_ns = 0
+            self._sent_ns = self._send_cpu_ns = 0
             super()._on_sample(sample)
             hop = self._hop
+            hop['send_cpu'].append(self._send_cpu_ns)
             hop['cpu'].append(time.thread_time_ns() - cpu)
             hop['exit'].append(time.monotonic_ns())
             hop['entry'].append(entry)
@@ -112,9 +117,9 @@ def segments(plant: dict[str, np.ndarray], controller: dict[str, np.ndarray],
     """Per answered sample (sequence > ``skip_samples``), each segment of its round trip [us]."""
     p_seq, before, after = _first_by_sequence(plant['pub_seq'], plant['pub_before'],
                                               plant['pub_after'])
-    c_seq, entry, sent, left, cpu = _first_by_sequence(
+    c_seq, entry, sent, left, cpu, send_cpu = _first_by_sequence(
         controller['seq'], controller['entry'], controller['sent'], controller['exit'],
-        controller['cpu'])
+        controller['cpu'], controller['send_cpu'])
     k_seq, take = _first_by_sequence(plant['cmd_seq'], plant['cmd_entry'])
     common = np.intersect1d(np.intersect1d(p_seq, c_seq), k_seq)
     common = common[common > skip_samples]
@@ -134,6 +139,7 @@ def segments(plant: dict[str, np.ndarray], controller: dict[str, np.ndarray],
         'command sent -> plant take': (kt - cs) * us,
         'round trip (publish -> take)': (kt - pb) * us,
         'controller callback CPU': at(c_seq, cpu) * us,
+        'controller command send CPU': at(c_seq, send_cpu) * us,
     }
 
 
