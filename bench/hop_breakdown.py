@@ -1,6 +1,6 @@
 """Where the separate-process round trip goes, hop by hop (a measurement, not in `make bench`).
 
-    python -m bench.hop_breakdown --duration 10 --out DIR [--record]
+    python -m bench.hop_breakdown --duration 10 --out DIR [--record] [--composed]
 
 Runs ``plant_sim`` (realtime) and ``force_controller`` (``state_feedback_integral``, 500 N) as
 two processes, each the real node (on the ``EventsExecutor``, which passes no DDS
@@ -14,7 +14,8 @@ two processes, each the real node (on the ``EventsExecutor``, which passes no DD
 and prints the median / p90 of each segment, the controller's callback CPU (thread time; of
 it, the command's ``send``) and
 the round trip (publish -> take) as the bench defines it. Nothing else subscribes to the
-loop's topics unless ``--record`` adds ``bag_recorder`` of the bench's four topics. The hooks
+loop's topics unless ``--record`` adds ``bag_recorder`` of the bench's four topics;
+``--composed`` runs both nodes in one process (``run_nodes``, as ``compose``). The hooks
 cost a few clock reads and list appends per message, so the figures are a little above the
 bench's.
 """
@@ -152,22 +153,34 @@ def _report(figures: dict[str, np.ndarray]) -> str:
     return '\n'.join(lines)
 
 
-def _role(role: str, out: str, ros_args: list[str]) -> int:
-    from hydraulic_common.node_runtime import run_node
+def _role(argv: list[str]) -> int:
+    """``plant OUT --ros-args ...``, ``controller OUT --ros-args ...`` or ``composed PLANT_OUT
+    CONTROLLER_OUT --ros-args <plant's> -- --ros-args <controller's>`` (one process)."""
+    from hydraulic_common.node_runtime import run_nodes
 
-    factory = _plant_node(out, ros_args) if role == 'plant' else _controller_node(out, ros_args)
-    return run_node(factory, ['hop_breakdown'])
+    role, words = argv[0], argv[1:]
+    first = words.index('--ros-args')
+    if role == 'composed':
+        split = words.index('--')
+        factories = [_controller_node(words[1], words[split + 1:]),
+                     _plant_node(words[0], words[first:split])]
+    elif role == 'plant':
+        factories = [_plant_node(words[0], words[first:])]
+    else:
+        factories = [_controller_node(words[0], words[first:])]
+    return run_nodes(factories, ['hop_breakdown'])
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] in ('plant', 'controller'):
-        end = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
-        return _role(argv[0], argv[end - 1], argv[end:])
+    if argv and argv[0] in ('plant', 'controller', 'composed'):
+        return _role(argv)
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--duration', type=float, default=10.0, help='[s] measured')
     parser.add_argument('--out', type=Path, required=True)
     parser.add_argument('--record', action='store_true', help='with bag_recorder')
+    parser.add_argument('--composed', action='store_true',
+                        help='plant and controller in one process (as compose)')
     args = parser.parse_args(argv)
     from hydraulic_scenarios.launch_free import (child_environment, executable_command,
                                                  ros_args)
@@ -190,21 +203,30 @@ def main(argv: list[str] | None = None) -> int:
     plant_args = ros_args({'mode': 'realtime', 'start_paused': False,
                            'duration_s': _WARMUP_S + args.duration,
                            'timing_log_path': str(args.out / 'plant_timing.npz')})
-    controller = subprocess.Popen(
-        module + ['controller', str(controller_out)] + ros_args(_controller_parameters()),
-        env=env, stdin=subprocess.DEVNULL, start_new_session=True)
-    time.sleep(2.0)                  # the controller up before the plant's first sample
-    plant = subprocess.Popen(module + ['plant', str(plant_out)] + plant_args, env=env,
-                             stdin=subprocess.DEVNULL, start_new_session=True)
+    controller_args = ros_args(_controller_parameters())
+    if args.composed:             # the controller stays once the plant has finished
+        controller = plant = subprocess.Popen(
+            module + ['composed', str(plant_out), str(controller_out)] + plant_args + ['--']
+            + controller_args, env=env, stdin=subprocess.DEVNULL, start_new_session=True)
+    else:
+        controller = subprocess.Popen(module + ['controller', str(controller_out)]
+                                      + controller_args, env=env, stdin=subprocess.DEVNULL,
+                                      start_new_session=True)
+        time.sleep(2.0)              # the controller up before the plant's first sample
+        plant = subprocess.Popen(module + ['plant', str(plant_out)] + plant_args, env=env,
+                                 stdin=subprocess.DEVNULL, start_new_session=True)
     try:
-        plant.wait(timeout=args.duration + 120.0)
+        deadline_s = time.monotonic() + args.duration + 120.0
+        while not plant_out.exists() and plant.poll() is None and time.monotonic() < deadline_s:
+            time.sleep(0.1)
+        time.sleep(0.5)               # the plant's log written whole
     finally:
         for process in (controller, recorder):
             if process is not None:        # its session: a ``ros2 run`` wrapper's child too
                 os.killpg(process.pid, signal.SIGINT)
                 process.wait(timeout=30.0)
         if plant.poll() is None:
-            plant.kill()
+            plant.wait(timeout=30.0)
     with np.load(plant_out) as p, np.load(controller_out) as c:
         plant_log = {name: p[name] for name in p.files}
         controller_log = {name: c[name] for name in c.files}
