@@ -42,7 +42,8 @@ from hydraulic_common.guarded_controller import (REFERENCE_TIMEOUT_ROW, guard_co
 from hydraulic_common.node_runtime import run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable
 from hydraulic_common.qos import LATCHED_QOS
-from hydraulic_models.conrad_jensen import ConradJensenParameters, linear_state_space
+from hydraulic_models.conrad_jensen import (DESIGN_MODEL_PARAMETERS, ConradJensenParameters,
+                                         linear_state_space)
 from hydraulic_interfaces.msg import (ActuatorState, ControllerStatus, ForceControllerDesign,
                                       Reference)
 
@@ -57,15 +58,7 @@ __all__ = ['ForceControllerNode', 'FORCE_CONTROLLER_PARAMETERS', 'DESIGN_MODEL_F
 
 _CJ = ConradJensenParameters()
 #: force_controller parameter -> ConradJensenParameters field of the design model.
-DESIGN_MODEL_FIELDS = {
-    'model_valve_time_constant_1_s': 'valve_time_constant_1_s',
-    'model_valve_time_constant_2_s': 'valve_time_constant_2_s',
-    'model_pressure_time_constant_s': 'pressure_time_constant_s',
-    'model_total_leakage_m3_per_s_pa': 'total_leakage_m3_per_s_pa',
-    'model_flow_gain_coefficient': 'flow_gain_coefficient',
-    'model_piston_area_m2': 'piston_area_m2',
-    'model_supply_pressure_pa': 'supply_pressure_pa',
-}
+DESIGN_MODEL_FIELDS = DESIGN_MODEL_PARAMETERS
 
 
 def design_model(values: Mapping[str, Any]) -> ConradJensenParameters:

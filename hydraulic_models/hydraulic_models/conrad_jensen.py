@@ -40,6 +40,7 @@ import numpy.typing as npt
 
 __all__ = [
     'ConradJensenParameters',
+    'DESIGN_MODEL_PARAMETERS',
     'LinearModel',
     'dc_gain_force_per_current',
     'linear_state_space',
@@ -207,6 +208,20 @@ class ConradJensenParameters:
                 f'ps - pr ({self.supply_pressure_pa - self.return_pressure_pa!r})'
             )
         return self.flow_gain_coefficient * math.sqrt(drop_pa)
+
+
+#: The design model's constants as ``force_controller`` parameters: parameter name ->
+#: ConradJensenParameters field (the controller declares them, the force identification
+#: pushes them).
+DESIGN_MODEL_PARAMETERS = {
+    'model_valve_time_constant_1_s': 'valve_time_constant_1_s',
+    'model_valve_time_constant_2_s': 'valve_time_constant_2_s',
+    'model_pressure_time_constant_s': 'pressure_time_constant_s',
+    'model_total_leakage_m3_per_s_pa': 'total_leakage_m3_per_s_pa',
+    'model_flow_gain_coefficient': 'flow_gain_coefficient',
+    'model_piston_area_m2': 'piston_area_m2',
+    'model_supply_pressure_pa': 'supply_pressure_pa',
+}
 
 
 def _read_only(array: npt.ArrayLike) -> npt.NDArray[np.float64]:

@@ -56,7 +56,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import csd, lfilter, welch
 
-from hydraulic_models.conrad_jensen import ConradJensenParameters
+from hydraulic_models.conrad_jensen import DESIGN_MODEL_PARAMETERS, ConradJensenParameters
 
 from hydraulic_identification.core.bag_io import BagError, closed_loop_arrays
 from hydraulic_identification.core.minimal_model import (FitQuality, IdentificationError, JudgedFit,
@@ -590,17 +590,8 @@ def design_parameters(fit: ForceModelFit,
     return dataclasses.replace(base, **replaced)
 
 
-#: force_controller's design-model parameters (hydraulic_controllers.force_controller_node
-#: DESIGN_MODEL_FIELDS; a test keeps the two equal) -> ConradJensenParameters fields.
-CONTROLLER_MODEL_PARAMETERS = {
-    'model_valve_time_constant_1_s': 'valve_time_constant_1_s',
-    'model_valve_time_constant_2_s': 'valve_time_constant_2_s',
-    'model_pressure_time_constant_s': 'pressure_time_constant_s',
-    'model_total_leakage_m3_per_s_pa': 'total_leakage_m3_per_s_pa',
-    'model_flow_gain_coefficient': 'flow_gain_coefficient',
-    'model_piston_area_m2': 'piston_area_m2',
-    'model_supply_pressure_pa': 'supply_pressure_pa',
-}
+#: force_controller's design-model parameters -> ConradJensenParameters fields.
+CONTROLLER_MODEL_PARAMETERS = DESIGN_MODEL_PARAMETERS
 
 
 def controller_parameters(fit: ForceModelFit,
