@@ -19,17 +19,15 @@ from __future__ import annotations
 
 import math
 
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 
 from hydraulic_common.parameters import ParameterSpec
 from hydraulic_common.qos import LATCHED_QOS
-from hydraulic_identification.core.bag_io import BagError
 from hydraulic_identification.core.force_model import (DEFAULT_COMMAND_TOPIC,
                                                        DEFAULT_STATE_TOPIC, ForceModelFit,
                                                        controller_parameters,
                                                        identify_force_model,
                                                        load_force_experiment)
-from hydraulic_identification.core.minimal_model import IdentificationError
+from hydraulic_identification.service_support import attempt, double_parameter
 from hydraulic_interfaces.msg import ForceActuatorModel
 from hydraulic_interfaces.srv import IdentifyForceModel
 from hydraulic_models.conrad_jensen import ConradJensenParameters
@@ -100,11 +98,6 @@ def fill_force_model(model: ForceActuatorModel, fit: ForceModelFit) -> None:
     model.verdict_reason = quality.reason
 
 
-def _double(name: str, value: float) -> Parameter:
-    return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                                     double_value=float(value)))
-
-
 def attach_force_identification(node) -> None:
     """Create ``~/identify_force`` and ``~/force_model`` on the identifier ``node``.
 
@@ -117,26 +110,20 @@ def attach_force_identification(node) -> None:
         return node.get_parameter(name).value
 
     def on_identify(request, response):
-        try:
+        def compute():
             data = load_force_experiment(
                 request.bag_path, request.state_topic or value('force_state_topic'),
                 request.command_topic or value('force_command_topic'),
                 float(request.start_time) or value('force_start_time_s'),
                 float(request.end_time))
-            fit = identify_force_model(data, float(request.piston_area)
-                                       or value('force_piston_area_m2'),
-                                       float(request.supply_pressure)
-                                       or value('force_supply_pressure_pa'))
-        except (BagError, IdentificationError) as error:
-            response.success = False
-            response.message = str(error)
-            node.get_logger().warn(f'force identification failed: {error}')
-            return response
-        except Exception as error:  # noqa: BLE001 - a bad bag must never take the node down
-            response.success = False
-            response.message = (f'{request.bag_path}: force identification failed '
-                                f'unexpectedly: {type(error).__name__}: {error}')
-            node.get_logger().error(response.message)
+            return identify_force_model(data, float(request.piston_area)
+                                        or value('force_piston_area_m2'),
+                                        float(request.supply_pressure)
+                                        or value('force_supply_pressure_pa'))
+
+        fit = attempt(node.get_logger(), response, 'force identification', request.bag_path,
+                      compute)
+        if fit is None:
             return response
         model = response.model
         model.header.stamp = node.get_clock().now().to_msg()
@@ -160,7 +147,7 @@ def attach_force_identification(node) -> None:
             summary += '; published on ' + publisher.topic_name
             target = value('force_controller_node')
             if target:
-                parameters = [_double(name, number)
+                parameters = [double_parameter(name, number)
                               for name, number in controller_parameters(fit).items()]
                 pushed, reason = node.push_parameters(target, parameters)
                 summary += (f'; pushed into {target}' if pushed else

@@ -54,12 +54,12 @@ from rclpy.executors import SingleThreadedExecutor
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
 from hydraulic_common.qos import LATCHED_QOS
-from hydraulic_identification.core.bag_io import BagError
 from hydraulic_identification.core.extended_model import identify_crane_model
 from hydraulic_identification.core.crane_bag import (DEFAULT_COMMAND_TOPIC,
                                                      DEFAULT_MEASUREMENT_TOPIC,
                                                      load_crane_experiment)
 from hydraulic_identification.core.minimal_model import IdentificationError
+from hydraulic_identification.service_support import attempt, double_parameter
 from hydraulic_identification.force_identification_service import (
     FORCE_IDENTIFICATION_ROWS, attach_force_identification)
 from hydraulic_interfaces.msg import MinimalModel
@@ -173,21 +173,17 @@ def _fill_choice(model: MinimalModel, selection, sample_times: str) -> None:
 def _push_parameters(model: MinimalModel) -> list[Parameter]:
     """What the controller gets: K, Td, W and the direction-dependent model, in one call."""
     extended = model.model_kind == 'extended'
-    parameters = [_double('gain_m_per_s', model.gain), _double('dead_time_s', model.dead_time),
-                  _double('dead_zone_width', model.dead_zone_width),
+    double = double_parameter
+    parameters = [double('gain_m_per_s', model.gain), double('dead_time_s', model.dead_time),
+                  double('dead_zone_width', model.dead_zone_width),
                   Parameter(name='direction_dependent', value=ParameterValue(
                       type=ParameterType.PARAMETER_BOOL, bool_value=extended))]
     if extended:
-        parameters += [_double('gain_extending_m_per_s', model.gain_extending),
-                       _double('gain_retracting_m_per_s', model.gain_retracting),
-                       _double('dead_zone_width_extending', model.dead_zone_width_extending),
-                       _double('dead_zone_width_retracting', model.dead_zone_width_retracting)]
+        parameters += [double('gain_extending_m_per_s', model.gain_extending),
+                       double('gain_retracting_m_per_s', model.gain_retracting),
+                       double('dead_zone_width_extending', model.dead_zone_width_extending),
+                       double('dead_zone_width_retracting', model.dead_zone_width_retracting)]
     return parameters
-
-
-def _double(name: str, value: float) -> Parameter:
-    return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                                     double_value=float(value)))
 
 
 class IdentifierNode(StoppableNode):
@@ -212,7 +208,7 @@ class IdentifierNode(StoppableNode):
     def _on_identify(self, request, response):
         config = self._config
         sample_times = request.sample_times or 'encoder'
-        try:
+        def compute():
             if request.model not in _MODEL_CHOICES:
                 raise IdentificationError(f'model must be "", "auto" or "minimal", got '
                                           f'{request.model!r}')
@@ -221,20 +217,15 @@ class IdentifierNode(StoppableNode):
                                          request.measurement_topic or config.measurement_topic,
                                          int(request.valve_index), float(request.start_time),
                                          float(request.end_time), sample_times)
-            selection = identify_crane_model(data, method=config.method,
-                                             extended=_MODEL_CHOICES[request.model])
-            fit = selection.model
-        except (BagError, IdentificationError) as error:
-            response.success = False
-            response.message = str(error)
-            self.get_logger().warn(f'identification failed: {error}')
+            return data, identify_crane_model(data, method=config.method,
+                                              extended=_MODEL_CHOICES[request.model])
+
+        result = attempt(self.get_logger(), response, 'identification', request.bag_path,
+                         compute)
+        if result is None:
             return response
-        except Exception as error:  # noqa: BLE001 - a bad bag must never take the node down
-            response.success = False
-            response.message = (f'{request.bag_path}: identification failed unexpectedly: '
-                                f'{type(error).__name__}: {error}')
-            self.get_logger().error(response.message)
-            return response
+        data, selection = result
+        fit = selection.model
         model = response.model
         model.header.stamp = self.get_clock().now().to_msg()
         model.joint = request.joint
