@@ -41,6 +41,7 @@ from hydraulic_scenarios.launch_free import (GraphProbe, LaunchError, ProcessGro
 from bench.graph import (RECORDED_TOPICS, WARMUP_S, _controller_parameters, load_timing,
                          output_paths, start_realtime_plant, start_recorder, watchdog_times)
 from bench.stats import loop_figures
+from bench.writer_history import anonymous_kb
 
 __all__ = ['SoakSettings', 'run_soak', 'judge', 'format_summary', 'plot_report', 'main',
            'RSS_GROWTH_LIMIT', 'WATCHDOG_MARGIN_S']
@@ -72,20 +73,11 @@ class SoakSettings:
                              f'({self.duration_s:g})')
 
 
-def _anonymous_kb(pid: int) -> int:
-    """Anonymous memory [kB] of ``pid`` (heap, DDS pools; not the pages of its files)."""
-    with open(f'/proc/{pid}/smaps_rollup') as f:
-        for line in f:
-            if line.startswith('Anonymous:'):
-                return int(line.split()[1])
-    return 0
-
-
 def proc_sample(pgid: int) -> tuple[float, int, float] | None:
     """RSS [MB], open file descriptors and anonymous memory [MB] of the process group ``pgid``
     (a node and, under ``ros2 run``, its wrapper), summed; None once all of it has gone. The
     anonymous part tells a growing heap or DDS pool from pages of libraries read in late."""
-    rss_pages = fds = members = anonymous_kb = 0
+    rss_pages = fds = members = anonymous_total_kb = 0
     for entry in Path('/proc').iterdir():
         if not entry.name.isdigit():
             continue
@@ -95,11 +87,12 @@ def proc_sample(pgid: int) -> tuple[float, int, float] | None:
                 continue
             rss_pages += int((entry / 'statm').read_text().split()[1])
             fds += len(os.listdir(entry / 'fd'))
-            anonymous_kb += _anonymous_kb(int(entry.name))
+            anonymous_total_kb += anonymous_kb(int(entry.name))
             members += 1
         except (OSError, ValueError):        # gone meanwhile
             continue
-    return (rss_pages * _PAGE_BYTES / 1e6, fds, anonymous_kb * 1024 / 1e6) if members else None
+    return ((rss_pages * _PAGE_BYTES / 1e6, fds, anonymous_total_kb * 1024 / 1e6) if members
+            else None)
 
 
 def _progress(text: str) -> None:

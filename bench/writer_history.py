@@ -30,7 +30,8 @@ from hydraulic_common.cli import ArgumentParser, output_directory, positive_floa
 WARMUP_S = 15.0      # [s] before the first kill: a full 10000-sample history takes 10 s
 
 
-def _anonymous_kb(pid: int) -> int:
+def anonymous_kb(pid: int) -> int:
+    """Anonymous memory [kB] of ``pid`` (heap, DDS pools; not the pages of its files)."""
     with open(f'/proc/{pid}/smaps_rollup') as f:
         for line in f:
             if line.startswith('Anonymous:'):
@@ -116,7 +117,7 @@ def run(variants: list[tuple[str, int]], kills: int, kill_period_s: float, out: 
             now_s = time.monotonic()
             for r in runs:
                 try:
-                    r['memory'].append((now_s - start_s, _anonymous_kb(r['pub'].pid) / 1024))
+                    r['memory'].append((now_s - start_s, anonymous_kb(r['pub'].pid) / 1024))
                 except OSError:
                     pass
             if now_s >= next_kill_s and len(kill_times) < kills:
