@@ -42,7 +42,7 @@ from hydraulic_common.guarded_controller import (REFERENCE_TIMEOUT_ROW, guard_co
 from hydraulic_common.node_runtime import run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable
 from hydraulic_common.qos import LATCHED_QOS
-from hydraulic_models.conrad_jensen import (DESIGN_MODEL_PARAMETERS, ConradJensenParameters,
+from hydraulic_models.conrad_jensen import (DESIGN_MODEL_FIELDS, ConradJensenParameters,
                                          linear_state_space)
 from hydraulic_interfaces.msg import (ActuatorState, ControllerStatus, ForceControllerDesign,
                                       Reference)
@@ -57,14 +57,13 @@ __all__ = ['ForceControllerNode', 'FORCE_CONTROLLER_PARAMETERS', 'DESIGN_MODEL_F
            'design_model', 'main']
 
 _CJ = ConradJensenParameters()
-#: force_controller parameter -> ConradJensenParameters field of the design model.
-DESIGN_MODEL_FIELDS = DESIGN_MODEL_PARAMETERS
 
 
 def design_model(values: Mapping[str, Any]) -> ConradJensenParameters:
     """The design model from the ``model_*`` parameters (the paper's constants otherwise)."""
     return dataclasses.replace(_CJ, **{field: float(values[name])
                                        for name, field in DESIGN_MODEL_FIELDS.items()})
+
 
 FORCE_CONTROLLER_PARAMETERS = ParameterTable([
     ParameterSpec('strategy', 'force_feedback', 'Control strategy (Conrad & Jensen 1-5).',

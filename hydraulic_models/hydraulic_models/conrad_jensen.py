@@ -40,7 +40,7 @@ import numpy.typing as npt
 
 __all__ = [
     'ConradJensenParameters',
-    'DESIGN_MODEL_PARAMETERS',
+    'DESIGN_MODEL_FIELDS',
     'LinearModel',
     'dc_gain_force_per_current',
     'linear_state_space',
@@ -213,7 +213,7 @@ class ConradJensenParameters:
 #: The design model's constants as ``force_controller`` parameters: parameter name ->
 #: ConradJensenParameters field (the controller declares them, the force identification
 #: pushes them).
-DESIGN_MODEL_PARAMETERS = {
+DESIGN_MODEL_FIELDS = {
     'model_valve_time_constant_1_s': 'valve_time_constant_1_s',
     'model_valve_time_constant_2_s': 'valve_time_constant_2_s',
     'model_pressure_time_constant_s': 'pressure_time_constant_s',

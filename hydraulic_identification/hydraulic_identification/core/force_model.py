@@ -56,7 +56,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import csd, lfilter, welch
 
-from hydraulic_models.conrad_jensen import DESIGN_MODEL_PARAMETERS, ConradJensenParameters
+from hydraulic_models.conrad_jensen import DESIGN_MODEL_FIELDS, ConradJensenParameters
 
 from hydraulic_identification.core.bag_io import BagError, closed_loop_arrays
 from hydraulic_identification.core.minimal_model import (FitQuality, IdentificationError, JudgedFit,
@@ -591,7 +591,7 @@ def design_parameters(fit: ForceModelFit,
 
 
 #: force_controller's design-model parameters -> ConradJensenParameters fields.
-CONTROLLER_MODEL_PARAMETERS = DESIGN_MODEL_PARAMETERS
+CONTROLLER_MODEL_PARAMETERS = DESIGN_MODEL_FIELDS
 
 
 def controller_parameters(fit: ForceModelFit,
