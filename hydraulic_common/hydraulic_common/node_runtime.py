@@ -13,11 +13,12 @@ Why the runtime looks as it does:
 * the garbage collector's view of everything built at start-up is frozen (``gc.freeze()``): a
   full collection over rclpy, numpy and scipy's objects would stall the loop for tens of ms;
 * ``HYDRAULIC_REALTIME_PRIORITY`` asks for SCHED_FIFO (:mod:`hydraulic_common.realtime`);
-* composed, a node off the control loop (``StoppableNode.own_thread``: the recorder) spins on
-  an executor of its own in a thread of its own, so that its callbacks (writing a bag,
-  compressing chunks) do not run between a sample and its answer (the two threads still
-  share the GIL: a callback of the recorder's that holds it when a command arrives delays the
-  loop's thread until it returns, see docs/performance.md).
+* composed, a node whose callbacks are long and rare (``StoppableNode.own_thread``: the
+  identifier, a fit per service call) spins on an executor of its own in a thread of its own,
+  so that such a callback does not hold the loop for its whole length (the two threads still
+  share the GIL: the loop's thread gets it back at the interpreter's switch interval, 5 ms).
+  Short, frequent callbacks (the recorder's, one per message) stay on the loop's executor:
+  in a thread of their own each would cost a GIL hand-over (see docs/performance.md).
 """
 
 from __future__ import annotations
@@ -50,8 +51,8 @@ class StoppableNode(Node):
     """A node that can end its own run (``finish()``) and clean up (``on_shutdown()``)."""
 
     #: Composed with other nodes: spin on an executor of its own in a thread of its own (a
-    #: node off the control loop, whose callbacks must not delay the loop's: the recorder).
-    #: Alone in its process it makes no difference.
+    #: node off the control loop whose callbacks are long, e.g. a fit per service call: the
+    #: identifier). Alone in its process it makes no difference.
     own_thread = False
 
     def __init__(self, *args, **kwargs) -> None:
@@ -119,7 +120,7 @@ def run_nodes(node_factories: Sequence[Callable[[], StoppableNode]],
     realtime plant) runs it in this thread, and the executor's wait inside it dispatches every
     node's callbacks; at most one such node drives the loop, a second one falls back to a
     thread of its own (``PlantSimNode``'s fallback). Composed, the nodes that ask for it
-    (``own_thread``: the recorder) spin on a second executor in a second thread
+    (``own_thread``: the identifier) spin on a second executor in a second thread
     (:class:`_SideSpinner`); their shutdowns still run in this thread, in the same order."""
     # Before rclpy.init: the DDS threads inherit the scheduling policy.
     scheduling = apply_realtime_priority()

@@ -121,9 +121,9 @@ def _message_class(msgtype: str):
 
 
 class BagRecorderNode(StoppableNode):
-    #: Composed, it spins in a thread of its own: writing and compressing the bag is no part
-    #: of the control loop and must not run between a sample and its answer.
-    own_thread = True
+    # Composed, it spins on the loop's executor (``own_thread`` False): its callbacks are many
+    # and short (a message each), and in a thread of its own each would cost a GIL hand-over
+    # with the loop's thread - slower round trips and lockstep (docs/performance.md).
 
     def __init__(self, **kwargs) -> None:
         super().__init__('bag_recorder', **kwargs)

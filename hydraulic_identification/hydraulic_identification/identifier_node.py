@@ -187,6 +187,10 @@ def _push_parameters(model: MinimalModel) -> list[Parameter]:
 
 
 class IdentifierNode(StoppableNode):
+    #: Composed, it spins on an executor and a thread of its own: a service call runs a fit of
+    #: tenths of a second, which on the loop's thread would hold the plant for as long.
+    own_thread = True
+
     def __init__(self, **kwargs) -> None:
         super().__init__('identifier', **kwargs)
         self._config = declare_table(self, IDENTIFIER_PARAMETERS, _build, self._apply)

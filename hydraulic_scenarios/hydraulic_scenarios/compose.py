@@ -11,9 +11,10 @@ Each word naming a node (:data:`NODES`: its executable's name) loads one node; t
 loaded twice under two names (``-r __node:=other``). Names, topics, parameters and services
 are the same as in separate processes; what changes is the transport: Fast DDS hands a
 message to a reader of the same process without the network stack, and no second process has
-to be woken (the round trip plant -> controller -> plant in `make bench`). A node off the
-control loop (``bag_recorder``) spins on an executor and a thread of its own, so that writing
-the bag does not delay the loop's callbacks (``StoppableNode.own_thread``).
+to be woken (the round trip plant -> controller -> plant in `make bench`). A node whose
+callbacks are long and rare (``identifier``: a fit per service call) spins on an executor and
+a thread of its own, so that a fit does not hold the loop (``StoppableNode.own_thread``); the
+recorder's many short callbacks are cheaper on the loop's executor.
 
 Run like one node (:func:`hydraulic_common.node_runtime.run_nodes`): SIGINT/SIGTERM stops all
 (the recorder drains, the last loaded first); a node that finishes by itself (the plant at

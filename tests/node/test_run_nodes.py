@@ -65,7 +65,7 @@ def test_a_bad_start_up_value_stops_before_spinning(capsys):
 
 
 class Apart(StandIn):
-    """A stand-in off the control loop (as the recorder): its own executor and thread."""
+    """A stand-in off the control loop (as the identifier): its own executor and thread."""
 
     own_thread = True
 
@@ -93,7 +93,7 @@ def test_a_node_off_the_loop_spins_in_a_thread_of_its_own_and_is_shut_down_in_or
     apart_threads: set = set()
     loop_threads: set = set()
     code = run_nodes([
-        lambda: Apart('recorder', log, 40, threads=apart_threads),
+        lambda: Apart('identifier', log, 40, threads=apart_threads),
         lambda: Apart('early', log, 3, threads=apart_threads),      # finishes alone
         lambda: OnLoop('loop', log, 20, threads=loop_threads)], args=['test'])
     assert code == 0
@@ -103,13 +103,13 @@ def test_a_node_off_the_loop_spins_in_a_thread_of_its_own_and_is_shut_down_in_or
     # The one off the loop that finished alone went alone, the other ran on after the loop.
     assert log == [('finished', '/early'), ('shutdown', '/early', 1.0),
                    ('finished', '/loop'), ('shutdown', '/loop', 1.0),
-                   ('finished', '/recorder'), ('shutdown', '/recorder', 1.0)]
+                   ('finished', '/identifier'), ('shutdown', '/identifier', 1.0)]
 
 
 def test_alone_a_node_off_the_loop_spins_in_the_main_thread():
     log: list = []
     threads: set = set()
-    assert run_nodes([lambda: Apart('recorder', log, 3, threads=threads)], args=['test']) == 0
+    assert run_nodes([lambda: Apart('identifier', log, 3, threads=threads)], args=['test']) == 0
     assert threads == {threading.get_ident()}
 
 
@@ -120,7 +120,7 @@ class Failing(Apart):
 
 def test_a_failure_in_the_thread_off_the_loop_ends_the_process(capfd):
     log: list = []
-    code = run_nodes([lambda: Failing('recorder', log, None, threads=set()),
+    code = run_nodes([lambda: Failing('identifier', log, None, threads=set()),
                       factory('loop', log, None)], args=['test'])
     assert code == 1
     assert 'RuntimeError: write failed' in capfd.readouterr().err
