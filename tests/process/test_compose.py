@@ -9,6 +9,8 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
+from hydraulic_interfaces.msg import PlantStatus
+from hydraulic_interfaces.srv import IdentifyMinimalModel
 from rcl_interfaces.srv import GetParameters
 
 from hydraulic_scenarios.compose import NODES
@@ -72,6 +74,40 @@ def test_each_node_has_its_own_names_parameters_and_services(tmp_path):
     # Every node's shutdown ran (the controllers' final command, the plant's report).
     assert log.count('answered 0 samples; final command 0 A') == 2
     assert '[left.plant_sim]: stopped at step' in log
+
+
+def test_the_identifier_composed_answers_while_the_loop_runs(tmp_path):
+    """Composed with a realtime plant and its controller, the identifier (on an executor and
+    a thread of its own, ``own_thread``) answers ``~/identify``, the loop goes on commanding,
+    and the process stops with 0. How long a fit holds the loop is a timing figure, measured
+    in docs/performance.md, not asserted here."""
+    bag = Path(__file__).resolve().parents[2] / 'bags' / 'crane_excitation_0p1hz'
+    arguments = (['plant_sim'] + ros_args({'mode': 'realtime'}) + ['--', 'force_controller']
+                 + ros_args({'reference_force_n': 500.0}) + ['--', 'identifier'])
+    probe = GraphProbe('compose_identify_probe', sim_time_topic=None)
+    statuses: list[PlantStatus] = []
+    probe.node.create_subscription(PlantStatus, '/plant_status', statuses.append, 10)
+    try:
+        with ProcessGroup(tmp_path / 'logs') as group:
+            composed = group.start('composed', 'hydraulic_scenarios', 'compose', arguments)
+            client = probe.node.create_client(IdentifyMinimalModel, '/identifier/identify')
+            probe.wait_until(client.service_is_ready, 30.0, '/identifier/identify', group)
+            probe.wait_until(lambda: statuses and statuses[-1].commands_accepted > 100, 30.0,
+                             'the controller commanding the plant', group)
+            future = client.call_async(IdentifyMinimalModel.Request(bag_path=str(bag),
+                                                                    joint='lift'))
+            probe.wait_until(future.done, 60.0, 'the identification', group)
+            response = future.result()
+            assert response.success, response.message
+            assert response.model.gain > 0.0 and response.model.dead_time >= 0.0
+            # The loop goes on after the fit: more commands, no watchdog trip.
+            accepted = statuses[-1].commands_accepted
+            probe.wait_until(lambda: statuses[-1].commands_accepted > accepted + 100, 30.0,
+                             'commands after the identification', group)
+            assert statuses[-1].watchdog_trips == 0
+            assert group.stop(composed, signal.SIGINT) == 0
+    finally:
+        probe.close()
 
 
 def test_every_node_named_is_a_class_of_its_module():
