@@ -43,8 +43,8 @@ from hydraulic_models.stewart.geometry import StewartGeometry
 from hydraulic_models.stewart.hydraulics import StewartActuatorParameters
 from stewart_observer.core.observer import ObserverConfig
 from hydraulic_scenarios.launch_free import (GraphProbe, NodeSpec, ProcessGroup, ScenarioRun,
-                                             add_layout_option, apply_layout_option,
-                                             run_lockstep_scenario)
+                                             WaitTimeout, add_layout_option,
+                                             apply_layout_option, run_lockstep_scenario)
 from hydraulic_identification.core.bag_io import reports_bag_errors
 from hydraulic_scenarios.core.stewart_run_analysis import (AXES, TOPICS, analyse_stewart_run,
                                                            load_stewart_run, report,
@@ -125,25 +125,44 @@ StewartRun = ScenarioRun
 def run_stewart_scenario(scenario: StewartScenario, out_dir: Path, progress: bool = True,
                          connect_timeout_s: float = 60.0) -> StewartRun:
     reference = 'table_4_2' if scenario.experiment == 'tracking' else 'pitch_oscillation'
-    latest = {'sequence': -1}
+    latest = {'sequence': -1, 'received': 0}
+    followed = []
 
     def follow_newton_raphson(probe: GraphProbe) -> None:
         from hydraulic_common.qos import STREAM_SUBSCRIBER_QOS
         from hydraulic_interfaces.msg import PlatformPoseEstimate
+        from rclpy.qos import DurabilityPolicy, QoSProfile
 
         def on_newton_raphson(message) -> None:
             latest['sequence'] = max(latest['sequence'], int(message.sensor_sequence))
+            latest['received'] += 1
 
-        probe.node.create_subscription(PlatformPoseEstimate, TOPICS['newton_raphson'],
-                                       on_newton_raphson, STREAM_SUBSCRIBER_QOS)
+        # Transient local: the observer's writer keeps its history, so the answers it sent
+        # before this reader was matched (a late discovery) still arrive. Volatile, they
+        # would be lost, and the wait below would time out although the observer answered
+        # every sample (once in about 85 runs on 2026-12-17, cause unconfirmed).
+        qos = QoSProfile(history=STREAM_SUBSCRIBER_QOS.history,
+                         depth=STREAM_SUBSCRIBER_QOS.depth,
+                         reliability=STREAM_SUBSCRIBER_QOS.reliability,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        followed.append(probe.node.create_subscription(
+            PlatformPoseEstimate, TOPICS['newton_raphson'], on_newton_raphson, qos))
 
     def wait_for_observer(probe: GraphProbe, group: ProcessGroup) -> None:
         # pose_observer is not what the lockstep plant waits for: let it catch up (its
         # queue is deep enough to hold the whole run) before stopping everything.
         last_sample = round(scenario.duration_s * 1000.0)
-        probe.wait_until(lambda: latest['sequence'] >= last_sample,
-                         60.0 + 10.0 * scenario.duration_s,
-                         'pose_observer to answer the last sample', group)
+        try:
+            probe.wait_until(lambda: latest['sequence'] >= last_sample,
+                             60.0 + 10.0 * scenario.duration_s,
+                             'pose_observer to answer the last sample', group)
+        except WaitTimeout as error:
+            # What the probe saw tells a slow observer from a link that never formed.
+            raise WaitTimeout(
+                f'{error} ({latest["received"]} answers seen, the latest to sample '
+                f'{latest["sequence"]} of {last_sample}; the probe matched '
+                f'{followed[0].get_publisher_count()} publisher(s) of '
+                f'{TOPICS["newton_raphson"]})') from None
 
     nodes = [
         NodeSpec('pose_observer', 'stewart_observer', 'pose_observer', {
