@@ -140,7 +140,7 @@ def run_stewart_scenario(scenario: StewartScenario, out_dir: Path, progress: boo
         # Transient local: the observer's writer keeps its history, so the answers it sent
         # before this reader was matched (a late discovery) still arrive. Volatile, they
         # would be lost, and the wait below would time out although the observer answered
-        # every sample (once in about 85 runs on 2026-12-17, cause unconfirmed).
+        # every sample (twice in about 90 runs on 2026-12-17; the cause is unconfirmed).
         qos = QoSProfile(history=STREAM_SUBSCRIBER_QOS.history,
                          depth=STREAM_SUBSCRIBER_QOS.depth,
                          reliability=STREAM_SUBSCRIBER_QOS.reliability,
