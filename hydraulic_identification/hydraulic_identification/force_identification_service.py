@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import math
 
-
 from hydraulic_common.parameters import ParameterSpec
 from hydraulic_common.qos import LATCHED_QOS
 from hydraulic_identification.core.force_model import (DEFAULT_COMMAND_TOPIC,

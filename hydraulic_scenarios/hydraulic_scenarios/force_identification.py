@@ -41,14 +41,13 @@ from hydraulic_common.cli import (ArgumentParser, non_negative_int, output_direc
                                   positive_int)
 from hydraulic_identification.core.bag_io import reports_bag_errors
 from hydraulic_identification.core.force_excitation import ForceExcitationConfig
-from hydraulic_identification.core.force_model import (CONTROLLER_MODEL_PARAMETERS,
-                                                       controller_parameters,
+from hydraulic_identification.core.force_model import (controller_parameters,
                                                        identify_force_model,
                                                        load_force_experiment)
 from hydraulic_identification.core.minimal_model import IdentificationError
 from hydraulic_identification.identify_force_bag import (DEFAULT_START_S,
                                                          plot_force_identification)
-from hydraulic_models.conrad_jensen import ConradJensenParameters
+from hydraulic_models.conrad_jensen import DESIGN_MODEL_FIELDS, ConradJensenParameters
 from hydraulic_scenarios.force_scenario import ForceScenario, run_force_scenario
 from hydraulic_scenarios.core.force_run_analysis import analyse_force_run, load_force_run
 from hydraulic_scenarios.launch_free import GraphProbe, LaunchError, NodeSpec, \
@@ -82,7 +81,7 @@ def _plant_constants(factors: dict[str, float]) -> ConradJensenParameters:
 
 def _true_controller_parameters(truth: ConradJensenParameters) -> dict[str, float]:
     return {name: float(getattr(truth, field))
-            for name, field in CONTROLLER_MODEL_PARAMETERS.items()}
+            for name, field in DESIGN_MODEL_FIELDS.items()}
 
 
 def record_excitation(truth_parameters: dict, out_dir: Path, excitation: ForceExcitationConfig,

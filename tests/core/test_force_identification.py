@@ -11,13 +11,12 @@ from force_experiments import excite, experiment, varied
 
 from hydraulic_identification.core.force_excitation import (ForceExcitationConfig,
                                                             ForceExcitationSignal)
-from hydraulic_identification.core.force_model import (CONTROLLER_MODEL_PARAMETERS,
-                                                       ForceExperiment, controller_parameters,
+from hydraulic_identification.core.force_model import (ForceExperiment, controller_parameters,
                                                        design_parameters, identify_force_model,
                                                        simulate_force_model)
 from hydraulic_identification.core.minimal_model import (IdentificationError,
                                                          InsufficientExcitationError)
-from hydraulic_models.conrad_jensen import ConradJensenParameters
+from hydraulic_models.conrad_jensen import DESIGN_MODEL_FIELDS, ConradJensenParameters
 
 PAPER = ConradJensenParameters()
 TRUE_DELAY_S = 1.3e-3      # one 1 ms sample + the plant's 0.3 ms transport delay
@@ -103,7 +102,7 @@ def test_controller_parameters_are_the_design_model_under_the_controller_names(
     fit = identify_force_model(experiment(rows), truth.piston_area_m2, truth.supply_pressure_pa)
     pushed = controller_parameters(fit)
     params = design_parameters(fit)
-    assert set(pushed) == set(CONTROLLER_MODEL_PARAMETERS)
+    assert set(pushed) == set(DESIGN_MODEL_FIELDS)
     assert pushed['model_valve_time_constant_1_s'] == params.valve_time_constant_1_s
     assert pushed['model_flow_gain_coefficient'] == params.flow_gain_coefficient
 

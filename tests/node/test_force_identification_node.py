@@ -16,7 +16,6 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from hydraulic_controllers.core.conrad_jensen_force import ForceControlSpec, design_force_control
 from hydraulic_controllers.force_controller_node import (DESIGN_MODEL_FIELDS,
                                                          ForceControllerNode, design_model)
-from hydraulic_identification.core.force_model import CONTROLLER_MODEL_PARAMETERS
 from hydraulic_identification.identifier_node import IdentifierNode
 from hydraulic_interfaces.msg import ActuatorState, ForceActuatorModel, ForceControllerDesign
 from hydraulic_interfaces.srv import IdentifyForceModel
@@ -28,7 +27,9 @@ PAPER = ConradJensenParameters()
 
 
 def test_the_identifier_pushes_the_controller_parameters_the_controller_declares():
-    assert CONTROLLER_MODEL_PARAMETERS == DESIGN_MODEL_FIELDS
+    # One mapping serves both (hydraulic_models.conrad_jensen): every name it pushes must be
+    # a parameter of the controller's table.
+    assert set(DESIGN_MODEL_FIELDS) <= set(ForceControllerNode.parameters.by_name)
 
 
 def test_default_design_model_is_the_papers_constants_exactly():

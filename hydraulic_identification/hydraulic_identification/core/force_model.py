@@ -65,8 +65,8 @@ from hydraulic_identification.core.minimal_model import (FitQuality, Identificat
 
 __all__ = ['DEFAULT_COMMAND_TOPIC', 'DEFAULT_STATE_TOPIC', 'ForceExperiment', 'ForceModelFit',
            'identify_force_model', 'load_force_experiment', 'simulate_force_model',
-           'design_parameters', 'controller_parameters', 'CONTROLLER_MODEL_PARAMETERS',
-           'FORCE_RESOLUTION_N', 'MIN_EXPLAINED_VARIANCE']
+           'design_parameters', 'controller_parameters', 'FORCE_RESOLUTION_N',
+           'MIN_EXPLAINED_VARIANCE']
 
 DEFAULT_COMMAND_TOPIC = '/valve_command'
 DEFAULT_STATE_TOPIC = '/actuator_state'
@@ -590,14 +590,10 @@ def design_parameters(fit: ForceModelFit,
     return dataclasses.replace(base, **replaced)
 
 
-#: force_controller's design-model parameters -> ConradJensenParameters fields.
-CONTROLLER_MODEL_PARAMETERS = DESIGN_MODEL_FIELDS
-
-
 def controller_parameters(fit: ForceModelFit,
                           base: ConradJensenParameters | None = None) -> dict[str, float]:
     """The ``force_controller`` parameters that make it design from ``fit``
     (:func:`design_parameters`), to set together (``set_parameters_atomically``)."""
     params = design_parameters(fit, base)
     return {name: float(getattr(params, field))
-            for name, field in CONTROLLER_MODEL_PARAMETERS.items()}
+            for name, field in DESIGN_MODEL_FIELDS.items()}
