@@ -8,7 +8,9 @@
 
 SHELL := /bin/bash
 .SHELLFLAGS := -eu -o pipefail -c
-export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+# DDS on loopback UDP only (every recipe's script also sources scripts/env.sh, which sets the same).
+export FASTRTPS_DEFAULT_PROFILES_FILE := $(CURDIR)/hydraulic_common/hydraulic_common/dds/loopback_udp.xml
+export ROS_AUTOMATIC_DISCOVERY_RANGE := SYSTEM_DEFAULT
 
 PACKAGES := hydraulic_interfaces hydraulic_models hydraulic_common hydraulic_plant_sim \
             hydraulic_controllers stewart_observer hydraulic_identification hydraulic_scenarios
@@ -49,10 +51,10 @@ demo: $(BUILD_STAMP)
 	scripts/demo.sh
 
 bench: $(BUILD_STAMP)
-	scripts/bench.sh
+	scripts/bench.sh --write-docs
 
 soak: $(BUILD_STAMP)
-	scripts/soak.sh
+	scripts/soak.sh --write-docs
 
 clean:
 	rm -rf build install log out

@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 
 from hydraulic_common.cli import ArgumentParser, output_directory, positive_float, positive_int
+from hydraulic_common.core.dds_transport import loopback_configured, loopback_environment
 
 WARMUP_S = 15.0      # [s] before the first kill: a full 10000-sample history takes 10 s
 
@@ -194,5 +195,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == '__main__':
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if not loopback_configured():
+        os.environ.update(loopback_environment())
     raise SystemExit(main())

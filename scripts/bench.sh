@@ -9,7 +9,6 @@ cd "$(dirname "$0")/.."
 source scripts/env.sh
 # A domain of this run's own (like scripts/test.sh), DDS on loopback.
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID_OVERRIDE:-$(( ($$ % 90) + 5 ))}
-export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
 echo "${BENCH_MODULE:-bench}: ROS_DOMAIN_ID=$ROS_DOMAIN_ID, load $(cut -d' ' -f1-3 /proc/loadavg)"
 # BENCH_MODULE: another entry point of the bench (scripts/soak.sh: bench.soak).

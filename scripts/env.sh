@@ -1,9 +1,12 @@
 # Source this file (bash): the project's environment for building, running and testing.
-# Every process that makes a ROS node must keep DDS on loopback.
+# Every process that makes a ROS node must keep DDS on loopback: this file makes it so.
 # The setup files ROS generates reference unset variables: source them without `set -u`.
 case $- in *u*) _had_nounset=1; set +u;; *) _had_nounset=0;; esac
 _here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+# DDS on loopback UDP only, no shared memory (FASTRTPS_DEFAULT_PROFILES_FILE +
+# ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT; the profile says why).
+# shellcheck disable=SC1091
+source "$_here/hydraulic_common/hydraulic_common/dds/loopback.sh"
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-42}
 if [[ -f "$_here/.venv/bin/activate" ]]; then
     # shellcheck disable=SC1091

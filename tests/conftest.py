@@ -1,7 +1,7 @@
 """Shared fixtures of the test tiers.
 
 Node tier (in-process): ``ros_context`` gives each test a fresh rclpy ``Context`` on the run's
-own domain (``ROS_DOMAIN_ID``, set by scripts/test.sh or scripts/env.sh), DDS on loopback;
+own domain (``ROS_DOMAIN_ID``, set by scripts/test.sh or scripts/env.sh), DDS on loopback UDP;
 ``ros_executor`` a ``SingleThreadedExecutor`` in it; ``spin_until`` spins that executor until a
 condition holds. rclpy is imported inside the fixtures so the core tier never loads it.
 """
@@ -14,16 +14,17 @@ from typing import Callable
 
 import pytest
 
-_DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
+from hydraulic_common.core.dds_transport import loopback_configured
+
 _SPIN_TIMEOUT_S = 10.0  # generous: a slow machine must not fail a test, only a wrong answer
 
 
 @pytest.fixture(scope='session')
 def ros_domain_id() -> int:
-    """The run's ROS domain (from ``ROS_DOMAIN_ID``); DDS is confined to loopback."""
-    discovery = os.environ.setdefault(_DISCOVERY_RANGE, 'LOCALHOST')
-    if discovery != 'LOCALHOST':
-        pytest.fail(f'{_DISCOVERY_RANGE}={discovery}: tests must keep DDS on LOCALHOST')
+    """The run's ROS domain (from ``ROS_DOMAIN_ID``); DDS is confined to loopback UDP."""
+    if not loopback_configured():
+        pytest.fail('DDS is not on the loopback-UDP profile: run the tests through `make test` '
+                    'or source scripts/env.sh (hydraulic_common/dds/loopback.sh)')
     value = os.environ.get('ROS_DOMAIN_ID')
     if value is None:
         pytest.fail('ROS_DOMAIN_ID is not set: source scripts/env.sh or run scripts/test.sh')

@@ -19,7 +19,7 @@ A scenario (a script, a test, a CI job) uses this module instead of launch files
   ``~/ready``; release the plant (``~/start``); follow it to its end; stop the others; check
   every exit code. A scenario declares its :class:`NodeSpec` list and analyses the bag.
 
-Every child inherits ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` from :func:`child_environment`.
+Every child gets DDS on loopback UDP (no shared memory) from :func:`child_environment`.
 """
 
 from __future__ import annotations
@@ -34,9 +34,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping, Sequence, TextIO
 
+from hydraulic_common.core.dds_transport import loopback_environment
+
 __all__ = ['LaunchError', 'WaitTimeout', 'NodeProcess', 'ProcessGroup', 'GraphProbe',
            'ProgressBar', 'NodeSpec', 'ScenarioRun', 'BAG_RECORDER', 'run_lockstep_scenario',
            'check_exit_codes', 'executable_command', 'child_environment', 'ros_args',
+           'process_group_members',
            'LAYOUT_VARIABLE', 'LAYOUTS', 'scenario_layout', 'compose_arguments',
            'add_layout_option', 'apply_layout_option', 'ComposedStart']
 
@@ -50,9 +53,9 @@ class WaitTimeout(LaunchError):
 
 
 def child_environment(extra: dict[str, str] | None = None) -> dict[str, str]:
-    """This process's environment with DDS kept on loopback (and ``extra`` on top)."""
-    env = dict(os.environ)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    """This process's environment with DDS kept on loopback UDP (the profile of
+    :mod:`hydraulic_common.core.dds_transport`) and ``extra`` on top."""
+    env = loopback_environment()
     env.setdefault('PYTHONUNBUFFERED', '1')
     env.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
     if extra:
@@ -114,7 +117,14 @@ def _process_group_alive(pgid: int) -> bool:
         except PermissionError:
             return True
         return True
-    for entry in proc.iterdir():
+    return bool(process_group_members(pgid, first_only=True))
+
+
+def process_group_members(pgid: int, first_only: bool = False) -> list[int]:
+    """The live processes of group ``pgid`` (a node and any wrapper that started it, e.g.
+    ``ros2 run``), sorted; zombies do not count. Linux (/proc)."""
+    members = []
+    for entry in Path('/proc').iterdir():
         if not entry.name.isdigit():
             continue
         try:
@@ -124,8 +134,10 @@ def _process_group_alive(pgid: int) -> bool:
         # pid (comm) state ppid pgrp ...: comm may hold spaces and parentheses.
         fields = stat[stat.rindex(')') + 2:].split()
         if int(fields[2]) == pgid and fields[0] not in ('Z', 'X'):
-            return True
-    return False
+            members.append(int(entry.name))
+            if first_only:
+                break
+    return sorted(members)
 
 
 def _exit_text(code: int | None) -> str:

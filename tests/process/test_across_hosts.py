@@ -3,10 +3,12 @@ veth pair, made by the test itself.
 
 Host ``io`` runs the plant (realtime) and the recorder, host ``ctl`` the force controller. Each
 namespace holds only its loopback and its end of the veth, so DDS can use nothing but that link;
-discovery stays ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` with the peer named in
-``ROS_STATIC_PEERS`` (unicast discovery to that one address). The test cuts the link
-(``ip link set down``) mid-run: the plant's watchdog must close the valve as it does when the
-controller dies; once the link is up again the loop must resume.
+discovery there is ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` with the peer named in
+``ROS_STATIC_PEERS`` (unicast discovery to that one address), and the loopback-UDP profile the
+test process inherits is removed (``env -u FASTRTPS_DEFAULT_PROFILES_FILE``): one configuration,
+not the profile's 127.0.0.1-only transport mixed with rmw_fastrtps's LOCALHOST settings. The
+test cuts the link (``ip link set down``) mid-run: the plant's watchdog must close the valve as
+it does when the controller dies; once the link is up again the loop must resume.
 
 Needs root and network namespaces; skipped with the reason otherwise.
 """
@@ -83,8 +85,8 @@ def two_hosts():
 def _prefix(hosts, host: str) -> list[str]:
     """Run in ``host``'s namespace, discovering only the other host."""
     peer = hosts['ctl' if host == 'io' else 'io'][1]
-    return ['ip', 'netns', 'exec', hosts[host][0], 'env', 'ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST',
-            f'ROS_STATIC_PEERS={peer}']
+    return ['ip', 'netns', 'exec', hosts[host][0], 'env', '-u', 'FASTRTPS_DEFAULT_PROFILES_FILE',
+            'ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST', f'ROS_STATIC_PEERS={peer}']
 
 
 def _wait_for_commands(hosts, count: int) -> None:

@@ -1,0 +1,58 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  Fast DDS profile of the hydraulic control packages: DDS on the loopback interface only, over
+  UDPv4, with no shared-memory transport.
+
+  Why: Fast DDS 2.14's shared-memory transport guards each port with interprocess mutexes
+  (lock timeout compiled in at 1000 ms) and re-opens a dead reader's port with a health check
+  of up to 1000 ms, in the publishing thread; a reader killed at the wrong moment then stalls
+  every writer of the host for up to a second (docs/safety.md). UDP on loopback has no such
+  shared state between processes.
+
+  Use it with ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT, so that rmw_fastrtps takes the
+  participant settings from this profile as they are (with LOCALHOST it switches the built-in
+  transports off and adds a shared-memory transport of its own), and
+  FASTRTPS_DEFAULT_PROFILES_FILE=<this file>. scripts/env.sh sets both.
+
+  What keeps it on loopback: the only transport is UDPv4 with 127.0.0.1 as its one allowed
+  interface; the locators on which participants listen are unicast 127.0.0.1 (giving them
+  prevents the default multicast locator); peers are found by unicast announcements to
+  127.0.0.1 at the ports of participant ids 0..maxInitialPeersRange-1.
+-->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <transport_descriptors>
+      <transport_descriptor>
+        <transport_id>hydraulic_udp_loopback</transport_id>
+        <type>UDPv4</type>
+        <interfaceWhiteList>
+          <address>127.0.0.1</address>
+        </interfaceWhiteList>
+        <!-- as many processes per domain as rmw_fastrtps's LOCALHOST mode finds (32) -->
+        <maxInitialPeersRange>32</maxInitialPeersRange>
+        <!-- a full socket buffer drops the datagram (reliable writers resend) instead of
+             blocking the publishing thread -->
+        <non_blocking_send>true</non_blocking_send>
+      </transport_descriptor>
+    </transport_descriptors>
+    <participant profile_name="hydraulic_loopback_participant" is_default_profile="true">
+      <rtps>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>hydraulic_udp_loopback</transport_id>
+        </userTransports>
+        <builtin>
+          <metatrafficUnicastLocatorList>
+            <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+          </metatrafficUnicastLocatorList>
+          <initialPeersList>
+            <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+          </initialPeersList>
+        </builtin>
+        <defaultUnicastLocatorList>
+          <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+        </defaultUnicastLocatorList>
+      </rtps>
+    </participant>
+  </profiles>
+</dds>
