@@ -116,7 +116,10 @@ class ControllerNode(StoppableNode):
                                         measured=[0.0] * self.channels,
                                         error=[0.0] * self.channels,
                                         command=[0.0] * self.valve_count)
-        self._status_pub = self.create_publisher(ControllerStatus, '~/status', self.status_qos)
+        # Off the critical path: the command goes out first, the status through a writer that
+        # drops rather than blocks (realtime; inline under use_sim_time).
+        self._status_pub = self.create_noncritical_publisher(ControllerStatus, '~/status',
+                                                             self.status_qos)
         self._guard = InputGuard(self, self._config.guard, self._on_stale, self._status_pub,
                                  self.strategy, channels=self.channels, valves=self.valve_count)
         # The law exists before the first sample can arrive.

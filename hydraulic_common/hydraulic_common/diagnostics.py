@@ -13,7 +13,7 @@ from typing import Callable, Sequence
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
-from hydraulic_common.core.diagnostics import Report
+from hydraulic_common.core.diagnostics import Report, noncritical_report
 from hydraulic_common.parameters import ParameterSpec
 
 __all__ = ['DIAGNOSTICS_TOPIC', 'DiagnosticsPublisher', 'diagnostics_parameter_rows',
@@ -56,13 +56,18 @@ class DiagnosticsPublisher:
         self._name = node.get_name()
         self._hardware_id = hardware_id
         self._collect = collect
-        self._publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
-                                                _DIAGNOSTICS_DEPTH)
+        # Off the loop's critical path where the node offers it (StoppableNode).
+        create = getattr(node, 'create_noncritical_publisher', node.create_publisher)
+        self._publisher = create(DiagnosticArray, DIAGNOSTICS_TOPIC, _DIAGNOSTICS_DEPTH)
         self._timer = node.create_timer(period_s, self.publish)
         self.published = 0
 
     def publish(self) -> None:
-        array = diagnostics_array(self._name, self._hardware_id, self._collect())
+        reports = list(self._collect())
+        noncritical = getattr(self._node, '_noncritical', None)
+        if noncritical:
+            reports.append(noncritical_report({p.topic_name: p.dropped for p in noncritical}))
+        array = diagnostics_array(self._name, self._hardware_id, reports)
         array.header.stamp = self._node.get_clock().now().to_msg()
         self._publisher.publish(array)
         self.published += 1

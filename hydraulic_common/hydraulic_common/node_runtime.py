@@ -38,13 +38,37 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from hydraulic_common.core.dds_transport import transport_problems
+from hydraulic_common.noncritical_publisher import NonCriticalPublisher
 from hydraulic_common.realtime import apply_realtime_priority
 
-__all__ = ['run_node', 'run_nodes', 'StoppableNode', 'make_executor', 'EXECUTOR_VARIABLE']
+__all__ = ['run_node', 'run_nodes', 'StoppableNode', 'make_executor', 'EXECUTOR_VARIABLE',
+           'check_transport_once']
 
 _POLL_S = 0.05  # [s] latency from a signal to the start of the shutdown
 _DRAIN_LIMIT_S = 2.0  # [s] longest a node may keep draining its subscriptions after a stop
 _SETTLE_S = 0.05      # [s] composed: spin at least this long before a node's drain is judged
+
+
+_transport_checked = False
+
+
+def check_transport_once(logger) -> None:
+    """Warn, once per process, if its DDS transport is not the loopback-UDP profile's: shared
+    memory mapped (a dead peer can then block ``publish()`` for up to 1 s) or UDP sockets off
+    loopback. The node keeps working either way."""
+    global _transport_checked
+    if _transport_checked:
+        return
+    _transport_checked = True
+    try:
+        problems = transport_problems()
+    except OSError:                 # no /proc (not Linux): nothing to check
+        return
+    if problems:
+        logger.warn('; '.join(problems) + '. Source scripts/env.sh or '
+                    'share/hydraulic_common/dds/loopback.sh before starting nodes '
+                    '(docs/safety.md, "A dead peer")')
 
 
 class StoppableNode(Node):
@@ -57,8 +81,30 @@ class StoppableNode(Node):
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
+        check_transport_once(self.get_logger())
         self.finished = threading.Event()
         self.exit_code = 0
+        self._noncritical: list[NonCriticalPublisher] = []
+
+    def create_noncritical_publisher(self, message_type, topic: str, qos,
+                                     mode: str | None = None) -> NonCriticalPublisher:
+        """A publisher off the loop's critical path (:mod:`hydraulic_common.noncritical_publisher`):
+        a writer thread in realtime, inline under ``use_sim_time`` (lockstep recordings must not
+        depend on the load) unless ``mode`` says otherwise. Closed by :meth:`destroy_node`."""
+        if mode is None:
+            mode = 'inline' if self.get_parameter('use_sim_time').value else 'thread'
+        publisher = NonCriticalPublisher(self, message_type, topic, qos, mode)
+        self._noncritical.append(publisher)
+        return publisher
+
+    def noncritical_dropped(self) -> int:
+        """Messages its non-critical publishers have dropped so far (writer behind)."""
+        return sum(p.dropped for p in self._noncritical)
+
+    def destroy_node(self) -> None:
+        for publisher in self._noncritical:
+            publisher.close()
+        super().destroy_node()
 
     def finish(self, exit_code: int = 0) -> None:
         """Ask the spin loop to stop after the current callback (thread-safe)."""

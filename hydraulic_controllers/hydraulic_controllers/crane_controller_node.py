@@ -154,7 +154,7 @@ class CraneControllerNode(ControllerNode):
         self._center_m = 0.0                     # stroke at the trajectory start
         self._last_stamp_s = -math.inf
         self._topic_reference: tuple | None = None  # (x [m], v [m/s]); its age: the guard's
-        self._margin_pub = self.create_publisher(Float64, '~/phase_margin', LATCHED_QOS)
+        self._margin_pub = self.create_noncritical_publisher(Float64, '~/phase_margin', LATCHED_QOS)
         self._report_tuning()
 
     def on_reconfigure(self, config: CraneControllerConfig, previous: CraneControllerConfig,

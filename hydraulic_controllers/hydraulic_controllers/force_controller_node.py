@@ -170,7 +170,8 @@ class ForceControllerNode(ControllerNode):
         self._controller = ConradJensenForceController(config.design, config.strategy,
                                                        config.feedback, config.feedforward_model)
         self._reference_n = config.reference_force_n
-        self._design_pub = self.create_publisher(ForceControllerDesign, '~/design', LATCHED_QOS)
+        self._design_pub = self.create_noncritical_publisher(ForceControllerDesign, '~/design',
+                                                             LATCHED_QOS)
         self._publish_design()
 
     def on_reconfigure(self, config: ForceControllerConfig, previous: ForceControllerConfig,

@@ -158,10 +158,11 @@ class StewartControllerNode(ControllerNode):
         self._resumed = False
         self._start: tuple[float, np.ndarray] | None = None
         self._topic_reference: tuple[float, ReferenceSample] | None = None
-        self._estimate_pub = self.create_publisher(PlatformPoseEstimate, '~/estimate',
-                                                   STREAM_PUBLISHER_QOS)
-        self._desired_pub = self.create_publisher(Reference, '~/desired_force',
-                                                  STREAM_PUBLISHER_QOS)
+        # Reports, not the command: off the critical path (see ControllerNode's ~/status).
+        self._estimate_pub = self.create_noncritical_publisher(PlatformPoseEstimate, '~/estimate',
+                                                               STREAM_PUBLISHER_QOS)
+        self._desired_pub = self.create_noncritical_publisher(Reference, '~/desired_force',
+                                                              STREAM_PUBLISHER_QOS)
 
     def on_reconfigure(self, config: StewartControllerConfig,
                        previous: StewartControllerConfig, changed: frozenset[str]) -> None:

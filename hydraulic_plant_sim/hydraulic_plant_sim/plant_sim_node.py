@@ -205,15 +205,19 @@ class PlantSimNode(StoppableNode):
         self._state_msg = self._plant.state_type()
         self._state_pub = self.create_publisher(self._plant.state_type, self._plant.state_topic,
                                                 STREAM_PUBLISHER_QOS)
+        # Everything but the sample goes off the critical path (realtime: a writer thread
+        # that drops rather than blocks; lockstep: inline, so recordings do not depend on load).
+        noncritical_mode = 'inline' if self._lockstep else 'thread'
         self._extra = [(output, self._extra_message(output),
-                        self.create_publisher(output.message_type, output.topic,
-                                              STREAM_PUBLISHER_QOS))
+                        self.create_noncritical_publisher(output.message_type, output.topic,
+                                                          STREAM_PUBLISHER_QOS, noncritical_mode))
                        for output in self._plant.extra_outputs
                        if not output.switch or getattr(self._sim, output.switch)]
         # Its history spans STREAM_HISTORY_S at the initial status_rate_hz (transient local: a
         # deeper one would fill the plant's memory for minutes at 10 Hz).
-        self._status_pub = self.create_publisher(
-            PlantStatus, 'plant_status', stream_publisher_qos(self._sim.status_rate_hz))
+        self._status_pub = self.create_noncritical_publisher(
+            PlantStatus, 'plant_status', stream_publisher_qos(self._sim.status_rate_hz),
+            noncritical_mode)
         self._clock_pub = self.create_publisher(Clock, '/clock', 10) if self._lockstep else None
         self._clock_msg = Clock()            # refilled per sample (publish serialises it)
         self._timing = (StepTimingLog(self._sim.timing_log_path, self._sim.period_s)
@@ -536,17 +540,17 @@ class PlantSimNode(StoppableNode):
             self.get_logger().warn(f'physical limits active: {", ".join(limit_names(limits))} '
                                    f'(steps so far: {self._model.limit_counter.active()})')
         message.command_timed_out = self._schedule.watchdog_active
+        self._published_wall_s = time.monotonic()
+        if self._timing is not None:
+            self._timing.publish_s.append(self._published_wall_s)
+            self._timing.publish_sequence.append(self._step)
+        self._state_pub.publish(message)           # the critical write first
         for output, extra_message, publisher in self._extra:
             if output.when_subscribed and not publisher.get_subscription_count():
                 continue
             extra_message.header.stamp = message.header.stamp
             output.fill(extra_message, measurement)
             publisher.publish(extra_message)
-        self._published_wall_s = time.monotonic()
-        if self._timing is not None:
-            self._timing.publish_s.append(self._published_wall_s)
-            self._timing.publish_sequence.append(self._step)
-        self._state_pub.publish(message)
 
     def _publish_status(self) -> None:
         every = self._sim.status_every_steps

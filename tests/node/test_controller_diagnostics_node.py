@@ -55,7 +55,13 @@ def test_controller_diagnostics_follow_the_sensor(ros_context, node_graph, spin_
     assert spin_until(lambda: _statuses(arrays, 'force_controller'))
     statuses = _statuses(arrays, 'force_controller')
     assert sorted(statuses) == ['force_controller: control cycle',
+                                'force_controller: non-critical publications',
                                 'force_controller: reference', 'force_controller: sensor']
+    # ~/status and /diagnostics go through writers that drop rather than block: none dropped.
+    noncritical = statuses['force_controller: non-critical publications']
+    assert noncritical.level == DiagnosticStatus.OK, noncritical.message
+    assert {v.key for v in noncritical.values} >= {'dropped /force_controller/status',
+                                                   'dropped /diagnostics'}
     assert {s.hardware_id for s in statuses.values()} == {'/force_controller'}
     assert statuses['force_controller: sensor'].level == DiagnosticStatus.WARN   # waiting
     assert spin_until(lambda: publisher.get_subscription_count() >= 1)

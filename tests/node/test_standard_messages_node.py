@@ -158,8 +158,10 @@ def test_plant_diagnostics_name_levels_and_rejected_commands(ros_context, node_g
     node_graph([plant, listener.node])
     assert spin_until(lambda: _statuses(arrays, 'plant_sim'))
     statuses = _statuses(arrays, 'plant_sim')
-    assert sorted(statuses) == ['plant_sim: command watchdog', 'plant_sim: physical limits',
-                                'plant_sim: schedule', 'plant_sim: valve commands']
+    assert sorted(statuses) == ['plant_sim: command watchdog',
+                                'plant_sim: non-critical publications',
+                                'plant_sim: physical limits', 'plant_sim: schedule',
+                                'plant_sim: valve commands']
     assert {s.hardware_id for s in statuses.values()} == {'simulated_force_actuator'}
     watchdog = statuses['plant_sim: command watchdog']
     assert watchdog.level == DiagnosticStatus.WARN          # no command yet

@@ -14,7 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
-__all__ = ['OK', 'WARN', 'ERROR', 'STALE', 'LEVEL_NAMES', 'Report', 'CounterDeltas',
+__all__ = ['OK', 'WARN', 'ERROR', 'STALE', 'LEVEL_NAMES', 'Report', 'noncritical_report',
+           'CounterDeltas',
            'PlantCounters', 'PlantDiagnostics', 'ControllerCounters', 'ControllerDiagnostics']
 
 # The values of DiagnosticStatus.OK / WARN / ERROR / STALE.
@@ -259,3 +260,16 @@ class ControllerDiagnostics:
         return Report('control cycle', level, message, _values(
             ('cycles', c.cycles), ('latest state', c.last_cycle_state or 'none'),
             ('mean cycle time [ms]', mean_ms), ('max cycle time [ms]', c.cycle_time_max_s * 1e3)))
+
+
+def noncritical_report(dropped_by_topic: dict[str, int]) -> Report:
+    """The node's non-critical publications (status, mirrors, diagnostics): OK while none was
+    dropped, WARN once any was (its writer thread fell a whole queue behind the loop)."""
+    dropped = sum(dropped_by_topic.values())
+    values = tuple((f'dropped {topic}', _text(count))
+                   for topic, count in sorted(dropped_by_topic.items()))
+    if dropped:
+        worst = max(dropped_by_topic, key=dropped_by_topic.get)
+        return Report('non-critical publications', WARN,
+                      f'{dropped} dropped (most on {worst}): their writer fell behind', values)
+    return Report('non-critical publications', OK, 'none dropped', values)
