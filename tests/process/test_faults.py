@@ -186,15 +186,9 @@ def test_a_signal_stops_every_other_node_with_exit_code_0(tmp_path, package, exe
 
 # --- kill -9 of the controller ---------------------------------------------------------------
 
-#: [s] a pause of the plant's publications this long right after the kill is Fast DDS's
-#: shared-memory ``healthy_check`` in the plant's ``publish()`` (docs/safety.md: 1 s steps,
-#: intermittent), not our watchdog; nothing of the loop pauses for that long otherwise.
-_MIDDLEWARE_STALL_S = 0.3
-
-
-def _middleware_stall_s(stamps_s: np.ndarray, killed_at: float) -> float:
+def _longest_pause_s(stamps_s: np.ndarray, killed_at: float) -> float:
     """The longest pause between two publications of the plant from 0.1 s before to 3 s after
-    the kill [s]."""
+    the kill [s] (printed: with Fast DDS's shared-memory transport it was up to 1 s here)."""
     near = stamps_s[(stamps_s > killed_at - 0.1) & (stamps_s < killed_at + 3.0)]
     return float(np.diff(near).max()) if near.size > 1 else 0.0
 
@@ -239,16 +233,11 @@ def _kill_and_restart(out_dir):
 
 
 def test_kill_9_of_the_controller_closes_the_valve_and_a_restart_resumes(tmp_path):
-    run, killed_at, restarted_at, restart_stopped_at = _kill_and_restart(tmp_path / 'first')
-    stall_s = _middleware_stall_s(run.stamps_s, killed_at)
-    if stall_s >= _MIDDLEWARE_STALL_S:
-        # The plant's loop was held inside publish() across the kill (docs/safety.md): it did
-        # not publish while the controller was dead, so this run cannot show the release on
-        # the wall clock. Once more; a second such stall fails the test below.
-        print(f'the plant paused publishing for {stall_s:.3f} s after the kill (Fast DDS '
-              'shared-memory healthy_check): run again')
-        run, killed_at, restarted_at, restart_stopped_at = _kill_and_restart(
-            tmp_path / 'second')
+    # One kill, no second chance: on the loopback-UDP transport a dead reader cannot hold the
+    # plant's publish() (docs/safety.md, "A dead peer"), so the release shows on the wall clock.
+    run, killed_at, restarted_at, restart_stopped_at = _kill_and_restart(tmp_path)
+    print(f'longest pause of the plant around the kill: '
+          f'{_longest_pause_s(run.stamps_s, killed_at) * 1e3:.1f} ms')
     forces_n = np.array([m.force for m in run.samples])
 
     # The release still in place when the controller was restarted, the valve at 0 until the
