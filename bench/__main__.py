@@ -7,7 +7,9 @@ Settings (environment, as ``make bench`` passes them through; or the options bel
 * ``BENCH_BASELINE_DURATION_S`` (20): measured seconds of each baseline run;
 * ``BENCH_REALTIME_PRIORITY`` (0): SCHED_FIFO priority for every process of the loops
   (nodes and baselines alike; 0 = normal scheduling, as the nodes run by default);
-* ``BENCH_WATCHDOG_TRIALS`` (5): controller kills for the watchdog figure.
+* ``BENCH_WATCHDOG_TRIALS`` (5): controller kills for the watchdog figure;
+* ``BENCH_STORM_KILLS`` (100), ``BENCH_STORM_KILL_PERIOD_S`` (1.0): subscriber kills of the
+  kill storm (``bench.kill_storm``, loopback UDP against shared memory) and the time between.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from hydraulic_common.atomic_file import write_atomically
 from hydraulic_common.cli import (ArgumentParser, env_default, non_negative_int, output_directory,
                                   positive_float, positive_int)
 from bench import graph, offline
+from bench import kill_storm
 from bench.cores import core_step_costs
 from bench.report import format_report
 from bench.stats import loop_figures, median_of_runs
@@ -93,9 +96,16 @@ def main(argv: list[str] | None = None) -> int:
                         default=env('BENCH_REALTIME_PRIORITY', 0, non_negative_int))
     parser.add_argument('--watchdog-trials', type=positive_int,
                         default=env('BENCH_WATCHDOG_TRIALS', 5, positive_int))
+    parser.add_argument('--storm-kills', type=positive_int,
+                        default=env('BENCH_STORM_KILLS', 100, positive_int))
+    parser.add_argument('--storm-kill-period', type=positive_float,
+                        default=env('BENCH_STORM_KILL_PERIOD_S', 2.0, positive_float))
+    parser.add_argument('--write-docs', action='store_true',
+                        help='write the tables into docs/performance.md (bench:latest) and '
+                             'docs/safety.md (kill_storm:latest)')
     parser.add_argument('--skip', action='append', default=[],
-                        choices=('loops', 'disturbance', 'cores', 'scenarios', 'identification',
-                                 'watchdog'))
+                        choices=('loops', 'kill_storm', 'disturbance', 'cores', 'scenarios',
+                                 'identification', 'watchdog'))
     args = parser.parse_args(argv)
     if args.priority:
         os.environ['HYDRAULIC_REALTIME_PRIORITY'] = str(args.priority)
@@ -107,6 +117,8 @@ def main(argv: list[str] | None = None) -> int:
                      'baseline_duration_s': args.baseline_duration,
                      'realtime_priority': args.priority,
                      'watchdog_trials': args.watchdog_trials,
+                     'storm_kills': args.storm_kills,
+                     'storm_kill_period_s': args.storm_kill_period,
                      'warmup_s': graph.WARMUP_S},
         'machine': {'cpus': os.cpu_count(), 'python': platform.python_version(),
                     'kernel': platform.release(), 'load_before': _loadavg(),
@@ -156,6 +168,11 @@ def main(argv: list[str] | None = None) -> int:
             result['loops'][name] = entry
         result['machine']['load_during'] = {'min': min(loads), 'median': statistics.median(loads),
                                             'max': max(loads)}
+    if 'kill_storm' not in args.skip:
+        _progress(f'kill storm: {args.storm_kills} subscriber kills every '
+                  f'{args.storm_kill_period:g} s, per DDS configuration')
+        result['kill_storm'] = kill_storm.run(args.storm_kills, args.storm_kill_period,
+                                              list(kill_storm.CONFIGS), args.out / 'kill_storm')
     if 'cores' not in args.skip:
         _progress('core step costs')
         result['cores'] = core_step_costs()
@@ -185,7 +202,30 @@ def main(argv: list[str] | None = None) -> int:
     write_atomically(args.out / 'latest.txt', table + '\n')
     _progress(f'wrote {args.out / "latest.json"} and latest.txt '
               f'({result["bench_wall_s"] / 60:.1f} min)')
+    if args.write_docs:
+        _progress(f'wrote {write_docs(result, table)}')
+        if 'kill_storm' in result:
+            _progress(f'wrote {kill_storm.write_docs(result["kill_storm"])}')
     return 0
+
+
+DOCS_PAGE = Path('docs/performance.md')
+
+
+def write_docs(result: dict, table: str, page: Path = DOCS_PAGE) -> Path:
+    """Replace the ``bench:latest`` block of ``page`` by this run's table, with its command,
+    date and machine load (written by the run, never by hand)."""
+    from hydraulic_scenarios.reproduce import rewrite_blocks
+
+    settings, machine = result['settings'], result['machine']
+    during = machine.get('load_during', {})
+    head = (f'`make bench` ({", ".join(f"{k}={v}" for k, v in settings.items())}), started '
+            f'{machine["started"]}, {machine["cpus"]} CPUs, load {machine["load_before"][0]:.2f} '
+            f'before' + (f', {during["median"]:.2f} median during' if during else '')
+            + f'; {result["bench_wall_s"] / 60:.1f} min:')
+    block = head + '\n\n' + '\n'.join('    ' + line if line else '' for line in table.split('\n'))
+    write_atomically(page, rewrite_blocks(page.read_text(), {'latest': block}, kind='bench'))
+    return page
 
 
 if __name__ == '__main__':

@@ -144,6 +144,31 @@ def _wins_against_naive(loops: dict) -> list[str]:
     return lines
 
 
+def _kill_storm_lines(storm: dict) -> list[str]:
+    """Per DDS configuration: the plant's and the controller's worst publish() and the plant's
+    state gaps at the subscriber kills (bench.kill_storm)."""
+    lines = [f'kill storm ({storm["kills"]} subscriber kills, one per '
+             f'{storm["kill_period_s"]:g} s: {", ".join(storm["victims"])}), '
+             'publish() wall time [ms]:']
+    for config, entry in storm['configs'].items():
+        parts = []
+        for node in ('plant', 'controller'):
+            figures = entry.get(node, {}).get('publish')
+            if figures is None:
+                parts.append(f'{node} -')
+                continue
+            parts.append(f'{node} max {_number(figures["max_ms"], "ms")} p99.9 '
+                         f'{_number(figures["p999_ms"], "ms")} (>5 ms: {figures["over_5ms"]}, '
+                         f'>2 ms: {figures["over_2ms"]})')
+        gap = entry.get('plant', {}).get('state_gap')
+        if gap is not None:
+            parts.append(f'state gap at a kill max {_number(gap["max_ms"], "ms")} median '
+                         f'{_number(gap["median_ms"], "ms")} (>5 ms: {gap["kills_over_5ms"]}/'
+                         f'{entry["kills_done"]} kills)')
+        lines.append(f'  {config:14s} ' + '; '.join(parts))
+    return lines
+
+
 def format_report(result: dict) -> str:
     settings, machine = result['settings'], result['machine']
     lines = [f'make bench: {settings["repeats"]} x {settings["duration_s"]:g} s graph runs, '
@@ -198,5 +223,7 @@ def format_report(result: dict) -> str:
                 f'({dog["measured"]}/{dog["trials"]} kills measured)')
         else:
             lines.append(f'watchdog: no kill measured ({dog["trials"]} trials)')
+    if 'kill_storm' in result:
+        lines += ([''] if lines[-1] else []) + _kill_storm_lines(result['kill_storm'])
     lines.append(f'bench wall time {result.get("bench_wall_s", 0.0) / 60:.1f} min')
     return '\n'.join(line.rstrip() for line in lines)

@@ -130,10 +130,14 @@ def _run_in_own_group(command: list[str], env: dict[str, str], index: int, total
                     continue
 
 
-def rewrite_blocks(text: str, blocks: dict[str, str]) -> str:
-    """``text`` with every marked block replaced; the names of both sides must agree."""
+def rewrite_blocks(text: str, blocks: dict[str, str], kind: str = 'reproduce') -> str:
+    """``text`` with every block marked ``<!-- KIND:NAME begin -->`` ... ``<!-- KIND:NAME end
+    -->`` replaced; the names of both sides must agree. Blocks of other kinds (another command
+    writes them: ``make bench``, ``make soak``) are left alone."""
+    marker = _MARKER if kind == 'reproduce' else re.compile(
+        rf'<!-- {re.escape(kind)}:([A-Za-z0-9_.-]+) (begin|end) -->')
     spans: dict[str, list[tuple[str, re.Match]]] = {}
-    for match in _MARKER.finditer(text):
+    for match in marker.finditer(text):
         spans.setdefault(match.group(1), []).append((match.group(2), match))
     for name, found in spans.items():
         kinds = [kind for kind, _ in found]

@@ -42,7 +42,7 @@ def _fill(places: dict[str, str], text: str) -> str:
 
 
 def _command(program: str) -> list[str]:
-    if program in ('bench', 'bench.soak', 'bench.writer_history'):
+    if program in ('bench', 'bench.soak', 'bench.writer_history', 'bench.kill_storm'):
         return [sys.executable, '-m', program]
     return executable_command(PACKAGES[program], program)
 
@@ -99,6 +99,14 @@ CASES = [
     ('bench.soak', ['--duration', '30', '--settle', '60'], 'settle_s'),
     ('bench.writer_history', ['--variants', 'volatile:abc'], "'volatile:abc'"),
     ('bench.writer_history', ['--kills', '0'], "--kills: '0'"),
+    ('bench.kill_storm', ['--kills', '0'], "--kills: '0'"),
+    ('bench.kill_storm', ['--kills', 'abc'], "--kills: 'abc'"),
+    ('bench.kill_storm', ['--kill-period', '-1'], "--kill-period: '-1'"),
+    ('bench.kill_storm', ['--configs', 'loopback_udp,nope'], "'loopback_udp,nope'"),
+    ('bench.kill_storm', ['--out', 'TEXT'], 'TEXT'),
+    ('bench', ['--storm-kills', '0'], "--storm-kills: '0'"),
+    ('bench', ['--storm-kill-period', 'abc'], "--storm-kill-period: 'abc'"),
+    ('bench', ['--skip', 'nope'], "'nope'"),
 ]
 
 
@@ -122,11 +130,15 @@ def test_bad_input_is_one_line_and_a_non_zero_exit(places, tmp_path, program, ar
     assert not list(tmp_path.iterdir()), 'bad input must be refused before anything is written'
 
 
-def test_a_bad_environment_default_names_the_variable(tmp_path):
-    env = child_environment({'BENCH_DURATION_S': 'abc', 'PYTHONPATH': os.pathsep.join(
+@pytest.mark.parametrize('variable, value, reason', [
+    ('BENCH_DURATION_S', 'abc', 'not a number'),
+    ('BENCH_STORM_KILLS', '0', 'not a positive integer'),
+])
+def test_a_bad_environment_default_names_the_variable(tmp_path, variable, value, reason):
+    env = child_environment({variable: value, 'PYTHONPATH': os.pathsep.join(
         [str(REPO), *filter(None, [os.environ.get('PYTHONPATH')])])})
     result = subprocess.run([sys.executable, '-m', 'bench'], cwd=tmp_path, env=env,
                             capture_output=True, text=True, timeout=120)
     assert result.returncode != 0 and 'Traceback' not in result.stderr
-    assert result.stderr.strip() == "bench: environment variable BENCH_DURATION_S: 'abc' is " \
-                                    "not a number"
+    assert result.stderr.strip() == f"bench: environment variable {variable}: '{value}' is " \
+                                    f"{reason}"

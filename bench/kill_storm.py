@@ -1,0 +1,523 @@
+"""``python -m bench.kill_storm``: publish() wall times of the realtime loop while subscribers
+are SIGKILLed and restarted, under the loopback-UDP DDS profile and the old shared-memory
+configuration, side by side.
+
+    python -m bench.kill_storm [--kills 100] [--kill-period 2.0] [--write-docs]
+                               [--configs loopback_udp,shared_memory] [--out DIR]
+
+Per configuration (:func:`hydraulic_common.core.dds_transport.loopback_environment` /
+:func:`~hydraulic_common.core.dds_transport.shared_memory_environment`, passed to every child):
+
+* measured, alive for the whole storm, stopped with SIGINT at its end: ``plant_sim``
+  (realtime, force_actuator, 1 kHz) and ``force_controller`` (``state_feedback_integral``,
+  500 N), each the real node class in a wrapper process (as ``bench.hop_breakdown``) whose
+  every ``publish()`` - of each rclpy Publisher of the node and each
+  :class:`~hydraulic_common.noncritical_publisher.NonCriticalPublisher` (its ``publish`` is
+  the loop's hand-over; the rclpy Publisher under it is written by the writer thread and is
+  not counted) - is timed (monotonic start, wall duration) and tagged with its topic; saved as
+  ``.npz`` at shutdown;
+* victims, killed in rotation (``kill -9`` of the process group) every ``--kill-period`` and
+  restarted at once: ``bag_recorder`` (a fresh bag each time), a second ``force_controller``
+  in namespace ``/storm`` (subscribes to ``/actuator_state``, commands ``/storm/valve_command``,
+  which nothing reads) and an echo subscriber (``--echo`` mode of this module: volatile,
+  reliable) of ``/actuator_state``, ``/valve_command``, ``/force_controller/status``.
+
+Figures (:func:`storm_figures`, ROS-free): per measured node over its publish() calls from
+the first kill to the last kill + one period: max, p99.9, median, counts over 5 ms and over
+2 ms; the plant's longest interval between successive ``/actuator_state`` publications that
+overlaps [kill, kill + period] per kill (max over kills, median, kills over 5 ms); the five
+slowest publish() calls with topic and time after the latest kill. Table on stdout,
+``<out>/kill_storm.json`` (atomic), progress on stderr.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ['main', 'run_storm', 'publish_figures', 'kill_gaps', 'gap_figures',
+           'worst_publishes', 'storm_figures', 'format_table', 'CONFIGS', 'VICTIMS']
+
+CONFIGS = ('loopback_udp', 'shared_memory')
+VICTIMS = ('bag_recorder', 'storm_controller', 'echo')
+ECHO_TOPICS = ('/actuator_state', '/valve_command', '/force_controller/status')
+STATE_TOPIC = '/actuator_state'
+WARMUP_S = 4.0            # [s] graph up before the first kill (discovery, matching)
+SLOW_MS = (5.0, 2.0)      # publish() wall-time thresholds counted
+GAP_MS = 5.0              # a kill whose state gap exceeds this is counted
+WORST = 5
+
+
+def _progress(text: str) -> None:
+    print(f'[kill_storm {time.strftime("%H:%M:%S")}] {text}', file=sys.stderr, flush=True)
+
+
+# ---------------------------------------------------------------- analysis (ROS-free)
+
+def publish_figures(wall_ns: np.ndarray) -> dict:
+    """max, p99.9, median [ms] and counts over :data:`SLOW_MS` of publish() wall times [ns]."""
+    wall_ms = np.asarray(wall_ns, dtype=np.float64) * 1e-6
+    figures: dict = {'calls': int(wall_ms.size)}
+    if wall_ms.size == 0:
+        figures.update(max_ms=math.nan, p999_ms=math.nan, median_ms=math.nan)
+    else:
+        figures.update(max_ms=float(wall_ms.max()),
+                       p999_ms=float(np.percentile(wall_ms, 99.9)),
+                       median_ms=float(np.median(wall_ms)))
+    for threshold in SLOW_MS:
+        figures[f'over_{threshold:g}ms'] = int(np.count_nonzero(wall_ms > threshold))
+    return figures
+
+
+def kill_gaps(publish_ns: np.ndarray, kills_ns: np.ndarray, period_ns: int) -> np.ndarray:
+    """Per kill, the longest interval [ms] between two successive publications (``publish_ns``,
+    monotonic) that overlaps [kill, kill + period] - so a stall that spans the kill or the
+    window's end counts whole. NaN for a kill without a publication on both sides."""
+    times = np.sort(np.asarray(publish_ns, dtype=np.int64))
+    gaps = np.full(len(kills_ns), math.nan)
+    if times.size < 2:
+        return gaps
+    intervals = np.diff(times)            # interval i: times[i] -> times[i + 1]
+    for index, kill in enumerate(np.asarray(kills_ns, dtype=np.int64)):
+        end = kill + period_ns
+        # intervals with times[i + 1] > kill and times[i] < end
+        first = int(np.searchsorted(times, kill, side='right')) - 1
+        last = int(np.searchsorted(times, end, side='left')) - 1
+        first, last = max(first, 0), min(last, intervals.size - 1)
+        if first > last or times[first] >= end or times[first + 1] <= kill:
+            continue
+        gaps[index] = float(intervals[first:last + 1].max()) * 1e-6
+    return gaps
+
+
+def gap_figures(gaps_ms: np.ndarray, threshold_ms: float = GAP_MS) -> dict:
+    """max and median of the per-kill gaps [ms], kills measured, kills over ``threshold_ms``."""
+    gaps = np.asarray(gaps_ms, dtype=np.float64)
+    measured = gaps[np.isfinite(gaps)]
+    return {'kills_measured': int(measured.size),
+            'max_ms': float(measured.max()) if measured.size else math.nan,
+            'median_ms': float(np.median(measured)) if measured.size else math.nan,
+            f'kills_over_{threshold_ms:g}ms': int(np.count_nonzero(measured > threshold_ms))}
+
+
+def worst_publishes(start_ns: np.ndarray, wall_ns: np.ndarray, topic_index: np.ndarray,
+                    topics: list[str], kills_ns: np.ndarray, count: int = WORST) -> list[dict]:
+    """The ``count`` slowest publish() calls, slowest first: wall [ms], topic, seconds after
+    the latest kill at or before its start (None: before the first kill)."""
+    wall = np.asarray(wall_ns, dtype=np.int64)
+    order = np.argsort(wall, kind='stable')[::-1][:count]
+    kills = np.sort(np.asarray(kills_ns, dtype=np.int64))
+    worst = []
+    for i in order:
+        start = int(start_ns[i])
+        before = int(np.searchsorted(kills, start, side='right')) - 1
+        worst.append({'wall_ms': float(wall[i]) * 1e-6, 'topic': topics[int(topic_index[i])],
+                      'after_kill_s': None if before < 0 else (start - int(kills[before])) * 1e-9})
+    return worst
+
+
+def storm_figures(log: dict[str, np.ndarray], kills_ns: np.ndarray, period_ns: int,
+                  state_topic: str | None = None) -> dict:
+    """Figures of one measured node from its publish log (``topics``, ``topic_index``,
+    ``start_ns``, ``wall_ns``) over the storm [first kill, last kill + period]; with
+    ``state_topic``, the per-kill gaps of that topic's publications too."""
+    topics = [str(t) for t in log['topics']]
+    start, wall, index = (np.asarray(log[k], dtype=np.int64)
+                          for k in ('start_ns', 'wall_ns', 'topic_index'))
+    kills = np.sort(np.asarray(kills_ns, dtype=np.int64))
+    if kills.size:
+        inside = (start >= kills[0]) & (start <= kills[-1] + period_ns)
+    else:
+        inside = np.zeros(start.size, dtype=bool)
+    figures = {'publish': publish_figures(wall[inside]),
+               'per_topic_calls': {topic: int(np.count_nonzero(inside & (index == i)))
+                                   for i, topic in enumerate(topics)},
+               'per_topic': {topic: publish_figures(wall[inside & (index == i)])
+                             for i, topic in enumerate(topics)
+                             if np.any(inside & (index == i))},
+               'worst': worst_publishes(start[inside], wall[inside], index[inside], topics,
+                                        kills)}
+    if state_topic is not None:
+        state = start[index == topics.index(state_topic)] if state_topic in topics \
+            else np.zeros(0, np.int64)
+        gaps = kill_gaps(state, kills, period_ns)
+        figures['state_gap'] = gap_figures(gaps)
+        figures['state_gap']['per_kill_ms'] = [None if math.isnan(g) else g for g in gaps]
+    return figures
+
+
+def _cell(value) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return '-'
+    if isinstance(value, int):
+        return str(value)
+    return f'{value:.3f}' if abs(value) < 10 else f'{value:.1f}'
+
+
+def format_table(result: dict) -> str:
+    """The configurations as columns: publish() figures of plant and controller, the plant's
+    state gaps at kills, then the five slowest publish() calls of each."""
+    configs = list(result['configs'])
+    width = max(16, *(len(c) + 2 for c in configs))
+    header = f'{"kill storm (" + str(result["kills"]) + " kills)":44s}' + ''.join(
+        f'{c:>{width}s}' for c in configs)
+    lines = [header, '-' * len(header)]
+
+    def row(label: str, get) -> None:
+        cells = []
+        for config in configs:
+            try:
+                cells.append(_cell(get(result['configs'][config])))
+            except (KeyError, TypeError, AttributeError, ValueError, IndexError):
+                cells.append('-')
+        lines.append(f'{label:44s}' + ''.join(f'{c:>{width}s}' for c in cells))
+
+    row('kills done', lambda r: r['kills_done'])
+    row('load average during the storm, median', lambda r: r['load']['median'])
+    row('load average during the storm, max', lambda r: r['load']['max'])
+    row('plant overruns', lambda r: int(r['plant_summary'].split(' overruns')[0].split()[-1]))
+    row('plant samples skipped',
+        lambda r: int(r['plant_summary'].split(' samples skipped')[0].split()[-1]))
+    for node in ('plant', 'controller'):
+        row(f'{node} publish() calls', lambda r, n=node: r[n]['publish']['calls'])
+        row(f'{node} publish() max [ms]', lambda r, n=node: r[n]['publish']['max_ms'])
+        row(f'{node} publish() p99.9 [ms]', lambda r, n=node: r[n]['publish']['p999_ms'])
+        row(f'{node} publish() median [ms]', lambda r, n=node: r[n]['publish']['median_ms'])
+        for threshold in SLOW_MS:
+            key = f'over_{threshold:g}ms'
+            row(f'{node} publish() > {threshold:g} ms',
+                lambda r, n=node, k=key: r[n]['publish'][k])
+    for node, topic in (('plant', STATE_TOPIC), ('controller', '/valve_command')):
+        row(f'{node} {topic} publish() max [ms]',
+            lambda r, n=node, t=topic: r[n]['per_topic'][t]['max_ms'])
+        row(f'{node} {topic} publish() > 5 ms',
+            lambda r, n=node, t=topic: r[n]['per_topic'][t]['over_5ms'])
+    row('plant state gap at a kill, max [ms]', lambda r: r['plant']['state_gap']['max_ms'])
+    for victim in VICTIMS:
+        row(f'  ... at a kill of {victim}, max [ms]',
+            lambda r, v=victim: max((g for g, k in zip(r['plant']['state_gap']['per_kill_ms'],
+                                                        r['kill_victims'])
+                                     if k == v and g is not None), default=math.nan))
+    row('plant state gap at a kill, median [ms]', lambda r: r['plant']['state_gap']['median_ms'])
+    row(f'kills with a state gap > {GAP_MS:g} ms',
+        lambda r: r['plant']['state_gap'][f'kills_over_{GAP_MS:g}ms'])
+    for config in configs:
+        entry = result['configs'][config]
+        for node in ('plant', 'controller'):
+            worst = entry.get(node, {}).get('worst', [])
+            lines.append(f'{config} {node}: slowest publish() [ms] '
+                         + (', '.join(f'{w["wall_ms"]:.2f} {w["topic"]} ('
+                                      + ('before the first kill' if w['after_kill_s'] is None
+                                         else f'+{w["after_kill_s"]:.3f} s')
+                                      + ')' for w in worst) or '-'))
+    return '\n'.join(lines)
+
+
+# ---------------------------------------------------------------- the measured nodes
+
+class _PublishLog:
+    """Preallocated (topic, start, wall) rows; ``record`` is safe from several threads
+    (``next`` of an itertools counter is atomic under the GIL)."""
+
+    def __init__(self, capacity: int) -> None:
+        self.topics: list[str] = []
+        self.index = np.zeros(capacity, np.int16)
+        self.start = np.zeros(capacity, np.int64)
+        self.wall = np.zeros(capacity, np.int64)
+        self._next = itertools.count()
+        self.lost = 0
+
+    def wrap(self, publisher, topic: str) -> None:
+        topic_index = len(self.topics)
+        self.topics.append(topic)
+        publish = publisher.publish
+        index, start_log, wall_log, counter = self.index, self.start, self.wall, self._next
+        clock = time.monotonic_ns
+
+        def timed_publish(*args, **kwargs):
+            start = clock()
+            try:
+                return publish(*args, **kwargs)
+            finally:
+                wall = clock() - start
+                row = next(counter)
+                if row < index.size:
+                    index[row], start_log[row], wall_log[row] = topic_index, start, wall
+                else:
+                    self.lost += 1
+        publisher.publish = timed_publish
+
+    def instrument(self, node) -> None:
+        """Every Publisher of ``node`` and every NonCriticalPublisher (not the Publisher it
+        writes through in its thread: that write is not the loop's)."""
+        noncritical = list(getattr(node, '_noncritical', []))
+        inner = {id(p.publisher) for p in noncritical}
+        for publisher in list(node.publishers):
+            if id(publisher) not in inner:
+                self.wrap(publisher, publisher.topic_name)
+        for publisher in noncritical:
+            self.wrap(publisher, publisher.topic_name)
+
+    def save(self, path: str) -> None:
+        rows = min(next(self._next), self.index.size)
+        np.savez(path, topics=np.asarray(self.topics, dtype=str),
+                 topic_index=self.index[:rows], start_ns=self.start[:rows],
+                 wall_ns=self.wall[:rows], lost=np.int64(self.lost))
+
+
+def _timed(node_class, out: str, capacity: int):
+    class Timed(node_class):
+        def __init__(self, **kwargs) -> None:
+            super().__init__(**kwargs)
+            self._storm_log = _PublishLog(capacity)
+            self._storm_log.instrument(self)
+
+        def on_shutdown(self) -> None:
+            self._storm_log.save(out)        # first: the storm is over, the wait below is not
+            super().on_shutdown()
+
+    Timed.__name__ = f'Storm{node_class.__name__}'
+    return Timed
+
+
+def _role(argv: list[str]) -> int:
+    """``plant|controller OUT CAPACITY --ros-args ...``: the node with every publish() timed."""
+    from hydraulic_common.node_runtime import run_nodes
+
+    role, out, capacity, ros = argv[0], argv[1], int(argv[2]), argv[3:]
+    if role == 'plant':
+        from hydraulic_plant_sim.plant_sim_node import PlantSimNode as node_class
+    else:
+        from hydraulic_controllers.force_controller_node import ForceControllerNode as node_class
+    timed = _timed(node_class, out, capacity)
+    return run_nodes([lambda: timed(cli_args=ros, use_global_arguments=False)], ['kill_storm'])
+
+
+def _echo() -> int:
+    """A plain subscriber of :data:`ECHO_TOPICS` (volatile, reliable), until killed."""
+    import rclpy
+    from hydraulic_interfaces.msg import ActuatorState, ControllerStatus, ValveCommand
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
+    rclpy.init()
+    node = rclpy.create_node('kill_storm_echo')
+    for topic, kind in zip(ECHO_TOPICS, (ActuatorState, ValveCommand, ControllerStatus)):
+        node.create_subscription(kind, topic, lambda _m: None, qos)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, Exception):
+        pass
+    return 0
+
+
+# ---------------------------------------------------------------- the storm
+
+def _start_module(group, name: str, words: list[str]):
+    """Like ``ProcessGroup.start``, for ``python -m bench.kill_storm WORDS`` (the group stops
+    it with the others)."""
+    from hydraulic_scenarios.launch_free import NodeProcess
+
+    command = [sys.executable, '-m', 'bench.kill_storm', *words]
+    node = NodeProcess(name, command, group.log_dir / f'{name}.log')
+    with open(node.log_path, 'wb') as log:
+        log.write(('$ ' + ' '.join(command) + '\n').encode())
+        log.flush()
+        node.process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT,
+                                        stdin=subprocess.DEVNULL, env=group.env,
+                                        start_new_session=True)
+    group.nodes.append(node)
+    return node
+
+
+def _start_victim(group, victim: str, serial: int, out: Path):
+    from hydraulic_scenarios.launch_free import ros_args
+
+    from bench.graph import _controller_parameters
+
+    name = f'{victim}_{serial}'
+    if victim == 'bag_recorder':
+        return group.start(name, 'hydraulic_identification', 'bag_recorder', ros_args(
+            {'topics': list(ECHO_TOPICS), 'output_path': str(out / 'bags' / f'bag_{serial}')}))
+    if victim == 'storm_controller':
+        return group.start(name, 'hydraulic_controllers', 'force_controller', ros_args(
+            _controller_parameters(), {'__node': 'storm_controller', '__ns': '/storm',
+                                       'actuator_state': '/actuator_state'}))
+    return _start_module(group, name, ['--echo'])
+
+
+def _kill(group, node) -> None:
+    """SIGKILL to ``node``'s process group, reaped. What a killed process leaves in /dev/shm
+    under the shared-memory configuration stays there, as it would on a rig."""
+    node.kill()
+    node.process.wait()
+    node.returncode = 0            # killed on purpose: not a failure of the group
+    group.nodes.remove(node)
+
+
+def run_storm(config: str, kills: int, kill_period_s: float, out: Path) -> dict:
+    """One storm under ``config`` (``loopback_udp`` or ``shared_memory``); its figures."""
+    from hydraulic_common.core.dds_transport import loopback_environment, shared_memory_environment
+    from hydraulic_scenarios.launch_free import ProcessGroup, child_environment, ros_args
+
+    from bench.graph import _controller_parameters, bench_pythonpath
+
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    environment = loopback_environment if config == 'loopback_udp' else shared_memory_environment
+    env = environment(child_environment({'PYTHONPATH': bench_pythonpath()}))
+    plant_out, controller_out = out / 'plant_publish.npz', out / 'controller_publish.npz'
+    # rows: ~1.1 k publish() per second (plant), margin for start-up and shutdown
+    capacity = str(int((WARMUP_S + (kills + 1) * kill_period_s + 120.0) * 3000))
+    kills_ns: list[int] = []
+    kill_victims: list[str] = []
+    loads: list[float] = []
+    victims_killed: dict[str, int] = {v: 0 for v in VICTIMS}
+    with ProcessGroup(out / 'logs', env=env, stop_timeout_s=30.0) as group:
+        controller = _start_module(group, 'force_controller', [
+            'controller', str(controller_out), capacity, *ros_args(_controller_parameters())])
+        time.sleep(1.0)            # the controller up before the plant's first sample
+        plant = _start_module(group, 'plant_sim', [
+            'plant', str(plant_out), capacity,
+            *ros_args({'mode': 'realtime', 'start_paused': False})])
+        victims = {v: _start_victim(group, v, 0, out) for v in VICTIMS}
+        serial = 1
+        deadline = time.monotonic() + WARMUP_S
+        while time.monotonic() < deadline:
+            group.check_alive()
+            time.sleep(0.1)
+        next_kill = time.monotonic()
+        for kill in range(kills):
+            victim = VICTIMS[kill % len(VICTIMS)]
+            now = time.monotonic()
+            if next_kill > now:
+                time.sleep(next_kill - now)
+            group.check_alive()
+            kills_ns.append(time.monotonic_ns())
+            kill_victims.append(victim)
+            loads.append(os.getloadavg()[0])
+            _kill(group, victims[victim])
+            victims[victim] = _start_victim(group, victim, serial, out)
+            serial += 1
+            victims_killed[victim] += 1
+            _progress(f'{config}: kill {kill + 1}/{kills} {victim} '
+                      f'(load {os.getloadavg()[0]:.2f})')
+            next_kill += kill_period_s
+        time.sleep(max(0.0, next_kill - time.monotonic()))   # the last kill's window
+        for node in list(victims.values()):
+            group.stop(node)
+        # the controller first: its last zero command still reaches the plant
+        code = {'force_controller': group.stop(controller), 'plant_sim': group.stop(plant)}
+    period_ns = int(kill_period_s * 1e9)
+    result = {'kills_done': len(kills_ns), 'victims_killed': victims_killed,
+              'kill_victims': kill_victims,
+              'load': {'min': min(loads, default=math.nan),
+                       'median': float(np.median(loads)) if loads else math.nan,
+                       'max': max(loads, default=math.nan)},
+              'exit_codes': code, 'kills_ns': kills_ns,
+              # overruns, samples skipped, watchdog trips: how loaded the machine was
+              'plant_summary': _last_line(plant.log_path, 'stopped at step')}
+    for role, path in (('plant', plant_out), ('controller', controller_out)):
+        if not path.exists():
+            result[role] = {'error': f'no publish log {path} (exit {code})'}
+            continue
+        with np.load(path) as data:
+            log = {name: data[name] for name in data.files}
+        result[role] = storm_figures(log, np.asarray(kills_ns), period_ns,
+                                     STATE_TOPIC if role == 'plant' else None)
+        result[role]['rows_lost'] = int(log['lost'])
+    return result
+
+
+def _last_line(path: Path, marker: str) -> str | None:
+    try:
+        lines = path.read_text(errors='replace').splitlines()
+    except OSError:
+        return None
+    found = [line.split(']: ', 1)[-1] for line in lines if marker in line]
+    return found[-1] if found else None
+
+
+def _configs(text: str) -> list[str]:
+    import argparse
+
+    names = [part.strip() for part in text.split(',')]
+    if not names or any(name not in CONFIGS for name in names) or len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(
+            f'{text!r} is not a comma-separated list of {" and ".join(CONFIGS)}')
+    return names
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ['--echo']:
+        return _echo()
+    if argv[:1] in (['plant'], ['controller']):
+        return _role(argv)
+    from hydraulic_common.atomic_file import write_atomically
+    from hydraulic_common.cli import ArgumentParser, output_directory, positive_float, positive_int
+
+    parser = ArgumentParser(prog='kill_storm', description=__doc__.split('\n\n')[0])
+    parser.add_argument('--kills', type=positive_int, default=100)
+    parser.add_argument('--kill-period', type=positive_float, default=2.0, help='[s]')
+    parser.add_argument('--configs', type=_configs, default=list(CONFIGS))
+    parser.add_argument('--out', type=output_directory, default=Path('out/bench/kill_storm'))
+    parser.add_argument('--write-docs', action='store_true',
+                        help='write the table into docs/safety.md (its kill_storm:latest block)')
+    args = parser.parse_args(argv)
+    result = run(args.kills, args.kill_period, args.configs, args.out)
+    print(format_table(result))
+    write_atomically(args.out / 'kill_storm.json', json.dumps(result, indent=1) + '\n')
+    _progress(f'wrote {args.out / "kill_storm.json"}')
+    if args.write_docs:
+        _progress(f'wrote {write_docs(result)}')
+    return 0
+
+
+DOCS_PAGE = Path('docs/safety.md')
+
+
+def docs_block(result: dict) -> str:
+    """The ``kill_storm:latest`` block of docs/safety.md: the command, when, and the table."""
+    return (f'`python -m bench.kill_storm --kills {result["kills"]} --kill-period '
+            f'{result["kill_period_s"]:g}`, {result.get("started", "?")}, this machine '
+            f'(2 cores); the configurations one after the other:\n\n'
+            + '\n'.join('    ' + line if line else '' for line in format_table(result).split('\n')))
+
+
+def write_docs(result: dict, page: Path = DOCS_PAGE) -> Path:
+    """Replace the ``kill_storm:latest`` block of ``page`` by :func:`docs_block`."""
+    from hydraulic_common.atomic_file import write_atomically
+    from hydraulic_scenarios.reproduce import rewrite_blocks
+
+    text = rewrite_blocks(page.read_text(), {'latest': docs_block(result)}, kind='kill_storm')
+    write_atomically(page, text)
+    return page
+
+
+def run(kills: int, kill_period_s: float, configs: list[str], out: Path) -> dict:
+    """Every storm of ``configs``, one after the other; the JSON result."""
+    out.mkdir(parents=True, exist_ok=True)
+    result = {'kills': kills, 'kill_period_s': kill_period_s, 'warmup_s': WARMUP_S,
+              'started': time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime()),
+              'victims': list(VICTIMS), 'configs': {}}
+    for config in configs:
+        _progress(f'{config}: {kills} kills every {kill_period_s:g} s after {WARMUP_S:g} s')
+        result['configs'][config] = run_storm(config, kills, kill_period_s, out / config)
+    return result
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
