@@ -18,8 +18,15 @@ The timing log's arrays grow by :data:`TIMING_LOG_BYTES_PER_MS` in the plant's m
 plant's RSS growth is judged net of them (both figures are reported).
 
 Judge (:func:`judge`): no message lost; RSS growth of each process under 5 % after its first
-``settle_s``; median kill -> 0 A within ``command_timeout_s`` + 5 ms; the bag valid. The
-summary (JSON + text) and a plot go to ``--out`` (``out/soak``); exit code 1 on FAIL.
+``settle_s``; median kill -> 0 A within ``command_timeout_s`` + 5 ms; the bag valid;
+stale-command steps at most :data:`STALE_LIMIT` (2 %) in every ``window_s`` window, the steps
+from each kill to the arrival of the restarted controller's first command left out
+(:func:`stale_windows`; the verdict names the worst window); steps more than one period late
+at most :data:`LATE_LIMIT` (1 %) of the run (:func:`late_steps`); the plant's longest gap
+between two successive sample publications at most :data:`GAP_LIMIT_S` (0.1 s,
+:func:`publication_gaps`). The three timing verdicts count from the warm-up's end
+(:data:`bench.graph.WARMUP_S` after the plant's ``start_s``). The summary (JSON + text) and a
+plot go to ``--out`` (``out/soak``); exit code 1 on FAIL.
 """
 
 from __future__ import annotations
@@ -44,10 +51,17 @@ from bench.stats import loop_figures
 from bench.writer_history import anonymous_kb
 
 __all__ = ['SoakSettings', 'run_soak', 'judge', 'format_summary', 'plot_report', 'main',
-           'RSS_GROWTH_LIMIT', 'WATCHDOG_MARGIN_S']
+           'RSS_GROWTH_LIMIT', 'WATCHDOG_MARGIN_S', 'STALE_LIMIT', 'LATE_LIMIT', 'GAP_LIMIT_S',
+           'restart_intervals', 'stale_windows', 'late_steps', 'publication_gaps']
 
 RSS_GROWTH_LIMIT = 0.05        # [-] RSS growth after the settling time that fails the soak
 WATCHDOG_MARGIN_S = 0.005      # [s] median kill -> 0 A may exceed command_timeout_s by this
+STALE_LIMIT = 0.02             # [-] stale-command steps per window (restarts left out)
+LATE_LIMIT = 0.01              # [-] steps taken more than one period after their due time
+#: [s] The longest gap between two successive sample publications the soak accepts: well above
+#: the VM's own 1-35 ms vCPU stalls, which the project cannot remove, and an order of magnitude
+#: below the 1-s middleware stalls the loopback-UDP profile removed.
+GAP_LIMIT_S = 0.1
 #: StepTimingLog appends per ms: publish (8 + 8), step (8 + 8 + 1), command (8 + 8) bytes.
 TIMING_LOG_BYTES_PER_MS = 49
 _PAGE_BYTES = os.sysconf('SC_PAGE_SIZE')
@@ -231,16 +245,23 @@ def analyse(out_dir: Path, raw: dict) -> dict:
     settings = SoakSettings(**raw['settings'])
     kills = raw['kills']
     log = load_timing(out_dir / 'plant_timing.npz')
+    kills_s = [kill['monotonic_s'] for kill in kills]
+    restarts = restart_intervals(log, kills_s)
     report = {
         'settings': raw['settings'],
         'machine': raw['machine'],
         'kills': kills,
         'progress': raw['progress'],
         'processes': _process_figures(raw['samples'], log, raw['started_s'], settings.settle_s),
-        'windows': _window_figures(log, settings),
+        'windows': _window_figures(log, settings, restarts),
         'watchdog': {'command_timeout_s': settings.command_timeout_s,
-                     **watchdog_times(log, [kill['monotonic_s'] for kill in kills]),
-                     'loop_stall_ms': _stalls_after(log, kills)},
+                     **watchdog_times(log, kills_s),
+                     'loop_stall_ms': _stalls_after(log, kills),
+                     'kill_to_first_command_ms': [
+                         1e3 * (r['resume_s'] - r['kill_s']) if r['resume_s'] is not None
+                         else float('nan') for r in restarts]},
+        'late_steps': late_steps(log),
+        'publication_gap': publication_gaps(log, kills_s),
         'plant': {'watchdog_trips': float(log['watchdog_trips']),
                   'samples_skipped': float(log['samples_skipped']),
                   'overruns': float(log['overruns'])},
@@ -266,6 +287,127 @@ def _stalls_after(log: dict[str, np.ndarray], kills: list[dict]) -> list[float]:
         window = step_s[max(0, begin - 1):end + 1]
         stalls.append(1e3 * float(np.diff(window).max()) if window.size >= 2 else float('nan'))
     return stalls
+
+
+def _first_publications(log: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Sequence numbers and times of each sample's first publication, in sequence order."""
+    sequence, first = np.unique(np.asarray(log['publish_sequence'], np.int64),
+                                return_index=True)
+    return sequence, np.asarray(log['publish_s'], float)[first]
+
+
+def restart_intervals(log: dict[str, np.ndarray], kills_s: list[float]) -> list[dict]:
+    """Per kill (monotonic times ``kills_s``): ``kill_s`` and ``resume_s``, the arrival at the
+    plant of the restarted controller's first command, taken as the first command that arrived
+    after the first step after the kill that the watchdog held at 0 (the old controller's
+    commands still in flight at the kill arrive before that: the watchdog trips only after
+    ``command_timeout_s`` without one; without a watchdog step, the first command after the
+    kill). ``resume_s`` is None when no command arrived after it: nothing is left out then."""
+    command_s = np.sort(np.asarray(log['command_s'], float))
+    step_s = np.asarray(log['step_s'], float)
+    held = np.asarray(log['step_watchdog']).astype(bool)
+    intervals = []
+    for kill_s in kills_s:
+        zero = step_s[(step_s > kill_s) & held]
+        silent_s = float(zero[0]) if zero.size else float(kill_s)
+        after = command_s[command_s > silent_s]
+        intervals.append({'kill_s': float(kill_s),
+                          'resume_s': float(after[0]) if after.size else None})
+    return intervals
+
+
+def stale_windows(log: dict[str, np.ndarray], begins_s: list[float], window_s: float,
+                  restarts: list[dict]) -> list[dict]:
+    """Per window (``begins_s`` after the plant's ``start_s``, ``window_s`` long; a sample is
+    in it when its first publication is, as in :func:`bench.stats.loop_figures`): the steps,
+    the stale ones (step k -> k+1 is stale when no answer to sample k had arrived when it took
+    its commands, see :mod:`bench.stats`), and the same with the steps of each restart left
+    out - those that took their commands after a kill and no later than the restarted
+    controller's first command arrived (``restarts``: :func:`restart_intervals`; an interval
+    without ``resume_s`` leaves nothing out). ``stale_share`` counts every step,
+    ``stale_share_counted`` (judged against :data:`STALE_LIMIT`) only those not left out;
+    nan without steps."""
+    start_s = float(log['start_s'])
+    sequence, publish_s = _first_publications(log)
+    command_sequence = np.asarray(log['command_sequence'], np.int64)
+    answered, answer_first = np.unique(command_sequence, return_index=True)
+    answer_s = np.full(sequence.size, np.inf)
+    if answered.size:
+        where = np.minimum(np.searchsorted(answered, sequence), answered.size - 1)
+        hit = answered[where] == sequence
+        answer_s[hit] = np.asarray(log['command_s'], float)[answer_first][where[hit]]
+    step_index = np.asarray(log['step_index'], np.int64)
+    step_at = np.full(sequence.size, np.nan)
+    if step_index.size:
+        where = np.minimum(np.searchsorted(step_index, sequence), step_index.size - 1)
+        hit = step_index[where] == sequence
+        step_at[hit] = np.asarray(log['step_s'], float)[where[hit]]
+    stepped = np.isfinite(step_at)        # the last sample of a run has no step after it
+    stale = stepped & ~(answer_s <= step_at)
+    excluded = np.zeros(sequence.size, bool)
+    for restart in restarts:
+        if restart.get('resume_s') is not None:
+            excluded |= (step_at > restart['kill_s']) & (step_at <= restart['resume_s'])
+    figures = []
+    for begin_s in begins_s:
+        inside = stepped & (publish_s >= start_s + begin_s) & (publish_s <= start_s + begin_s
+                                                                 + window_s)
+        steps, stale_steps = int(inside.sum()), int((inside & stale).sum())
+        counted = inside & ~excluded
+        counted_steps, counted_stale = int(counted.sum()), int((counted & stale).sum())
+        figures.append({
+            't_s': float(begin_s), 'steps': steps, 'stale_steps': stale_steps,
+            'excluded_steps': steps - counted_steps,
+            'excluded_stale_steps': stale_steps - counted_stale,
+            'stale_share': stale_steps / steps if steps else float('nan'),
+            'stale_share_counted': (counted_stale / counted_steps if counted_steps
+                                    else float('nan'))})
+    return figures
+
+
+def late_steps(log: dict[str, np.ndarray], from_s: float = WARMUP_S) -> dict:
+    """Steps the plant took more than one period late, from ``from_s`` after its ``start_s``.
+
+    Step k -> k+1 is due at ``start_s + (k + 1) * period_s`` (the absolute schedule of
+    :mod:`hydraulic_plant_sim.core.realtime_schedule`; sample k+1 is published right after the
+    step); it is *late* when it took its commands (``step_s``) more than ``period_s`` after
+    that. Every step counts, those of samples simulated without being published as well; the
+    samples a catch-up publishes back to back after a stall are each late - that is intended.
+    Counted: the steps due at or after ``start_s + from_s``. Returns the steps, the late ones,
+    their share (nan without steps) and the largest lateness [ms]."""
+    period_s, start_s = float(log['period_s']), float(log['start_s'])
+    step_index = np.asarray(log['step_index'], np.int64)
+    lateness_s = np.asarray(log['step_s'], float) - (start_s + (step_index + 1) * period_s)
+    lateness_s = lateness_s[(step_index + 1) * period_s >= from_s - 1e-12]
+    late = int(np.count_nonzero(lateness_s > period_s))
+    return {'steps': int(lateness_s.size), 'late': late,
+            'late_share': late / lateness_s.size if lateness_s.size else float('nan'),
+            'max_lateness_ms': 1e3 * float(lateness_s.max()) if lateness_s.size
+            else float('nan')}
+
+
+def publication_gaps(log: dict[str, np.ndarray], kills_s: list[float],
+                     from_s: float = WARMUP_S, after_kill_s: float = STALL_WINDOW_S) -> dict:
+    """The plant's longest gap between two successive sample publications (``publish_s``, in
+    time order; a gap counts when it ends at or after ``start_s + from_s``): overall, where it
+    ended (``at_s``, after ``start_s``), and per kill the longest of those overlapping the
+    ``after_kill_s`` after it, the one spanning the kill included ([ms]; nan without one)."""
+    start_s = float(log['start_s'])
+    publish_s = np.sort(np.asarray(log['publish_s'], float))
+    gaps_s = np.diff(publish_s)
+    ends_s = publish_s[1:]
+    counted = ends_s >= start_s + from_s
+    if counted.any():
+        worst = int(np.argmax(np.where(counted, gaps_s, -np.inf)))
+        overall_ms, at_s = 1e3 * float(gaps_s[worst]), float(ends_s[worst] - start_s)
+    else:
+        overall_ms, at_s = float('nan'), float('nan')
+    per_kill = []
+    for kill_s in kills_s:
+        near = (ends_s > kill_s) & (publish_s[:-1] <= kill_s + after_kill_s)
+        per_kill.append(1e3 * float(gaps_s[near].max()) if near.any() else float('nan'))
+    return {'max_ms': overall_ms, 'at_s': at_s, 'after_kill_s': after_kill_s,
+            'after_kill_max_ms': per_kill}
 
 
 def _recorder_lag(bag_path: Path, raw: dict, bin_s: float) -> dict:
@@ -337,7 +479,11 @@ def _process_figures(samples: dict[str, list[list[float]]], log: dict[str, np.nd
     return figures
 
 
-def _window_figures(log: dict[str, np.ndarray], settings: SoakSettings) -> list[dict]:
+def _window_figures(log: dict[str, np.ndarray], settings: SoakSettings,
+                    restarts: list[dict] = ()) -> list[dict]:
+    """Per ``window_s`` after the warm-up: :func:`bench.stats.loop_figures`' rate, stale,
+    skipped and round-trip figures, and :func:`stale_windows`' counts with the restarts
+    left out."""
     windows = []
     begin_s = WARMUP_S
     while begin_s + settings.window_s <= WARMUP_S + settings.duration_s + 1e-9:
@@ -350,6 +496,10 @@ def _window_figures(log: dict[str, np.ndarray], settings: SoakSettings) -> list[
                         'skipped_share': figures['skipped_share'],
                         'round_trip_p99_us': figures['round_trip_p99_us']})
         begin_s += settings.window_s
+    stale = stale_windows(log, [w['t_s'] for w in windows], settings.window_s, list(restarts))
+    for window, counts in zip(windows, stale):
+        window.update({key: value for key, value in counts.items()
+                       if key not in ('t_s', 'stale_share')})
     return windows
 
 
@@ -495,7 +645,40 @@ def judge(report: dict) -> list[tuple[str, bool, str]]:
     bag = report.get('bag', {'valid': False, 'problems': ['no bag figures']})
     verdicts.append(('bag valid', bool(bag['valid']), '; '.join(bag['problems']) or
                      'read_bag reads every topic; complete and contiguous between kills'))
+    verdicts.append(_stale_verdict(report))
+    late = report.get('late_steps')
+    verdicts.append((f'steps more than one period late <= {LATE_LIMIT:.0%}',
+                     bool(late) and late['steps'] > 0 and late['late_share'] <= LATE_LIMIT,
+                     f'{late["late"]} of {late["steps"]} steps ({100 * late["late_share"]:.2f} '
+                     f'%), latest {late["max_lateness_ms"]:.1f} ms' if late
+                     else 'no timing figures'))
+    gap = report.get('publication_gap')
+    verdicts.append((f'longest publication gap <= {1e3 * GAP_LIMIT_S:g} ms',
+                     bool(gap) and gap['max_ms'] <= 1e3 * GAP_LIMIT_S,
+                     f'{gap["max_ms"]:.1f} ms (at {gap["at_s"]:.1f} s); within '
+                     f'{gap["after_kill_s"]:g} s of each kill: '
+                     + (', '.join(f'{v:.1f}' for v in gap['after_kill_max_ms']) or '-')
+                     + ' ms' if gap else 'no timing figures'))
     return verdicts
+
+
+def _stale_verdict(report: dict) -> tuple[str, bool, str]:
+    criterion = (f'stale-command steps <= {STALE_LIMIT:.0%} in every '
+                 f'{report["settings"].get("window_s", 30.0):g}-s window (restarts left out)')
+    measured = [w for w in report.get('windows', []) if 'stale_share_counted' in w]
+    counted = [w for w in measured if np.isfinite(w['stale_share_counted'])]
+    if not counted:
+        return criterion, False, 'no window with counted steps'
+    worst = max(counted, key=lambda w: w['stale_share_counted'])
+    excluded = sum(w['excluded_steps'] for w in measured)
+    return (criterion,
+            len(counted) == len(measured) == len(report.get('windows', []))
+            and worst['stale_share_counted'] <= STALE_LIMIT,
+            f'worst window at {worst["t_s"]:g} s: {100 * worst["stale_share_counted"]:.2f} % '
+            f'({100 * worst["stale_share"]:.2f} % with its {worst["excluded_steps"]} restart '
+            f'steps); {excluded} restart steps left out in all'
+            + (f'; {len(measured) - len(counted)} window(s) without counted steps'
+               if len(counted) < len(measured) else ''))
 
 
 def format_summary(report: dict, verdicts: list[tuple[str, bool, str]]) -> str:
@@ -520,11 +703,30 @@ def format_summary(report: dict, verdicts: list[tuple[str, bool, str]]) -> str:
         lines += ['', f'{len(windows)} windows of {settings["window_s"]:g} s: rate / 1000 Hz '
                   f'min {min(rates):.4f} median {statistics.median(rates):.4f}; stale share '
                   f'median {100 * statistics.median(stale):.2f} % max {100 * max(stale):.2f} %']
+        if all('stale_share_counted' in w for w in windows):
+            lines += ['', 'window from [s]   rate   stale %   stale % restarts left out   '
+                      'restart steps']
+            lines += [f'{w["t_s"]:14.0f}  {w["rate_ratio"]:6.4f}  {100 * w["stale_share"]:7.2f}'
+                      f'   {100 * w["stale_share_counted"]:25.2f}   {w["excluded_steps"]:13d}'
+                      for w in windows]
+            lines.append('')
+    late = report.get('late_steps')
+    if late:
+        lines.append(f'steps more than one period late: {late["late"]} of {late["steps"]} '
+                     f'({100 * late["late_share"]:.2f} %), latest {late["max_lateness_ms"]:.1f} ms')
+    gap = report.get('publication_gap')
+    if gap:
+        lines.append(f'longest gap between two sample publications: {gap["max_ms"]:.1f} ms (at '
+                     f'{gap["at_s"]:.1f} s); within {gap["after_kill_s"]:g} s of each kill [ms]: '
+                     + (', '.join(f'{v:.1f}' for v in gap['after_kill_max_ms']) or '-'))
     dog = report['watchdog']
     if dog['kill_to_zero_ms']:
         lines.append('kill -> 0 A [ms]: ' + ', '.join(f'{v:.2f}' for v in dog['kill_to_zero_ms'])
                      + '; silent -> 0 A [ms]: '
                      + ', '.join(f'{v:.2f}' for v in dog['silent_to_zero_ms']))
+    if dog.get('kill_to_first_command_ms'):
+        lines.append("kill -> the restarted controller's first command at the plant [ms]: "
+                     + ', '.join(f'{v:.0f}' for v in dog['kill_to_first_command_ms']))
     if dog.get('loop_stall_ms'):
         lines.append(f'longest pause of the plant loop within {STALL_WINDOW_S:g} s of each kill '
                      '[ms]: ' + ', '.join(f'{v:.1f}' for v in dog['loop_stall_ms']))
@@ -577,6 +779,11 @@ def plot_report(report: dict, path: Path) -> Path:
     stale = axes[2].twinx()
     stale.plot(t_min, [100 * w['stale_share'] for w in windows], 's-', color='tab:red',
                label='stale share')
+    if windows and all('stale_share_counted' in w for w in windows):
+        stale.plot(t_min, [100 * w['stale_share_counted'] for w in windows], 'x--',
+                   color='tab:red', label='stale share, restarts left out')
+        stale.axhline(100 * STALE_LIMIT, color='tab:red', lw=0.8, ls=':')
+        stale.legend(fontsize=7, loc='upper right')
     axes[2].set_ylabel('rate / 1000 Hz')
     stale.set_ylabel('stale-command steps [%]', color='tab:red')
     lag = report.get('recorder_lag') or {}
@@ -634,6 +841,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--progress-period', type=positive_float, default=30.0, help='[s]')
     parser.add_argument('--window', type=positive_float, default=30.0, help='[s]')
     parser.add_argument('--settle', type=positive_float, default=60.0, help='[s]')
+    parser.add_argument('--write-docs', action='store_true',
+                        help='write the summary into docs/safety.md (its soak:latest block)')
     parser.add_argument('--analyse-only', action='store_true',
                         help=f'analyse the run in --out again (its {RAW_FILE}, timing log, bag)')
     args = parser.parse_args(argv)
@@ -641,9 +850,11 @@ def main(argv: list[str] | None = None) -> int:
         raw_path = args.out / RAW_FILE
         if not raw_path.is_file():
             parser.error(f'{raw_path}: no such file (no soak run in {args.out})')
-        summary, passed = write_outputs(analyse(args.out, json.loads(raw_path.read_text())),
-                                        args.out)
+        report = analyse(args.out, json.loads(raw_path.read_text()))
+        summary, passed = write_outputs(report, args.out)
         print(summary)
+        if args.write_docs:
+            _progress(f'wrote {write_docs(report, summary)}')
         return 0 if passed else 1
     try:
         settings = SoakSettings(duration_s=args.duration, kill_period_s=args.kill_period,
@@ -663,7 +874,26 @@ def main(argv: list[str] | None = None) -> int:
     print(summary)
     _progress(f'wrote {args.out / "soak.json"}, soak.txt and soak.png: '
               f'{"PASS" if passed else "FAIL"}')
+    if args.write_docs:
+        _progress(f'wrote {write_docs(report, summary)}')
     return 0 if passed else 1
+
+
+DOCS_PAGE = Path('docs/safety.md')
+
+
+def write_docs(report: dict, summary: str, page: Path = DOCS_PAGE) -> Path:
+    """Replace the ``soak:latest`` block of ``page`` by this run's summary, with its settings,
+    date and load (written by the run, never by hand)."""
+    from hydraulic_scenarios.reproduce import rewrite_blocks
+
+    settings = report['settings']
+    head = (f'`make soak` (duration {settings["duration_s"]:g} s, a controller kill every '
+            f'{settings["kill_period_s"]:g} s, windows of {settings["window_s"]:g} s), '
+            f'{report["machine"].get("started", "")}:')
+    block = head + '\n\n' + '\n'.join('    ' + line if line else '' for line in summary.split('\n'))
+    write_atomically(page, rewrite_blocks(page.read_text(), {'latest': block}, kind='soak'))
+    return page
 
 
 if __name__ == '__main__':

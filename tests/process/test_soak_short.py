@@ -29,6 +29,12 @@ def _clean_report() -> dict:
         'watchdog': {'command_timeout_s': 0.02, 'measured': 2,
                      'kill_to_zero_ms': [20.5, 21.0], 'silent_to_zero_ms': [21.0, 21.5]},
         'bag': {'valid': True, 'problems': []},
+        'windows': [{'t_s': 1.0, 'stale_share': 0.2, 'stale_share_counted': 0.01,
+                     'excluded_steps': 1200}, {'t_s': 31.0, 'stale_share': 0.0,
+                                               'stale_share_counted': 0.0, 'excluded_steps': 0}],
+        'late_steps': {'steps': 1000, 'late': 5, 'late_share': 0.005, 'max_lateness_ms': 30.0},
+        'publication_gap': {'max_ms': 35.0, 'at_s': 12.0, 'after_kill_s': 2.0,
+                            'after_kill_max_ms': [8.0, 35.0]},
     }
 
 
@@ -53,6 +59,15 @@ def test_judge_passes_a_clean_report_and_fails_each_criterion():
     broken = copy.deepcopy(_clean_report())
     broken['bag'] = {'valid': False, 'problems': ['bag: no metadata.yaml']}
     assert _failed(broken) == ['bag valid']
+    stale = _clean_report()
+    stale['windows'][1]['stale_share_counted'] = 0.03
+    assert [c for c in _failed(stale) if c.startswith('stale-command steps')]
+    late = _clean_report()
+    late['late_steps'].update(late=20, late_share=0.02)
+    assert [c for c in _failed(late) if c.startswith('steps more than one period late')]
+    gap = _clean_report()
+    gap['publication_gap']['max_ms'] = 150.0
+    assert [c for c in _failed(gap) if c.startswith('longest publication gap')]
 
 
 def test_short_soak_with_one_kill_writes_a_complete_report(tmp_path):
@@ -93,7 +108,20 @@ def test_short_soak_with_one_kill_writes_a_complete_report(tmp_path):
     assert 0 < lag['overall_median_ms'] <= lag['overall_p99_ms'] <= lag['overall_max_ms']
     assert all(-1.0 <= t <= 25.0 for t in lag['t_s'])       # on the run's own time axis
     assert report['bag']['readable']
-    assert len(report['verdicts']) == 4
+    # The timing verdicts' figures (their PASS depends on the load, as above).
+    for window in report['windows']:
+        assert 0 <= window['excluded_steps'] <= window['steps']
+        assert 0 <= window['stale_steps'] - window['excluded_stale_steps'] \
+            <= window['steps'] - window['excluded_steps']
+    assert sum(w['excluded_steps'] for w in report['windows']) > 0     # the kill is left out
+    assert report['watchdog']['kill_to_first_command_ms'][0] \
+        > report['watchdog']['kill_to_zero_ms'][0]
+    late = report['late_steps']
+    assert late['steps'] > 15000 and 0 <= late['late'] <= late['steps']
+    gap = report['publication_gap']
+    assert 0.5 < gap['max_ms'] and len(gap['after_kill_max_ms']) == 1
+    assert 0.5 < gap['after_kill_max_ms'][0] <= gap['max_ms']
+    assert len(report['verdicts']) == 7
     for verdict in report['verdicts']:
         assert f'{"PASS" if verdict["passed"] else "FAIL"}  {verdict["criterion"]}' \
             in process.stdout
