@@ -24,9 +24,10 @@ Why not best effort for the streams: it saves little per publish, but a lost sam
 would be a lockstep timeout and a different result, and a hole in the recording.
 
 What TRANSIENT_LOCAL costs (Fast DDS 2.14; ``python -m bench.writer_history``, figures in
-``docs/safety.md``, Soak): a volatile writer drops a sample once every reader has acknowledged
-it, a transient-local one keeps its full history - about 4 MB more per 1 kHz writer, filled in
-its first ``STREAM_HISTORY_S``, and 7-16 us more thread CPU per publish (it removes its oldest
+``docs/safety.md``, Soak, measured with the 10-s history used before): a volatile writer drops
+a sample once every reader has acknowledged it, a transient-local one keeps its full history -
+about 4 MB more per 1 kHz writer with the 10-s history, filled in its first
+``STREAM_HISTORY_S``, and 7-16 us more thread CPU per publish (it removes its oldest
 sample each time; less with a shallower history). A volatile writer also keeps up to that
 history for a reader that died (a controller killed) until its DDS lease ends: the same kind of
 memory, taken at the first kills instead of at the start. ``plant_status`` uses
@@ -42,8 +43,14 @@ __all__ = ['STREAM_HISTORY_S', 'STREAM_HISTORY', 'STREAM_PUBLISHER_QOS', 'STREAM
            'CONTROL_SUBSCRIBER_QOS', 'RECORDER_QOS', 'STATUS_QOS', 'LATCHED_QOS',
            'stream_publisher_qos']
 
-STREAM_HISTORY_S = 10.0  # [s] a stream writer's history (a recorder on a loaded machine lags)
-STREAM_HISTORY = 10000   # samples: STREAM_HISTORY_S at 1 kHz
+#: [s] A stream writer's history: long enough for a recorder that falls behind or matches a
+#: new writer late, short enough that matching a new reader does not hold the writer (the
+#: loop) for long. Fast DDS works through the whole history under the writer's lock when a
+#: reader matches; kill storms (``bench.kill_storm``, 9 kills, loop under SCHED_FIFO) measured
+#: the plant's longest gap at a kill median 15.6-51 ms, max 123 ms with 10 s; 1.8 ms, max
+#: 14 ms with 1 s; 2.3 ms, max 9 ms with 0.2 s (the machine's own stalls from there down).
+STREAM_HISTORY_S = 1.0
+STREAM_HISTORY = 1000    # samples: STREAM_HISTORY_S at 1 kHz
 
 
 def stream_publisher_qos(rate_hz: float) -> QoSProfile:
