@@ -5,8 +5,9 @@ Settings (environment, as ``make bench`` passes them through; or the options bel
 * ``BENCH_DURATION_S`` (60): measured seconds of each realtime run of the graph;
 * ``BENCH_REPEATS`` (3): runs of each loop; medians of runs are reported, with the range;
 * ``BENCH_BASELINE_DURATION_S`` (20): measured seconds of each baseline run;
-* ``BENCH_REALTIME_PRIORITY`` (0): SCHED_FIFO priority for every process of the loops
-  (nodes and baselines alike; 0 = normal scheduling, as the nodes run by default);
+* ``BENCH_REALTIME_PRIORITY`` (50): SCHED_FIFO priority for every process of the loops (nodes
+  and baselines alike; 0 = normal scheduling), except a separate ``bag_recorder``, which runs
+  at normal priority: the layout docs/safety.md recommends for a rig;
 * ``BENCH_WATCHDOG_TRIALS`` (5): controller kills for the watchdog figure;
 * ``BENCH_STORM_KILLS`` (100), ``BENCH_STORM_KILL_PERIOD_S`` (1.0): subscriber kills of the
   kill storm (``bench.kill_storm``, loopback UDP against shared memory) and the time between.
@@ -93,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--baseline-duration', type=positive_float,
                         default=env('BENCH_BASELINE_DURATION_S', 20.0, positive_float))
     parser.add_argument('--priority', type=non_negative_int,
-                        default=env('BENCH_REALTIME_PRIORITY', 0, non_negative_int))
+                        default=env('BENCH_REALTIME_PRIORITY', 50, non_negative_int))
     parser.add_argument('--watchdog-trials', type=positive_int,
                         default=env('BENCH_WATCHDOG_TRIALS', 5, positive_int))
     parser.add_argument('--storm-kills', type=positive_int,

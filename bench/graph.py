@@ -134,12 +134,18 @@ def output_paths(out_dir: Path) -> tuple[Path, Path]:
     return out_dir / 'plant_timing.npz', bag_path
 
 
+#: Prefix of a process that must run at normal priority whatever the loop's: the recorder
+#: (docs/safety.md, "On a rig": the loop's processes under SCHED_FIFO, what records or watches
+#: them below, so that a slow disk or a backlog cannot take the loop's CPU).
+NORMAL_PRIORITY = ('env', '-u', 'HYDRAULIC_REALTIME_PRIORITY')
+
+
 def start_recorder(group: ProcessGroup, probe: GraphProbe, bag_path: Path):
-    """bag_recorder of :data:`RECORDED_TOPICS` into ``bag_path``; returns it and the condition
-    that it is ready (for ``probe.wait_until``)."""
+    """bag_recorder of :data:`RECORDED_TOPICS` into ``bag_path``, at normal priority; returns
+    it and the condition that it is ready (for ``probe.wait_until``)."""
     recorder = group.start('bag_recorder', 'hydraulic_identification', 'bag_recorder',
                            ros_args({'topics': list(RECORDED_TOPICS),
-                                     'output_path': str(bag_path)}))
+                                     'output_path': str(bag_path)}), prefix=NORMAL_PRIORITY)
     return recorder, probe.latched_flag('/bag_recorder/ready')
 
 
@@ -179,7 +185,8 @@ def run_graph(out_dir: Path, duration_s: float, record: bool,
             else:
                 if record:
                     recorder = group.start('bag_recorder', 'hydraulic_identification',
-                                           'bag_recorder', recorder_arguments)
+                                           'bag_recorder', recorder_arguments,
+                                           prefix=NORMAL_PRIORITY)
                 plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
                                     plant_arguments)
                 controller = group.start('force_controller', 'hydraulic_controllers',

@@ -54,6 +54,16 @@ STATE_TOPIC = '/actuator_state'
 WARMUP_S = 4.0            # [s] graph up before the first kill (discovery, matching)
 SLOW_MS = (5.0, 2.0)      # publish() wall-time thresholds counted
 GAP_MS = 5.0              # a kill whose state gap exceeds this is counted
+#: SCHED_FIFO priority of the measured plant and controller (``KILL_STORM_PRIORITY``; 0: normal
+#: scheduling), the victims at normal priority: the process layout docs/safety.md recommends
+#: for a rig. Three 1 kHz subscribers restarted every few seconds need about a core of their
+#: own; at equal priority on 2 cores the storm measures CPU starvation (publish() median
+#: 0.29 ms against 0.08 ms, 11226 overruns in 14 s with three plain echo subscribers), not
+#: what a dead peer does to a writer.
+LOOP_PRIORITY = int(os.environ.get('KILL_STORM_PRIORITY', '50'))
+#: [ms] An interval of the bare sleep loop running beside the storm longer than this is a
+#: machine stall (vCPU stopped, CPU taken): a publish() overlapping one is not the middleware's.
+FLOOR_STALL_MS = 2.0
 WORST = 5
 
 
@@ -109,6 +119,30 @@ def gap_figures(gaps_ms: np.ndarray, threshold_ms: float = GAP_MS) -> dict:
             f'kills_over_{threshold_ms:g}ms': int(np.count_nonzero(measured > threshold_ms))}
 
 
+def machine_stalls(floor_publish_s: np.ndarray, threshold_ms: float = FLOOR_STALL_MS
+                   ) -> np.ndarray:
+    """[start, end] [ns] of every interval of the sleep loop longer than ``threshold_ms``."""
+    t = np.asarray(floor_publish_s, dtype=np.float64)
+    if t.size < 2:
+        return np.zeros((0, 2), np.int64)
+    late = np.flatnonzero(np.diff(t) > threshold_ms * 1e-3)
+    return np.stack([t[late] * 1e9, t[late + 1] * 1e9], axis=1).astype(np.int64)
+
+
+def outside_stalls(start_ns: np.ndarray, wall_ns: np.ndarray, stalls_ns: np.ndarray
+                   ) -> np.ndarray:
+    """Which calls [start, start + wall] overlap none of ``stalls_ns`` (boolean mask)."""
+    start = np.asarray(start_ns, dtype=np.int64)
+    end = start + np.asarray(wall_ns, dtype=np.int64)
+    if not len(stalls_ns):
+        return np.ones(start.size, dtype=bool)
+    stalls = stalls_ns[np.argsort(stalls_ns[:, 0])]
+    # the last stall starting before the call ends: does it end after the call starts?
+    index = np.searchsorted(stalls[:, 0], end, side='right') - 1
+    overlap = (index >= 0) & (stalls[np.maximum(index, 0), 1] >= start)
+    return ~overlap
+
+
 def worst_publishes(start_ns: np.ndarray, wall_ns: np.ndarray, topic_index: np.ndarray,
                     topics: list[str], kills_ns: np.ndarray, count: int = WORST) -> list[dict]:
     """The ``count`` slowest publish() calls, slowest first: wall [ms], topic, seconds after
@@ -126,7 +160,8 @@ def worst_publishes(start_ns: np.ndarray, wall_ns: np.ndarray, topic_index: np.n
 
 
 def storm_figures(log: dict[str, np.ndarray], kills_ns: np.ndarray, period_ns: int,
-                  state_topic: str | None = None) -> dict:
+                  state_topic: str | None = None,
+                  stalls_ns: np.ndarray | None = None) -> dict:
     """Figures of one measured node from its publish log (``topics``, ``topic_index``,
     ``start_ns``, ``wall_ns``) over the storm [first kill, last kill + period]; with
     ``state_topic``, the per-kill gaps of that topic's publications too."""
@@ -146,6 +181,10 @@ def storm_figures(log: dict[str, np.ndarray], kills_ns: np.ndarray, period_ns: i
                              if np.any(inside & (index == i))},
                'worst': worst_publishes(start[inside], wall[inside], index[inside], topics,
                                         kills)}
+    if stalls_ns is not None:
+        # The calls over 5 ms that no machine stall explains: what the middleware may own.
+        clear = inside & outside_stalls(start, wall, stalls_ns)
+        figures['publish_outside_stalls'] = publish_figures(wall[clear])
     if state_topic is not None:
         state = start[index == topics.index(state_topic)] if state_topic in topics \
             else np.zeros(0, np.int64)
@@ -201,6 +240,13 @@ def format_table(result: dict) -> str:
             lambda r, n=node, t=topic: r[n]['per_topic'][t]['max_ms'])
         row(f'{node} {topic} publish() > 5 ms',
             lambda r, n=node, t=topic: r[n]['per_topic'][t]['over_5ms'])
+    row(f'machine stalls (sleep loop interval > {FLOOR_STALL_MS:g} ms)',
+        lambda r: r['machine_stalls'])
+    for node in ('plant', 'controller'):
+        row(f'{node} publish() > 5 ms outside machine stalls',
+            lambda r, n=node: r[n]['publish_outside_stalls']['over_5ms'])
+        row(f'{node} publish() max outside machine stalls [ms]',
+            lambda r, n=node: r[n]['publish_outside_stalls']['max_ms'])
     row('plant state gap at a kill, max [ms]', lambda r: r['plant']['state_gap']['max_ms'])
     for victim in VICTIMS:
         row(f'  ... at a kill of {victim}, max [ms]',
@@ -324,12 +370,13 @@ def _echo() -> int:
 
 # ---------------------------------------------------------------- the storm
 
-def _start_module(group, name: str, words: list[str]):
-    """Like ``ProcessGroup.start``, for ``python -m bench.kill_storm WORDS`` (the group stops
-    it with the others)."""
+def _start_module(group, name: str, words: list[str], prefix: tuple[str, ...] = (),
+                  module: str = 'bench.kill_storm'):
+    """Like ``ProcessGroup.start``, for ``python -m MODULE WORDS`` (the group stops it with
+    the others)."""
     from hydraulic_scenarios.launch_free import NodeProcess
 
-    command = [sys.executable, '-m', 'bench.kill_storm', *words]
+    command = [*prefix, sys.executable, '-m', module, *words]
     node = NodeProcess(name, command, group.log_dir / f'{name}.log')
     with open(node.log_path, 'wb') as log:
         log.write(('$ ' + ' '.join(command) + '\n').encode())
@@ -341,20 +388,25 @@ def _start_module(group, name: str, words: list[str]):
     return node
 
 
+_LOOP = ('env', f'HYDRAULIC_REALTIME_PRIORITY={LOOP_PRIORITY}')
+
+
 def _start_victim(group, victim: str, serial: int, out: Path):
     from hydraulic_scenarios.launch_free import ros_args
 
-    from bench.graph import _controller_parameters
+    from bench.graph import NORMAL_PRIORITY, _controller_parameters
 
     name = f'{victim}_{serial}'
     if victim == 'bag_recorder':
         return group.start(name, 'hydraulic_identification', 'bag_recorder', ros_args(
-            {'topics': list(ECHO_TOPICS), 'output_path': str(out / 'bags' / f'bag_{serial}')}))
+            {'topics': list(ECHO_TOPICS), 'output_path': str(out / 'bags' / f'bag_{serial}')}),
+            prefix=NORMAL_PRIORITY)
     if victim == 'storm_controller':
         return group.start(name, 'hydraulic_controllers', 'force_controller', ros_args(
             _controller_parameters(), {'__node': 'storm_controller', '__ns': '/storm',
-                                       'actuator_state': '/actuator_state'}))
-    return _start_module(group, name, ['--echo'])
+                                       'actuator_state': '/actuator_state'}),
+            prefix=NORMAL_PRIORITY)
+    return _start_module(group, name, ['--echo'], prefix=NORMAL_PRIORITY)
 
 
 def _kill(group, node) -> None:
@@ -387,11 +439,18 @@ def run_storm(config: str, kills: int, kill_period_s: float, out: Path) -> dict:
     victims_killed: dict[str, int] = {v: 0 for v in VICTIMS}
     with ProcessGroup(out / 'logs', env=env, stop_timeout_s=30.0) as group:
         controller = _start_module(group, 'force_controller', [
-            'controller', str(controller_out), capacity, *ros_args(_controller_parameters())])
+            'controller', str(controller_out), capacity, *ros_args(_controller_parameters())],
+            prefix=_LOOP)
         time.sleep(1.0)            # the controller up before the plant's first sample
         plant = _start_module(group, 'plant_sim', [
             'plant', str(plant_out), capacity,
-            *ros_args({'mode': 'realtime', 'start_paused': False})])
+            *ros_args({'mode': 'realtime', 'start_paused': False})], prefix=_LOOP)
+        # The machine's own stalls, measured beside the storm (bench.sleep_floor's bare loop).
+        floor_out = out / 'floor_timing.npz'
+        floor_s = WARMUP_S + (kills + 1) * kill_period_s + 2.0
+        floor = _start_module(group, 'sleep_floor', ['--out', str(floor_out), '--duration',
+                                                     repr(floor_s)], module='bench.sleep_floor',
+                              prefix=_LOOP)
         victims = {v: _start_victim(group, v, 0, out) for v in VICTIMS}
         serial = 1
         deadline = time.monotonic() + WARMUP_S
@@ -418,6 +477,9 @@ def run_storm(config: str, kills: int, kill_period_s: float, out: Path) -> dict:
         time.sleep(max(0.0, next_kill - time.monotonic()))   # the last kill's window
         for node in list(victims.values()):
             group.stop(node)
+        floor_deadline = time.monotonic() + 30.0
+        while floor.process.poll() is None and time.monotonic() < floor_deadline:
+            time.sleep(0.1)
         # the controller first: its last zero command still reaches the plant
         code = {'force_controller': group.stop(controller), 'plant_sim': group.stop(plant)}
     period_ns = int(kill_period_s * 1e9)
@@ -429,6 +491,14 @@ def run_storm(config: str, kills: int, kill_period_s: float, out: Path) -> dict:
               'exit_codes': code, 'kills_ns': kills_ns,
               # overruns, samples skipped, watchdog trips: how loaded the machine was
               'plant_summary': _last_line(plant.log_path, 'stopped at step')}
+    stalls = None
+    if floor_out.exists():
+        with np.load(floor_out) as data:
+            stalls = machine_stalls(data['publish_s'])
+        window = (np.asarray(kills_ns[:1]), np.asarray(kills_ns[-1:]) + period_ns)
+        if kills_ns:
+            result['machine_stalls'] = int(np.count_nonzero(
+                (stalls[:, 0] >= window[0][0]) & (stalls[:, 0] <= window[1][0])))
     for role, path in (('plant', plant_out), ('controller', controller_out)):
         if not path.exists():
             result[role] = {'error': f'no publish log {path} (exit {code})'}
@@ -436,7 +506,7 @@ def run_storm(config: str, kills: int, kill_period_s: float, out: Path) -> dict:
         with np.load(path) as data:
             log = {name: data[name] for name in data.files}
         result[role] = storm_figures(log, np.asarray(kills_ns), period_ns,
-                                     STATE_TOPIC if role == 'plant' else None)
+                                     STATE_TOPIC if role == 'plant' else None, stalls)
         result[role]['rows_lost'] = int(log['lost'])
     return result
 
@@ -493,7 +563,9 @@ def docs_block(result: dict) -> str:
     """The ``kill_storm:latest`` block of docs/safety.md: the command, when, and the table."""
     return (f'`python -m bench.kill_storm --kills {result["kills"]} --kill-period '
             f'{result["kill_period_s"]:g}`, {result.get("started", "?")}, this machine '
-            f'(2 cores); the configurations one after the other:\n\n'
+            f'(2 cores); plant and controller under SCHED_FIFO '
+            f'{result.get("loop_priority", "?")}, the victims at normal priority; the '
+            f'configurations one after the other:\n\n'
             + '\n'.join('    ' + line if line else '' for line in format_table(result).split('\n')))
 
 
@@ -511,6 +583,7 @@ def run(kills: int, kill_period_s: float, configs: list[str], out: Path) -> dict
     """Every storm of ``configs``, one after the other; the JSON result."""
     out.mkdir(parents=True, exist_ok=True)
     result = {'kills': kills, 'kill_period_s': kill_period_s, 'warmup_s': WARMUP_S,
+              'loop_priority': LOOP_PRIORITY,
               'started': time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime()),
               'victims': list(VICTIMS), 'configs': {}}
     for config in configs:

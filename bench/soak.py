@@ -41,7 +41,8 @@ from pathlib import Path
 
 import numpy as np
 from hydraulic_common.atomic_file import write_atomically
-from hydraulic_common.cli import ArgumentParser, env_default, output_directory, positive_float
+from hydraulic_common.cli import (ArgumentParser, env_default, non_negative_int,
+                                  output_directory, positive_float)
 from hydraulic_scenarios.launch_free import (GraphProbe, LaunchError, ProcessGroup,
                                              child_environment, ros_args)
 
@@ -77,9 +78,16 @@ class SoakSettings:
     window_s: float = 30.0            # [s] windows of the rate and stale-share figures
     settle_s: float = 60.0            # [s] of each process left out of its RSS growth
     command_timeout_s: float = 0.02   # [s] the plant's watchdog
+    #: SCHED_FIFO priority of plant_sim and the controllers (0: normal scheduling); the
+    #: recorder runs at normal priority: the rig layout of docs/safety.md.
+    realtime_priority: int = 50
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
+            if name == 'realtime_priority':
+                if not (isinstance(value, int) and 0 <= value <= 99):
+                    raise ValueError(f'realtime_priority must be 0..99, got {value!r}')
+                continue
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f'{name} must be a positive number, got {value!r}')
         if self.settle_s >= self.duration_s:
@@ -147,8 +155,10 @@ def run_soak(out_dir: Path, settings: SoakSettings) -> dict:
     probe = GraphProbe('soak_probe', sim_time_topic=None)
     watch = _PlantWatch(probe)
     try:
-        with ProcessGroup(out_dir / 'logs', env=child_environment()) as group:
-            recorder, ready = start_recorder(group, probe, bag_path)
+        loop_env = ({'HYDRAULIC_REALTIME_PRIORITY': str(settings.realtime_priority)}
+                    if settings.realtime_priority else {})
+        with ProcessGroup(out_dir / 'logs', env=child_environment(loop_env)) as group:
+            recorder, ready = start_recorder(group, probe, bag_path)    # normal priority
             plant = start_realtime_plant(group, timing_path, WARMUP_S + settings.duration_s,
                                          {'command_timeout_s': settings.command_timeout_s})
 
@@ -841,6 +851,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--progress-period', type=positive_float, default=30.0, help='[s]')
     parser.add_argument('--window', type=positive_float, default=30.0, help='[s]')
     parser.add_argument('--settle', type=positive_float, default=60.0, help='[s]')
+    parser.add_argument('--priority', type=non_negative_int, default=50,
+                        help='SCHED_FIFO priority of plant and controller (0: normal)')
     parser.add_argument('--write-docs', action='store_true',
                         help='write the summary into docs/safety.md (its soak:latest block)')
     parser.add_argument('--analyse-only', action='store_true',
@@ -860,7 +872,8 @@ def main(argv: list[str] | None = None) -> int:
         settings = SoakSettings(duration_s=args.duration, kill_period_s=args.kill_period,
                                 sample_period_s=args.sample_period,
                                 progress_period_s=args.progress_period,
-                                window_s=args.window, settle_s=args.settle)
+                                window_s=args.window, settle_s=args.settle,
+                                realtime_priority=args.priority)
     except ValueError as error:
         parser.error(str(error))
     _progress(f'{settings.duration_s:g} s, a controller kill every {settings.kill_period_s:g} s,'

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from bench.kill_storm import (format_table, gap_figures, kill_gaps, publish_figures,
+from bench.kill_storm import (format_table, gap_figures, kill_gaps, machine_stalls,
+                              outside_stalls, publish_figures,
                               storm_figures, worst_publishes)
 
 MS = 1_000_000      # [ns]
@@ -136,3 +137,21 @@ def test_storm_figures_keeps_to_the_storm_window_and_formats():
     assert 'plant max 12.0' in line and '(>5 ms: 1,' in line
     assert '(>5 ms: 0/3 kills)' in line
     assert 'shared_memory  plant -; controller -' in report
+
+
+def test_machine_stalls_are_the_sleep_loops_long_intervals():
+    floor_s = np.array([0.000, 0.001, 0.002, 0.010, 0.011, 0.0135, 0.0145])
+    stalls = machine_stalls(floor_s, threshold_ms=2.0)
+    assert stalls.tolist() == [[2_000_000, 10_000_000], [11_000_000, 13_500_000]]
+    assert machine_stalls(np.array([0.0])).shape == (0, 2)
+
+
+def test_a_publish_overlapping_a_machine_stall_is_not_counted_outside_it():
+    stalls = np.array([[2_000_000, 10_000_000], [20_000_000, 21_000_000]])
+    start = np.array([0, 1_000_000, 9_999_000, 12_000_000, 19_000_000, 21_000_001])
+    wall = np.array([500_000, 1_500_000, 6_000_000, 6_000_000, 1_000_000, 100])
+    # before it; reaching into it; starting inside it; between them; ending at the second's
+    # start; just after the second
+    assert outside_stalls(start, wall, stalls).tolist() == [
+        True, False, False, True, False, True]
+    assert outside_stalls(start, wall, np.zeros((0, 2), np.int64)).all()
