@@ -51,6 +51,7 @@ _SETTLE_S = 0.05      # [s] composed: spin at least this long before a node's dr
 
 
 _transport_checked = False
+_composed = False     # several nodes in this process (run_nodes): create_noncritical_publisher
 
 
 def check_transport_once(logger) -> None:
@@ -89,10 +90,15 @@ class StoppableNode(Node):
     def create_noncritical_publisher(self, message_type, topic: str, qos,
                                      mode: str | None = None) -> NonCriticalPublisher:
         """A publisher off the loop's critical path (:mod:`hydraulic_common.noncritical_publisher`):
-        a writer thread in realtime, inline under ``use_sim_time`` (lockstep recordings must not
-        depend on the load) unless ``mode`` says otherwise. Closed by :meth:`destroy_node`."""
+        a writer thread for a node alone in its process in realtime; inline under
+        ``use_sim_time`` (lockstep recordings must not depend on the load) and in a composed
+        process, unless ``mode`` says otherwise. Composed, the writer threads share the one
+        process's GIL with every node's callbacks: in paired bench runs with the recorder
+        composed they dropped 323 of 21372 statuses and left 35.8 % stale steps against 14.3 %
+        inline (docs/performance.md). Closed by :meth:`destroy_node`."""
         if mode is None:
-            mode = 'inline' if self.get_parameter('use_sim_time').value else 'thread'
+            inline = _composed or self.get_parameter('use_sim_time').value
+            mode = 'inline' if inline else 'thread'
         publisher = NonCriticalPublisher(self, message_type, topic, qos, mode)
         self._noncritical.append(publisher)
         return publisher
@@ -181,6 +187,8 @@ def run_nodes(node_factories: Sequence[Callable[[], StoppableNode]],
     executor = None
     side = None
     exit_codes: list[int] = []
+    global _composed
+    _composed = len(node_factories) > 1
     try:
         try:
             for factory in node_factories:

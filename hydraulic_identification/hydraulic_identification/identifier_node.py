@@ -58,7 +58,7 @@ from hydraulic_identification.core.extended_model import identify_crane_model
 from hydraulic_identification.core.crane_bag import (DEFAULT_COMMAND_TOPIC,
                                                      DEFAULT_MEASUREMENT_TOPIC,
                                                      load_crane_experiment)
-from hydraulic_identification.core.minimal_model import IdentificationError
+from hydraulic_identification.core.fit_quality import IdentificationError
 from hydraulic_identification.service_support import attempt, double_parameter
 from hydraulic_identification.force_identification_service import (
     FORCE_IDENTIFICATION_ROWS, attach_force_identification)

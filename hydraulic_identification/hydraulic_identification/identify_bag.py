@@ -37,7 +37,8 @@ from hydraulic_identification.core.extended_model import (CraneModelSelection, E
                                                           identify_crane_model)
 from hydraulic_models.crane import PAPER_TABLE_I
 
-from hydraulic_identification.core.minimal_model import IdentificationError, MinimalModelFit
+from hydraulic_identification.core.fit_quality import IdentificationError
+from hydraulic_identification.core.minimal_model import MinimalModelFit
 
 __all__ = ['table_row', 'extended_row', 'quality_line', 'choice_lines', 'plot_identification',
            'main']

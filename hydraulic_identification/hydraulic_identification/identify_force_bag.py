@@ -31,7 +31,7 @@ from hydraulic_identification.core.force_model import (DEFAULT_COMMAND_TOPIC,
                                                        controller_parameters,
                                                        identify_force_model,
                                                        load_force_experiment)
-from hydraulic_identification.core.minimal_model import IdentificationError
+from hydraulic_identification.core.fit_quality import IdentificationError
 from hydraulic_models.conrad_jensen import ConradJensenParameters
 
 __all__ = ['fit_table', 'plot_force_identification', 'main']

@@ -33,7 +33,7 @@ from hydraulic_common.cli import (ArgumentParser, fail, output_directory, positi
 from hydraulic_common.atomic_file import write_atomically
 from hydraulic_identification.core.bag_io import BagError
 from hydraulic_identification.core.cross_validation import cross_validate
-from hydraulic_identification.core.minimal_model import IdentificationError
+from hydraulic_identification.core.fit_quality import IdentificationError
 from hydraulic_models.crane import PAPER_TABLE_I
 
 from hydraulic_scenarios.crane_autotune import run_autotune

@@ -44,7 +44,7 @@ from hydraulic_identification.core.force_excitation import ForceExcitationConfig
 from hydraulic_identification.core.force_model import (controller_parameters,
                                                        identify_force_model,
                                                        load_force_experiment)
-from hydraulic_identification.core.minimal_model import IdentificationError
+from hydraulic_identification.core.fit_quality import IdentificationError
 from hydraulic_identification.identify_force_bag import (DEFAULT_START_S,
                                                          plot_force_identification)
 from hydraulic_models.conrad_jensen import DESIGN_MODEL_FIELDS, ConradJensenParameters

@@ -12,8 +12,8 @@ from hydraulic_identification.core.extended_model import (identify_crane_model,
                                                           identify_extended_model,
                                                           information_criteria,
                                                           simulate_extended_model)
-from hydraulic_identification.core.minimal_model import (InsufficientExcitationError,
-                                                         identify_minimal_model)
+from hydraulic_identification.core.fit_quality import InsufficientExcitationError
+from hydraulic_identification.core.minimal_model import identify_minimal_model
 from hydraulic_plant_sim.core.crane_joint import CraneJointConfig
 
 #: +-5 % direction-dependent gain on the default plant: K out 0.95 K, K in 1.05 K.

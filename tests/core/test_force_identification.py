@@ -14,8 +14,8 @@ from hydraulic_identification.core.force_excitation import (ForceExcitationConfi
 from hydraulic_identification.core.force_model import (ForceExperiment, controller_parameters,
                                                        design_parameters, identify_force_model,
                                                        simulate_force_model)
-from hydraulic_identification.core.minimal_model import (IdentificationError,
-                                                         InsufficientExcitationError)
+from hydraulic_identification.core.fit_quality import (IdentificationError,
+                                                       InsufficientExcitationError)
 from hydraulic_models.conrad_jensen import DESIGN_MODEL_FIELDS, ConradJensenParameters
 
 PAPER = ConradJensenParameters()

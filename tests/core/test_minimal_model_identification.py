@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from crane_experiments import open_loop
 
-from hydraulic_identification.core.minimal_model import (IdentificationData, IdentificationError,
-                                                         InsufficientExcitationError,
-                                                         identify_minimal_model,
+from hydraulic_identification.core.fit_quality import (IdentificationError,
+                                                       InsufficientExcitationError)
+from hydraulic_identification.core.minimal_model import (IdentificationData, identify_minimal_model,
                                                          simulate_minimal_model)
 from hydraulic_plant_sim.core.crane_joint import CraneJointConfig
 
@@ -164,7 +164,7 @@ DIRECTION_DEPENDENT = CraneJointConfig(no_load_gain_m_per_s=0.95 * 0.040,
 
 
 def test_noise_floor_is_the_encoders_white_noise_whatever_the_motion_and_vibration():
-    from hydraulic_identification.core.minimal_model import estimate_noise_floor
+    from hydraulic_identification.core.fit_quality import estimate_noise_floor
 
     for vibration_m in (0.0, 3e-4):
         config = dataclasses.replace(CraneJointConfig(), encoder_vibration_amplitude_m=vibration_m,
@@ -226,7 +226,7 @@ def test_white_noise_residuals_are_adequate_and_noise_free_ones_exact():
 
 
 def test_too_short_a_record_is_judged_without_the_whiteness_test():
-    from hydraulic_identification.core.minimal_model import assess_fit
+    from hydraulic_identification.core.fit_quality import assess_fit
 
     t = np.arange(0.0, 1.5, 0.009)
     rng = np.random.default_rng(2)

@@ -57,7 +57,9 @@ def test_thread_mode_delivers_every_message_in_order(node, spin_until, monkeypat
         publisher.publish(message)
     assert spin_until(lambda: len(received) == 50), received
     assert received == [f'm{index}' for index in range(50)]
-    assert (publisher.published, publisher.dropped, publisher.failed) == (50, 0, 0)
+    # The writer counts a write once it has returned, which may be after the delivery.
+    assert spin_until(lambda: publisher.published == 50), publisher.published
+    assert (publisher.dropped, publisher.failed) == (0, 0)
 
 
 def test_a_blocked_writer_drops_the_oldest_and_never_blocks_the_caller(node, monkeypatch):
@@ -113,3 +115,14 @@ def test_drops_are_reported_in_diagnostics():
     assert report.level == WARN
     assert '3 dropped (most on /b)' in report.message
     assert report.value('dropped /b') == '3'
+
+
+def test_inline_in_a_composed_process(node, monkeypatch):
+    # Composed, the writer threads would share the process's GIL with every node's callbacks.
+    import hydraulic_common.node_runtime as runtime
+
+    monkeypatch.delenv(MODE_VARIABLE, raising=False)
+    monkeypatch.setattr(runtime, '_composed', True)
+    assert node('composed_node').create_noncritical_publisher(String, TOPIC, 10).mode == 'inline'
+    monkeypatch.setattr(runtime, '_composed', False)
+    assert node('alone_node').create_noncritical_publisher(String, TOPIC, 10).mode == 'thread'

@@ -23,8 +23,8 @@ import numpy as np
 
 from hydraulic_identification.core.bag_io import (BagError, McapBagWriter, read_bag_columns,
                                                   require_finite)
-from hydraulic_identification.core.minimal_model import (IdentificationData, IdentificationError,
-                                                         segment_by_command_gaps)
+from hydraulic_identification.core.fit_quality import IdentificationError
+from hydraulic_identification.core.minimal_model import IdentificationData, segment_by_command_gaps
 
 __all__ = ['DEFAULT_COMMAND_TOPIC', 'DEFAULT_MEASUREMENT_TOPIC', 'SAMPLE_TIMES', 'compact_bag',
            'load_crane_experiment']

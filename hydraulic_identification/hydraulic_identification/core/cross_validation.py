@@ -30,9 +30,8 @@ import math
 
 import numpy as np
 
-from hydraulic_identification.core.minimal_model import (IdentificationData,
-                                                         estimate_noise_floor,
-                                                         simulate_minimal_model)
+from hydraulic_identification.core.fit_quality import estimate_noise_floor
+from hydraulic_identification.core.minimal_model import IdentificationData, simulate_minimal_model
 
 __all__ = ['cross_validate', 'predict']
 

@@ -41,11 +41,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
+from hydraulic_identification.core.fit_quality import (FitQuality, IdentificationError,
+                                                       InsufficientExcitationError, JudgedFit,
+                                                       assess_fit)
 from hydraulic_identification.core.minimal_model import (MAX_DEAD_TIME_S, MAX_DEAD_ZONE_WIDTH,
-                                                         FitQuality, IdentificationData, JudgedFit,
-                                                         IdentificationError,
-                                                         InsufficientExcitationError,
-                                                         MinimalModelFit, assess_fit,
+                                                         IdentificationData, MinimalModelFit,
                                                          identify_minimal_model)
 
 __all__ = ['EXTENDED_PARAMETER_NAMES', 'EXTENDED_MODES', 'CRITERION', 'ExtendedModelFit',

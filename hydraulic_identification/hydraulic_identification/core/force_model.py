@@ -59,9 +59,9 @@ from scipy.signal import csd, lfilter, welch
 from hydraulic_models.conrad_jensen import DESIGN_MODEL_FIELDS, ConradJensenParameters
 
 from hydraulic_identification.core.bag_io import BagError, closed_loop_arrays
-from hydraulic_identification.core.minimal_model import (FitQuality, IdentificationError, JudgedFit,
-                                                         InsufficientExcitationError,
-                                                         assess_fit)
+from hydraulic_identification.core.fit_quality import (FitQuality, IdentificationError,
+                                                       InsufficientExcitationError, JudgedFit,
+                                                       assess_fit)
 
 __all__ = ['DEFAULT_COMMAND_TOPIC', 'DEFAULT_STATE_TOPIC', 'ForceExperiment', 'ForceModelFit',
            'identify_force_model', 'load_force_experiment', 'simulate_force_model',
