@@ -197,7 +197,7 @@ def storm_figures(log: dict[str, np.ndarray], kills_ns: np.ndarray, period_ns: i
 def _cell(value) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return '-'
-    if isinstance(value, int):
+    if isinstance(value, (int, str)):
         return str(value)
     return f'{value:.3f}' if abs(value) < 10 else f'{value:.1f}'
 
@@ -221,6 +221,9 @@ def format_table(result: dict) -> str:
         lines.append(f'{label:44s}' + ''.join(f'{c:>{width}s}' for c in cells))
 
     row('kills done', lambda r: r['kills_done'])
+    row('plant / controller killed at the end (did not stop in 30 s)',
+        lambda r: f'{"yes" if r["plant"]["killed_at_the_end"] else "no"} / '
+                  f'{"yes" if r["controller"]["killed_at_the_end"] else "no"}')
     row('load average during the storm, median', lambda r: r['load']['median'])
     row('load average during the storm, max', lambda r: r['load']['max'])
     row('plant overruns', lambda r: int(r['plant_summary'].split(' overruns')[0].split()[-1]))
@@ -270,21 +273,30 @@ def format_table(result: dict) -> str:
 
 # ---------------------------------------------------------------- the measured nodes
 
+_ROW = np.dtype([('topic', np.int16), ('start', np.int64), ('wall', np.int64)])
+
+
 class _PublishLog:
     """Preallocated (topic, start, wall) rows; ``record`` is safe from several threads
-    (``next`` of an itertools counter is atomic under the GIL)."""
+    (``next`` of an itertools counter is atomic under the GIL). The rows live in a shared
+    memory map of ``<out>.rows`` (topics in ``<out>.topics.json``), so that they survive a
+    process that hangs and must be killed (the shared-memory configuration's plant did, at
+    the end of a storm): :func:`load_publish_log` reads them back."""
 
-    def __init__(self, capacity: int) -> None:
+    def __init__(self, capacity: int, out: str) -> None:
         self.topics: list[str] = []
-        self.index = np.zeros(capacity, np.int16)
-        self.start = np.zeros(capacity, np.int64)
-        self.wall = np.zeros(capacity, np.int64)
+        self._out = out
+        rows = np.lib.format.open_memmap(out + '.rows', mode='w+', dtype=_ROW, shape=(capacity,))
+        self.index, self.start, self.wall = rows['topic'], rows['start'], rows['wall']
+        self._rows = rows
         self._next = itertools.count()
         self.lost = 0
 
     def wrap(self, publisher, topic: str) -> None:
         topic_index = len(self.topics)
         self.topics.append(topic)
+        with open(self._out + '.topics.json', 'w') as f:
+            json.dump(self.topics, f)
         publish = publisher.publish
         index, start_log, wall_log, counter = self.index, self.start, self.wall, self._next
         clock = time.monotonic_ns
@@ -320,11 +332,28 @@ class _PublishLog:
                  wall_ns=self.wall[:rows], lost=np.int64(self.lost))
 
 
+def load_publish_log(path: Path) -> dict[str, np.ndarray] | None:
+    """The publish log saved at ``path`` or, if its process never saved it (killed), what its
+    memory map holds (rows up to the first unwritten one; ``killed`` True); None if neither."""
+    if path.exists():
+        with np.load(path) as data:
+            return {name: data[name] for name in data.files} | {'killed': False}
+    rows_path, topics_path = Path(f'{path}.rows'), Path(f'{path}.topics.json')
+    if not (rows_path.exists() and topics_path.exists()):
+        return None
+    rows = np.load(rows_path, mmap_mode='r')
+    used = int(np.argmax(rows['start'] == 0)) if np.any(rows['start'] == 0) else len(rows)
+    return {'topics': np.asarray(json.loads(topics_path.read_text()), dtype=str),
+            'topic_index': np.array(rows['topic'][:used]),
+            'start_ns': np.array(rows['start'][:used]), 'wall_ns': np.array(rows['wall'][:used]),
+            'lost': np.int64(0), 'killed': True}
+
+
 def _timed(node_class, out: str, capacity: int):
     class Timed(node_class):
         def __init__(self, **kwargs) -> None:
             super().__init__(**kwargs)
-            self._storm_log = _PublishLog(capacity)
+            self._storm_log = _PublishLog(capacity, out)
             self._storm_log.instrument(self)
 
         def on_shutdown(self) -> None:
@@ -500,14 +529,15 @@ def run_storm(config: str, kills: int, kill_period_s: float, out: Path) -> dict:
             result['machine_stalls'] = int(np.count_nonzero(
                 (stalls[:, 0] >= window[0][0]) & (stalls[:, 0] <= window[1][0])))
     for role, path in (('plant', plant_out), ('controller', controller_out)):
-        if not path.exists():
+        log = load_publish_log(path)
+        if log is None:
             result[role] = {'error': f'no publish log {path} (exit {code})'}
             continue
-        with np.load(path) as data:
-            log = {name: data[name] for name in data.files}
         result[role] = storm_figures(log, np.asarray(kills_ns), period_ns,
                                      STATE_TOPIC if role == 'plant' else None, stalls)
         result[role]['rows_lost'] = int(log['lost'])
+        # Did not stop within the group's timeout and was killed: its log is the memory map's.
+        result[role]['killed_at_the_end'] = bool(log['killed'])
     return result
 
 

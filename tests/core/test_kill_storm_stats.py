@@ -155,3 +155,29 @@ def test_a_publish_overlapping_a_machine_stall_is_not_counted_outside_it():
     assert outside_stalls(start, wall, stalls).tolist() == [
         True, False, False, True, False, True]
     assert outside_stalls(start, wall, np.zeros((0, 2), np.int64)).all()
+
+
+def test_the_publish_log_survives_a_process_that_never_saved_it(tmp_path):
+    from bench.kill_storm import _PublishLog, load_publish_log
+
+    class FakePublisher:
+        topic_name = '/state'
+
+        def publish(self, _message):
+            pass
+
+    out = str(tmp_path / 'plant.npz')
+    log = _PublishLog(100, out)
+    publisher = FakePublisher()
+    log.wrap(publisher, '/state')
+    for _ in range(7):
+        publisher.publish(None)
+    # no save(): as if the process had been killed
+    read = load_publish_log(tmp_path / 'plant.npz')
+    assert read['killed'] is True
+    assert list(read['topics']) == ['/state']
+    assert read['start_ns'].size == 7 and np.all(read['start_ns'] > 0)
+    log.save(out)
+    saved = load_publish_log(tmp_path / 'plant.npz')
+    assert saved['killed'] is False and saved['start_ns'].size == 7
+    assert load_publish_log(tmp_path / 'none.npz') is None
