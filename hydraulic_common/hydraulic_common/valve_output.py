@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
+from hydraulic_common.core.topics import VALVE_COMMAND
 from hydraulic_interfaces.msg import ValveCommand
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -25,7 +26,7 @@ class ValveCommandOutput:
     """Publisher of ``valve_command`` for ``valve_count`` valves in ``unit``."""
 
     def __init__(self, node: Node, valve_count: int, unit: int = ValveCommand.UNIT_AMPERE,
-                 topic: str = 'valve_command') -> None:
+                 topic: str = VALVE_COMMAND) -> None:
         self._node = node
         self._valve_count = valve_count
         self._message = ValveCommand(unit=unit, current=[0.0] * valve_count)

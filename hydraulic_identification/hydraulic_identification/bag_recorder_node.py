@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from ament_index_python.packages import get_package_share_directory
+from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, VALVE_COMMAND
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
 from hydraulic_common.qos import LATCHED_QOS, RECORDER_QOS
@@ -49,7 +50,7 @@ from hydraulic_identification.core.bag_io import STORAGES, BagError, BagSink, re
 __all__ = ['BagRecorderNode', 'RECORDER_PARAMETERS', 'offered_qos', 'request_qos', 'main']
 
 RECORDER_PARAMETERS = ParameterTable([
-    ParameterSpec('topics', ['actuator_state', 'valve_command', 'plant_status'],
+    ParameterSpec('topics', [ACTUATOR_STATE, VALVE_COMMAND, PLANT_STATUS],
                   'Topics to record (relative names resolve in the node namespace).',
                   read_only=True),
     ParameterSpec('output_path', '',

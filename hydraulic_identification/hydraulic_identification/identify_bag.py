@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hydraulic_common.core.plotting import headless_pyplot
 from hydraulic_common.cli import (ArgumentParser, finite_float, non_negative_float,
                                   non_negative_int, output_directory, positive_float)
 from hydraulic_identification.core.bag_io import (atomic_output, reports_bag_errors,
@@ -95,9 +96,7 @@ def choice_lines(selection: CraneModelSelection) -> list[str]:
 
 def plot_identification(fit: MinimalModelFit, out_dir: Path, title: str = '') -> list[Path]:
     """Figures 3, 4, 5 of the paper for ``fit``; returns the paths written."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = headless_pyplot()
 
     out_dir.mkdir(parents=True, exist_ok=True)
     t = fit.sample_time_s - fit.sample_time_s[0]

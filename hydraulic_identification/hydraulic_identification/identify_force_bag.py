@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hydraulic_common.core.plotting import headless_pyplot
 from hydraulic_common.cli import (ArgumentParser, non_negative_float, output_directory,
                                   positive_float)
 from hydraulic_identification.core.bag_io import (atomic_output, reports_bag_errors,
@@ -77,9 +78,7 @@ def _save(figure, path: Path) -> Path:
 
 def plot_force_identification(fit: ForceModelFit, out_dir: Path, title: str = '') -> list[Path]:
     """The three figures of a fit; returns the paths written."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = headless_pyplot()
 
     out_dir.mkdir(parents=True, exist_ok=True)
     t = fit.time_s - fit.time_s[0]

@@ -16,6 +16,7 @@ import time
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+from hydraulic_common.core.topics import PLANT_STATUS, VALVE_COMMAND
 from hydraulic_common.conversions import seconds_to_stamp, stamp_to_seconds
 from hydraulic_common.core.diagnostics import PlantCounters, PlantDiagnostics
 from hydraulic_common.diagnostics import DiagnosticsPublisher, diagnostics_parameter_rows
@@ -216,7 +217,7 @@ class PlantSimNode(StoppableNode):
         # Its history spans STREAM_HISTORY_S at the initial status_rate_hz (transient local: a
         # deeper one would fill the plant's memory for minutes at 10 Hz).
         self._status_pub = self.create_noncritical_publisher(
-            PlantStatus, 'plant_status', stream_publisher_qos(self._sim.status_rate_hz),
+            PlantStatus, PLANT_STATUS, stream_publisher_qos(self._sim.status_rate_hz),
             noncritical_mode)
         self._clock_pub = self.create_publisher(Clock, '/clock', 10) if self._lockstep else None
         self._clock_msg = Clock()            # refilled per sample (publish serialises it)
@@ -229,7 +230,7 @@ class PlantSimNode(StoppableNode):
         self._stepper = LockstepStepper(self._lockstep_step, time.monotonic, self._stop.wait,
                                         self._stop.is_set)
         self._wall_start_s = time.monotonic()
-        self.create_subscription(ValveCommand, 'valve_command',
+        self.create_subscription(ValveCommand, VALVE_COMMAND,
                                  self._on_command_lockstep if self._lockstep
                                  else self._take_command, CONTROL_SUBSCRIBER_QOS)
 
@@ -385,7 +386,7 @@ class PlantSimNode(StoppableNode):
         while not self._stop.is_set():
             wanted = self._sim.lockstep_wait_for_subscribers
             if (self._state_pub.get_subscription_count() >= wanted
-                    and self.count_publishers(self.resolve_topic_name('valve_command')) >= 1):
+                    and self.count_publishers(self.resolve_topic_name(VALVE_COMMAND)) >= 1):
                 return True
             self._stop.wait(0.01)
         return False

@@ -17,6 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
+from hydraulic_common.core.topics import (CRANE_JOINT_MEASUREMENT, PLANT_STATUS, VALVE_COMMAND,
+                                          node_topic, recorded)
+from hydraulic_common.core.plotting import headless_pyplot
 from hydraulic_common.atomic_file import write_atomically
 from hydraulic_scenarios.launch_free import NodeSpec, run_lockstep_scenario
 from hydraulic_identification.core.bag_io import BagError, read_bag, stamp_s
@@ -31,11 +34,11 @@ __all__ = ['IdentificationRun', 'RampRun', 'TrackingRun', 'analyse_ramp', 'analy
            'record_identification', 'record_tracking', 'run_identification', 'run_ramp',
            'run_tracking']
 
-MEASUREMENT_TOPIC = '/crane_joint_measurement'
-COMMAND_TOPIC = '/valve_command'
+MEASUREMENT_TOPIC = recorded(CRANE_JOINT_MEASUREMENT)
+COMMAND_TOPIC = recorded(VALVE_COMMAND)
 TRUTH_TOPIC = '/crane_joint_truth'
-CONTROLLER_STATUS_TOPIC = '/crane_controller/status'
-PLANT_STATUS_TOPIC = '/plant_status'
+CONTROLLER_STATUS_TOPIC = node_topic('crane_controller', 'status')
+PLANT_STATUS_TOPIC = recorded(PLANT_STATUS)
 
 
 @dataclass(frozen=True)
@@ -193,9 +196,7 @@ def analyse_tracking(data: dict[str, np.ndarray], run: TrackingRun) -> dict:
 
 
 def plot_tracking(runs: list[tuple[TrackingRun, dict]], path: Path, title: str) -> None:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = headless_pyplot()
 
     figure, axes = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
     for run, data in runs:
@@ -362,9 +363,7 @@ def analyse_ramp(data: dict[str, np.ndarray], run: RampRun) -> dict:
 
 def plot_ramp(runs: list[tuple[str, dict, dict]], path: Path) -> None:
     """Stroke change and input against time (the paper's Fig. 7 shows both, opposite)."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = headless_pyplot()
 
     figure, axis = plt.subplots(figsize=(9, 4.5))
     for index, (label, data, metrics) in enumerate(runs):

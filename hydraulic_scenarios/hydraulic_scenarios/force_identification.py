@@ -36,6 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, VALVE_COMMAND, recorded
+from hydraulic_common.core.plotting import headless_pyplot
 from hydraulic_common.atomic_file import write_atomically
 from hydraulic_common.cli import (ArgumentParser, non_negative_int, output_directory,
                                   positive_int)
@@ -98,7 +100,8 @@ def record_excitation(truth_parameters: dict, out_dir: Path, excitation: ForceEx
         'disturbance_frequency_hz': EXCITATION_ROD_FREQUENCY_HZ,
         'disturbance_start_s': excitation.settle_s, **truth_parameters})
     return run_lockstep_scenario(out_dir, plant, excitation.end_s + 0.005,
-                                 ['/actuator_state', '/valve_command', '/plant_status'], [node],
+                                 [recorded(t) for t in (ACTUATOR_STATE, VALVE_COMMAND,
+                                                        PLANT_STATUS)], [node],
                                  progress=progress, label='excite',
                                  probe_name='force_identification_probe').bag_path
 
@@ -252,9 +255,7 @@ def table(records: list[dict]) -> str:
 
 
 def plot_summary(records: list[dict], strategy: str, out_dir: Path) -> list[Path]:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = headless_pyplot()
 
     paths = []
     x = np.arange(len(records))

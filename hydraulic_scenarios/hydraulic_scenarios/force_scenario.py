@@ -28,6 +28,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from hydraulic_common.core.topics import PLANT_STATUS, node_topic, recorded
+from hydraulic_common.core.plotting import headless_pyplot
 from hydraulic_common.cli import (ArgumentParser, finite_float, non_negative_float,
                                   output_directory, positive_int)
 from hydraulic_common.atomic_file import write_atomically
@@ -41,8 +43,8 @@ from hydraulic_scenarios.core.force_run_analysis import (COMMAND_TOPIC, PAPER_DI
 __all__ = ['ForceScenario', 'ForceRun', 'run_force_scenario', 'load_force_run',
            'analyse_force_run', 'plot_force_run', 'main']
 
-STATUS_TOPIC = '/force_controller/status'
-PLANT_STATUS_TOPIC = '/plant_status'
+STATUS_TOPIC = node_topic('force_controller', 'status')
+PLANT_STATUS_TOPIC = recorded(PLANT_STATUS)
 
 
 @dataclass(frozen=True)
@@ -120,9 +122,7 @@ def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = 
 
 def plot_force_run(run: dict[str, np.ndarray], metrics: dict, scenario: ForceScenario,
                    path: Path) -> None:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = headless_pyplot()
 
     t = run['time_s']
     figure, axes = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
@@ -205,9 +205,7 @@ def summary_table(results: dict, delay_s: float) -> str:
 
 
 def plot_comparison(results: dict, path: Path) -> None:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = headless_pyplot()
 
     strategies = list(results)
     graph = [results[s]['metrics']['disturbance']['amplitude_pct_of_reference']

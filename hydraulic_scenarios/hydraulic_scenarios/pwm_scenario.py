@@ -32,6 +32,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 
+from hydraulic_common.core.topics import PLANT_STATUS, recorded
+from hydraulic_common.core.plotting import headless_pyplot
 from hydraulic_common.cli import (ArgumentParser, finite_float, output_directory, positive_float,
                                   positive_float_list)
 from hydraulic_common.atomic_file import write_atomically
@@ -52,7 +54,7 @@ __all__ = ['PwmRunSpec', 'VARIANTS', 'run_pwm_graph', 'load_run', 'pulse_study',
            'step_study', 'main']
 
 Y = YamanParameters()
-PLANT_STATUS_TOPIC = '/plant_status'
+PLANT_STATUS_TOPIC = recorded(PLANT_STATUS)
 
 #: Controllers compared on the same scenarios: (controller parameters, plant parameters).
 VARIANTS: dict[str, tuple[dict, dict]] = {
@@ -233,9 +235,7 @@ def step_study(out: Path, frequencies=(10.0, 50.0, 100.0, 200.0), step_m: float 
 
 # --- plots -------------------------------------------------------------------------------
 def _pyplot():
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = headless_pyplot()
     return plt
 
 

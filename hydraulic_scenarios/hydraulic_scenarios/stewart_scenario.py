@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hydraulic_common.core.plotting import headless_pyplot
 from hydraulic_common.cli import (ArgumentParser, non_negative_float, output_directory,
                                   positive_float)
 from hydraulic_common.atomic_file import write_atomically
@@ -188,9 +189,7 @@ def run_stewart_scenario(scenario: StewartScenario, out_dir: Path, progress: boo
 
 
 def plot_stewart_run(run: dict, metrics: dict, out_dir: Path) -> list[Path]:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = headless_pyplot()
 
     t = run['time_s']
     paths = []

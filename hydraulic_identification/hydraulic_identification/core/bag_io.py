@@ -59,6 +59,7 @@ from mcap.stream_reader import (CRCValidationError, StreamReader, breakup_chunk,
 from mcap.data_stream import RecordBuilder
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType
 from mcap.writer import Writer as McapWriter
+from hydraulic_common.core.topics import VALVE_COMMAND, recorded
 from hydraulic_common.atomic_file import atomic_output, write_atomically
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Qos
@@ -1157,7 +1158,7 @@ def read_samples_and_answers(path: Path | str, state_topic: str, command_topic: 
 
 def closed_loop_arrays(path: Path | str, state_topic: str, state_type: str,
                        fields: Mapping[str, str],
-                       command_topic: str = '/valve_command') -> dict[str, np.ndarray]:
+                       command_topic: str = recorded(VALVE_COMMAND)) -> dict[str, np.ndarray]:
     """A closed-loop run (:func:`read_samples_and_answers`) as arrays, one entry per sample.
 
     Keys: ``sequence``, ``time_s`` (the samples' stamps), one per ``fields`` entry (array key ->

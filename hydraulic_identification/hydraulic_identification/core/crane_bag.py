@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hydraulic_common.core.topics import VALVE_COMMAND, recorded
 from hydraulic_identification.core.bag_io import (BagError, McapBagWriter, read_bag_columns,
                                                   require_finite)
 from hydraulic_identification.core.fit_quality import IdentificationError
@@ -35,7 +36,7 @@ __all__ = ['DEFAULT_COMMAND_TOPIC', 'DEFAULT_MEASUREMENT_TOPIC', 'SAMPLE_TIMES',
 #: receive times.
 SAMPLE_TIMES = ('encoder', 'publish', 'receive')
 
-DEFAULT_COMMAND_TOPIC = '/valve_command'
+DEFAULT_COMMAND_TOPIC = recorded(VALVE_COMMAND)
 DEFAULT_MEASUREMENT_TOPIC = '/crane_joint_measurement'
 _COMMAND_TYPE = 'hydraulic_interfaces/msg/ValveCommand'
 _MEASUREMENT_TYPE = 'hydraulic_interfaces/msg/CraneJointMeasurement'

@@ -56,6 +56,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import csd, lfilter, welch
 
+from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND, recorded
 from hydraulic_models.conrad_jensen import DESIGN_MODEL_FIELDS, ConradJensenParameters
 
 from hydraulic_identification.core.bag_io import BagError, closed_loop_arrays
@@ -68,8 +69,8 @@ __all__ = ['DEFAULT_COMMAND_TOPIC', 'DEFAULT_STATE_TOPIC', 'ForceExperiment', 'F
            'design_parameters', 'controller_parameters', 'FORCE_RESOLUTION_N',
            'MIN_EXPLAINED_VARIANCE']
 
-DEFAULT_COMMAND_TOPIC = '/valve_command'
-DEFAULT_STATE_TOPIC = '/actuator_state'
+DEFAULT_COMMAND_TOPIC = recorded(VALVE_COMMAND)
+DEFAULT_STATE_TOPIC = recorded(ACTUATOR_STATE)
 _STATE_TYPE = 'hydraulic_interfaces/msg/ActuatorState'
 
 #: The residual floor of the verdict [N]: a load cell's resolution (0.05 % of a 2 kN cell).

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
+from hydraulic_common.core.topics import CRANE_JOINT_MEASUREMENT
 from hydraulic_common.conversions import seconds_to_stamp, stamp_to_nanoseconds
 from hydraulic_common.parameters import ParameterSpec
 from hydraulic_interfaces.msg import ActuatorState, CraneJointMeasurement
@@ -175,7 +176,7 @@ PLANT = PlantAdapter(
     make_model=CraneJointModel,
     valve_count=1,
     rated_current_a=lambda _config: 1.0,   # the "current" is the normalised input u
-    state_topic='crane_joint_measurement',
+    state_topic=CRANE_JOINT_MEASUREMENT,
     state_type=CraneJointMeasurement,
     fill_state=fill_state,
     extra_outputs=(ExtraOutput('crane_joint_truth', ActuatorState, fill_truth),

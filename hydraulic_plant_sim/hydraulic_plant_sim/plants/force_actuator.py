@@ -12,6 +12,7 @@ import dataclasses
 from operator import attrgetter
 from typing import Any, Mapping
 
+from hydraulic_common.core.topics import ACTUATOR_STATE
 from hydraulic_common.parameters import ParameterSpec
 from hydraulic_interfaces.msg import ActuatorState
 from hydraulic_models.conrad_jensen import ConradJensenParameters
@@ -123,7 +124,7 @@ PLANT = PlantAdapter(
     make_model=ForceActuatorModel,
     valve_count=1,
     rated_current_a=lambda config: config.params.rated_current_a,
-    state_topic='actuator_state',
+    state_topic=ACTUATOR_STATE,
     state_type=ActuatorState,
     fill_state=fill_state,
     extra_outputs=(wrench_output('rod', attrgetter('force_n')),),

@@ -14,6 +14,7 @@ import dataclasses
 from operator import attrgetter
 from typing import Any, Mapping
 
+from hydraulic_common.core.topics import FORCE_SENSOR_STATE
 from hydraulic_models.yaman import YamanParameters
 from hydraulic_common.parameters import ParameterSpec
 from hydraulic_interfaces.msg import ForceSensorState
@@ -117,7 +118,7 @@ PLANT = PlantAdapter(
     make_model=PwmForceSensorModel,
     valve_count=1,
     rated_current_a=lambda config: config.params.rated_current_a,
-    state_topic='force_sensor_state',
+    state_topic=FORCE_SENSOR_STATE,
     state_type=ForceSensorState,
     fill_state=fill_state,
     extra_outputs=(wrench_output('force_sensor', attrgetter('force_n')),),

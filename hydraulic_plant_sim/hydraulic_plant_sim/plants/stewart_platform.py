@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Mapping
 
+from hydraulic_common.core.topics import STEWART_SENSORS
 from hydraulic_common.parameters import ParameterSpec
 from hydraulic_interfaces.msg import PlatformPoseEstimate, StewartSensors
 
@@ -151,7 +152,7 @@ PLANT = PlantAdapter(
     make_model=StewartPlatformModel,
     valve_count=6,
     rated_current_a=lambda config: config.actuator.rated_current_a,
-    state_topic='stewart_sensors',
+    state_topic=STEWART_SENSORS,
     state_type=StewartSensors,
     fill_state=fill_state,
     extra_outputs=(ExtraOutput('stewart_ground_truth', PlatformPoseEstimate, fill_ground_truth),

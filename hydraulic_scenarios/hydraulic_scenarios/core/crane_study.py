@@ -21,6 +21,7 @@ import math
 from collections import Counter
 
 import numpy as np
+from hydraulic_common.core.plotting import headless_pyplot
 from hydraulic_plant_sim.core.crane_joint import CraneJointConfig
 
 __all__ = ['PLANT_RANGES', 'LOOP_DELAY_S', 'compare', 'draw_plants', 'plant_config',
@@ -144,9 +145,7 @@ def summarise(plants: list[dict]) -> dict:
 
 def plot_study(plants: list[dict], summary: dict, path, title: str) -> None:
     """Parameter errors per plant (coloured by verdict) and the verdict counts."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = headless_pyplot()
 
     done = [p for p in plants if 'comparison' in p]
     figure, axes = plt.subplots(2, 2, figsize=(10, 6.5))

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND, recorded
 from hydraulic_identification.core.bag_io import closed_loop_arrays
 from hydraulic_scenarios.core.response_metrics import fit_sinusoid, step_metrics, window
 
@@ -26,8 +27,8 @@ PAPER_DISTURBANCE_PCT = {'force_feedback': 130.0, 'force_feedback_velocity_ff': 
 PAPER_SETTLING_S = {'state_feedback': 0.015, 'state_feedback_integral': 0.020,
                     'state_feedback_integral_velocity_ff': 0.020}
 
-STATE_TOPIC = '/actuator_state'
-COMMAND_TOPIC = '/valve_command'
+STATE_TOPIC = recorded(ACTUATOR_STATE)
+COMMAND_TOPIC = recorded(VALVE_COMMAND)
 STATE_TYPE = 'hydraulic_interfaces/msg/ActuatorState'
 
 

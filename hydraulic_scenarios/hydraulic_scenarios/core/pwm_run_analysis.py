@@ -21,6 +21,7 @@ from typing import Sequence
 
 import numpy as np
 
+from hydraulic_common.core.topics import FORCE_SENSOR_STATE, VALVE_COMMAND, recorded
 from hydraulic_identification.core.bag_io import closed_loop_arrays
 from hydraulic_scenarios.core.response_metrics import fit_sinusoid, window
 
@@ -29,8 +30,8 @@ __all__ = ['STATE_TOPIC', 'COMMAND_TOPIC', 'PAPER_BAND_UM', 'PAPER_PISTON_BAND_M
            'load_pwm_run', 'settled_band', 'rejection_ratio', 'breakdown_frequency',
            'time_constant', 'answered_fraction']
 
-STATE_TOPIC = '/force_sensor_state'
-COMMAND_TOPIC = '/valve_command'
+STATE_TOPIC = recorded(FORCE_SENSOR_STATE)
+COMMAND_TOPIC = recorded(VALVE_COMMAND)
 STATE_TYPE = 'hydraulic_interfaces/msg/ForceSensorState'
 
 #: Fig. 14: oscillation band of the measured deflection per pulse frequency [um]; at 10 Hz

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hydraulic_common.core.topics import STEWART_SENSORS, VALVE_COMMAND, node_topic, recorded
 from hydraulic_identification.core.bag_io import BagError, read_messages, require_finite
 
 __all__ = ['AXES', 'THESIS_TRACKING_LIMITS', 'analyse_stewart_run', 'load_stewart_run',
@@ -35,12 +36,12 @@ THESIS_TRACKING_LIMITS = {'x': 0.004, 'y': 0.005, 'z': None, 'roll': 0.03, 'pitc
                           'yaw': 0.01}
 
 TOPICS = {
-    'sensors': '/stewart_sensors',
+    'sensors': recorded(STEWART_SENSORS),
     'truth': '/stewart_ground_truth',
-    'command': '/valve_command',
-    'status': '/stewart_controller/status',
-    'estimate': '/stewart_controller/estimate',
-    'desired_force': '/stewart_controller/desired_force',
+    'command': recorded(VALVE_COMMAND),
+    'status': node_topic('stewart_controller', 'status'),
+    'estimate': node_topic('stewart_controller', 'estimate'),
+    'desired_force': node_topic('stewart_controller', 'desired_force'),
     'observer': '/platform_pose_estimate',
     'newton_raphson': '/platform_pose_newton_raphson',
 }
