@@ -39,7 +39,8 @@ import math
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-__all__ = ['STREAM_HISTORY_S', 'STREAM_HISTORY', 'STREAM_PUBLISHER_QOS', 'STREAM_SUBSCRIBER_QOS',
+__all__ = ['STREAM_HISTORY_S', 'STREAM_HISTORY', 'READER_HISTORY', 'STREAM_PUBLISHER_QOS',
+           'STREAM_SUBSCRIBER_QOS',
            'CONTROL_SUBSCRIBER_QOS', 'RECORDER_QOS', 'STATUS_QOS', 'LATCHED_QOS',
            'stream_publisher_qos']
 
@@ -51,6 +52,12 @@ __all__ = ['STREAM_HISTORY_S', 'STREAM_HISTORY', 'STREAM_PUBLISHER_QOS', 'STREAM
 #: 14 ms with 1 s; 2.3 ms, max 9 ms with 0.2 s (the machine's own stalls from there down).
 STREAM_HISTORY_S = 1.0
 STREAM_HISTORY = 1000    # samples: STREAM_HISTORY_S at 1 kHz
+#: A whole-stream subscriber's queue (the recorder's): what it has received but not yet taken.
+#: It covers the recorder's lag - 1019 ms once in the 30-min soak of 2026-12-23 with the
+#: recorder at normal priority under a SCHED_FIFO loop, which lost 770 samples per stream to
+#: a 1000-deep queue - and costs the reader's memory only: a writer's match works through
+#: the writer's history, not the reader's.
+READER_HISTORY = 10000
 
 
 def stream_publisher_qos(rate_hz: float) -> QoSProfile:
@@ -63,7 +70,7 @@ def stream_publisher_qos(rate_hz: float) -> QoSProfile:
 
 
 STREAM_PUBLISHER_QOS = stream_publisher_qos(1000.0)
-STREAM_SUBSCRIBER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_HISTORY,
+STREAM_SUBSCRIBER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=READER_HISTORY,
                                    reliability=ReliabilityPolicy.RELIABLE,
                                    durability=DurabilityPolicy.VOLATILE)
 CONTROL_SUBSCRIBER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,

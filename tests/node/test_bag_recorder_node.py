@@ -11,7 +11,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from ruamel.yaml import YAML
 from std_msgs.msg import String
 
-from hydraulic_common.qos import LATCHED_QOS, STREAM_HISTORY, STREAM_PUBLISHER_QOS
+from hydraulic_common.qos import LATCHED_QOS, READER_HISTORY, STREAM_PUBLISHER_QOS
 from hydraulic_identification.bag_recorder_node import BagRecorderNode, request_qos
 from hydraulic_identification.core.bag_io import read_bag
 
@@ -81,7 +81,7 @@ def test_the_request_matches_every_publisher_as_ros2_bag_record_does():
     mixed = request_qos([latched, volatile])
     assert (mixed.reliability, mixed.durability) == (ReliabilityPolicy.BEST_EFFORT,
                                                      DurabilityPolicy.VOLATILE)
-    assert mixed.depth == only_latched.depth == STREAM_HISTORY
+    assert mixed.depth == only_latched.depth == READER_HISTORY
 
 
 def test_a_stop_drains_what_waits_in_the_readers_after_a_quiet_spell(
