@@ -2,7 +2,7 @@
 #   make demo   - force-feedback scenario through the ROS graph, metrics + plot (first command)
 #   make test   - every test tier (core, node, process)
 #   make build  - venv + colcon build only
-#   make bench  - realtime loop, baselines, core costs, lockstep speed (~15 min; not in test)
+#   make bench  - realtime loop, baselines, kill storm, core costs, lockstep speed (23 min at 30-s runs)
 #   make soak   - realtime graph for SOAK_DURATION_S (30 min), controller killed every 5 min
 # Everything is incremental: an unchanged tree neither reinstalls nor rebuilds.
 
