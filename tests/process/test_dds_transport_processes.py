@@ -35,7 +35,7 @@ from test_faults import STARTUP_TIMEOUT_S, CommandTap
 
 HERE = Path(__file__).resolve().parent
 SHM = Path('/dev/shm')
-SHM_PREFIXES = ('fastrtps_', 'fast_datasharing')
+SHM_PREFIXES = ('fastrtps_', 'fast_datasharing', 'sem.fastrtps_')   # segments, pools, port mutexes
 WARNING = 'shared memory'      # in check_transport_once's warning (hydraulic_common.node_runtime)
 
 
