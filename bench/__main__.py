@@ -216,7 +216,7 @@ DOCS_PAGE = Path('docs/performance.md')
 def write_docs(result: dict, table: str, page: Path = DOCS_PAGE) -> Path:
     """Replace the ``bench:latest`` block of ``page`` by this run's table, with its command,
     date and machine load (written by the run, never by hand)."""
-    from hydraulic_scenarios.reproduce import rewrite_blocks
+    from bench.report import write_doc_block
 
     settings, machine = result['settings'], result['machine']
     during = machine.get('load_during', {})
@@ -224,9 +224,7 @@ def write_docs(result: dict, table: str, page: Path = DOCS_PAGE) -> Path:
             f'{machine["started"]}, {machine["cpus"]} CPUs, load {machine["load_before"][0]:.2f} '
             f'before' + (f', {during["median"]:.2f} median during' if during else '')
             + f'; {result["bench_wall_s"] / 60:.1f} min:')
-    block = head + '\n\n' + '\n'.join('    ' + line if line else '' for line in table.split('\n'))
-    write_atomically(page, rewrite_blocks(page.read_text(), {'latest': block}, kind='bench'))
-    return page
+    return write_doc_block(page, 'bench', head, table)
 
 
 if __name__ == '__main__':

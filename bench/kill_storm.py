@@ -589,24 +589,20 @@ def main(argv: list[str] | None = None) -> int:
 DOCS_PAGE = Path('docs/safety.md')
 
 
-def docs_block(result: dict) -> str:
-    """The ``kill_storm:latest`` block of docs/safety.md: the command, when, and the table."""
+def docs_head(result: dict) -> str:
+    """The line above the table in docs/safety.md: the command, when, the layout."""
     return (f'`python -m bench.kill_storm --kills {result["kills"]} --kill-period '
             f'{result["kill_period_s"]:g}`, {result.get("started", "?")}, this machine '
             f'(2 cores); plant and controller under SCHED_FIFO '
             f'{result.get("loop_priority", "?")}, the victims at normal priority; the '
-            f'configurations one after the other:\n\n'
-            + '\n'.join('    ' + line if line else '' for line in format_table(result).split('\n')))
+            f'configurations one after the other:')
 
 
 def write_docs(result: dict, page: Path = DOCS_PAGE) -> Path:
-    """Replace the ``kill_storm:latest`` block of ``page`` by :func:`docs_block`."""
-    from hydraulic_common.atomic_file import write_atomically
-    from hydraulic_scenarios.reproduce import rewrite_blocks
+    """Replace the ``kill_storm:latest`` block of ``page`` by this storm's table."""
+    from bench.report import write_doc_block
 
-    text = rewrite_blocks(page.read_text(), {'latest': docs_block(result)}, kind='kill_storm')
-    write_atomically(page, text)
-    return page
+    return write_doc_block(page, 'kill_storm', docs_head(result), format_table(result))
 
 
 def run(kills: int, kill_period_s: float, configs: list[str], out: Path) -> dict:

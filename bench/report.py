@@ -227,3 +227,15 @@ def format_report(result: dict) -> str:
         lines += ([''] if lines[-1] else []) + _kill_storm_lines(result['kill_storm'])
     lines.append(f'bench wall time {result.get("bench_wall_s", 0.0) / 60:.1f} min')
     return '\n'.join(line.rstrip() for line in lines)
+
+
+def write_doc_block(page, kind: str, head: str, table: str):
+    """Replace the ``<!-- KIND:latest -->`` block of the Markdown ``page`` by ``head`` and
+    ``table`` as a code block: what a measuring command writes into the docs, never a hand.
+    Returns ``page``."""
+    from hydraulic_common.atomic_file import write_atomically
+    from hydraulic_scenarios.reproduce import rewrite_blocks
+
+    block = head + '\n\n' + '\n'.join('    ' + line if line else '' for line in table.split('\n'))
+    write_atomically(page, rewrite_blocks(page.read_text(), {'latest': block}, kind=kind))
+    return page

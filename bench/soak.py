@@ -898,15 +898,13 @@ DOCS_PAGE = Path('docs/safety.md')
 def write_docs(report: dict, summary: str, page: Path = DOCS_PAGE) -> Path:
     """Replace the ``soak:latest`` block of ``page`` by this run's summary, with its settings,
     date and load (written by the run, never by hand)."""
-    from hydraulic_scenarios.reproduce import rewrite_blocks
+    from bench.report import write_doc_block
 
     settings = report['settings']
     head = (f'`make soak` (duration {settings["duration_s"]:g} s, a controller kill every '
             f'{settings["kill_period_s"]:g} s, windows of {settings["window_s"]:g} s), '
             f'{report["machine"].get("started", "")}:')
-    block = head + '\n\n' + '\n'.join('    ' + line if line else '' for line in summary.split('\n'))
-    write_atomically(page, rewrite_blocks(page.read_text(), {'latest': block}, kind='soak'))
-    return page
+    return write_doc_block(page, 'soak', head, summary)
 
 
 if __name__ == '__main__':
