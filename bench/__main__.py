@@ -9,8 +9,9 @@ Settings (environment, as ``make bench`` passes them through; or the options bel
   and baselines alike; 0 = normal scheduling), except a separate ``bag_recorder``, which runs
   at normal priority: the layout docs/safety.md recommends for a rig;
 * ``BENCH_WATCHDOG_TRIALS`` (5): controller kills for the watchdog figure;
-* ``BENCH_STORM_KILLS`` (100), ``BENCH_STORM_KILL_PERIOD_S`` (1.0): subscriber kills of the
-  kill storm (``bench.kill_storm``, loopback UDP against shared memory) and the time between.
+* ``BENCH_STORM_KILLS`` (100), ``BENCH_STORM_KILL_PERIOD_S`` (2.0): subscriber kills of the
+  kill storm (``bench.kill_storm``: loopback UDP, shared memory, and no kills at all) and the
+  time between.
 """
 
 from __future__ import annotations
@@ -173,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
         _progress(f'kill storm: {args.storm_kills} subscriber kills every '
                   f'{args.storm_kill_period:g} s, per DDS configuration')
         result['kill_storm'] = kill_storm.run(args.storm_kills, args.storm_kill_period,
-                                              list(kill_storm.CONFIGS), args.out / 'kill_storm')
+                                              list(kill_storm.DEFAULT_CONFIGS), args.out / 'kill_storm')
     if 'cores' not in args.skip:
         _progress('core step costs')
         result['cores'] = core_step_costs()

@@ -3,7 +3,7 @@ are SIGKILLed and restarted, under the loopback-UDP DDS profile and the old shar
 configuration, side by side.
 
     python -m bench.kill_storm [--kills 100] [--kill-period 2.0] [--write-docs]
-                               [--configs loopback_udp,shared_memory] [--out DIR]
+                               [--configs loopback_udp,shared_memory,quiet] [--out DIR]
 
 Per configuration (:func:`hydraulic_common.core.dds_transport.loopback_environment` /
 :func:`~hydraulic_common.core.dds_transport.shared_memory_environment`, passed to every child):
@@ -17,7 +17,9 @@ Per configuration (:func:`hydraulic_common.core.dds_transport.loopback_environme
   not counted) - is timed (monotonic start, wall duration) and tagged with its topic; saved as
   ``.npz`` at shutdown;
 * victims, killed in rotation (``kill -9`` of the process group) every ``--kill-period`` and
-  restarted at once: ``bag_recorder`` (a fresh bag each time), a second ``force_controller``
+  restarted at once (:data:`ACTIONS`: under ``graceful`` stopped with SIGINT instead - a peer
+  that leaves DDS in order - and under ``quiet`` left running, the kill instants only marked:
+  what the machine and three steady subscribers cost the loop without any kill): ``bag_recorder`` (a fresh bag each time), a second ``force_controller``
   in namespace ``/storm`` (subscribes to ``/actuator_state``, commands ``/storm/valve_command``,
   which nothing reads) and an echo subscriber (``--echo`` mode of this module: volatile,
   reliable) of ``/actuator_state``, ``/valve_command``, ``/force_controller/status``.
@@ -37,6 +39,7 @@ import json
 import math
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -45,9 +48,17 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ['main', 'run_storm', 'publish_figures', 'kill_gaps', 'gap_figures',
-           'worst_publishes', 'storm_figures', 'format_table', 'CONFIGS', 'VICTIMS']
+           'worst_publishes', 'storm_figures', 'format_table', 'CONFIGS', 'DEFAULT_CONFIGS',
+           'ACTIONS', 'TRANSPORTS', 'VICTIMS']
 
-CONFIGS = ('loopback_udp', 'shared_memory')
+CONFIGS = ('loopback_udp', 'shared_memory', 'quiet', 'graceful')
+#: The configurations a storm runs by default (``graceful`` on request: ``--configs``).
+DEFAULT_CONFIGS = ('loopback_udp', 'shared_memory', 'quiet')
+#: Per configuration: the DDS transport of every process and what happens to a victim at its
+#: instant (``kill``: SIGKILL and restart; ``stop``: SIGINT, wait, restart; ``none``: nothing).
+TRANSPORTS = {'loopback_udp': 'loopback_udp', 'shared_memory': 'shared_memory',
+              'quiet': 'loopback_udp', 'graceful': 'loopback_udp'}
+ACTIONS = {'loopback_udp': 'kill', 'shared_memory': 'kill', 'quiet': 'none', 'graceful': 'stop'}
 VICTIMS = ('bag_recorder', 'storm_controller', 'echo')
 ECHO_TOPICS = ('/actuator_state', '/valve_command', '/force_controller/status')
 STATE_TOPIC = '/actuator_state'
@@ -62,8 +73,13 @@ GAP_MS = 5.0              # a kill whose state gap exceeds this is counted
 #: what a dead peer does to a writer.
 LOOP_PRIORITY = int(os.environ.get('KILL_STORM_PRIORITY', '50'))
 #: [ms] An interval of the bare sleep loop running beside the storm longer than this is a
-#: machine stall (vCPU stopped, CPU taken): a publish() overlapping one is not the middleware's.
+#: machine stall (vCPU stopped, the kernel busy): a publish() overlapping one is not the
+#: middleware's. The loop runs one priority above the measured nodes, so that their own
+#: demand for the 2 cores does not show up as a stall of the machine.
 FLOOR_STALL_MS = 2.0
+FLOOR_PRIORITY = LOOP_PRIORITY + 1 if LOOP_PRIORITY else 0
+#: [s] A victim stopped with SIGINT (``graceful``) that has not exited after this is killed.
+LEAVE_TIMEOUT_S = 30.0
 WORST = 5
 
 
@@ -220,7 +236,9 @@ def format_table(result: dict) -> str:
                 cells.append('-')
         lines.append(f'{label:44s}' + ''.join(f'{c:>{width}s}' for c in cells))
 
-    row('kills done', lambda r: r['kills_done'])
+    row('at each instant, the victim is', lambda r: {'kill': 'killed', 'stop': 'stopped',
+                                                       'none': 'left running'}[r['action']])
+    row('kills done (instants)', lambda r: r['kills_done'])
     row('plant / controller killed at the end (did not stop in 30 s)',
         lambda r: f'{"yes" if r["plant"]["killed_at_the_end"] else "no"} / '
                   f'{"yes" if r["controller"]["killed_at_the_end"] else "no"}')
@@ -418,6 +436,7 @@ def _start_module(group, name: str, words: list[str], prefix: tuple[str, ...] = 
 
 
 _LOOP = ('env', f'HYDRAULIC_REALTIME_PRIORITY={LOOP_PRIORITY}')
+_FLOOR = ('env', f'HYDRAULIC_REALTIME_PRIORITY={FLOOR_PRIORITY}')
 
 
 def _start_victim(group, victim: str, serial: int, out: Path):
@@ -438,6 +457,22 @@ def _start_victim(group, victim: str, serial: int, out: Path):
     return _start_module(group, name, ['--echo'], prefix=NORMAL_PRIORITY)
 
 
+def _reap(group, leaving: list) -> list:
+    """The victims of ``leaving`` (node, deadline) still running; those gone are reaped, those
+    past their deadline killed."""
+    still = []
+    for node, deadline in leaving:
+        if node.process.poll() is None and time.monotonic() < deadline:
+            still.append((node, deadline))
+            continue
+        if node.process.poll() is None:
+            node.kill()
+        node.process.wait()
+        node.returncode = 0        # stopped on purpose
+        group.nodes.remove(node)
+    return still
+
+
 def _kill(group, node) -> None:
     """SIGKILL to ``node``'s process group, reaped. What a killed process leaves in /dev/shm
     under the shared-memory configuration stays there, as it would on a rig."""
@@ -448,7 +483,7 @@ def _kill(group, node) -> None:
 
 
 def run_storm(config: str, kills: int, kill_period_s: float, out: Path) -> dict:
-    """One storm under ``config`` (``loopback_udp`` or ``shared_memory``); its figures."""
+    """One storm under ``config`` (one of :data:`CONFIGS`); its figures."""
     from hydraulic_common.core.dds_transport import loopback_environment, shared_memory_environment
     from hydraulic_scenarios.launch_free import ProcessGroup, child_environment, ros_args
 
@@ -457,7 +492,9 @@ def run_storm(config: str, kills: int, kill_period_s: float, out: Path) -> dict:
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
-    environment = loopback_environment if config == 'loopback_udp' else shared_memory_environment
+    environment = (loopback_environment if TRANSPORTS[config] == 'loopback_udp'
+                   else shared_memory_environment)
+    action = ACTIONS[config]
     env = environment(child_environment({'PYTHONPATH': bench_pythonpath()}))
     plant_out, controller_out = out / 'plant_publish.npz', out / 'controller_publish.npz'
     # rows: ~1.1 k publish() per second (plant), margin for start-up and shutdown
@@ -466,6 +503,7 @@ def run_storm(config: str, kills: int, kill_period_s: float, out: Path) -> dict:
     kill_victims: list[str] = []
     loads: list[float] = []
     victims_killed: dict[str, int] = {v: 0 for v in VICTIMS}
+    leaving: list = []             # graceful: victims told to stop, not yet exited
     with ProcessGroup(out / 'logs', env=env, stop_timeout_s=30.0) as group:
         controller = _start_module(group, 'force_controller', [
             'controller', str(controller_out), capacity, *ros_args(_controller_parameters())],
@@ -479,7 +517,7 @@ def run_storm(config: str, kills: int, kill_period_s: float, out: Path) -> dict:
         floor_s = WARMUP_S + (kills + 1) * kill_period_s + 2.0
         floor = _start_module(group, 'sleep_floor', ['--out', str(floor_out), '--duration',
                                                      repr(floor_s)], module='bench.sleep_floor',
-                              prefix=_LOOP)
+                              prefix=_FLOOR)
         victims = {v: _start_victim(group, v, 0, out) for v in VICTIMS}
         serial = 1
         deadline = time.monotonic() + WARMUP_S
@@ -496,15 +534,23 @@ def run_storm(config: str, kills: int, kill_period_s: float, out: Path) -> dict:
             kills_ns.append(time.monotonic_ns())
             kill_victims.append(victim)
             loads.append(os.getloadavg()[0])
-            _kill(group, victims[victim])
-            victims[victim] = _start_victim(group, victim, serial, out)
-            serial += 1
-            victims_killed[victim] += 1
-            _progress(f'{config}: kill {kill + 1}/{kills} {victim} '
+            leaving = _reap(group, leaving)
+            if action != 'none':
+                if action == 'kill':
+                    _kill(group, victims[victim])
+                else:
+                    # SIGINT, and the replacement at once: a slow exit does not shift the
+                    # storm's schedule (the old one is reaped at the next instants)
+                    victims[victim].signal(signal.SIGINT)
+                    leaving.append((victims[victim], time.monotonic() + LEAVE_TIMEOUT_S))
+                victims[victim] = _start_victim(group, victim, serial, out)
+                serial += 1
+                victims_killed[victim] += 1
+            _progress(f'{config}: {action} {kill + 1}/{kills} {victim} '
                       f'(load {os.getloadavg()[0]:.2f})')
             next_kill += kill_period_s
         time.sleep(max(0.0, next_kill - time.monotonic()))   # the last kill's window
-        for node in list(victims.values()):
+        for node in [*victims.values(), *(node for node, _ in leaving)]:
             group.stop(node)
         floor_deadline = time.monotonic() + 30.0
         while floor.process.poll() is None and time.monotonic() < floor_deadline:
@@ -512,7 +558,8 @@ def run_storm(config: str, kills: int, kill_period_s: float, out: Path) -> dict:
         # the controller first: its last zero command still reaches the plant
         code = {'force_controller': group.stop(controller), 'plant_sim': group.stop(plant)}
     period_ns = int(kill_period_s * 1e9)
-    result = {'kills_done': len(kills_ns), 'victims_killed': victims_killed,
+    result = {'action': action, 'transport': TRANSPORTS[config],
+              'kills_done': len(kills_ns), 'victims_killed': victims_killed,
               'kill_victims': kill_victims,
               'load': {'min': min(loads, default=math.nan),
                        'median': float(np.median(loads)) if loads else math.nan,
@@ -572,7 +619,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(prog='kill_storm', description=__doc__.split('\n\n')[0])
     parser.add_argument('--kills', type=positive_int, default=100)
     parser.add_argument('--kill-period', type=positive_float, default=2.0, help='[s]')
-    parser.add_argument('--configs', type=_configs, default=list(CONFIGS))
+    parser.add_argument('--configs', type=_configs, default=list(DEFAULT_CONFIGS),
+                        help=f'comma-separated, of {",".join(CONFIGS)}')
     parser.add_argument('--out', type=output_directory, default=Path('out/bench/kill_storm'))
     parser.add_argument('--write-docs', action='store_true',
                         help='write the table into docs/safety.md (its kill_storm:latest block)')
@@ -612,9 +660,13 @@ def run(kills: int, kill_period_s: float, configs: list[str], out: Path) -> dict
               'loop_priority': LOOP_PRIORITY,
               'started': time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime()),
               'victims': list(VICTIMS), 'configs': {}}
+    from hydraulic_common.atomic_file import write_atomically
+
     for config in configs:
         _progress(f'{config}: {kills} kills every {kill_period_s:g} s after {WARMUP_S:g} s')
         result['configs'][config] = run_storm(config, kills, kill_period_s, out / config)
+        # after each configuration: a storm stopped later keeps what it has measured
+        write_atomically(out / 'kill_storm.json', json.dumps(result, indent=1) + '\n')
     return result
 
 
