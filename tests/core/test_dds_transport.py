@@ -146,6 +146,12 @@ def test_the_shipped_profile_keeps_dds_on_loopback_udp(path):
     assert every_address == {'127.0.0.1'}
     assert not list(root.iter(f'{{{NS["f"]}}}metatrafficMulticastLocatorList'))
     assert not list(root.iter(f'{{{NS["f"]}}}defaultMulticastLocatorList'))
+    # Resends and timed events at SCHED_OTHER (0) under a SCHED_FIFO loop, the nice value kept.
+    for thread in ('builtin_controllers_sender_thread', 'timed_events_thread'):
+        settings = rtps.find(f'f:{thread}', NS)
+        assert settings is not None, thread
+        assert settings.findtext('f:scheduling_policy', namespaces=NS).strip() == '0'
+        assert settings.find('f:priority', NS) is None, thread
 
 
 def test_installed_and_source_profiles_are_the_same():
@@ -194,6 +200,31 @@ def test_udp_sockets_off_loopback_ipv6():
     finally:
         local.close()
         wildcard.close()
+
+
+def test_thread_policies_names_a_thread_by_its_os_name():
+    import ctypes
+    import os
+    import threading
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    named, release = threading.Event(), threading.Event()
+
+    def worker() -> None:
+        libc.prctl(15, b'hyd.policytest', 0, 0, 0)     # PR_SET_NAME
+        named.set()
+        release.wait()
+
+    thread = threading.Thread(target=worker)
+    thread.start()
+    try:
+        assert named.wait(5.0)
+        policies = dds_transport.thread_policies()
+    finally:
+        release.set()
+        thread.join()
+    assert policies['hyd.policytest'] == {os.sched_getscheduler(0)}
+    assert 'hyd.policytest' not in dds_transport.thread_policies()
 
 
 def test_mapped_shared_memory_of_this_process_is_a_list_of_fast_dds_files():

@@ -3,7 +3,9 @@ dead peer"; hydraulic_common/dds/loopback_udp.xml).
 
 * The realtime graph (plant_sim, force_controller, bag_recorder) under the project's
   configuration: it runs, no Fast DDS shared-memory file appears in /dev/shm, no process of it
-  maps one or has a UDP socket off loopback, and no node warns about its transport.
+  maps one or has a UDP socket off loopback, and no node warns about its transport. The plant
+  runs under SCHED_FIFO (the rig layout) and the profile keeps Fast DDS's sender and
+  timed-events threads at SCHED_OTHER (without the right to SCHED_FIFO, that part is skipped).
 * A node under the old configuration (``LOCALHOST``: shared memory + UDP) still works and
   warns exactly once per process.
 * Nothing leaves loopback: in a network namespace of its own whose veth has an address and a
@@ -25,8 +27,8 @@ from pathlib import Path
 import pytest
 
 from hydraulic_common.core.dds_transport import (
-    PROFILE_VARIABLE, RANGE_VARIABLE, mapped_shared_memory, shared_memory_environment,
-    udp_sockets_off_loopback)
+    NORMAL_PRIORITY_THREADS, PROFILE_VARIABLE, RANGE_VARIABLE, mapped_shared_memory,
+    shared_memory_environment, thread_policies, udp_sockets_off_loopback)
 from hydraulic_scenarios.launch_free import (GraphProbe, ProcessGroup, child_environment,
                                              process_group_members, ros_args)
 from plant_parameters import EVERY_SAMPLE
@@ -65,10 +67,31 @@ def _start_graph(group: ProcessGroup, tmp_path: Path):
                            ros_args({'topics': ['/actuator_state', '/valve_command'],
                                      'output_path': str(tmp_path / 'bag')}))
     plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
-                        ros_args({'model': 'force_actuator', **EVERY_SAMPLE}))
+                        ros_args({'model': 'force_actuator', **EVERY_SAMPLE}),
+                        prefix=('env', f'HYDRAULIC_REALTIME_PRIORITY={PLANT_PRIORITY}'))
     controller = group.start('force_controller', 'hydraulic_controllers', 'force_controller',
                              ros_args({'reference_force_n': 500.0}))
     return recorder, plant, controller
+
+
+PLANT_PRIORITY = 50
+
+
+def _dds_thread_problems(pids: list[int]) -> list[str]:
+    """Under a SCHED_FIFO process: the Fast DDS threads the profile should keep at SCHED_OTHER
+    that are not, and 'no SCHED_FIFO thread' / 'no dds.ev thread' if the premise fails."""
+    problems, fifo, timed_events = [], False, False
+    for pid in pids:
+        for name, policies in thread_policies(pid).items():
+            fifo |= os.SCHED_FIFO in policies
+            timed_events |= name.startswith('dds.ev.')
+            if name.startswith(NORMAL_PRIORITY_THREADS) and policies != {os.SCHED_OTHER}:
+                problems.append(f'{name} (pid {pid}): policies {sorted(policies)}')
+    if not fifo:
+        problems.append('no SCHED_FIFO thread')
+    if not timed_events:
+        problems.append('no dds.ev thread')
+    return problems
 
 
 def test_realtime_graph_uses_no_shared_memory_and_no_udp_off_loopback(tmp_path):
@@ -85,6 +108,7 @@ def test_realtime_graph_uses_no_shared_memory_and_no_udp_off_loopback(tmp_path):
             group.check_alive()
             members = {node.name: process_group_members(node.process.pid) for node in nodes}
             ours = {pid for pids in members.values() for pid in pids} | {os.getpid()}
+            threads = _dds_thread_problems(members['plant_sim'])
             problems = {}
             for name, pids in members.items():
                 assert pids, f'{name}: no live process in its group'
@@ -106,6 +130,10 @@ def test_realtime_graph_uses_no_shared_memory_and_no_udp_off_loopback(tmp_path):
             log = node.log_path.read_text(errors='replace')
             assert WARNING not in log and 'loopback.sh' not in log, \
                 f'{node.name} warned about its transport:\n{node.log_tail()}'
+        plant_log = nodes[1].log_path.read_text(errors='replace')
+        if f'SCHED_FIFO priority {PLANT_PRIORITY}' not in plant_log:
+            pytest.skip('the plant was refused SCHED_FIFO here: its DDS threads not checked')
+        assert threads == [], f'plant_sim under SCHED_FIFO: {threads}'
     finally:
         probe.close()
 

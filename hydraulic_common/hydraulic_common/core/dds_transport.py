@@ -23,7 +23,8 @@ import os
 from pathlib import Path
 from typing import Mapping
 
-__all__ = ['PROFILE_VARIABLE', 'RANGE_VARIABLE', 'loopback_profile', 'loopback_environment',
+__all__ = ['PROFILE_VARIABLE', 'RANGE_VARIABLE', 'NORMAL_PRIORITY_THREADS', 'thread_policies',
+           'loopback_profile', 'loopback_environment',
            'shared_memory_environment', 'loopback_configured', 'mapped_shared_memory',
            'udp_sockets_off_loopback', 'transport_problems']
 
@@ -112,6 +113,25 @@ def udp_sockets_off_loopback(pid: int | str = 'self') -> list[str]:
             elif address_hex != '00000000000000000000000001000000':   # ::1
                 found.append(f'[{address_hex}]:{port}')
     return sorted(found)
+
+
+#: Fast DDS threads the profile runs under SCHED_OTHER whatever the process's policy (name
+#: prefixes: the built-in flow controllers' sender, the timed events).
+NORMAL_PRIORITY_THREADS = ('dds.asyn.', 'dds.ev.')
+
+
+def thread_policies(pid: int | str = 'self') -> dict[str, set[int]]:
+    """The scheduling policies (``os.SCHED_*``) of process ``pid``'s threads, per thread name
+    (threads that exit meanwhile are left out)."""
+    policies: dict[str, set[int]] = {}
+    for task in Path(f'/proc/{pid}/task').iterdir():
+        try:
+            name = (task / 'comm').read_text().strip()
+            policy = os.sched_getscheduler(int(task.name))
+        except (OSError, ValueError):
+            continue
+        policies.setdefault(name, set()).add(policy)
+    return policies
 
 
 def transport_problems(pid: int | str = 'self') -> list[str]:

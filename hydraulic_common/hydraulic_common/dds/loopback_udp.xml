@@ -18,6 +18,14 @@
   interface; the locators on which participants listen are unicast 127.0.0.1 (giving them
   prevents the default multicast locator); peers are found by unicast announcements to
   127.0.0.1 at the ports of participant ids 0..maxInitialPeersRange-1.
+
+  Threads: a process that runs the loop under SCHED_FIFO (HYDRAULIC_REALTIME_PRIORITY) would
+  pass that policy on to every thread Fast DDS starts. The sender thread of the built-in flow
+  controllers (dds.asyn: resends to readers that lost samples, history for late joiners) and
+  the timed-events thread (dds.ev: heartbeats) run at normal priority instead: a reader that
+  falls behind asks for resends, and at real-time priority those resends took the CPU the
+  reader needed to catch up (docs/safety.md). The reception threads (dds.udp) keep the
+  process's policy: they deliver the loop's commands.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -52,6 +60,13 @@
         <defaultUnicastLocatorList>
           <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
         </defaultUnicastLocatorList>
+        <!-- scheduling_policy 0: SCHED_OTHER; no priority given: the nice value is kept -->
+        <builtin_controllers_sender_thread>
+          <scheduling_policy>0</scheduling_policy>
+        </builtin_controllers_sender_thread>
+        <timed_events_thread>
+          <scheduling_policy>0</scheduling_policy>
+        </timed_events_thread>
       </rtps>
     </participant>
   </profiles>
