@@ -14,9 +14,21 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from scipy.linalg.lapack import dgetrf, dgetri, dgetrs
 
 __all__ = ['LuFactors', 'condition_number', 'lu_factor', 'lu_inverse', 'lu_solve']
+
+_LAPACK = None
+
+
+def _lapack():
+    """``scipy.linalg.lapack``, imported at the first factorisation: every node imports these
+    kinematics (through ``hydraulic_common.conversions``), few factorise, and importing
+    ``scipy.linalg`` is most of a node's start-up."""
+    global _LAPACK
+    if _LAPACK is None:
+        from scipy.linalg import lapack
+        _LAPACK = lapack
+    return _LAPACK
 
 
 class LuFactors(NamedTuple):
@@ -29,7 +41,7 @@ class LuFactors(NamedTuple):
 def lu_factor(matrix) -> LuFactors:
     """LU factors of the square ``matrix``; ``numpy.linalg.LinAlgError`` if it is exactly
     singular (a zero pivot), as ``numpy.linalg.inv`` raises."""
-    lu, pivots, info = dgetrf(matrix)
+    lu, pivots, info = _lapack().dgetrf(matrix)
     if info != 0:
         if info < 0:
             raise ValueError(f'dgetrf: argument {-info} is invalid')
@@ -39,7 +51,7 @@ def lu_factor(matrix) -> LuFactors:
 
 def lu_solve(factors: LuFactors, rhs, transposed: bool = False) -> np.ndarray:
     """``A^-1 rhs`` (``transposed``: ``A^-T rhs``) for ``rhs`` of shape (n,) or (n, k)."""
-    solution, info = dgetrs(factors.lu, factors.pivots, rhs, trans=1 if transposed else 0)
+    solution, info = _lapack().dgetrs(factors.lu, factors.pivots, rhs, trans=1 if transposed else 0)
     if info != 0:
         raise ValueError(f'dgetrs: argument {-info} is invalid')
     return solution
@@ -48,7 +60,7 @@ def lu_solve(factors: LuFactors, rhs, transposed: bool = False) -> np.ndarray:
 def lu_inverse(factors: LuFactors) -> np.ndarray:
     """``A^-1`` from the factors (``dgetri``; ``numpy.linalg.inv`` solves against the identity
     instead: the same to rounding)."""
-    inverse, info = dgetri(factors.lu, factors.pivots)
+    inverse, info = _lapack().dgetri(factors.lu, factors.pivots)
     if info != 0:
         raise np.linalg.LinAlgError('Singular matrix')
     return inverse

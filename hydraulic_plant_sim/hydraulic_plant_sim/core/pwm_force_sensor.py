@@ -82,7 +82,6 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-from scipy.linalg import expm
 
 from hydraulic_models.yaman import YamanParameters
 
@@ -368,6 +367,8 @@ class PwmForceSensorModel:
         augmented = np.zeros((n + 2, n + 2))
         augmented[:n, :n] = self._a * duration_s
         augmented[:n, n:] = self._b * duration_s
+        from scipy.linalg import expm     # here: plant_sim's other models do not need scipy
+
         exponential = expm(augmented)
         result = (exponential[:n, :n].copy(), exponential[:n, n:].copy())
         if len(self._cache) < 256:
