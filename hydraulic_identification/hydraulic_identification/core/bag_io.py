@@ -59,7 +59,6 @@ from mcap.stream_reader import (CRCValidationError, StreamReader, breakup_chunk,
 from mcap.data_stream import RecordBuilder
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType
 from mcap.writer import Writer as McapWriter
-from hydraulic_common.core.topics import VALVE_COMMAND, recorded
 from hydraulic_common.atomic_file import atomic_output, write_atomically
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Qos
@@ -72,7 +71,7 @@ from ruamel.yaml import YAML
 __all__ = ['BagError', 'BagSink', 'McapBagWriter', 'TopicCount', 'BagContents', 'DamagedChunk',
            'McapCheck', 'SalvageReport', 'COUNTS_FILE', 'read_bag', 'read_messages',
            'BagColumns', 'read_bag_columns',
-           'read_samples_and_answers', 'closed_loop_arrays', 'stamp_s', 'require_finite',
+           'stamp_s', 'require_finite',
            'register_type', 'default_typestore', 'verify_mcap', 'salvage_bag',
            'write_atomically', 'atomic_output', 'reports_bag_errors']
 
@@ -1131,51 +1130,6 @@ def require_finite(path: Path | str, what: str, values) -> np.ndarray:
     if bad:
         raise BagError(f'{path}: {bad} non-finite value(s) in {what} (corrupt bag?)')
     return array
-
-
-def read_samples_and_answers(path: Path | str, state_topic: str, command_topic: str,
-                             state_type: str | None = None) -> tuple[list, list]:
-    """A closed-loop run: its sensor samples and the commands answering them, each in sequence
-    order with one message per sequence number (the plant may repeat its first sample while it
-    waits for the controller, and the controller answers each repetition).
-
-    Every command must carry at least one valve current (else :class:`BagError`).
-    """
-    command_type = 'hydraulic_interfaces/msg/ValveCommand'
-    messages = read_bag(path, {state_topic: state_type, command_topic: command_type}).messages
-    states: dict[int, object] = {}
-    for state in messages[state_topic]:
-        states.setdefault(state.sequence, state)
-    commands: dict[int, object] = {}
-    for command in messages[command_topic]:
-        if len(command.current) == 0:
-            raise BagError(f'{path}: a command on {command_topic} (answering sample '
-                           f'{command.sensor_sequence}) carries no valve current')
-        commands.setdefault(command.sensor_sequence, command)
-    return ([states[key] for key in sorted(states)],
-            [commands[key] for key in sorted(commands)])
-
-
-def closed_loop_arrays(path: Path | str, state_topic: str, state_type: str,
-                       fields: Mapping[str, str],
-                       command_topic: str = recorded(VALVE_COMMAND)) -> dict[str, np.ndarray]:
-    """A closed-loop run (:func:`read_samples_and_answers`) as arrays, one entry per sample.
-
-    Keys: ``sequence``, ``time_s`` (the samples' stamps), one per ``fields`` entry (array key ->
-    attribute of the state message), ``command_sequence`` and ``command_current_a`` (the first
-    valve's current of each answer). Non-finite values raise :class:`BagError`.
-    """
-    ordered, answers = read_samples_and_answers(path, state_topic, command_topic, state_type)
-    run = {'sequence': np.array([s.sequence for s in ordered], dtype=np.int64),
-           'time_s': require_finite(path, f'{state_topic} stamps',
-                                    [stamp_s(s.header.stamp) for s in ordered])}
-    for key, attribute in fields.items():
-        run[key] = require_finite(path, f'{state_topic}.{attribute}',
-                                  [getattr(s, attribute) for s in ordered])
-    run['command_sequence'] = np.array([c.sensor_sequence for c in answers], dtype=np.int64)
-    run['command_current_a'] = require_finite(path, f'{command_topic}.current',
-                                              [c.current[0] for c in answers])
-    return run
 
 
 # --- salvaging a recording that was never closed --------------------------------------------

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND, recorded
-from hydraulic_identification.core.bag_io import closed_loop_arrays
+from hydraulic_identification.core.closed_loop_bag import closed_loop_arrays
 from hydraulic_scenarios.core.response_metrics import fit_sinusoid, step_metrics, window
 
 __all__ = ['PAPER_DISTURBANCE_PCT', 'PAPER_SETTLING_S', 'STATE_TOPIC', 'COMMAND_TOPIC',

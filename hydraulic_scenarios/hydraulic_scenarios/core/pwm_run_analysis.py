@@ -22,7 +22,7 @@ from typing import Sequence
 import numpy as np
 
 from hydraulic_common.core.topics import FORCE_SENSOR_STATE, VALVE_COMMAND, recorded
-from hydraulic_identification.core.bag_io import closed_loop_arrays
+from hydraulic_identification.core.closed_loop_bag import closed_loop_arrays
 from hydraulic_scenarios.core.response_metrics import fit_sinusoid, window
 
 __all__ = ['STATE_TOPIC', 'COMMAND_TOPIC', 'PAPER_BAND_UM', 'PAPER_PISTON_BAND_MM',
