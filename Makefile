@@ -13,7 +13,8 @@ export FASTRTPS_DEFAULT_PROFILES_FILE := $(CURDIR)/hydraulic_common/hydraulic_co
 export ROS_AUTOMATIC_DISCOVERY_RANGE := SYSTEM_DEFAULT
 
 PACKAGES := hydraulic_interfaces hydraulic_models hydraulic_common hydraulic_plant_sim \
-            hydraulic_controllers stewart_observer hydraulic_identification hydraulic_scenarios
+            hydraulic_controllers stewart_observer hydraulic_recording hydraulic_identification \
+            hydraulic_scenarios
 SOURCES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -not -name '*.pyc')
 ROS2_SUBSET := $(shell find tools/ros2_subset -type f \( -name '*.py' -o -name '*.toml' \) -not -path '*/build/*')
 VENV_STAMP := .venv/.setup-stamp

@@ -16,7 +16,7 @@ import argparse
 import statistics
 import time
 
-from hydraulic_identification.core.bag_io import read_bag
+from hydraulic_recording.bag import read_bag
 from hydraulic_identification.core.crane_bag import load_crane_experiment
 from hydraulic_identification.core.extended_model import identify_crane_model
 from hydraulic_identification.core.minimal_model import identify_minimal_model

@@ -143,7 +143,7 @@ NORMAL_PRIORITY = ('env', '-u', 'HYDRAULIC_REALTIME_PRIORITY')
 def start_recorder(group: ProcessGroup, probe: GraphProbe, bag_path: Path):
     """bag_recorder of :data:`RECORDED_TOPICS` into ``bag_path``, at normal priority; returns
     it and the condition that it is ready (for ``probe.wait_until``)."""
-    recorder = group.start('bag_recorder', 'hydraulic_identification', 'bag_recorder',
+    recorder = group.start('bag_recorder', 'hydraulic_recording', 'bag_recorder',
                            ros_args({'topics': list(RECORDED_TOPICS),
                                      'output_path': str(bag_path)}), prefix=NORMAL_PRIORITY)
     return recorder, probe.latched_flag('/bag_recorder/ready')
@@ -184,7 +184,7 @@ def run_graph(out_dir: Path, duration_s: float, record: bool,
                 pids = {'composed': plant.process.pid}
             else:
                 if record:
-                    recorder = group.start('bag_recorder', 'hydraulic_identification',
+                    recorder = group.start('bag_recorder', 'hydraulic_recording',
                                            'bag_recorder', recorder_arguments,
                                            prefix=NORMAL_PRIORITY)
                 plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',

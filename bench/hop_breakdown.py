@@ -197,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.record:
         _timing, bag_path = output_paths(args.out)
         recorder = subprocess.Popen(
-            executable_command('hydraulic_identification', 'bag_recorder')
+            executable_command('hydraulic_recording', 'bag_recorder')
             + ros_args({'topics': list(RECORDED_TOPICS), 'output_path': str(bag_path)}),
             env=env, stdin=subprocess.DEVNULL, start_new_session=True)
     plant_args = ros_args({'mode': 'realtime', 'start_paused': False,

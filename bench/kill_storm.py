@@ -427,7 +427,7 @@ def _start_victim(group, victim: str, serial: int, out: Path):
 
     name = f'{victim}_{serial}'
     if victim == 'bag_recorder':
-        return group.start(name, 'hydraulic_identification', 'bag_recorder', ros_args(
+        return group.start(name, 'hydraulic_recording', 'bag_recorder', ros_args(
             {'topics': list(ECHO_TOPICS), 'output_path': str(out / 'bags' / f'bag_{serial}')}),
             prefix=NORMAL_PRIORITY)
     if victim == 'storm_controller':

@@ -424,7 +424,7 @@ def _recorder_lag(bag_path: Path, raw: dict, bin_s: float) -> dict:
     """How far the recorder ran behind the plant: per ``bin_s`` of the run, the median and
     largest (receive time in the bag - the sample's stamp) of ``/actuator_state`` [ms]; both
     are the system clock in realtime. Empty if the bag cannot be read (reported elsewhere)."""
-    from hydraulic_identification.core.bag_io import BagError, read_bag_columns
+    from hydraulic_recording.bag import BagError, read_bag_columns
 
     try:
         columns = read_bag_columns(bag_path, {'/actuator_state': None}, {
@@ -518,7 +518,7 @@ def _sequences(bag_path: Path, topic: str) -> tuple[np.ndarray, int]:
     soak's messages would not all fit in memory as objects), and how many messages are in it
     twice (the same sequence number and stamp: one message delivered twice; a controller's
     zero command on a stale sensor repeats the sample's number with a later stamp)."""
-    from hydraulic_identification.core.bag_io import read_bag
+    from hydraulic_recording.bag import read_bag
 
     messages = read_bag(bag_path, [topic]).messages[topic]
     if topic == '/plant_status':
@@ -571,7 +571,7 @@ def _where_lost(missing: np.ndarray, sequence: np.ndarray,
 
 def _bag_figures(bag_path: Path, log: dict[str, np.ndarray], kills: list[dict]) -> dict:
     """Messages lost per topic, and the bag's validity."""
-    from hydraulic_identification.core.bag_io import BagError
+    from hydraulic_recording.bag import BagError
 
     published, first = np.unique(np.asarray(log['publish_sequence'], np.int64),
                                  return_index=True)

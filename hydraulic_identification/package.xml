@@ -3,7 +3,7 @@
 <package format="3">
   <name>hydraulic_identification</name>
   <version>0.1.0</version>
-  <description>Recording (rosbag2 via rosbags), excitation and identification of hydraulic model parameters from bags.</description>
+  <description>Excitation and identification of hydraulic model parameters from bags.</description>
   <maintainer email="maintainers@users.noreply.hydraulicforce.example">Hydraulic control maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -11,16 +11,12 @@
   <exec_depend>hydraulic_interfaces</exec_depend>
   <exec_depend>hydraulic_models</exec_depend>
   <exec_depend>hydraulic_common</exec_depend>
-  <exec_depend>ament_index_python</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>hydraulic_recording</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-rosbags-pip</exec_depend>
-  <exec_depend>python3-ruamel.yaml</exec_depend>
-  <!-- mcap (and zstandard, its chunk compression) has no rosdep key: requirements.txt
-       installs it (pip install -r requirements.txt, which make build does). -->
+  <exec_depend>python3-rosbags-pip</exec_depend>  <!-- core/crane_bag.py: compact_bag's reader -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -18,18 +18,18 @@ setup(
     maintainer='Hydraulic control maintainers',
     maintainer_email='maintainers@users.noreply.hydraulicforce.example',
     description=(
-        'Recording (rosbag2 via rosbags), excitation and identification of hydraulic '
-        'model parameters from bags.'),
+        'Excitation and identification of hydraulic model parameters from bags.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'bag_recorder = hydraulic_identification.bag_recorder_node:main',
             'excitation = hydraulic_identification.excitation_node:main',
             'identify_bag = hydraulic_identification.identify_bag:main',
-            'salvage_bag = hydraulic_identification.salvage_bag:main',
             'identifier = hydraulic_identification.identifier_node:main',
             'force_excitation = hydraulic_identification.force_excitation_node:main',
             'identify_force_bag = hydraulic_identification.identify_force_bag:main',
+            # Moved to hydraulic_recording; aliases that warn, for one release.
+            'bag_recorder = hydraulic_identification.moved_executables:bag_recorder',
+            'salvage_bag = hydraulic_identification.moved_executables:salvage_bag',
         ],
     },
 )

@@ -19,6 +19,7 @@
   <exec_depend>hydraulic_plant_sim</exec_depend>
   <exec_depend>hydraulic_controllers</exec_depend>
   <exec_depend>stewart_observer</exec_depend>
+  <exec_depend>hydraulic_recording</exec_depend>
   <exec_depend>hydraulic_identification</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -25,7 +25,7 @@ def node_tables():
     from hydraulic_identification.excitation_node import EXCITATION_PARAMETERS
     from hydraulic_identification.force_excitation_node import FORCE_EXCITATION_PARAMETERS
     from hydraulic_identification.identifier_node import IDENTIFIER_PARAMETERS
-    from hydraulic_identification.bag_recorder_node import RECORDER_PARAMETERS
+    from hydraulic_recording.bag_recorder_node import RECORDER_PARAMETERS
     from hydraulic_plant_sim.plant_sim_node import SIM_PARAMETERS
     from hydraulic_plant_sim.plants import PLANTS
     from hydraulic_controllers.pwm_force_controller_node import PWM_FORCE_CONTROLLER_PARAMETERS
@@ -38,7 +38,7 @@ def node_tables():
     return [
         ('hydraulic_plant_sim', 'plant_sim', plant_rows),
         ('hydraulic_controllers', 'force_controller', list(FORCE_CONTROLLER_PARAMETERS)),
-        ('hydraulic_identification', 'bag_recorder', list(RECORDER_PARAMETERS)),
+        ('hydraulic_recording', 'bag_recorder', list(RECORDER_PARAMETERS)),
         ('hydraulic_controllers', 'crane_controller', list(CRANE_CONTROLLER_PARAMETERS)),
         ('hydraulic_identification', 'excitation', list(EXCITATION_PARAMETERS)),
         ('hydraulic_identification', 'force_excitation', list(FORCE_EXCITATION_PARAMETERS)),

@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 from rosbags.interfaces import Nodetype
 
-from hydraulic_identification.core.bag_io import BagSink, default_typestore, register_type
+from hydraulic_recording.bag import BagSink, default_typestore, register_type
 
 REPO = Path(__file__).resolve().parents[1]
 _NUMPY = {'float64': np.float64, 'float32': np.float32, 'uint8': np.uint8, 'int8': np.int8,

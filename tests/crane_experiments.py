@@ -66,7 +66,7 @@ def write_crane_bag(path, config: CraneJointConfig, frequency_hz: float, amplitu
 
     from bag_corpus import typestore
 
-    from hydraulic_identification.core.bag_io import BagSink
+    from hydraulic_recording.bag import BagSink
 
     command_type = 'hydraulic_interfaces/msg/ValveCommand'
     sample_type = 'hydraulic_interfaces/msg/CraneJointMeasurement'

@@ -55,7 +55,7 @@ def write_force_bag(path, rows: np.ndarray) -> None:
 
     from bag_corpus import typestore
 
-    from hydraulic_identification.core.bag_io import BagSink
+    from hydraulic_recording.bag import BagSink
 
     command_type = 'hydraulic_interfaces/msg/ValveCommand'
     state_type = 'hydraulic_interfaces/msg/ActuatorState'

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hydraulic_identification.core.bag_io import stamp_s
+from hydraulic_recording.bag import stamp_s
 from hydraulic_scenarios.core.watchdog_analysis import ValveRelease, valve_release
 
 __all__ = ['PlantRun', 'plant_run']

@@ -1,3 +1,3 @@
-"""Recording (rosbag2 via rosbags), excitation and identification of hydraulic model parameters
-from bags.
+"""Excitation and identification of hydraulic model parameters from bags (recorded and read with
+``hydraulic_recording``).
 """

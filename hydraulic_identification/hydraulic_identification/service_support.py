@@ -10,7 +10,7 @@ from typing import Callable, TypeVar
 
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 
-from hydraulic_identification.core.bag_io import BagError
+from hydraulic_recording.bag import BagError
 from hydraulic_identification.core.fit_quality import IdentificationError
 
 __all__ = ['attempt', 'double_parameter']

@@ -44,7 +44,7 @@ NODES = {
     'stewart_controller': ('hydraulic_controllers.stewart_controller_node',
                            'StewartControllerNode'),
     'pose_observer': ('stewart_observer.pose_observer_node', 'PoseObserverNode'),
-    'bag_recorder': ('hydraulic_identification.bag_recorder_node', 'BagRecorderNode'),
+    'bag_recorder': ('hydraulic_recording.bag_recorder_node', 'BagRecorderNode'),
     'excitation': ('hydraulic_identification.excitation_node', 'ExcitationNode'),
     'identifier': ('hydraulic_identification.identifier_node', 'IdentifierNode'),
 }

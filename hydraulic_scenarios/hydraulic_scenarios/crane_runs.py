@@ -22,7 +22,7 @@ from hydraulic_common.core.topics import (CRANE_JOINT_MEASUREMENT, PLANT_STATUS,
 from hydraulic_common.core.plotting import headless_pyplot
 from hydraulic_common.atomic_file import write_atomically
 from hydraulic_scenarios.launch_free import NodeSpec, run_lockstep_scenario
-from hydraulic_identification.core.bag_io import BagError, read_bag, stamp_s
+from hydraulic_recording.bag import BagError, read_bag, stamp_s
 from hydraulic_identification.core.crane_bag import load_crane_experiment
 from hydraulic_identification.core.extended_model import identify_crane_model
 from hydraulic_identification.core.minimal_model import IdentificationData, identify_minimal_model

@@ -24,7 +24,7 @@ from pathlib import Path
 from hydraulic_common.atomic_file import write_atomically
 from hydraulic_common.cli import (ArgumentParser, fail, non_negative_int, output_directory,
                                   positive_float, positive_int)
-from hydraulic_identification.core.bag_io import BagError
+from hydraulic_recording.bag import BagError
 from hydraulic_identification.core.fit_quality import IdentificationError
 
 from hydraulic_scenarios.core.crane_study import (PLANT_RANGES, compare, draw_plants,

@@ -35,7 +35,7 @@ from hydraulic_common.cli import (ArgumentParser, finite_float, non_negative_flo
 from hydraulic_common.atomic_file import write_atomically
 from hydraulic_scenarios.launch_free import (GraphProbe, NodeSpec, ScenarioRun, add_layout_option,
                                              apply_layout_option, run_lockstep_scenario)
-from hydraulic_identification.core.bag_io import reports_bag_errors
+from hydraulic_recording.bag import reports_bag_errors
 from hydraulic_scenarios.core.force_run_analysis import (COMMAND_TOPIC, PAPER_DISTURBANCE_PCT,
                                                          PAPER_SETTLING_S, STATE_TOPIC,
                                                          analyse_force_run, load_force_run, report)

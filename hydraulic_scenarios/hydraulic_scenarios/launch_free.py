@@ -499,7 +499,7 @@ class ComposedStart:
 
 
 #: The recorder every scenario uses; the runner adds ``topics`` and ``output_path``.
-BAG_RECORDER = NodeSpec('bag_recorder', 'hydraulic_identification', 'bag_recorder')
+BAG_RECORDER = NodeSpec('bag_recorder', 'hydraulic_recording', 'bag_recorder')
 
 
 @dataclass

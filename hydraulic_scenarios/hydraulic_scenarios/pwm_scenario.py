@@ -40,7 +40,7 @@ from hydraulic_common.atomic_file import write_atomically
 from hydraulic_models.yaman import KGF_N, YamanParameters
 from hydraulic_scenarios.launch_free import (NodeSpec, add_layout_option, apply_layout_option,
                                              run_lockstep_scenario)
-from hydraulic_identification.core.bag_io import reports_bag_errors
+from hydraulic_recording.bag import reports_bag_errors
 from hydraulic_scenarios.core.pwm_run_analysis import (COMMAND_TOPIC, PAPER_BAND_UM,
                                                        PAPER_PISTON_BAND_MM,
                                                        PAPER_REJECTION_BREAKDOWN_HZ,

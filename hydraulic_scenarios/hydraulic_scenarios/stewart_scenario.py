@@ -46,7 +46,7 @@ from stewart_observer.core.observer import ObserverConfig
 from hydraulic_scenarios.launch_free import (GraphProbe, NodeSpec, ProcessGroup, ScenarioRun,
                                              WaitTimeout, add_layout_option,
                                              apply_layout_option, run_lockstep_scenario)
-from hydraulic_identification.core.bag_io import reports_bag_errors
+from hydraulic_recording.bag import reports_bag_errors
 from hydraulic_scenarios.core.stewart_run_analysis import (AXES, TOPICS, analyse_stewart_run,
                                                            load_stewart_run, report,
                                                            time_estimators)

@@ -9,7 +9,7 @@ import pytest
 from bag_corpus import MAY_READ, broken_bags, content_variants, write_run_bag
 from crane_experiments import write_crane_bag
 
-from hydraulic_identification.core.bag_io import BagError, read_bag, read_bag_columns
+from hydraulic_recording.bag import BagError, read_bag, read_bag_columns
 from hydraulic_identification.core.crane_bag import load_crane_experiment
 from hydraulic_identification.core.minimal_model import identify_minimal_model
 from hydraulic_plant_sim.core.crane_joint import CraneJointConfig

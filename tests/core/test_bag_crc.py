@@ -19,9 +19,8 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import Reader
 from ruamel.yaml import YAML
 
-from hydraulic_identification.core import bag_io
-from hydraulic_identification.core.bag_io import (BagError, BagSink, read_bag, salvage_bag,
-                                                  verify_mcap)
+from hydraulic_recording import bag as bag_io
+from hydraulic_recording.bag import BagError, BagSink, read_bag, salvage_bag, verify_mcap
 
 STATE = 'hydraulic_interfaces/msg/ActuatorState'
 TOPIC = '/actuator_state'

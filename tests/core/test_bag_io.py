@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from hydraulic_identification.core.bag_io import (BagError, BagSink, default_typestore,
-                                                  read_messages, register_type)
+from hydraulic_recording.bag import (BagError, BagSink, default_typestore,
+                                     read_messages, register_type)
 
 REPO = Path(__file__).resolve().parents[2]
 MSG_DIR = REPO / 'hydraulic_interfaces' / 'msg'

@@ -17,8 +17,8 @@ import pytest
 from bag_corpus import make_message, typestore
 from ruamel.yaml import YAML
 
-from hydraulic_identification.core.bag_io import (COUNTS_FILE, BagError, BagSink, read_bag,
-                                                  salvage_bag)
+from hydraulic_recording.bag import (COUNTS_FILE, BagError, BagSink, read_bag,
+                                     salvage_bag)
 
 STATE = 'hydraulic_interfaces/msg/ActuatorState'
 TOPIC = '/actuator_state'

@@ -18,11 +18,12 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 SOURCE_DIRS = [REPO / name for name in ('hydraulic_models', 'hydraulic_common',
                                         'hydraulic_plant_sim', 'hydraulic_controllers',
-                                        'stewart_observer', 'hydraulic_identification',
-                                        'hydraulic_scenarios')]
-# hydraulic_models is ROS-free as a whole; the other packages keep their numerics in core/.
+                                        'stewart_observer', 'hydraulic_recording',
+                                        'hydraulic_identification', 'hydraulic_scenarios')]
+# hydraulic_models is ROS-free as a whole; the other packages keep their numerics in core/,
+# hydraulic_recording its bag I/O in bag/.
 CORE_PACKAGES = ['hydraulic_models', 'hydraulic_common.core', 'hydraulic_plant_sim.core',
-                 'hydraulic_controllers.core', 'stewart_observer.core',
+                 'hydraulic_controllers.core', 'stewart_observer.core', 'hydraulic_recording.bag',
                  'hydraulic_identification.core', 'hydraulic_scenarios.core']
 FORBIDDEN_PREFIXES = ('rclpy', 'rcl_interfaces', 'hydraulic_interfaces', 'builtin_interfaces',
                       'std_msgs', 'diagnostic_msgs')

@@ -8,10 +8,11 @@ import json
 import pytest
 from bag_corpus import MAY_READ, RANDOM_FLIPS, broken_bags, content_variants, write_run_bag
 
-from hydraulic_identification import identify_bag, salvage_bag
-from hydraulic_identification.core.bag_io import (BagError, atomic_output, read_bag,
-                                                  reports_bag_errors, write_atomically)
+from hydraulic_common.atomic_file import atomic_output, write_atomically
+from hydraulic_identification import identify_bag
 from hydraulic_identification.core.crane_bag import load_crane_experiment
+from hydraulic_recording import salvage_bag
+from hydraulic_recording.bag import BagError, read_bag, reports_bag_errors
 from hydraulic_scenarios.core.force_run_analysis import load_force_run
 from hydraulic_scenarios.core.pwm_run_analysis import load_pwm_run
 from hydraulic_scenarios.core.stewart_run_analysis import analyse_stewart_run, \

@@ -8,7 +8,7 @@ import shutil
 import pytest
 from crane_experiments import write_crane_bag
 
-from hydraulic_identification.core.bag_io import BagError
+from hydraulic_recording.bag import BagError
 from hydraulic_identification.core.crane_bag import load_crane_experiment
 from hydraulic_identification.identify_bag import main
 from hydraulic_plant_sim.core.crane_joint import CraneJointConfig

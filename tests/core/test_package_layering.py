@@ -6,8 +6,10 @@ or above it):
 0. ``hydraulic_interfaces`` - messages (generated code)
 1. ``hydraulic_models`` - the source papers' constants and models, ROS-free
 2. ``hydraulic_common`` - plumbing every node shares
-3. ``hydraulic_plant_sim``, ``stewart_observer``, ``hydraulic_identification``
-4. ``hydraulic_controllers`` - may run the observer in-process (``stewart_controller``)
+3. ``hydraulic_plant_sim``, ``stewart_observer``, ``hydraulic_recording`` (bags; knows no
+   system)
+4. ``hydraulic_identification`` - reads its bags through ``hydraulic_recording``;
+   ``hydraulic_controllers`` - may run the observer in-process (``stewart_controller``)
 5. ``hydraulic_scenarios`` - experiments through the graph, their analyses
 6. ``bench``
 
@@ -30,7 +32,8 @@ LAYERS = {
     'hydraulic_common': 2,
     'hydraulic_plant_sim': 3,
     'stewart_observer': 3,
-    'hydraulic_identification': 3,
+    'hydraulic_recording': 3,
+    'hydraulic_identification': 4,
     'hydraulic_controllers': 4,
     'hydraulic_scenarios': 5,
     'bench': 6,
@@ -153,6 +156,14 @@ def test_plant_sim_imports_nothing_of_the_observer(graph) -> None:
     # The Stewart plant and the observer share hydraulic_models.stewart, not each other.
     assert not any(target.startswith('stewart_observer') for module, targets in graph.items()
                    if module.startswith('hydraulic_plant_sim') for target in targets)
+
+
+def test_recording_knows_no_system(graph) -> None:
+    # Bags are recorded and read for every system alike: what pairs one system's topics goes
+    # beside that system's analysis (identification, scenarios), not into the recording package.
+    used = {target.split('.')[0] for module, targets in graph.items()
+            if module.startswith('hydraulic_recording') for target in targets}
+    assert used <= {'hydraulic_recording', 'hydraulic_common', 'hydraulic_interfaces'}, used
 
 
 def test_no_scenario_lives_in_identification() -> None:

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hydraulic_identification.core.bag_io import read_messages
+from hydraulic_recording.bag import read_messages
 from hydraulic_scenarios.core.force_run_analysis import analyse_force_run, load_force_run
 from hydraulic_scenarios.force_scenario import ForceScenario
 

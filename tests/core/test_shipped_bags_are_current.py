@@ -11,7 +11,7 @@ from bag_corpus import repo_definition
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
-from hydraulic_identification.core.bag_io import default_typestore, register_type, verify_mcap
+from hydraulic_recording.bag import default_typestore, register_type, verify_mcap
 
 BAGS = sorted(path.parent for path in
               (Path(__file__).resolve().parents[2] / 'bags').glob('*/metadata.yaml'))

@@ -12,8 +12,8 @@ from ruamel.yaml import YAML
 from std_msgs.msg import String
 
 from hydraulic_common.qos import LATCHED_QOS, READER_HISTORY, STREAM_PUBLISHER_QOS
-from hydraulic_identification.bag_recorder_node import BagRecorderNode, request_qos
-from hydraulic_identification.core.bag_io import read_bag
+from hydraulic_recording.bag_recorder_node import BagRecorderNode, request_qos
+from hydraulic_recording.bag import read_bag
 
 LATCHED = '/recorder_test/design'
 STREAM = '/recorder_test/stream'

@@ -22,7 +22,7 @@ from rclpy.parameter_client import AsyncParameterClient
 
 from hydraulic_common.node_runtime import run_node
 from hydraulic_controllers.force_controller_node import ForceControllerNode
-from hydraulic_identification.bag_recorder_node import BagRecorderNode
+from hydraulic_recording.bag_recorder_node import BagRecorderNode
 from hydraulic_plant_sim.plant_sim_node import PlantSimNode
 
 

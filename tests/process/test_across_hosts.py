@@ -26,7 +26,7 @@ from pathlib import Path
 import pytest
 
 from hydraulic_scenarios.launch_free import ProcessGroup, ros_args
-from hydraulic_identification.core.bag_io import read_messages
+from hydraulic_recording.bag import read_messages
 from watchdog_readoff import plant_run
 from plant_parameters import EVERY_SAMPLE
 
@@ -104,7 +104,7 @@ def test_loop_across_two_hosts_and_a_cut_link(tmp_path, two_hosts):
     io_link = two_hosts['io'][2]
     with ProcessGroup(tmp_path / 'logs') as group:
         recorder = group.start(
-            'bag_recorder', 'hydraulic_identification', 'bag_recorder',
+            'bag_recorder', 'hydraulic_recording', 'bag_recorder',
             ros_args({'topics': ['/actuator_state', '/valve_command', '/plant_status',
                                  '/force_controller/status'],
                       'output_path': str(bag)}), prefix=_prefix(two_hosts, 'io'))

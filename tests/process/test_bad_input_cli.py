@@ -18,7 +18,7 @@ from hydraulic_scenarios.launch_free import child_environment, executable_comman
 
 REPO = Path(__file__).resolve().parents[2]
 FORCE_BAG = REPO / 'bags' / 'force_feedback_lockstep'      # a bag without the crane topics
-PACKAGES = {'identify_bag': 'hydraulic_identification', 'salvage_bag': 'hydraulic_identification',
+PACKAGES = {'identify_bag': 'hydraulic_identification', 'salvage_bag': 'hydraulic_recording',
             'identify_force_bag': 'hydraulic_identification',
             'force_identification': 'hydraulic_scenarios',
             'force_scenario': 'hydraulic_scenarios', 'pwm_scenario': 'hydraulic_scenarios',

@@ -9,6 +9,8 @@ from bag_corpus import broken_bags, write_run_bag
 
 from hydraulic_scenarios.launch_free import child_environment, executable_command
 
+PACKAGES = {'identify_bag': 'hydraulic_identification', 'salvage_bag': 'hydraulic_recording'}
+
 
 @pytest.fixture(scope='module')
 def corpus(tmp_path_factory):
@@ -25,7 +27,7 @@ def corpus(tmp_path_factory):
 ])
 def test_cli_exits_2_with_one_line_naming_the_bag(corpus, tmp_path, executable, damage):
     path = corpus[damage]
-    result = subprocess.run(executable_command('hydraulic_identification', executable)
+    result = subprocess.run(executable_command(PACKAGES[executable], executable)
                             + [str(path), '--out', str(tmp_path / 'out')],
                             env=child_environment(), capture_output=True, text=True,
                             timeout=120)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hydraulic_identification.core.bag_io import read_bag
+from hydraulic_recording.bag import read_bag
 from hydraulic_scenarios.crane_runs import (IdentificationRun, TrackingRun, run_identification,
                                             run_tracking)
 from hydraulic_plant_sim.core.crane_joint import CraneJointConfig

@@ -61,7 +61,7 @@ def _mapped_by_others(names: set[str], ours: set[int]) -> set[str]:
 
 
 def _start_graph(group: ProcessGroup, tmp_path: Path):
-    recorder = group.start('bag_recorder', 'hydraulic_identification', 'bag_recorder',
+    recorder = group.start('bag_recorder', 'hydraulic_recording', 'bag_recorder',
                            ros_args({'topics': ['/actuator_state', '/valve_command'],
                                      'output_path': str(tmp_path / 'bag')}))
     plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',

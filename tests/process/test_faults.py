@@ -25,7 +25,7 @@ import pytest
 
 from hydraulic_common.conversions import stamp_to_seconds
 from hydraulic_scenarios.launch_free import GraphProbe, ProcessGroup, ros_args
-from hydraulic_identification.core.bag_io import read_messages
+from hydraulic_recording.bag import read_messages
 from watchdog_readoff import plant_run
 from plant_parameters import EVERY_SAMPLE
 
@@ -162,7 +162,7 @@ def test_a_signal_stops_a_valve_owner_with_a_final_zero_command(tmp_path, loop, 
 @pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGTERM],
                          ids=['SIGINT', 'SIGTERM'])
 @pytest.mark.parametrize('package, executable, parameters', [
-    ('hydraulic_identification', 'bag_recorder', {'topics': ['/actuator_state']}),
+    ('hydraulic_recording', 'bag_recorder', {'topics': ['/actuator_state']}),
     ('hydraulic_identification', 'identifier', {}),
     ('stewart_observer', 'pose_observer', {}),
 ], ids=['bag_recorder', 'identifier', 'pose_observer'])
@@ -202,7 +202,7 @@ def _kill_and_restart(out_dir):
     try:
         tap = CommandTap(probe)
         with ProcessGroup(out_dir / 'logs') as group:
-            recorder = group.start('bag_recorder', 'hydraulic_identification', 'bag_recorder',
+            recorder = group.start('bag_recorder', 'hydraulic_recording', 'bag_recorder',
                                    ros_args({'topics': ['/actuator_state', '/valve_command',
                                                         '/plant_status'],
                                              'output_path': str(bag)}))

@@ -8,7 +8,7 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 
 from hydraulic_controllers.core.conrad_jensen_force import STRATEGIES
-from hydraulic_identification.core.bag_io import read_messages
+from hydraulic_recording.bag import read_messages
 from hydraulic_scenarios.core.force_run_analysis import analyse_force_run, load_force_run
 from hydraulic_scenarios.core.response_metrics import fit_sinusoid
 from hydraulic_scenarios.force_scenario import ForceScenario, run_force_scenario

@@ -21,7 +21,7 @@ from ruamel.yaml import YAML
 
 from hydraulic_scenarios.launch_free import (GraphProbe, ProcessGroup, child_environment,
                                              executable_command, ros_args)
-from hydraulic_identification.core.bag_io import COUNTS_FILE, BagError, read_bag
+from hydraulic_recording.bag import COUNTS_FILE, BagError, read_bag
 from plant_parameters import EVERY_SAMPLE
 
 STATE = '/actuator_state'
@@ -41,7 +41,7 @@ def _follow(probe: GraphProbe) -> list[int]:
 
 
 def _recorder(group: ProcessGroup, name: str, bag: Path, storage: str):
-    return group.start(name, 'hydraulic_identification', 'bag_recorder', ros_args({
+    return group.start(name, 'hydraulic_recording', 'bag_recorder', ros_args({
         'topics': [STATE, '/plant_status'], 'output_path': str(bag), 'storage': storage,
         'flush_period_s': FLUSH_PERIOD_S}) + ['-r', f'__node:={name}'])
 
@@ -77,7 +77,7 @@ def test_sigkill_loses_at_most_about_one_flush_period(tmp_path, storage, seed):
         read_bag(bag, [STATE])
     # The supported read-back: the installed CLI, as a user would run it.
     salvaged = tmp_path / 'salvaged'
-    result = subprocess.run(executable_command('hydraulic_identification', 'salvage_bag')
+    result = subprocess.run(executable_command('hydraulic_recording', 'salvage_bag')
                             + [str(bag), '--out', str(salvaged)], env=child_environment(),
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr

@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 
 from hydraulic_scenarios.launch_free import GraphProbe, ProcessGroup, executable_command, ros_args
-from hydraulic_identification.core.bag_io import read_messages
+from hydraulic_recording.bag import read_messages
 from plant_parameters import EVERY_SAMPLE
 
 REPO = Path(__file__).resolve().parents[2]
 PYTHON_PACKAGES = ['hydraulic_models', 'hydraulic_common', 'hydraulic_plant_sim',
-                   'hydraulic_controllers', 'stewart_observer', 'hydraulic_identification',
-                   'hydraulic_scenarios']
+                   'hydraulic_controllers', 'stewart_observer', 'hydraulic_recording',
+                   'hydraulic_identification', 'hydraulic_scenarios']
 
 
 def console_scripts(package: str) -> list[str]:
@@ -39,6 +39,8 @@ def test_every_executable_is_where_ros2_run_looks():
         'hydraulic_controllers': ['crane_controller', 'force_controller', 'pwm_force_controller',
                                   'stewart_controller'],
         'stewart_observer': ['pose_observer'],
+        'hydraulic_recording': ['bag_recorder', 'salvage_bag'],
+        # bag_recorder and salvage_bag: aliases of hydraulic_recording's, for one release
         'hydraulic_identification': ['bag_recorder', 'excitation', 'force_excitation',
                                      'identifier', 'identify_bag', 'identify_force_bag',
                                      'salvage_bag'],
@@ -63,7 +65,7 @@ def _record_realtime_plant(tmp_path: Path, storage: str, stop_signal: int):
     probe = GraphProbe()
     try:
         with ProcessGroup(tmp_path / 'logs') as group:
-            recorder = group.start('bag_recorder', 'hydraulic_identification', 'bag_recorder',
+            recorder = group.start('bag_recorder', 'hydraulic_recording', 'bag_recorder',
                                    ros_args({'topics': ['/actuator_state', '/plant_status'],
                                              'output_path': str(bag), 'storage': storage}))
             plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
@@ -119,7 +121,7 @@ def test_nodes_exit_with_zero_on_sigint_and_sigterm(tmp_path, package, executabl
 @pytest.mark.parametrize('package, executable', [
     ('hydraulic_plant_sim', 'plant_sim'),
     ('hydraulic_controllers', 'force_controller'),
-    ('hydraulic_identification', 'bag_recorder'),
+    ('hydraulic_recording', 'bag_recorder'),
 ])
 def test_installed_params_file_is_accepted(tmp_path, package, executable):
     params = REPO / 'install' / package / 'share' / package / 'config' / f'{executable}.yaml'

@@ -1,7 +1,2 @@
-"""ROS-free cores: bag I/O and minimal-model identification (numpy/scipy/rosbags only)."""
-
-from hydraulic_identification.core.bag_io import (BagError, BagSink, TopicCount, read_bag,
-                                                  read_messages, register_type, salvage_bag)
-
-__all__ = ['BagError', 'BagSink', 'TopicCount', 'read_bag', 'read_messages', 'register_type',
-           'salvage_bag']
+"""ROS-free cores: the crane's and the force actuator's model fits and their bag loaders
+(numpy/scipy; bags through ``hydraulic_recording.bag``)."""

@@ -14,7 +14,7 @@ from typing import Mapping
 import numpy as np
 
 from hydraulic_common.core.topics import VALVE_COMMAND, recorded
-from hydraulic_identification.core.bag_io import BagError, read_bag, require_finite, stamp_s
+from hydraulic_recording.bag import BagError, read_bag, require_finite, stamp_s
 
 __all__ = ['read_samples_and_answers', 'closed_loop_arrays']
 

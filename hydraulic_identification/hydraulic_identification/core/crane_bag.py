@@ -7,8 +7,8 @@ the machine. The stroke comes from ``CraneJointMeasurement``: one sample per enc
 (``stroke_update_count``), timed by the encoder's own ``stroke_stamp``.
 
 Every way a bag can be unusable ends in one :class:`BagError` from the shared reader
-:func:`~hydraulic_identification.core.bag_io.read_bag` (through
-:func:`~hydraulic_identification.core.bag_io.read_bag_columns`, which decodes only the fields
+:func:`~hydraulic_recording.bag.read_bag` (through
+:func:`~hydraulic_recording.bag.read_bag_columns`, which decodes only the fields
 used, with numpy; the same checks) (missing, not a bag, never closed,
 truncated, corrupt, topic missing - listing the topics present, wrong type, empty) or
 :class:`~hydraulic_identification.core.minimal_model.IdentificationError` (too little data in
@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from hydraulic_common.core.topics import VALVE_COMMAND, recorded
-from hydraulic_identification.core.bag_io import (BagError, McapBagWriter, read_bag_columns,
-                                                  require_finite)
+from hydraulic_recording.bag import (BagError, McapBagWriter, read_bag_columns,
+                                     require_finite)
 from hydraulic_identification.core.fit_quality import IdentificationError
 from hydraulic_identification.core.minimal_model import IdentificationData, segment_by_command_gaps
 
@@ -171,7 +171,7 @@ def load_crane_experiment(path: Path | str, command_topic: str = DEFAULT_COMMAND
 
 def compact_bag(source: Path | str, target: Path | str, topics: list[str]) -> Path:
     """Copy ``topics`` of ``source`` into a new MCAP bag ``target`` (zstd-compressed chunks with
-    CRCs: :class:`~hydraulic_identification.core.bag_io.McapBagWriter`).
+    CRCs: :class:`~hydraulic_recording.bag.McapBagWriter`).
 
     For the small sample bags in ``bags/``: the messages (serialised bytes, timestamps,
     definitions, type hashes, QoS) are copied unchanged; ``ros2 bag``, ``rosbags`` and the

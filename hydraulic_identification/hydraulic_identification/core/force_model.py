@@ -59,7 +59,7 @@ from scipy.signal import csd, lfilter, welch
 from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND, recorded
 from hydraulic_models.conrad_jensen import DESIGN_MODEL_FIELDS, ConradJensenParameters
 
-from hydraulic_identification.core.bag_io import BagError
+from hydraulic_recording.bag import BagError
 from hydraulic_identification.core.closed_loop_bag import closed_loop_arrays
 from hydraulic_identification.core.fit_quality import (FitQuality, IdentificationError,
                                                        InsufficientExcitationError, JudgedFit,

@@ -35,7 +35,7 @@ STATE_TYPE = 'hydraulic_interfaces/msg/ActuatorState'
 def load_force_run(bag_path: Path) -> dict[str, np.ndarray]:
     """Arrays of the recorded run, one entry per sample (duplicates of a sample dropped).
 
-    Raises :class:`~hydraulic_identification.core.bag_io.BagError` for any unusable bag.
+    Raises :class:`~hydraulic_recording.bag.BagError` for any unusable bag.
     """
     return closed_loop_arrays(bag_path, STATE_TOPIC, STATE_TYPE, {
         'force_n': 'force', 'position_m': 'position', 'valve_current_a': 'valve_current',

@@ -48,7 +48,7 @@ PAPER_REJECTION_BREAKDOWN_HZ = (8.0, 10.0)
 def load_pwm_run(bag_path: Path) -> dict[str, np.ndarray]:
     """Arrays of one recorded run, one entry per sample (a repeated first sample dropped).
 
-    Raises :class:`~hydraulic_identification.core.bag_io.BagError` for any unusable bag.
+    Raises :class:`~hydraulic_recording.bag.BagError` for any unusable bag.
     """
     return closed_loop_arrays(bag_path, STATE_TOPIC, STATE_TYPE, {
         'deflection_m': 'deflection', 'force_n': 'force', 'control_position_m': 'control_position',

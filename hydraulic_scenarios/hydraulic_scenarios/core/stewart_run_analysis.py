@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from hydraulic_common.core.topics import STEWART_SENSORS, VALVE_COMMAND, node_topic, recorded
-from hydraulic_identification.core.bag_io import BagError, read_messages, require_finite
+from hydraulic_recording.bag import BagError, read_messages, require_finite
 
 __all__ = ['AXES', 'THESIS_TRACKING_LIMITS', 'analyse_stewart_run', 'load_stewart_run',
            'time_estimators', 'TOPICS', 'TOPIC_TYPES']

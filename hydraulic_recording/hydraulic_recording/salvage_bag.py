@@ -1,6 +1,6 @@
 """``salvage_bag``: make a complete bag out of a recording that was never closed.
 
-    ros2 run hydraulic_identification salvage_bag BAG [--out NEW_BAG]
+    ros2 run hydraulic_recording salvage_bag BAG [--out NEW_BAG]
 
 A recorder that was killed (SIGKILL, OOM killer, a power cut) leaves its bag directory without
 ``metadata.yaml`` and its MCAP file without the summary, so no reader opens it. This copies
@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from hydraulic_common.cli import ArgumentParser
-from hydraulic_identification.core.bag_io import reports_bag_errors, salvage_bag
+from hydraulic_recording.bag import reports_bag_errors, salvage_bag
 
 __all__ = ['main']
 

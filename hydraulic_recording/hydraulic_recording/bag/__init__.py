@@ -250,7 +250,7 @@ class McapBagWriter:
                                 enable_data_crcs=True)
         self._chunk_indexes = _pack_chunk_indexes(self._mcap)
         self._mcap.start(profile=_MCAP_PROFILE,
-                         library=f'{LIBRARY_IDENTIFIER} (hydraulic_identification)')
+                         library=f'{LIBRARY_IDENTIFIER} (hydraulic_recording)')
         self._schemas: dict[str, int] = {}
         self._topics: dict[int, _McapTopic] = {}
         self._start_ns = 2**63 - 1
