@@ -9,7 +9,7 @@ prints, per topic, how many messages it received and wrote (also in ``metadata.y
 ``custom_data.recorder_counts``, and in the sidecar ``recorder_counts.json``).
 
 Killed (SIGKILL, OOM): what was written up to ``flush_period_s`` before the kill is in the bag
-file (:meth:`~hydraulic_recording.bag.BagSink.flush`; the sidecar then holds the
+file (:meth:`~hydraulic_recording.bag.writer.BagSink.flush`; the sidecar then holds the
 counts of the last flush), and ``salvage_bag BAG`` turns it into a complete bag. A message the
 writer fails on (disk full) is counted as received, not written, and logged at most once per
 second; the recorder keeps running.
@@ -45,7 +45,10 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
                                 QosTime)
 from std_msgs.msg import Bool
 
-from hydraulic_recording.bag import STORAGES, BagError, BagSink, register_type
+# The writing side only (the package's lazy names would do too; these say so).
+from hydraulic_recording.bag.errors import BagError
+from hydraulic_recording.bag.message_types import register_type
+from hydraulic_recording.bag.writer import STORAGES, BagSink
 
 __all__ = ['BagRecorderNode', 'RECORDER_PARAMETERS', 'offered_qos', 'request_qos', 'main']
 

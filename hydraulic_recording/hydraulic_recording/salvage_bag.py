@@ -17,7 +17,8 @@ import sys
 from pathlib import Path
 
 from hydraulic_common.cli import ArgumentParser
-from hydraulic_recording.bag import reports_bag_errors, salvage_bag
+from hydraulic_recording.bag.errors import reports_bag_errors
+from hydraulic_recording.bag.salvage import salvage_bag
 
 __all__ = ['main']
 

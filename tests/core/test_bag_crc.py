@@ -19,7 +19,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import Reader
 from ruamel.yaml import YAML
 
-from hydraulic_recording import bag as bag_io
+from hydraulic_recording.bag import writer as bag_writer
 from hydraulic_recording.bag import BagError, BagSink, read_bag, salvage_bag, verify_mcap
 
 STATE = 'hydraulic_interfaces/msg/ActuatorState'
@@ -136,13 +136,13 @@ def test_metadata_yaml_is_rosbag2_jazzys_with_the_offered_qos_per_topic(tmp_path
 
 def test_metadata_and_sidecar_are_written_atomically(tmp_path, monkeypatch):
     written = []
-    original = bag_io.write_atomically
+    original = bag_writer.write_atomically
 
     def spy(path, data):
         written.append(Path(path).name)
         return original(path, data)
 
-    monkeypatch.setattr(bag_io, 'write_atomically', spy)
+    monkeypatch.setattr(bag_writer, 'write_atomically', spy)
     _record(tmp_path / 'bag', seconds=0.6)
     assert written[0] == written[-1] == 'recorder_counts.json'
     assert written[-2] == 'metadata.yaml'
@@ -207,7 +207,7 @@ def test_packed_chunk_indexes_give_the_file_the_writers_own_list_gives(tmp_path,
     sink.close()
     assert len(store) == 5
     assert store.nbytes / len(store) < 150          # the objects took about 760 B each
-    monkeypatch.setattr(bag_io, '_pack_chunk_indexes', lambda writer: None)
+    monkeypatch.setattr(bag_writer, '_pack_chunk_indexes', lambda writer: None)
     _record(plain_bag)
     assert _storage(packed_bag).read_bytes() == _storage(plain_bag).read_bytes()
     with _storage(packed_bag).open('rb') as stream:
@@ -221,4 +221,4 @@ def test_packing_refuses_a_writer_that_keeps_its_indexes_otherwise() -> None:
     class Other:
         pass
     with pytest.raises(RuntimeError, match='mcap 1.6.0'):
-        bag_io._pack_chunk_indexes(Other())
+        bag_writer._pack_chunk_indexes(Other())

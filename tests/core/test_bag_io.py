@@ -1,4 +1,5 @@
-"""bag_io: BagSink writes rosbag2 bags (MCAP, sqlite3) that read_messages gives back."""
+"""hydraulic_recording.bag: BagSink writes rosbag2 bags (MCAP, sqlite3) that read_messages gives
+back; the package's names are its modules'."""
 
 from __future__ import annotations
 
@@ -6,8 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from hydraulic_recording.bag import (BagError, BagSink, default_typestore,
-                                     read_messages, register_type)
+from hydraulic_recording import bag
+from hydraulic_recording.bag import (BagError, BagSink, default_typestore, read_messages,
+                                     register_type)
 
 REPO = Path(__file__).resolve().parents[2]
 MSG_DIR = REPO / 'hydraulic_interfaces' / 'msg'
@@ -194,3 +196,14 @@ def test_reading_a_directory_that_is_not_a_bag_raises_bag_error_naming_it(
     with pytest.raises(BagError, match='no metadata.yaml') as caught:
         read_messages(tmp_path, [TOPIC])
     assert str(tmp_path) in str(caught.value)
+
+
+def test_every_name_of_the_package_is_its_modules_own():
+    import importlib
+
+    for name in bag.__all__:
+        home = importlib.import_module(f'hydraulic_recording.bag.{bag._HOMES[name]}')
+        assert getattr(bag, name) is getattr(home, name), name
+        assert name in home.__all__, name
+    with pytest.raises(AttributeError, match='no_such_name'):
+        bag.no_such_name

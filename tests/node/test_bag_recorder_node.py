@@ -1,9 +1,12 @@
 """bag_recorder in-process: a latched topic's message and a stream's samples published before
 the recorder started are in the bag, each once (transient-local subscription), and each topic's
-publishers' QoS is recorded."""
+publishers' QoS is recorded; its start-up imports only the writing side."""
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 from pathlib import Path
 
 from rclpy.parameter import Parameter
@@ -116,3 +119,18 @@ def test_a_stop_drains_what_waits_in_the_readers_after_a_quiet_spell(
         publisher_node.destroy_node()
     messages = read_bag(bag, [STREAM]).messages
     assert [m.data for m in messages[STREAM]] == [f'sample {n}' for n in range(50)]
+
+
+def test_the_recorder_starts_without_the_reading_side():
+    # rosbags.highlevel (the reader) and mcap's readers cost every recorder start about a second
+    # on a loaded machine: importing the node must not load them.
+    probe = ('import json, sys; import hydraulic_recording.bag_recorder_node; '
+             'print(json.dumps(sorted(sys.modules)))')
+    result = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
+                            timeout=120, check=True)
+    modules = set(json.loads(result.stdout.strip().splitlines()[-1]))
+    assert 'hydraulic_recording.bag.writer' in modules
+    reading = {'rosbags.highlevel', 'mcap.reader', 'mcap.stream_reader',
+               'hydraulic_recording.bag.reader', 'hydraulic_recording.bag.verify',
+               'hydraulic_recording.bag.columns', 'hydraulic_recording.bag.salvage'}
+    assert modules & reading == set()
