@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND, recorded
-from hydraulic_identification.core.bag_io import closed_loop_arrays
+from hydraulic_identification.core.closed_loop_bag import closed_loop_arrays
 from hydraulic_scenarios.core.response_metrics import fit_sinusoid, step_metrics, window
 
 __all__ = ['PAPER_DISTURBANCE_PCT', 'PAPER_SETTLING_S', 'STATE_TOPIC', 'COMMAND_TOPIC',
@@ -35,7 +35,7 @@ STATE_TYPE = 'hydraulic_interfaces/msg/ActuatorState'
 def load_force_run(bag_path: Path) -> dict[str, np.ndarray]:
     """Arrays of the recorded run, one entry per sample (duplicates of a sample dropped).
 
-    Raises :class:`~hydraulic_identification.core.bag_io.BagError` for any unusable bag.
+    Raises :class:`~hydraulic_recording.bag.BagError` for any unusable bag.
     """
     return closed_loop_arrays(bag_path, STATE_TOPIC, STATE_TYPE, {
         'force_n': 'force', 'position_m': 'position', 'valve_current_a': 'valve_current',

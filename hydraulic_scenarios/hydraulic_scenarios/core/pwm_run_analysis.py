@@ -22,7 +22,7 @@ from typing import Sequence
 import numpy as np
 
 from hydraulic_common.core.topics import FORCE_SENSOR_STATE, VALVE_COMMAND, recorded
-from hydraulic_identification.core.bag_io import closed_loop_arrays
+from hydraulic_identification.core.closed_loop_bag import closed_loop_arrays
 from hydraulic_scenarios.core.response_metrics import fit_sinusoid, window
 
 __all__ = ['STATE_TOPIC', 'COMMAND_TOPIC', 'PAPER_BAND_UM', 'PAPER_PISTON_BAND_MM',
@@ -48,7 +48,7 @@ PAPER_REJECTION_BREAKDOWN_HZ = (8.0, 10.0)
 def load_pwm_run(bag_path: Path) -> dict[str, np.ndarray]:
     """Arrays of one recorded run, one entry per sample (a repeated first sample dropped).
 
-    Raises :class:`~hydraulic_identification.core.bag_io.BagError` for any unusable bag.
+    Raises :class:`~hydraulic_recording.bag.BagError` for any unusable bag.
     """
     return closed_loop_arrays(bag_path, STATE_TOPIC, STATE_TYPE, {
         'deflection_m': 'deflection', 'force_n': 'force', 'control_position_m': 'control_position',
