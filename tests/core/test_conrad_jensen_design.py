@@ -15,8 +15,8 @@ from hydraulic_controllers.core.conrad_jensen_force import (STRATEGIES,
                                                             continuous_disturbance_amplitude_pct,
                                                             design_force_control)
 from hydraulic_controllers.core.force_feedback import ForceFeedbackConfig
-from hydraulic_controllers.core.pole_placement import (Scaling, ackermann, observer_gain,
-                                                       zoh_with_input_delay)
+from hydraulic_common.core.sampled import zoh_with_input_delay
+from hydraulic_controllers.core.pole_placement import Scaling, ackermann, observer_gain
 
 T = 1e-3
 PAPER_GAIN_A_PER_N = 3.5e-4 / 470.0

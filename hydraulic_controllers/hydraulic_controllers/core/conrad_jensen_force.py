@@ -43,12 +43,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hydraulic_common.core.sampled import zoh_with_input_delay
 from hydraulic_models.conrad_jensen import ConradJensenParameters, linear_state_space
 
 from hydraulic_controllers.core.force_feedback import (ForceFeedbackConfig,
                                                        ForceFeedbackController)
 from hydraulic_controllers.core.pole_placement import (Scaling, ackermann, is_stable_discrete,
-                                                       observer_gain, zoh_with_input_delay)
+                                                       observer_gain)
 
 __all__ = ['STRATEGIES', 'FEEDFORWARD_MODELS', 'ForceControlSpec', 'ForceControlDesign',
            'DesignError', 'design_force_control', 'ConradJensenForceController',

@@ -1,4 +1,5 @@
-"""Pole placement and sampled-data tools for single-input systems (numpy/scipy only).
+"""Pole placement for single-input systems (numpy only; sampling is
+:mod:`hydraulic_common.core.sampled`).
 
 Ackermann's formula is exact but works through the controllability matrix, whose condition
 number explodes with badly scaled states: the Conrad & Jensen model in SI units spans about
@@ -12,9 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
-__all__ = ['Scaling', 'ackermann', 'observer_gain', 'zoh_with_input_delay', 'is_stable_discrete',
+__all__ = ['Scaling', 'ackermann', 'observer_gain', 'is_stable_discrete',
            'controllability_condition']
 
 
@@ -64,35 +64,6 @@ def ackermann(A: np.ndarray, B: np.ndarray, poles) -> np.ndarray:
 def observer_gain(A: np.ndarray, C: np.ndarray, poles) -> np.ndarray:
     """L (n x 1) with eig(A - L C) = poles: the dual of :func:`ackermann`."""
     return ackermann(np.asarray(A).T, np.asarray(C).reshape(1, -1).T, poles).T
-
-
-def zoh_with_input_delay(A: np.ndarray, B: np.ndarray, period_s: float, delay_s: float):
-    """Exact sampling of x' = A x + B u(t - delay) with a zero-order-hold input.
-
-    For 0 <= delay <= period the sampled system is
-    ``x[k+1] = Ad x[k] + B0 u[k] + B1 u[k-1]``, with
-    ``B0 = int_0^(T-d) e^(A s) ds B`` and ``B1 = e^(A (T-d)) int_0^d e^(A s) ds B``.
-
-    Returns ``(Ad, B0, B1)``.
-    """
-    if not 0.0 <= delay_s <= period_s:
-        raise ValueError(f'delay {delay_s} s must be within [0, {period_s}] s')
-    A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float).reshape(-1, 1)
-    n = A.shape[0]
-
-    def integral(tau: float) -> tuple[np.ndarray, np.ndarray]:
-        # expm of [[A, B], [0, 0]] tau gives e^(A tau) and int_0^tau e^(A s) ds B at once.
-        block = np.zeros((n + 1, n + 1))
-        block[:n, :n] = A
-        block[:n, n:] = B
-        exponential = scipy.linalg.expm(block * tau)
-        return exponential[:n, :n], exponential[:n, n:]
-
-    Ad, _ = integral(period_s)
-    phi_rest, gamma_rest = integral(period_s - delay_s)
-    _, gamma_delay = integral(delay_s)
-    return Ad, gamma_rest, phi_rest @ gamma_delay
 
 
 def is_stable_discrete(eigenvalues, margin: float = 1e-9) -> bool:

@@ -56,6 +56,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import csd, lfilter, welch
 
+from hydraulic_common.core.sampled import zoh_with_input_delay
 from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND, recorded
 from hydraulic_models.conrad_jensen import DESIGN_MODEL_FIELDS, ConradJensenParameters
 
@@ -174,23 +175,6 @@ def load_force_experiment(path: Path | str, state_topic: str = DEFAULT_STATE_TOP
                            source=f'{path} ({state_topic}, {command_topic})')
 
 
-def _expm(matrix: np.ndarray) -> np.ndarray:
-    """Matrix exponential of a small matrix: scaling and squaring with a 16-term Taylor series
-    (numpy only: scipy's expm goes through LAPACK, whose thread pool costs 50 ms a call on a
-    loaded machine)."""
-    norm = float(np.max(np.sum(np.abs(matrix), axis=0)))
-    squarings = max(0, int(math.ceil(math.log2(norm))) + 1) if norm > 0.5 else 0
-    scaled = matrix / 2.0 ** squarings
-    result = np.eye(len(matrix))
-    term = np.eye(len(matrix))
-    for k in range(1, 17):
-        term = term @ scaled / k
-        result = result + term
-    for _ in range(squarings):
-        result = result @ result
-    return result
-
-
 def _current_response(lags: np.ndarray, delay_s: float, period_s: float,
                       current: np.ndarray) -> np.ndarray:
     """Response of ``1 / ((1 + T1 s)(1 + T2 s)(1 + T3 s))`` to the held current delayed by
@@ -201,17 +185,11 @@ def _current_response(lags: np.ndarray, delay_s: float, period_s: float,
     whole = int(math.floor(delay_s / period_s))
     fraction = delay_s - whole * period_s
     n = 3
-
-    def integrals(length_s: float):
-        block = np.zeros((n + 1, n + 1))
-        block[:n, :n], block[:n, n] = A * length_s, B * length_s
-        result = _expm(block)
-        return result[:n, :n], result[:n, n]
-
-    Phi, _ = integrals(period_s)
-    phi_early, gamma0 = integrals(period_s - fraction)   # u[k - d] over [tau, T)
-    _, gamma_tau = integrals(fraction)
-    gamma1 = phi_early @ gamma_tau                        # u[k - d - 1] over [0, tau)
+    # u[k - d] over [tau, T), u[k - d - 1] over [0, tau): the fraction of a period
+    # (rounding may put the fraction a hair outside [0, T])
+    Phi, gamma0, gamma1 = zoh_with_input_delay(A, B, period_s,
+                                               min(max(fraction, 0.0), period_s))
+    gamma0, gamma1 = gamma0[:, 0], gamma1[:, 0]
     # x[k+1] = Phi x[k] + gamma0 u[k-d] + gamma1 u[k-d-1], y = x3: transfer function in z^-1.
     den = np.poly(Phi)
     adj = _output_numerator(Phi, den)
