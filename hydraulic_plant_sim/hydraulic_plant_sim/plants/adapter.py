@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
 from hydraulic_common.parameters import ParameterSpec
+from hydraulic_plant_sim.core.plant_model import PlantModel
 
 __all__ = ['ExtraOutput', 'PlantAdapter']
 
@@ -31,10 +32,11 @@ class ExtraOutput:
 class PlantAdapter:
     """How plant_sim runs one core model.
 
-    The model must offer ``step(current_a, dt_s)`` (``current_a``: a float for one valve, a
-    tuple of floats for several; in A, already sanitised and clamped), ``measurement()``,
-    ``reconfigure(config)`` (keep the state, take new parameters) and may be given any
-    parameters it declares in ``parameters``; seeds of random sources belong there too.
+    The model is a :class:`~hydraulic_plant_sim.core.plant_model.PlantModel`:
+    ``step(current_a, dt_s)`` (``current_a``: a float for one valve, a tuple of floats for
+    several; in A, already sanitised and clamped), ``measurement()``, ``reconfigure(config)``
+    (keep the state, take new parameters); it may be given any parameters it declares in
+    ``parameters``; seeds of random sources belong there too.
     Its measurement carries ``limits_active`` (a :mod:`hydraulic_plant_sim.core.limits`
     bitmask, or one per actuator) and the model a ``limit_counter``
     (:class:`~hydraulic_plant_sim.core.limits.LimitCounter`): plant_sim logs active limits
@@ -45,7 +47,7 @@ class PlantAdapter:
     description: str
     parameters: tuple[ParameterSpec, ...]
     build_config: Callable[[Mapping[str, Any]], Any]   # parameter values -> model config
-    make_model: Callable[[Any], Any]                   # config -> model
+    make_model: Callable[[Any], PlantModel]            # config -> model
     valve_count: int
     rated_current_a: Callable[[Any], float]            # config -> rated current [A]
     state_topic: str
