@@ -174,7 +174,8 @@ def main(argv: list[str] | None = None) -> int:
         _progress(f'kill storm: {args.storm_kills} subscriber kills every '
                   f'{args.storm_kill_period:g} s, per DDS configuration')
         result['kill_storm'] = kill_storm.run(args.storm_kills, args.storm_kill_period,
-                                              list(kill_storm.DEFAULT_CONFIGS), args.out / 'kill_storm')
+                                              list(kill_storm.DEFAULT_CONFIGS),
+                                              args.out / 'kill_storm')
     if 'cores' not in args.skip:
         _progress('core step costs')
         result['cores'] = core_step_costs()
@@ -206,6 +207,8 @@ def main(argv: list[str] | None = None) -> int:
               f'({result["bench_wall_s"] / 60:.1f} min)')
     if args.write_docs:
         _progress(f'wrote {write_docs(result, table)}')
+        from bench import targets
+        _progress(f'wrote {targets.write_docs(result, result.get("kill_storm"))} (targets)')
         if 'kill_storm' in result:
             _progress(f'wrote {kill_storm.write_docs(result["kill_storm"])}')
     return 0

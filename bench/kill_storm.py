@@ -19,7 +19,8 @@ Per configuration (:func:`hydraulic_common.core.dds_transport.loopback_environme
 * victims, killed in rotation (``kill -9`` of the process group) every ``--kill-period`` and
   restarted at once (:data:`ACTIONS`: under ``graceful`` stopped with SIGINT instead - a peer
   that leaves DDS in order - and under ``quiet`` left running, the kill instants only marked:
-  what the machine and three steady subscribers cost the loop without any kill): ``bag_recorder`` (a fresh bag each time), a second ``force_controller``
+  what the machine and three steady subscribers cost the loop without any kill):
+  ``bag_recorder`` (a fresh bag each time), a second ``force_controller``
   in namespace ``/storm`` (subscribes to ``/actuator_state``, commands ``/storm/valve_command``,
   which nothing reads) and an echo subscriber (``--echo`` mode of this module: volatile,
   reliable) of ``/actuator_state``, ``/valve_command``, ``/force_controller/status``.
