@@ -7,8 +7,9 @@ profile (``dds/loopback_udp.xml``) keeps at normal priority - the sender of rese
 joiners' history, and the timed events - because at real-time priority a resend storm to a
 reader that fell behind takes the CPU that reader needs (docs/safety.md). Unset, empty or 0:
 normal scheduling (the default: a lockstep test suite has no use for it, and a 2-core machine
-shared with other work should not be taken over by it). Without the right (root or ``CAP_SYS_NICE`` / ``ulimit -r``) the
-request is refused by the kernel and the node runs on, normally, saying why.
+shared with other work should not be taken over by it). Without the right (root or
+``CAP_SYS_NICE`` / ``ulimit -r``) the request is refused by the kernel and the node runs on,
+normally, saying why.
 """
 
 from __future__ import annotations
