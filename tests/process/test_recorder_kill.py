@@ -108,63 +108,6 @@ def _metadata_counts(bag: Path) -> dict:
     return json.loads(metadata['rosbag2_bagfile_information']['custom_data']['recorder_counts'])
 
 
-#: Trials run this many recorders at a time, each signalled at its own moment (a process
-#: start is most of a trial; one after the other, the eight took 58 s).
-BATCH = 4
-TRIAL_TIMEOUT_S = 90.0
-
-
-def _run_batch(group: ProcessGroup, probe: GraphProbe, tmp_path: Path, batch) -> list:
-    """Start the recorders of ``batch`` [(number, signal, storage, when)] together, signal each
-    at its moment, wait for each to exit; their outcomes."""
-    trials = []
-    for number, stop_signal, storage, when in batch:
-        name, bag = f'recorder_{number}', tmp_path / f'bag_{number}'
-        trials.append({'number': number, 'signal': stop_signal, 'storage': storage,
-                       'when': when, 'name': name, 'bag': bag,
-                       'ready': probe.latched_flag(f'/{name}/ready'),
-                       'recorder': _recorder(group, name, bag, storage),
-                       'ready_at': None, 'signalled': False})
-    deadline = time.monotonic() + TRIAL_TIMEOUT_S
-    while not all(t['signalled'] for t in trials):
-        if time.monotonic() > deadline:
-            waiting = [t['name'] for t in trials if not t['signalled']]
-            raise AssertionError(f'{waiting} not in the graph / not ready after '
-                                 f'{TRIAL_TIMEOUT_S:g} s')
-        probe.spin_for(0.01)
-        names = None
-        for trial in trials:
-            if trial['signalled']:
-                continue
-            if trial['recorder'].process.poll() is not None:
-                raise AssertionError(f'{trial["name"]} exited before its signal:\n'
-                                     f'{trial["recorder"].log_tail()}')
-            if trial['when'] == 'started':
-                # as soon as the node is in the graph: before it is ready, maybe before it
-                # has subscribed
-                names = probe.node.get_node_names() if names is None else names
-                due = trial['name'] in names
-            else:
-                if trial['ready_at'] is None and trial['ready']():
-                    trial['ready_at'] = time.monotonic()
-                due = (trial['ready_at'] is not None
-                       and time.monotonic() >= trial['ready_at'] + trial['when'])
-            if due:
-                trial['recorder'].signal(trial['signal'])
-                trial['signalled'] = True
-    outcomes = []
-    for trial in trials:
-        recorder = trial['recorder']
-        try:
-            recorder.process.wait(60.0)     # its own shutdown, after the one signal
-        except subprocess.TimeoutExpired:
-            pass                            # group.stop below kills it: exit code != 0
-        code = group.stop(recorder)
-        outcomes.append((trial['number'], trial['signal'], trial['storage'], trial['when'],
-                         code, trial['bag'], recorder.log_path.read_text()))
-    return outcomes
-
-
 def test_sigint_and_sigterm_at_any_moment_leave_a_complete_bag(tmp_path):
     rng = random.Random(8)
     # (signal, storage, when): 'started' = as soon as the node is in the graph (before it is
@@ -172,15 +115,26 @@ def test_sigint_and_sigterm_at_any_moment_leave_a_complete_bag(tmp_path):
     trials = [(signal.SIGINT, 'mcap', 'started'), (signal.SIGTERM, 'sqlite3', 'started')] + [
         (rng.choice([signal.SIGINT, signal.SIGTERM]), rng.choice(['mcap', 'sqlite3']),
          rng.uniform(0.0, 1.5)) for _ in range(6)]
-    numbered = [(number, *trial) for number, trial in enumerate(trials)]
     probe = GraphProbe()
     outcomes = []
     try:
         with ProcessGroup(tmp_path / 'logs') as group:
             plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
                                 ros_args(EVERY_SAMPLE))
-            for first in range(0, len(numbered), BATCH):
-                outcomes += _run_batch(group, probe, tmp_path, numbered[first:first + BATCH])
+            for number, (stop_signal, storage, when) in enumerate(trials):
+                name = f'recorder_{number}'
+                bag = tmp_path / f'bag_{number}'
+                recorder = _recorder(group, name, bag, storage)
+                if when == 'started':
+                    probe.wait_until(lambda n=name: n in probe.node.get_node_names(), 60.0,
+                                     f'{name} to appear', group)
+                else:
+                    probe.wait_until(probe.latched_flag(f'/{name}/ready'), 60.0,
+                                     f'{name} to be ready', group)
+                    probe.spin_for(when)
+                code = group.stop(recorder, stop_signal)
+                outcomes.append((number, stop_signal, storage, when, code, bag,
+                                 recorder.log_path.read_text()))
             assert group.stop(plant, signal.SIGINT) == 0
     finally:
         probe.close()
