@@ -12,6 +12,9 @@ and calls the hooks a controller writes. It owns:
   driver that publishes so; a publisher whose QoS cannot match is counted and logged) and, if
   ``has_reference``, the ``~/reference`` subscription (``Reference``, handled by
   ``_on_reference``);
+* composed with the plant (``compose``), the direct entry for its samples
+  (:mod:`hydraulic_common.core.local_delivery`): a sample reaches ``_on_sample`` as a call from
+  the plant's step, and its DDS copy is dropped on arrival;
 * the input guard (:class:`InputGuard`: stale, future and non-finite stamps, the sensor
   watchdog, rejection counters, the idle ``~/status``);
 * the cycle, once per admitted sample (:meth:`ControllerNode._on_sample`)::
@@ -62,10 +65,16 @@ from hydraulic_common.parameters import ParameterTable, declare_table
 from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS, STREAM_SUBSCRIBER_QOS
 from hydraulic_common.valve_output import ValveCommandOutput
 
-__all__ = ['ControllerNode', 'Cycle', 'INVALID_SENSOR']
+__all__ = ['ControllerNode', 'Cycle', 'INVALID_SENSOR', 'sample_key']
 
 INVALID_SENSOR = 'invalid_sensor'
 _DIAGNOSTICS_ROWS = tuple(spec.name for spec in diagnostics_parameter_rows())
+
+
+def sample_key(sample: Any) -> tuple[int, int, int]:
+    """What tells one sensor sample from another: sequence and stamp."""
+    stamp = sample.header.stamp
+    return sample.sequence, stamp.sec, stamp.nanosec
 
 
 class Cycle(NamedTuple):
@@ -129,10 +138,14 @@ class ControllerNode(StoppableNode):
         # rclpy writes the overrides into the profile it is given (the shared one would carry
         # them to every later subscription of the process).
         self._sample_subscription = self.create_subscription(
-            self.sample_type, self.sample_topic, self._on_sample, copy.copy(CONTROL_SUBSCRIBER_QOS),
+            self.sample_type, self.sample_topic, self._on_sample_received,
+            copy.copy(CONTROL_SUBSCRIBER_QOS),
             qos_overriding_options=QoSOverridingOptions.with_default_policies(),
             event_callbacks=SubscriptionEventCallbacks(
                 incompatible_qos=self._on_incompatible_qos))
+        # Composed with the plant: its sample arrives as a call, within its step.
+        self._local_samples = self.add_local_sink(self._sample_subscription, self._on_sample,
+                                                  sample_key)
         if self.has_reference:
             self.create_subscription(Reference, '~/reference', self._on_reference,
                                      STREAM_SUBSCRIBER_QOS)
@@ -229,6 +242,12 @@ class ControllerNode(StoppableNode):
     def _on_stale(self) -> None:
         if self.commanding() and self._output.sent:
             self._output.send_zero()
+
+    def _on_sample_received(self, sample: Any) -> None:
+        local = self._local_samples
+        if local is not None and local.seen(sample):
+            return                       # the DDS copy of a sample delivered directly
+        self._on_sample(sample)
 
     def _on_sample(self, sample: Any) -> None:
         started = time.perf_counter()

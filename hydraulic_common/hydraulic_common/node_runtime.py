@@ -39,6 +39,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from hydraulic_common.core.dds_transport import transport_problems
+from hydraulic_common.core.local_delivery import LOCAL, Sink
 from hydraulic_common.noncritical_publisher import NonCriticalPublisher
 from hydraulic_common.realtime import apply_realtime_priority
 
@@ -107,7 +108,16 @@ class StoppableNode(Node):
         """Messages its non-critical publishers have dropped so far (writer behind)."""
         return sum(p.dropped for p in self._noncritical)
 
+    def add_local_sink(self, subscription, handler: Callable, key: Callable) -> Sink | None:
+        """Composed: let a publisher of ``subscription``'s topic in this process call
+        ``handler`` directly (:mod:`hydraulic_common.core.local_delivery`); None when the
+        process does not deliver directly. The subscription's own callback must then drop
+        the DDS copies (``sink.seen(message)``). Removed with the node."""
+        return LOCAL.add_sink(subscription.topic_name, subscription.msg_type, handler, key,
+                              self)
+
     def destroy_node(self) -> None:
+        LOCAL.remove(self)
         for publisher in self._noncritical:
             publisher.close()
         super().destroy_node()
@@ -158,7 +168,7 @@ def _owns_loop(node) -> bool:
 
 
 def run_nodes(node_factories: Sequence[Callable[[], StoppableNode]],
-              args: list[str] | None = None) -> int:
+              args: list[str] | None = None, direct: bool = True) -> int:
     """Create every node, spin them on ONE executor in this thread, stop them on
     SIGINT/SIGTERM; return the first non-zero exit code of a node, else 0.
 
@@ -173,7 +183,12 @@ def run_nodes(node_factories: Sequence[Callable[[], StoppableNode]],
     node's callbacks; at most one such node drives the loop, a second one falls back to a
     thread of its own (``PlantSimNode``'s fallback). Composed, the nodes that ask for it
     (``own_thread``: the identifier) spin on a second executor in a second thread
-    (:class:`_SideSpinner`); their shutdowns still run in this thread, in the same order."""
+    (:class:`_SideSpinner`); their shutdowns still run in this thread, in the same order.
+
+    Composed and ``direct`` (``compose``'s default), publishers call the subscribers of the
+    nodes spun in this thread directly before their DDS write
+    (:mod:`hydraulic_common.core.local_delivery`): the plant's sample reaches the controller,
+    and its command the plant, within the step; the DDS copies still reach every reader."""
     # Before rclpy.init: the DDS threads inherit the scheduling policy.
     scheduling = apply_realtime_priority()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -189,6 +204,7 @@ def run_nodes(node_factories: Sequence[Callable[[], StoppableNode]],
     exit_codes: list[int] = []
     global _composed
     _composed = len(node_factories) > 1
+    LOCAL.enable(_composed and direct)
     try:
         try:
             for factory in node_factories:
@@ -208,6 +224,8 @@ def run_nodes(node_factories: Sequence[Callable[[], StoppableNode]],
         if len(apart) == len(nodes):        # alone, or nothing else to keep off: one thread
             apart = []
         if apart:
+            for node in apart:             # their callbacks run in the side thread
+                LOCAL.remove(node)
             side = _SideSpinner(make_executor(), apart, stop)
         for node in nodes:
             if node not in apart:
@@ -273,6 +291,7 @@ def run_nodes(node_factories: Sequence[Callable[[], StoppableNode]],
             executor.shutdown()
         for node in reversed(nodes):
             node.destroy_node()
+        LOCAL.clear()
         rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
+from hydraulic_common.core.local_delivery import LOCAL
 from hydraulic_common.core.topics import VALVE_COMMAND
 from hydraulic_interfaces.msg import ValveCommand
 from rclpy.duration import Duration
@@ -17,9 +18,16 @@ from rclpy.node import Node
 
 from hydraulic_common.qos import STREAM_PUBLISHER_QOS
 
-__all__ = ['PLANT_GONE_ACK_TIMEOUT_S', 'ValveCommandOutput']
+__all__ = ['PLANT_GONE_ACK_TIMEOUT_S', 'ValveCommandOutput', 'command_key']
 
 PLANT_GONE_ACK_TIMEOUT_S = 1.0  # [s] shutdown wait for acknowledgements once the plant is quiet
+
+
+def command_key(command: ValveCommand) -> tuple:
+    """What tells one valve command from another: every field."""
+    stamp = command.header.stamp
+    return (command.sensor_sequence, stamp.sec, stamp.nanosec, command.unit,
+            tuple(command.current))
 
 
 class ValveCommandOutput:
@@ -31,6 +39,7 @@ class ValveCommandOutput:
         self._valve_count = valve_count
         self._message = ValveCommand(unit=unit, current=[0.0] * valve_count)
         self.publisher = node.create_publisher(ValveCommand, topic, STREAM_PUBLISHER_QOS)
+        self._topic = self.publisher.topic_name
         self.last_sequence = 0
         self.sent = 0
 
@@ -45,6 +54,10 @@ class ValveCommandOutput:
         message.header.stamp = stamp
         message.sensor_sequence = sequence
         message.current = [float(value) for value in current]
+        # Composed with the plant: it takes the command by a call first (no DDS hop), then
+        # the DDS write reaches every other reader.
+        if LOCAL.has_sinks(self._topic, ValveCommand):
+            LOCAL.deliver(self._topic, ValveCommand, message)
         self.publisher.publish(message)
         self.last_sequence = sequence
         self.sent += 1

@@ -19,6 +19,7 @@ from typing import Any, Mapping
 from hydraulic_common.core.topics import PLANT_STATUS, VALVE_COMMAND
 from hydraulic_common.conversions import seconds_to_stamp, stamp_to_seconds
 from hydraulic_common.core.diagnostics import PlantCounters, PlantDiagnostics
+from hydraulic_common.core.local_delivery import LOCAL
 from hydraulic_common.diagnostics import DiagnosticsPublisher, diagnostics_parameter_rows
 from hydraulic_common.log_throttle import LogThrottle
 from hydraulic_common.node_runtime import StoppableNode, run_node
@@ -27,6 +28,7 @@ from hydraulic_common.qos import (CONTROL_SUBSCRIBER_QOS, STREAM_PUBLISHER_QOS,
                                   stream_publisher_qos)
 from hydraulic_common.timing_log import StepTimingLog
 from hydraulic_common.valve_command import CommandGate, CommandRejected
+from hydraulic_common.valve_output import command_key
 from hydraulic_interfaces.msg import PlantStatus, ValveCommand
 from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
@@ -230,9 +232,17 @@ class PlantSimNode(StoppableNode):
         self._stepper = LockstepStepper(self._lockstep_step, time.monotonic, self._stop.wait,
                                         self._stop.is_set)
         self._wall_start_s = time.monotonic()
-        self.create_subscription(ValveCommand, VALVE_COMMAND,
-                                 self._on_command_lockstep if self._lockstep
-                                 else self._take_command, CONTROL_SUBSCRIBER_QOS)
+        command_subscription = self.create_subscription(
+            ValveCommand, VALVE_COMMAND,
+            self._on_command_lockstep if self._lockstep else self._on_command_received,
+            CONTROL_SUBSCRIBER_QOS)
+        # Composed in realtime: the controller's command arrives as a call, and this node's
+        # samples go to the controller the same way (hydraulic_common.core.local_delivery).
+        # Not in lockstep, where the command callback takes the next step: a call would
+        # recurse through the whole run.
+        self._local_commands = None if self._lockstep else self.add_local_sink(
+            command_subscription, self._take_command, command_key)
+        self._state_topic = self._state_pub.topic_name
 
         self._step = 0                       # index of the latest published sample
         self._published_wall_s = 0.0         # monotonic time of that publication
@@ -302,6 +312,12 @@ class PlantSimNode(StoppableNode):
         timing.command_s.append(time.monotonic())
         timing.command_sequence.append(message.sensor_sequence)
         self._on_command(message)
+
+    def _on_command_received(self, message: ValveCommand) -> None:
+        local = self._local_commands
+        if local is not None and local.seen(message):
+            return                       # the DDS copy of a command delivered directly
+        self._take_command(message)
 
     def _on_command(self, message: ValveCommand) -> None:
         stamp_s = stamp_to_seconds(message.header.stamp)
@@ -526,7 +542,11 @@ class PlantSimNode(StoppableNode):
             out.sec, out.nanosec = self.get_clock().now().seconds_nanoseconds()
 
     def _publish_sample(self) -> None:
-        message = self._state_msg
+        state_type = self._plant.state_type
+        local = not self._lockstep and LOCAL.has_sinks(self._state_topic, state_type)
+        # A direct reader gets the message object itself and may keep parts of it (a stamp):
+        # a new one per sample then; over DDS the one message is refilled.
+        message = state_type() if local else self._state_msg
         if self._clock_pub is not None:
             clock = self._clock_msg
             seconds_to_stamp(self._step * self._sim.period_s, clock.clock)
@@ -545,6 +565,8 @@ class PlantSimNode(StoppableNode):
         if self._timing is not None:
             self._timing.publish_s.append(self._published_wall_s)
             self._timing.publish_sequence.append(self._step)
+        if local:                                  # composed: the controller, by a call
+            LOCAL.deliver(self._state_topic, state_type, message)
         self._state_pub.publish(message)           # the critical write first
         for output, extra_message, publisher in self._extra:
             if output.when_subscribed and not publisher.get_subscription_count():
@@ -621,8 +643,10 @@ class PlantSimNode(StoppableNode):
                 and threading.current_thread() is not self._thread):
             self._thread.join(timeout=2.0)
         self._wait_for_readers()
+        by_call = self._local_commands.delivered if self._local_commands is not None else None
         if self._timing is not None:
             path = self._timing.save(commands_accepted=self._commands_accepted,
+                                     commands_by_call=by_call or 0,
                                      commands_rejected=self._commands_rejected,
                                      overruns=self._realtime_schedule.overruns,
                                      samples_skipped=self._realtime_schedule.samples_skipped,
@@ -630,8 +654,9 @@ class PlantSimNode(StoppableNode):
                                      watchdog_trips=self._schedule.watchdog_trips)
             self.get_logger().info(f'timing log written to {path}')
         self.get_logger().info(
-            f'stopped at step {self._step}: {self._commands_accepted} commands accepted, '
-            f'{self._commands_rejected} rejected, {self._realtime_schedule.overruns} overruns, '
+            f'stopped at step {self._step}: {self._commands_accepted} commands accepted'
+            + ('' if by_call is None else f' ({by_call} taken by a call, composed)')
+            + f', {self._commands_rejected} rejected, {self._realtime_schedule.overruns} overruns, '
             f'{self._realtime_schedule.samples_skipped} samples skipped, '
             f'{self._stepper.timeouts} lockstep timeouts, '
             f'{self._schedule.watchdog_trips} watchdog trips')

@@ -1,6 +1,6 @@
 """``compose``: several of the project's nodes in ONE process, on one executor.
 
-    ros2 run hydraulic_scenarios compose plant_sim --ros-args -p mode:=realtime -- \\
+    ros2 run hydraulic_scenarios compose [--dds-only] plant_sim --ros-args -p mode:=realtime -- \\
         force_controller --ros-args -p reference_force_n:=500.0 -- bag_recorder
 
 Each word naming a node (:data:`NODES`: its executable's name) loads one node; the
@@ -9,9 +9,14 @@ Each word naming a node (:data:`NODES`: its executable's name) loads one node; t
 ``__node`` / ``__ns``): every node is built with ``cli_args`` and
 ``use_global_arguments=False``, so nothing leaks from one to the next. The same node may be
 loaded twice under two names (``-r __node:=other``). Names, topics, parameters and services
-are the same as in separate processes; what changes is the transport: Fast DDS hands a
-message to a reader of the same process without the network stack, and no second process has
-to be woken (the round trip plant -> controller -> plant in `make bench`). A node whose
+are the same as in separate processes; what changes is the transport. The loop's critical
+path becomes two calls (:mod:`hydraulic_common.core.local_delivery`, as ros2_control's
+controller manager calls its controllers): the realtime plant hands each sample to the
+controller within its step, and the controller's command reaches the plant the same way, before
+either is written to DDS; every other reader (the recorder, ``ros2 topic echo``, another
+process) still gets both over DDS, and the nodes drop the DDS copies of what they took by a
+call. ``--dds-only`` keeps every message on DDS (Fast DDS hands it to a reader of the same
+process without the network stack): the A/B of ``make bench``. A node whose
 callbacks are long and rare (``identifier``: a fit per service call) spins on an executor and
 a thread of its own, so that a fit does not hold the loop (``StoppableNode.own_thread``); the
 recorder's many short callbacks are cheaper on the loop's executor.
@@ -101,6 +106,10 @@ def main(args: list[str] | None = None) -> int:
     if words and words[0] in ('-h', '--help'):
         print(f'usage:\n{_USAGE}\nnodes: {", ".join(NODES)}')
         return 0
+    direct = True
+    if words and words[0] == '--dds-only':
+        direct = False
+        words = words[1:]
     try:
         nodes = parse_command_line(words)
     except ValueError as error:
@@ -108,7 +117,7 @@ def main(args: list[str] | None = None) -> int:
     from hydraulic_common.node_runtime import run_nodes
 
     # No global ROS arguments: each node has its own (rclpy.init would take sys.argv's).
-    return run_nodes([node.factory() for node in nodes], args=[PROGRAM])
+    return run_nodes([node.factory() for node in nodes], args=[PROGRAM], direct=direct)
 
 
 if __name__ == '__main__':

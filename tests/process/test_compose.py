@@ -1,15 +1,17 @@
 """compose: several nodes in one process, each with exactly its own names, parameters and
-services, and the same lockstep results as separate processes."""
+services, the same lockstep results as separate processes, and (realtime) the loop's critical
+path as direct calls while every DDS reader still gets each message once."""
 
 from __future__ import annotations
 
 import importlib.util
 import signal
 import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
-from hydraulic_interfaces.msg import PlantStatus
+from hydraulic_interfaces.msg import ActuatorState, PlantStatus, ValveCommand
 from hydraulic_interfaces.srv import IdentifyMinimalModel
 from rcl_interfaces.srv import GetParameters
 
@@ -17,6 +19,7 @@ from hydraulic_scenarios.compose import NODES
 from hydraulic_scenarios.force_scenario import ForceScenario, load_force_run, run_force_scenario
 from hydraulic_scenarios.launch_free import (LAYOUT_VARIABLE, GraphProbe, ProcessGroup,
                                              executable_command, ros_args)
+from hydraulic_common.qos import STREAM_SUBSCRIBER_QOS
 
 
 def _parameters(probe: GraphProbe, node: str, names: list[str]) -> dict[str, object]:
@@ -146,3 +149,71 @@ def test_lockstep_results_are_bit_identical_separate_or_composed(tmp_path, monke
     assert len(first['force_n']) == 301
     for key in ('time_s', 'force_n', 'valve_current_a', 'pressure_a_pa', 'command_current_a'):
         np.testing.assert_array_equal(first[key], second[key], err_msg=key)
+
+
+def test_composed_realtime_answers_every_sample_within_its_step_by_a_call(tmp_path):
+    """Composed, the plant hands each sample to the controller by a call and takes its command
+    the same way (hydraulic_common.core.local_delivery): every sample is answered before the
+    next step, whatever the machine's load, since no DDS hop or wake-up is left between them.
+    The nodes drop the DDS copies of what they took (each command taken once), and a reader in
+    another process still gets every sample and every command exactly once."""
+    timing_path = tmp_path / 'timing.npz'
+    arguments = (['plant_sim'] + ros_args({'mode': 'realtime', 'start_paused': True,
+                                           'duration_s': 1.0,
+                                           'timing_log_path': str(timing_path)})
+                 + ['--', 'force_controller'] + ros_args({'reference_force_n': 500.0}))
+    probe = GraphProbe('compose_direct_probe', sim_time_topic=None)
+    states: list[int] = []
+    commands: list[int] = []
+    probe.node.create_subscription(ActuatorState, '/actuator_state',
+                                   lambda m: states.append(m.sequence), STREAM_SUBSCRIBER_QOS)
+    probe.node.create_subscription(ValveCommand, '/valve_command',
+                                   lambda m: commands.append(m.sensor_sequence),
+                                   STREAM_SUBSCRIBER_QOS)
+    try:
+        with ProcessGroup(tmp_path / 'logs') as group:
+            composed = group.start('composed', 'hydraulic_scenarios', 'compose', arguments)
+            probe.wait_until(lambda: probe.publishers('/valve_command') == {'force_controller'}
+                             and len(probe.subscribers('/actuator_state')) == 2, 30.0,
+                             'the composed nodes and the probe matched', group)
+            probe.spin_for(0.5)
+            probe.call_trigger('/plant_sim/start', 30.0)
+            probe.wait_until(timing_path.exists, 30.0, 'the plant to finish', group)
+            probe.spin_for(1.0)             # what was sent last reaches the probe
+            assert group.stop(composed, signal.SIGINT) == 0
+    finally:
+        probe.close()
+    with np.load(timing_path) as log:
+        published = np.unique(log['publish_sequence'])
+        taken, taken_s = log['command_sequence'], log['command_s']
+        step_index, step_s = log['step_index'], log['step_s']
+    # Samples 0..1000 of 1 s at 1 kHz; a stall of the machine may make the plant give some up.
+    assert published[-1] == 1000 and published.size > 500
+    # Each published sample's command taken once (its DDS copy dropped), before the next step.
+    assert np.array_equal(taken, published)
+    first_taken = dict(zip(taken.tolist(), taken_s.tolist()))
+    late = [k for k, at in zip(step_index.tolist(), step_s.tolist())
+            if k in first_taken and not first_taken[k] <= at]
+    assert late == []
+    # Another process's reader: every sample and every answer once (and the final 0 after
+    # the plant has gone, answering the last sample again).
+    assert sorted(states) == published.tolist()
+    assert sorted(commands[:-1]) == published.tolist() and commands[-1] == published[-1]
+    log_text = (tmp_path / 'logs' / 'composed.log').read_text()
+    assert f'{published.size} commands accepted ({published.size} taken by a call' in log_text
+
+
+def test_dds_only_keeps_the_composed_loop_on_dds(tmp_path):
+    """``compose --dds-only``: no direct delivery (the A/B of ``make bench``); the loop runs."""
+    arguments = ['--dds-only', 'plant_sim'] + ros_args({'mode': 'realtime', 'duration_s': 0.5}) + [
+        '--', 'force_controller'] + ros_args({'reference_force_n': 500.0})
+    log_path = tmp_path / 'logs' / 'composed.log'
+    with ProcessGroup(tmp_path / 'logs') as group:
+        composed = group.start('composed', 'hydraulic_scenarios', 'compose', arguments)
+        deadline = time.monotonic() + 60.0       # the controller runs on after the plant
+        while 'stopped at step' not in log_path.read_text() and time.monotonic() < deadline:
+            group.check_alive()
+            time.sleep(0.1)
+        assert group.stop(composed, signal.SIGINT) == 0
+    log_text = log_path.read_text()
+    assert 'stopped at step 500: ' in log_text and 'taken by a call' not in log_text
