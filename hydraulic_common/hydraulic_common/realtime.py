@@ -2,19 +2,26 @@
 
 ``HYDRAULIC_REALTIME_PRIORITY=<1..99>`` in a node's environment puts the process under
 ``SCHED_FIFO`` at that priority, the way ros2_control runs its control loop: the Python threads
-and the DDS threads it starts later inherit it, except the two that the project's Fast DDS
-profile (``dds/loopback_udp.xml``) keeps at normal priority - the sender of resends and late
-joiners' history, and the timed events - because at real-time priority a resend storm to a
-reader that fell behind takes the CPU that reader needs (docs/safety.md). Unset, empty or 0:
-normal scheduling (the default: a lockstep test suite has no use for it, and a 2-core machine
-shared with other work should not be taken over by it). Without the right (root or
-``CAP_SYS_NICE`` / ``ulimit -r``) the request is refused by the kernel and the node runs on,
-normally, saying why.
+and the DDS threads it starts later inherit it, except Fast DDS's two service threads - the
+sender of resends and late joiners' history, and the timed events. If the environment selects
+the project's loopback profile, it is replaced by a copy that runs those two at SCHED_FIFO
+``P - 10`` (:func:`hydraulic_common.core.dds_transport.realtime_profile`): at the loop's own
+priority a resend storm to a reader that fell behind took the CPU for minutes, and at normal
+priority the loop waited for one of them that held a writer's lock and had been preempted by
+the machine's load (docs/safety.md). Call it before ``rclpy.init``, which reads the profile.
+Unset, empty or 0: normal scheduling (the default: a lockstep test suite has no use for it,
+and a 2-core machine shared with other work should not be taken over by it). Without the
+right (root or ``CAP_SYS_NICE`` / ``ulimit -r``) the request is refused by the kernel and the
+node runs on, normally, saying why.
 """
 
 from __future__ import annotations
 
 import os
+from pathlib import Path
+
+from hydraulic_common.core.dds_transport import (PROFILE_VARIABLE, loopback_configured,
+                                                 realtime_profile, service_thread_priority)
 
 __all__ = ['PRIORITY_VARIABLE', 'apply_realtime_priority']
 
@@ -37,4 +44,13 @@ def apply_realtime_priority(environ=os.environ) -> str:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     except OSError as error:
         return f'SCHED_FIFO {priority} refused ({error.strerror}): normal scheduling'
-    return f'SCHED_FIFO priority {priority}'
+    done = f'SCHED_FIFO priority {priority}'
+    if not loopback_configured(environ):
+        return done
+    try:
+        environ[PROFILE_VARIABLE] = str(realtime_profile(
+            priority, source=Path(environ[PROFILE_VARIABLE])))
+    except (OSError, ValueError) as error:
+        return (f'{done}; Fast DDS service threads left at normal priority (no profile for '
+                f'them: {error})')
+    return f'{done}, Fast DDS service threads {service_thread_priority(priority)}'

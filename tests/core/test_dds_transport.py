@@ -202,7 +202,7 @@ def test_udp_sockets_off_loopback_ipv6():
         wildcard.close()
 
 
-def test_thread_policies_names_a_thread_by_its_os_name():
+def test_thread_scheduling_names_a_thread_by_its_os_name():
     import ctypes
     import os
     import threading
@@ -219,12 +219,77 @@ def test_thread_policies_names_a_thread_by_its_os_name():
     thread.start()
     try:
         assert named.wait(5.0)
-        policies = dds_transport.thread_policies()
+        scheduling = dds_transport.thread_scheduling()
     finally:
         release.set()
         thread.join()
-    assert policies['hyd.policytest'] == {os.sched_getscheduler(0)}
-    assert 'hyd.policytest' not in dds_transport.thread_policies()
+    assert scheduling['hyd.policytest'] == {(os.sched_getscheduler(0),
+                                              os.sched_getparam(0).sched_priority)}
+    assert 'hyd.policytest' not in dds_transport.thread_scheduling()
+
+
+def test_the_realtime_profile_raises_only_the_service_threads_below_the_loop():
+    shipped = dds_transport.loopback_profile().read_text()
+    text = dds_transport.realtime_profile_text(50)
+    for element in ('builtin_controllers_sender_thread', 'timed_events_thread'):
+        block = text[text.index(f'<{element}>'):text.index(f'</{element}>')]
+        assert '<scheduling_policy>1</scheduling_policy>' in block      # SCHED_FIFO
+        assert '<priority>40</priority>' in block
+    # Nothing else differs: the same lines but for the two blocks' policy and priority.
+    changed = {line.strip() for line in set(text.splitlines()) ^ set(shipped.splitlines())}
+    assert changed == {'<scheduling_policy>0</scheduling_policy>',
+                       '<scheduling_policy>1</scheduling_policy>', '<priority>40</priority>'}
+    assert dds_transport.service_thread_priority(5) == 1
+    assert dds_transport.service_thread_priority(99) == 89
+
+
+def test_the_realtime_profile_is_written_once_under_the_shipped_name(tmp_path):
+    path = dds_transport.realtime_profile(30, tmp_path / 'fifo_30')
+    assert path.name == dds_transport.loopback_profile().name
+    assert '<priority>20</priority>' in path.read_text()
+    before = path.stat().st_mtime_ns
+    assert dds_transport.realtime_profile(30, tmp_path / 'fifo_30') == path
+    assert path.stat().st_mtime_ns == before                 # unchanged: not rewritten
+    env = {dds_transport.PROFILE_VARIABLE: str(path),
+           dds_transport.RANGE_VARIABLE: 'SYSTEM_DEFAULT'}
+    assert dds_transport.loopback_configured(env)            # the start-up check accepts it
+
+
+def test_a_profile_without_the_thread_blocks_is_refused():
+    with pytest.raises(ValueError, match='builtin_controllers_sender_thread'):
+        dds_transport.realtime_profile_text(50, '<dds></dds>')
+
+
+def test_a_realtime_process_selects_the_realtime_profile(tmp_path):
+    """In a child (the scheduling policy is the process's): SCHED_FIFO 30 granted, the
+    environment's profile becomes the copy with the service threads at 20."""
+    import subprocess
+    import sys
+
+    code = ('import os\n'
+            'from hydraulic_common.realtime import apply_realtime_priority\n'
+            'env = dict(os.environ)\n'
+            'print(apply_realtime_priority(env))\n'
+            'print(env[\'FASTRTPS_DEFAULT_PROFILES_FILE\'])\n')
+    env = dds_transport.loopback_environment()
+    env['HYDRAULIC_REALTIME_PRIORITY'] = '30'
+    result = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    said, profile = result.stdout.splitlines()
+    if 'refused' in said:
+        pytest.skip(f'SCHED_FIFO not allowed here: {said}')
+    assert said == 'SCHED_FIFO priority 30, Fast DDS service threads 20'
+    assert profile != str(dds_transport.loopback_profile())
+    assert '<priority>20</priority>' in Path(profile).read_text()
+
+
+def test_a_normal_process_keeps_the_shipped_profile():
+    from hydraulic_common.realtime import apply_realtime_priority
+
+    env = dds_transport.loopback_environment({'HYDRAULIC_REALTIME_PRIORITY': '0'})
+    assert apply_realtime_priority(env) == ''
+    assert env[dds_transport.PROFILE_VARIABLE] == str(dds_transport.loopback_profile())
 
 
 def test_mapped_shared_memory_of_this_process_is_a_list_of_fast_dds_files():

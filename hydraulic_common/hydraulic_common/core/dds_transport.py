@@ -13,8 +13,11 @@ ROS-free: environment variables and ``/proc`` only.
 * :func:`shared_memory_environment` - the configuration before it (``LOCALHOST``), for the
   benchmarks that compare the two;
 * :func:`loopback_configured` - whether an environment selects the profile;
+* :func:`realtime_profile` - the profile for a process under SCHED_FIFO, with Fast DDS's
+  service threads just below its loop (``hydraulic_common.realtime`` selects it);
 * :func:`mapped_shared_memory` and :func:`udp_sockets_off_loopback` - what a running process
-  really uses (its memory maps, its sockets), for the start-up check and the tests.
+  really uses (its memory maps, its sockets), and :func:`thread_scheduling` its threads'
+  policies, for the start-up check and the tests.
 """
 
 from __future__ import annotations
@@ -23,8 +26,9 @@ import os
 from pathlib import Path
 from typing import Mapping
 
-__all__ = ['PROFILE_VARIABLE', 'RANGE_VARIABLE', 'NORMAL_PRIORITY_THREADS', 'thread_policies',
-           'loopback_profile', 'loopback_environment',
+__all__ = ['PROFILE_VARIABLE', 'RANGE_VARIABLE', 'SERVICE_THREADS', 'SERVICE_PRIORITY_BELOW_LOOP',
+           'service_thread_priority', 'realtime_profile_text', 'realtime_profile',
+           'thread_scheduling', 'loopback_profile', 'loopback_environment',
            'shared_memory_environment', 'loopback_configured', 'mapped_shared_memory',
            'udp_sockets_off_loopback', 'transport_problems']
 
@@ -115,23 +119,86 @@ def udp_sockets_off_loopback(pid: int | str = 'self') -> list[str]:
     return sorted(found)
 
 
-#: Fast DDS threads the profile runs under SCHED_OTHER whatever the process's policy (name
-#: prefixes: the built-in flow controllers' sender, the timed events).
-NORMAL_PRIORITY_THREADS = ('dds.asyn.', 'dds.ev.')
+#: Fast DDS's service threads (name prefixes): the built-in flow controllers' sender (resends
+#: to readers that lost samples, history for late joiners) and the timed events (heartbeats).
+SERVICE_THREADS = ('dds.asyn.', 'dds.ev.')
+#: Under a SCHED_FIFO loop at priority P they run at SCHED_FIFO P - this (at least 1).
+SERVICE_PRIORITY_BELOW_LOOP = 10
+
+_SERVICE_THREAD_ELEMENTS = ('builtin_controllers_sender_thread', 'timed_events_thread')
 
 
-def thread_policies(pid: int | str = 'self') -> dict[str, set[int]]:
-    """The scheduling policies (``os.SCHED_*``) of process ``pid``'s threads, per thread name
-    (threads that exit meanwhile are left out)."""
-    policies: dict[str, set[int]] = {}
+def service_thread_priority(loop_priority: int) -> int:
+    """The SCHED_FIFO priority of the service threads under a loop at ``loop_priority``."""
+    return max(1, loop_priority - SERVICE_PRIORITY_BELOW_LOOP)
+
+
+def realtime_profile_text(loop_priority: int, text: str | None = None) -> str:
+    """The loopback profile (``text``, default the shipped one) with the service threads at
+    SCHED_FIFO :func:`service_thread_priority` instead of SCHED_OTHER.
+
+    Why between the two: at the loop's own priority a resend storm to a reader that fell
+    behind took the CPU for minutes (the loop's ``publish()`` waited 151 s); at normal
+    priority, on a loaded machine, the loop's ``publish()`` waited for a service thread that
+    held the writer's lock and had been preempted (720 calls over 5 ms in 30 instants of a
+    storm with two CPU hogs, against 10 at P - 10; docs/safety.md)."""
+    text = loopback_profile().read_text() if text is None else text
+    priority = service_thread_priority(loop_priority)
+    for element in _SERVICE_THREAD_ELEMENTS:
+        normal = (f'<{element}>\n          <scheduling_policy>0</scheduling_policy>\n'
+                  f'        </{element}>')
+        if normal not in text:
+            raise ValueError(f'the profile has no <{element}> at SCHED_OTHER to raise')
+        text = text.replace(normal, (
+            f'<{element}>\n          <scheduling_policy>1</scheduling_policy>\n'
+            f'          <priority>{priority}</priority>\n        </{element}>'))
+    return text
+
+
+def realtime_profile(loop_priority: int, directory: Path | None = None,
+                     source: Path | None = None) -> Path:
+    """The loopback profile (``source``, default the shipped one) for a process whose loop
+    runs at SCHED_FIFO ``loop_priority`` (:func:`realtime_profile_text`; ``ValueError`` if
+    ``source`` has no service-thread blocks at SCHED_OTHER), written per user and priority
+    under ``directory`` (default: ``<tmp>/hydraulic_dds_<uid>/fifo_<priority>/``, private to
+    the user) with the shipped file's name; rewritten atomically when it differs. ``OSError``
+    if it cannot be."""
+    import tempfile
+
+    if directory is None:
+        base = Path(tempfile.gettempdir()) / f'hydraulic_dds_{os.getuid()}'
+        base.mkdir(mode=0o700, exist_ok=True)
+        info = base.lstat()
+        if base.is_symlink() or info.st_uid != os.getuid() or info.st_mode & 0o077:
+            raise PermissionError(f'{base} is not a private directory of this user')
+        directory = base / f'fifo_{loop_priority}'
+    directory.mkdir(mode=0o700, parents=True, exist_ok=True)
+    path = directory / _PROFILE.name
+    text = realtime_profile_text(loop_priority, None if source is None else source.read_text())
+    try:
+        if path.read_text() == text:
+            return path
+    except OSError:
+        pass
+    temporary = path.with_name(f'.{path.name}.{os.getpid()}')
+    temporary.write_text(text)
+    os.replace(temporary, path)
+    return path
+
+
+def thread_scheduling(pid: int | str = 'self') -> dict[str, set[tuple[int, int]]]:
+    """The scheduling of process ``pid``'s threads, per thread name: the set of their
+    ``(policy, priority)`` (``os.SCHED_*``; threads that exit meanwhile are left out)."""
+    scheduling: dict[str, set[tuple[int, int]]] = {}
     for task in Path(f'/proc/{pid}/task').iterdir():
         try:
             name = (task / 'comm').read_text().strip()
-            policy = os.sched_getscheduler(int(task.name))
+            tid = int(task.name)
+            entry = (os.sched_getscheduler(tid), os.sched_getparam(tid).sched_priority)
         except (OSError, ValueError):
             continue
-        policies.setdefault(name, set()).add(policy)
-    return policies
+        scheduling.setdefault(name, set()).add(entry)
+    return scheduling
 
 
 def transport_problems(pid: int | str = 'self') -> list[str]:
