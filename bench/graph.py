@@ -64,23 +64,41 @@ def cpu_seconds(pid: int) -> float:
     return total
 
 
+def machine_ticks() -> tuple[int, int, int]:
+    """The machine's CPU time so far, all CPUs, in clock ticks (``/proc/stat``): (total,
+    idle + iowait, steal: time the hypervisor gave the virtual CPUs to someone else)."""
+    with open('/proc/stat') as f:
+        fields = [int(v) for v in f.readline().split()[1:]]
+    # user nice system idle iowait irq softirq steal (guest time is inside user already)
+    return sum(fields[:8]), fields[3] + fields[4], fields[7]
+
+
 class CpuWindow:
-    """CPU % of one core of several processes between :meth:`begin` and :meth:`end`."""
+    """CPU % of one core of several processes between :meth:`begin` and :meth:`end`, and
+    how busy the whole machine was meanwhile (:attr:`machine`: % of all CPUs busy, and
+    stolen by the hypervisor): what a bad run of the loop had around it."""
 
     def __init__(self, pids: dict[str, int]) -> None:
         self.pids = pids
         self._begin: dict[str, float] = {}
         self._begin_s = 0.0
+        self._machine = (0, 0, 0)
         self.percent: dict[str, float] = {}
+        self.machine: dict[str, float] = {}
 
     def begin(self) -> None:
         self._begin_s = time.monotonic()
         self._begin = {name: cpu_seconds(pid) for name, pid in self.pids.items()}
+        self._machine = machine_ticks()
 
     def end(self) -> dict[str, float]:
         elapsed_s = time.monotonic() - self._begin_s
         self.percent = {name: 100.0 * (cpu_seconds(pid) - self._begin[name]) / elapsed_s
                         for name, pid in self.pids.items()}
+        total, idle, steal = (now - then for now, then in zip(machine_ticks(), self._machine))
+        total = max(total, 1)
+        self.machine = {'machine_busy_percent': 100.0 * (total - idle) / total,
+                        'machine_steal_percent': 100.0 * steal / total}
         return self.percent
 
 
@@ -225,7 +243,7 @@ def run_graph(out_dir: Path, duration_s: float, record: bool,
     log = load_timing(timing_path)
     figures = loop_figures(log, WARMUP_S, duration_s)
     run = GraphRun(figures, cpu_percent,
-                   extra={'plant_overruns': float(log['overruns']),
+                   extra={**cpu.machine, 'plant_overruns': float(log['overruns']),
                           'plant_samples_skipped': float(log['samples_skipped']),
                           'watchdog_trips': float(log['watchdog_trips'])})
     if record:

@@ -84,6 +84,15 @@ def _loops_table(result: dict) -> list[str]:
             cpu_parts.append(f'{label}: ' + ', '.join(f'{process} {value:.1f}'
                                                        for process, value in cpu.items()))
     lines.append('CPU % of one core (median): ' + '; '.join(cpu_parts))
+    machine_parts = []
+    for name, label in _COLUMNS:
+        extra = loops.get(name, {}).get('extra', {})
+        if 'machine_busy_percent' in extra:
+            busy = '/'.join(f'{v:.0f}' for v in extra['machine_busy_percent']['runs'])
+            steal = max(extra['machine_steal_percent']['runs'])
+            machine_parts.append(f'{label} {busy} (steal <= {steal:.1f})')
+    if machine_parts:
+        lines.append('machine busy % of all CPUs, run by run: ' + '; '.join(machine_parts))
     lines.extend(_wins_against_naive(loops))
     for name, label in (('graph_recorder_on', 'separate'), ('composed_recorder_on', 'composed')):
         recorder_runs = loops.get(name, {}).get('recorder', [])

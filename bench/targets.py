@@ -43,7 +43,12 @@ def _every_run(bench: dict, loop: str, limit: float) -> tuple[str, str]:
     runs = _runs(bench, loop, 'stale_share')
     if not runs:
         return 'not measured', 'not measured'
-    return _pct(runs), 'met' if max(runs) <= limit else 'missed'
+    try:
+        busy = bench['loops'][loop]['extra']['machine_busy_percent']['runs']
+        machine = ' (machine ' + ' / '.join(f'{v:.0f}' for v in busy) + ' % busy)'
+    except (KeyError, TypeError):
+        machine = ''
+    return _pct(runs) + machine, 'met' if max(runs) <= limit else 'missed'
 
 
 def _ratio(bench: dict, loop: str, limit: float) -> tuple[str, str]:

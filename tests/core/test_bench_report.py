@@ -41,3 +41,19 @@ def test_a_result_without_the_skip_column_still_formats():
                                          'udp', 'sleep_floor')}
     table = format_report(_result(loops))
     assert 'CPU % of one core' in table
+
+
+def test_the_machine_around_each_run_is_shown_run_by_run():
+    loops = {name: _loop() for name in ('graph_recorder_on', 'naive_rclpy', 'udp')}
+    loops['graph_recorder_on']['extra'] = median_of_runs(
+        [{'machine_busy_percent': 61.2, 'machine_steal_percent': 0.0},
+         {'machine_busy_percent': 97.6, 'machine_steal_percent': 0.3}])
+    table = format_report(_result(loops))
+    assert 'machine busy % of all CPUs, run by run: ours+rec 61/98 (steal <= 0.3)' in table
+
+
+def test_machine_ticks_add_up():
+    from bench.graph import machine_ticks
+
+    total, idle, steal = machine_ticks()
+    assert total > 0 and 0 <= idle <= total and 0 <= steal <= total
