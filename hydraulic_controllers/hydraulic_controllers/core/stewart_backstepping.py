@@ -50,6 +50,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hydraulic_models.orifice import signed_root
 from hydraulic_models.stewart.dynamics import inertia_matrix, inverse_dynamics
 from hydraulic_models.stewart.geometry import StewartGeometry
 from hydraulic_models.stewart.hydraulics import StewartActuatorParameters
@@ -427,12 +428,10 @@ class BacksteppingController:
 
 
 def _root(drop: float, transition: float) -> float:
-    """``signed_root(max(drop, 0), transition)[0]`` of :mod:`hydraulic_models.stewart.hydraulics`
-    for one float (same operations)."""
-    if drop >= transition:
-        return math.sqrt(drop)
-    ratio = max(drop, 0.0) / transition
-    return math.sqrt(transition) * ratio * (5.0 - ratio * ratio) * 0.25
+    """The orifice root of a drop that the controller's model never lets reverse (a reversed
+    drop, a chamber beyond supply, gives no flow in the inverse): ``signed_root`` of
+    ``max(drop, 0)``."""
+    return signed_root(max(drop, 0.0), transition)
 
 
 def pitch_oscillation_reference(time_s: float, start_posture, lift_m: float = 0.1,

@@ -23,7 +23,7 @@ current is given: we choose a 10 mA rated current opening the spool by 1 mm
 (``ka = 0.1 m/A``), enough for 0.6 m/s of leg speed at 2.5 MPa across each orifice.
 
 ``sqrt`` is regularised below ``laminar_transition_pa`` by the odd cubic of
-:mod:`hydraulic_plant_sim.core.force_actuator` (value and slope match at the transition,
+:func:`hydraulic_models.orifice.signed_root` (value and slope match at the transition,
 finite slope at zero), so the pressure Jacobian stays bounded at ``P = Ps`` or ``P = Pr``.
 """
 
@@ -32,9 +32,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
-__all__ = ['StewartActuatorParameters', 'signed_root']
+__all__ = ['StewartActuatorParameters']
 
 
 @dataclass(frozen=True)
@@ -121,21 +119,3 @@ class StewartActuatorParameters:
         v2 = self.dead_volume_m3 + self.rod_area_m2 * (self.stroke_m - displacement_m)
         return v1, v2
 
-
-def signed_root(drop_pa: np.ndarray, transition_pa: float) -> np.ndarray:
-    """Regularised ``sign(dp) sqrt(|dp|)`` (vectorised) and its slope ``d/d(dp)``.
-
-    Exact above ``transition_pa``; below it the odd cubic ``sqrt(pt) x (5 - x^2) / 4``,
-    ``x = dp / pt`` (value and slope continuous, slope ``1.25 / sqrt(pt)`` at 0).
-    """
-    drop = np.asarray(drop_pa, dtype=float)
-    magnitude = np.abs(drop)
-    outside = magnitude >= transition_pa
-    safe = np.maximum(magnitude, transition_pa)
-    root_out = np.sign(drop) * np.sqrt(safe)
-    slope_out = 0.5 / np.sqrt(safe)
-    ratio = drop / transition_pa
-    scale = math.sqrt(transition_pa)
-    root_in = scale * ratio * (5.0 - ratio * ratio) * 0.25
-    slope_in = scale * (5.0 - 3.0 * ratio * ratio) * 0.25 / transition_pa
-    return np.where(outside, root_out, root_in), np.where(outside, slope_out, slope_in)

@@ -55,6 +55,7 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 from hydraulic_models.conrad_jensen import ConradJensenParameters
+from hydraulic_models.orifice import signed_root
 from hydraulic_models.validation import require_real as _require_real
 
 from hydraulic_plant_sim.core.limits import (LIMIT_END_STOP_EXTENDED, LIMIT_END_STOP_RETRACTED,
@@ -75,25 +76,6 @@ _RK4_REAL_STABILITY_LIMIT = 2.785
 #: Two instants closer than this are the same instant [s]; far below any sub-step, far
 #: above the rounding of a clock accumulated over hours of 1 ms steps.
 _TIME_TOLERANCE_S = 1e-9
-
-
-
-
-def _signed_root(pressure_drop_pa: float, transition_pa: float) -> float:
-    """Regularised ``sign(dp) sqrt(|dp|)`` of the orifice equation [Pa^0.5].
-
-    Exact ``sqrt`` for ``|dp| >= transition_pa`` (turbulent orifice); below, the odd cubic
-    ``sqrt(pt) x (5 - x^2) / 4`` with ``x = dp / pt``, which matches value and slope at
-    ``|dp| = pt`` and has the finite slope ``1.25 / sqrt(pt)`` at ``dp = 0`` (laminar-like
-    flow at tiny pressure drops). A finite slope keeps the model's Jacobian bounded where a
-    chamber pressure reaches supply or return pressure.
-    """
-    if pressure_drop_pa >= transition_pa:
-        return math.sqrt(pressure_drop_pa)
-    if pressure_drop_pa <= -transition_pa:
-        return -math.sqrt(-pressure_drop_pa)
-    ratio = pressure_drop_pa / transition_pa
-    return math.sqrt(transition_pa) * ratio * (5.0 - ratio * ratio) * 0.25
 
 
 @dataclass(frozen=True)
@@ -126,9 +108,9 @@ class ForceActuatorConfig:
         ``|ramp| * duration`` small against the stroke (the chamber volumes follow ``v``).
     laminar_transition_pa : float
         Pressure drop below which the orifice ``sqrt`` is replaced by a smooth odd cubic with
-        finite slope (see :func:`_signed_root`) [Pa]. 1 bar = 1e5 Pa: 1.4 % of ``ps``, far
-        below the 23 bar each orifice sees at 500 N (so the working point is exactly
-        turbulent), and large enough to bound the stiffness of a chamber pressed against
+        finite slope (:func:`hydraulic_models.orifice.signed_root`) [Pa]. 1 bar = 1e5 Pa:
+        1.4 % of ``ps``, far below the 23 bar each orifice sees at 500 N (so the working point
+        is exactly turbulent), and large enough to bound the stiffness of a chamber pressed against
         supply or return pressure at rated current.
     stiffness_limit : float
         Largest ``|lambda| h`` allowed for a sub-step, ``lambda`` a bound on the model's
@@ -362,7 +344,7 @@ def steady_operating_point(
         )
     pressure_difference_pa = force / params.piston_area_m2
     orifice_drop_pa = 0.5 * (available_pa - pressure_difference_pa)
-    orifice_root = _signed_root(orifice_drop_pa, config.laminar_transition_pa)
+    orifice_root = signed_root(orifice_drop_pa, config.laminar_transition_pa)
     current_a = (
         config.internal_leakage_m3_per_s_pa
         * pressure_difference_pa
@@ -452,7 +434,7 @@ class ForceActuatorModel:
         self._ramp_m_s = config.disturbance_ramp_velocity_m_s if config.disturbance_enabled \
             else 0.0
         # Gershgorin bound on the pressure Jacobian: per ampere of spool current (largest
-        # orifice slope 1.25 / sqrt(pt) of _signed_root, smallest chamber volume), plus the
+        # orifice slope 1.25 / sqrt(pt) of signed_root, smallest chamber volume), plus the
         # leakage part; the valve lags are triangular and add their own rates 1/T1, 1/T2.
         smallest_volume_m3 = self._half_volume_m3 - self._area_m2 * min(
             self._amplitude_m, self._half_stroke_m)
@@ -693,7 +675,8 @@ class ForceActuatorModel:
         sqrt = math.sqrt
 
         def root(drop: float) -> float:
-            # Inlined copy of _signed_root (a call less per orifice).
+            # hydraulic_models.orifice.signed_root, inlined (one argument, constants bound:
+            # 16 calls per sub-step); tests/core/test_orifice.py checks it equals the function.
             if drop >= transition:
                 return sqrt(drop)
             if drop <= -transition:

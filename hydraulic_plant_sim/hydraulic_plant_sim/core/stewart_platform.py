@@ -324,9 +324,10 @@ class StewartPlatformModel:
                     drop1, drop2 = ps - p1, p2 - pr
                 else:
                     drop1, drop2 = p1 - pr, ps - p2
-                # Orifice roots sign(dp) sqrt(|dp|) and their slopes, regularised below pt
-                # (hydraulics.signed_root; written out, as a function called twice per leg
-                # and sub-step it cost a tenth of the step).
+                # Orifice roots sign(dp) sqrt(|dp|) and their slopes, regularised below pt:
+                # hydraulic_models.orifice.signed_root_and_slope written out (called twice
+                # per leg and sub-step it cost a tenth of the step); tests/core/test_orifice.py
+                # checks that this copy equals the function.
                 if drop1 >= pt:
                     root1 = sqrt(drop1)
                     slope1 = 0.5 / root1
