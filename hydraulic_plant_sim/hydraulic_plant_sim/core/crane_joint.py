@@ -73,7 +73,6 @@ References
 
 from __future__ import annotations
 
-import bisect
 import math
 import numbers
 from dataclasses import dataclass
@@ -82,6 +81,7 @@ from typing import NamedTuple
 import numpy as np
 from hydraulic_models.validation import require_real as _require_real
 
+from hydraulic_plant_sim.core.delay_line import DelayLine
 from hydraulic_plant_sim.core.limits import (LIMIT_END_STOP_EXTENDED, LIMIT_END_STOP_RETRACTED,
                                              LIMIT_SPOOL_SATURATED, LIMIT_VALVE_SATURATED,
                                              LimitCounter, clamp_pressure)
@@ -425,6 +425,7 @@ class CraneJointModel:
     """
 
     def __init__(self, config: CraneJointConfig) -> None:
+        self._delay_line = DelayLine(0.0, tolerance_s=_TIME_TOLERANCE_S)
         self._load_config(config)
         self.limit_counter = LimitCounter()
         self.reset()
@@ -460,7 +461,7 @@ class CraneJointModel:
         self._coulomb = config.coulomb_friction_n
         self._breakaway = config.breakaway_force_n
         self._width = config.dead_zone_width
-        self._delay_s = config.transport_delay_s
+        self._delay_line.delay_s = config.transport_delay_s
         self._omega_v = 2.0 * math.pi * config.valve_natural_frequency_hz
         self._zeta_v = config.valve_damping
         self._area = config.piston_area_m2
@@ -495,9 +496,7 @@ class CraneJointModel:
         self._velocity = 0.0
         self._stuck = self._config.breakaway_force_n > 0.0   # at rest, held by stiction
         self._input = 0.0          # input applied over the last step (before the delay)
-        self._valve_input = 0.0    # delayed input now at the valve
-        self._pending_times_s: list[float] = []
-        self._pending_inputs: list[float] = []
+        self._delay_line.reset(0.0)   # its output: the delayed input now at the valve
         self._limits_active = 0
         self._seed_streams()
         self._vibration_phase = float(self._noise_rng.uniform(0.0, 2.0 * math.pi))
@@ -547,17 +546,11 @@ class CraneJointModel:
         self._limits_active = 0
         start_s = self._time_s
         end_s = start_s + length_s
-        if self._delay_s > 0.0:
-            last = self._pending_inputs[-1] if self._pending_inputs else self._valve_input
-            if command != last:
-                self._pending_times_s.append(start_s + self._delay_s)
-                self._pending_inputs.append(command)
-        else:
-            self._valve_input = command
+        delay_line = self._delay_line
+        delay_line.push(start_s, command)
 
-        events: list[tuple[float, bool]] = []   # (time, is an encoder update)
-        last_index = bisect.bisect_left(self._pending_times_s, end_s - _TIME_TOLERANCE_S)
-        events.extend((t, False) for t in self._pending_times_s[:last_index])
+        # (time, is an encoder update)
+        events: list[tuple[float, bool]] = [(t, False) for t in delay_line.arrivals_before(end_s)]
         update_s = self._next_update_s
         while update_s <= end_s + _TIME_TOLERANCE_S:
             events.append((update_s, True))
@@ -567,32 +560,25 @@ class CraneJointModel:
 
         time_s = start_s
         for event_s, is_update in events:
-            self._apply_arrived_inputs(time_s)
+            delay_line.advance(time_s)
             if event_s - time_s > _TIME_TOLERANCE_S:
                 self._integrate(event_s - time_s)
                 time_s = event_s
             if is_update:
                 self._encoder_sample(event_s)
-        self._apply_arrived_inputs(time_s)
+        delay_line.advance(time_s)
         if end_s - time_s > _TIME_TOLERANCE_S:
             self._integrate(end_s - time_s)
         self._time_s = end_s
-        self._apply_arrived_inputs(end_s)
-        if abs(self._valve_input) >= 1.0:
+        delay_line.advance(end_s)
+        if abs(delay_line.output) >= 1.0:
             self._limits_active |= LIMIT_VALVE_SATURATED
         self.limit_counter.record(self._limits_active)
-
-    def _apply_arrived_inputs(self, time_s: float) -> None:
-        arrived = bisect.bisect_right(self._pending_times_s, time_s + _TIME_TOLERANCE_S)
-        if arrived:
-            self._valve_input = self._pending_inputs[arrived - 1]
-            del self._pending_times_s[:arrived]
-            del self._pending_inputs[:arrived]
 
     def _derivative(self, state: tuple[float, float, float, float, float]):
         spool, spool_rate, pressure, _stroke, velocity = state
         omega_v = self._omega_v
-        spool_accel = omega_v * omega_v * (self._valve_input - spool) \
+        spool_accel = omega_v * omega_v * (self._delay_line.output - spool) \
             - 2.0 * self._zeta_v * omega_v * spool_rate
         # Full opening at |y| = 1: an overshooting spool adds no flow.
         opening = 1.0 if spool > 1.0 else (-1.0 if spool < -1.0 else spool)
@@ -626,8 +612,8 @@ class CraneJointModel:
         if not self._residual:
             # Minimal model: exact, the input is constant over the piece; the stops are
             # inelastic (no mass to bounce).
-            self._spool = self._valve_input
-            metered = dead_zone(self._valve_input, self._width)
+            self._spool = valve_input = self._delay_line.output
+            metered = dead_zone(valve_input, self._width)
             self._velocity = self._gain * metered * (self._retract_scale if metered < 0.0
                                                      else 1.0)
             stroke = self._stroke + self._velocity * length_s

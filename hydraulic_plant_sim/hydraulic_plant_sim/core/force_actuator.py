@@ -49,7 +49,6 @@ References
 
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -58,6 +57,7 @@ from hydraulic_models.conrad_jensen import ConradJensenParameters
 from hydraulic_models.orifice import signed_root
 from hydraulic_models.validation import require_real as _require_real
 
+from hydraulic_plant_sim.core.delay_line import DelayLine
 from hydraulic_plant_sim.core.limits import (LIMIT_END_STOP_EXTENDED, LIMIT_END_STOP_RETRACTED,
                                              LIMIT_VALVE_SATURATED, LimitCounter,
                                              clamp_pressure)
@@ -393,6 +393,7 @@ class ForceActuatorModel:
     """
 
     def __init__(self, config: ForceActuatorConfig) -> None:
+        self._delay_line = DelayLine(0.0, tolerance_s=_TIME_TOLERANCE_S)
         self._load_config(config)
         self.limit_counter = LimitCounter()
         self.reset()
@@ -424,7 +425,7 @@ class ForceActuatorModel:
         self._transition_pa = config.laminar_transition_pa
         self._inverse_t1_per_s = 1.0 / params.valve_time_constant_1_s
         self._inverse_t2_per_s = 1.0 / params.valve_time_constant_2_s
-        self._delay_s = params.transport_delay_s
+        self._delay_line.delay_s = params.transport_delay_s
         self._rated_current_a = params.rated_current_a
         self._mass_kg = params.moving_mass_kg
         self._friction_n_s_per_m = params.viscous_friction_n_s_per_m
@@ -490,10 +491,7 @@ class ForceActuatorModel:
         self._lag_current_a = current_a  # i1, output of the T1 lag
         self._spool_current_a = current_a  # i_s, output of the T2 lag
         self._pressure_a_pa, self._pressure_b_pa = pressures
-        self._valve_input_a = current_a  # delayed command now at the valve
-        # Pending commands: arrival times [s] (ascending) and currents [A].
-        self._pending_times_s: list[float] = []
-        self._pending_currents_a: list[float] = []
+        self._delay_line.reset(current_a)  # its output: the delayed command now at the valve
         self._limits_active = 0
 
     def step(self, valve_current_a: float, dt_s: float) -> None:
@@ -528,21 +526,11 @@ class ForceActuatorModel:
         start_s = self._time_s
         end_s = start_s + length_s
         self._limits_active = 0
-        if self._delay_s > 0.0:
-            arrival_s = start_s + self._delay_s
-            pending = self._pending_currents_a
-            last_a = pending[-1] if pending else self._valve_input_a
-            if command_a != last_a:
-                # Calls arrive in time order, so appending keeps the list sorted.
-                self._pending_times_s.append(arrival_s)
-                self._pending_currents_a.append(command_a)
-        else:
-            self._valve_input_a = command_a
+        delay_line = self._delay_line
+        delay_line.push(start_s, command_a)
 
         # Breakpoints inside (start, end): delayed-command arrivals and the disturbance start.
-        breakpoints_s: list[float] = []
-        last_index = bisect.bisect_left(self._pending_times_s, end_s - _TIME_TOLERANCE_S)
-        breakpoints_s.extend(self._pending_times_s[:last_index])
+        breakpoints_s = delay_line.arrivals_before(end_s)
         disturbance_start_s = self._disturbance_start_s
         if (self._amplitude_m > 0.0 or self._ramp_m_s != 0.0) and \
                 start_s < disturbance_start_s < end_s:
@@ -552,14 +540,14 @@ class ForceActuatorModel:
 
         time_s = start_s
         for segment_end_s in breakpoints_s:
-            self._apply_arrived_commands(time_s)
+            delay_line.advance(time_s)
             segment_s = segment_end_s - time_s
             if segment_s > _TIME_TOLERANCE_S:
                 self._integrate(time_s, segment_s)
             time_s = segment_end_s
         self._time_s = end_s
-        self._apply_arrived_commands(end_s)
-        if abs(self._valve_input_a) >= rated_a:
+        delay_line.advance(end_s)
+        if abs(delay_line.output) >= rated_a:
             self._limits_active |= LIMIT_VALVE_SATURATED
         self._limits_active |= self._stop_bits(self._rod_motion(end_s)[0])
         self.limit_counter.record(self._limits_active)
@@ -597,7 +585,7 @@ class ForceActuatorModel:
             pressure_a_pa=self._pressure_a_pa,
             pressure_b_pa=self._pressure_b_pa,
             force_n=force_n,
-            valve_current_a=self._valve_input_a,
+            valve_current_a=self._delay_line.output,
             spool_current_a=self._spool_current_a,
             limits_active=self._limits_active,
         )
@@ -624,21 +612,12 @@ class ForceActuatorModel:
             -amplitude_m * omega * omega * math.sin(phase),
         )
 
-    def _apply_arrived_commands(self, time_s: float) -> None:
-        """Move every pending command whose arrival time has come to the valve input."""
-        times_s = self._pending_times_s
-        arrived = bisect.bisect_right(times_s, time_s + _TIME_TOLERANCE_S)
-        if arrived:
-            self._valve_input_a = self._pending_currents_a[arrived - 1]
-            del times_s[:arrived]
-            del self._pending_currents_a[:arrived]
-
     def _integrate(self, start_s: float, length_s: float) -> None:
         """Integrate over a piece with constant valve input by equal RK4 sub-steps.
 
         Written with plain floats and local names: the simulator calls it at 1 kHz in Python.
         """
-        valve_input_a = self._valve_input_a
+        valve_input_a = self._delay_line.output
         lag_a = self._lag_current_a
         spool_a = self._spool_current_a
         pressure_a = self._pressure_a_pa
