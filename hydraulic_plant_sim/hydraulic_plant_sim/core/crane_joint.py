@@ -124,6 +124,23 @@ def dead_zone(u: float, width: float) -> float:
     return 0.0
 
 
+def _end_stop_force(stroke_m: float, velocity_m_s: float, stroke_min_m: float,
+                    stroke_max_m: float, stiffness_n_per_m: float,
+                    damping_n_s_per_m: float) -> float:
+    """The end stops' one-sided spring-damper ``k e + c de/dt`` on the rod [N].
+
+    ``e`` the penetration beyond the nearer stop; the force pushes back into the stroke and
+    never pulls (0 while the damping would). 0 within the stroke.
+    """
+    if stroke_m < stroke_min_m:
+        return max(stiffness_n_per_m * (stroke_min_m - stroke_m)
+                   - damping_n_s_per_m * velocity_m_s, 0.0)
+    if stroke_m > stroke_max_m:
+        return -max(stiffness_n_per_m * (stroke_m - stroke_max_m)
+                    + damping_n_s_per_m * velocity_m_s, 0.0)
+    return 0.0
+
+
 @dataclass(frozen=True)
 class CraneJointConfig:
     """Configuration (true parameters) of :class:`CraneJointModel`; SI units.
@@ -600,12 +617,9 @@ class CraneJointModel:
                 force -= math.copysign(self._coulomb, velocity)
             else:                  # just broken away: friction opposes the driving force
                 force -= math.copysign(min(self._coulomb, abs(force)), force)
-        if _stroke < self._stroke_min:       # one-sided spring-damper: pushes, never pulls
-            force += max(self._stop_stiffness * (self._stroke_min - _stroke)
-                         - self._stop_damping * velocity, 0.0)
-        elif _stroke > self._stroke_max:
-            force -= max(self._stop_stiffness * (_stroke - self._stroke_max)
-                         + self._stop_damping * velocity, 0.0)
+        if _stroke < self._stroke_min or _stroke > self._stroke_max:
+            force += _end_stop_force(_stroke, velocity, self._stroke_min, self._stroke_max,
+                                     self._stop_stiffness, self._stop_damping)
         return spool_rate, spool_accel, pressure_rate, velocity, force / self._mass
 
     def _integrate(self, length_s: float) -> None:
@@ -669,12 +683,9 @@ class CraneJointModel:
         """Force on the boom apart from friction: ``A p - F_load`` plus the end stops [N]."""
         _spool, _rate, pressure, stroke, velocity = state
         force = self._area * pressure - self._load_n
-        if stroke < self._stroke_min:
-            force += max(self._stop_stiffness * (self._stroke_min - stroke)
-                         - self._stop_damping * velocity, 0.0)
-        elif stroke > self._stroke_max:
-            force -= max(self._stop_stiffness * (stroke - self._stroke_max)
-                         + self._stop_damping * velocity, 0.0)
+        if stroke < self._stroke_min or stroke > self._stroke_max:
+            force += _end_stop_force(stroke, velocity, self._stroke_min, self._stroke_max,
+                                     self._stop_stiffness, self._stop_damping)
         return force
 
     def _stick_or_slip(self, state, velocity_before: float):
