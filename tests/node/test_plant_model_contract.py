@@ -64,3 +64,30 @@ def test_reconfigure_with_the_same_parameters_keeps_the_state(name):
     assert before != initial, 'the input moved nothing: the check below would prove nothing'
     model.reconfigure(config)
     assert _finite_fields(model.measurement()) == before
+
+
+@pytest.mark.parametrize('name', list(PLANTS))
+def test_time_s_is_a_read_only_clock_the_steps_advance(name):
+    adapter = PLANTS[name]
+    _, model = _model(adapter)
+    assert isinstance(type(model).__dict__.get('time_s'), property)
+    assert model.time_s == 0.0 == model.measurement().time_s
+    for _ in range(10):
+        model.step(_zero_input(adapter), DT_S)
+    assert model.time_s == pytest.approx(10 * DT_S, abs=1e-12)
+    assert model.measurement().time_s == model.time_s
+    with pytest.raises(AttributeError):
+        model.time_s = 0.0
+
+
+@pytest.mark.parametrize('dt_s', [0.0, -1e-3, math.nan, math.inf, -math.inf, True, 'x'])
+@pytest.mark.parametrize('name', list(PLANTS))
+def test_a_step_length_not_above_zero_is_refused_and_changes_nothing(name, dt_s):
+    adapter = PLANTS[name]
+    config, model = _model(adapter)
+    for _ in range(3):
+        model.step(_input(adapter, 0.2 * adapter.rated_current_a(config)), DT_S)
+    before = _finite_fields(model.measurement())
+    with pytest.raises(ValueError, match='dt_s'):
+        model.step(_zero_input(adapter), dt_s)
+    assert _finite_fields(model.measurement()) == before

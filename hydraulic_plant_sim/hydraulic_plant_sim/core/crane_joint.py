@@ -85,6 +85,7 @@ from hydraulic_plant_sim.core.delay_line import DelayLine
 from hydraulic_plant_sim.core.limits import (LIMIT_END_STOP_EXTENDED, LIMIT_END_STOP_RETRACTED,
                                              LIMIT_SPOOL_SATURATED, LIMIT_VALVE_SATURATED,
                                              LimitCounter, clamp_pressure)
+from hydraulic_plant_sim.core.plant_model import require_step_length
 
 __all__ = ['CraneJointConfig', 'CraneJointMeasurement', 'CraneJointModel', 'dead_zone',
            'GRAVITY_M_S2', 'LOADER_CRANE_REALISM']
@@ -555,9 +556,7 @@ class CraneJointModel:
             If the input is not finite or ``dt_s`` is not a positive finite number.
         """
         command = _require_real('valve_input', valve_input)
-        length_s = _require_real('dt_s', dt_s)
-        if length_s <= 0.0:
-            raise ValueError(f'dt_s must be > 0, got {length_s!r}')
+        length_s = require_step_length(dt_s)
         command = min(max(command, -1.0), 1.0)   # the valve saturates at |u| = 1
         self._input = command
         self._limits_active = 0

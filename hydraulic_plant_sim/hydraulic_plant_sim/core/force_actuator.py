@@ -61,6 +61,7 @@ from hydraulic_plant_sim.core.delay_line import DelayLine
 from hydraulic_plant_sim.core.limits import (LIMIT_END_STOP_EXTENDED, LIMIT_END_STOP_RETRACTED,
                                              LIMIT_VALVE_SATURATED, LimitCounter,
                                              clamp_pressure)
+from hydraulic_plant_sim.core.plant_model import require_step_length
 
 __all__ = [
     'ForceActuatorConfig',
@@ -517,9 +518,7 @@ class ForceActuatorModel:
         smaller of ``max_substep_s`` and ``stiffness_limit / |lambda|max``.
         """
         command_a = _require_real('valve_current_a', valve_current_a)
-        length_s = _require_real('dt_s', dt_s)
-        if length_s <= 0.0:
-            raise ValueError(f'dt_s must be > 0, got {length_s!r}')
+        length_s = require_step_length(dt_s)
         rated_a = self._rated_current_a
         command_a = min(max(command_a, -rated_a), rated_a)
 

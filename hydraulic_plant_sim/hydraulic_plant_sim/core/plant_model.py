@@ -6,15 +6,36 @@ per sample, and a parameter change calls ``reconfigure(config)`` between steps -
 model needs nothing of the node but this (CONTRIBUTING.md, "Adding a plant model"). The four
 models of :mod:`hydraulic_plant_sim.core` satisfy it; ``tests/node/test_plant_model_contract.py``
 checks each through its adapter.
+
+One step contract for all: ``dt_s`` a finite number > 0 (:func:`require_step_length`; the
+command schedule never cuts an empty segment, so no caller needs 0), else ``ValueError``
+naming ``dt_s`` with the state untouched; ``time_s`` a read-only property, the model time
+the steps have advanced.
 """
 
 from __future__ import annotations
 
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
+from hydraulic_models.validation import require_real
+
 from hydraulic_plant_sim.core.limits import LimitCounter
 
-__all__ = ['PlantModel', 'PlantMeasurement']
+__all__ = ['PlantModel', 'PlantMeasurement', 'require_step_length']
+
+
+def require_step_length(dt_s: object) -> float:
+    """``dt_s`` as a float if it is a finite number > 0 (every model's ``step``).
+
+    Raises
+    ------
+    ValueError
+        Naming ``dt_s`` otherwise.
+    """
+    length_s = require_real('dt_s', dt_s)
+    if length_s <= 0.0:
+        raise ValueError(f'dt_s must be > 0, got {length_s!r}')
+    return length_s
 
 
 class PlantMeasurement(Protocol):
@@ -37,9 +58,16 @@ class PlantModel(Protocol):
 
     limit_counter: LimitCounter
 
+    @property
+    def time_s(self) -> float:
+        """Model time [s]: 0 at the start, advanced by each :meth:`step`."""
+
     def step(self, current_a: Any, dt_s: float) -> None:
         """Integrate ``dt_s`` [s] under the valve input ``current_a`` (a float for one valve,
-        a tuple for several; already sanitised and clamped by plant_sim)."""
+        a tuple for several; already sanitised and clamped by plant_sim).
+
+        ``dt_s`` must be a finite number > 0 (:func:`require_step_length`), else
+        ``ValueError`` and the state is left as it was."""
 
     def measurement(self) -> NamedTuple:
         """The sensors' values now (a NamedTuple with ``limits_active``)."""

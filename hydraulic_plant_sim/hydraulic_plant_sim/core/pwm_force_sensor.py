@@ -88,6 +88,7 @@ from hydraulic_models.yaman import YamanParameters
 from hydraulic_plant_sim.core.limits import (LIMIT_CAVITATION, LIMIT_END_STOP_EXTENDED,
                                              LIMIT_END_STOP_RETRACTED, LIMIT_SPOOL_SATURATED,
                                              LIMIT_VALVE_SATURATED, LimitCounter)
+from hydraulic_plant_sim.core.plant_model import require_step_length
 from hydraulic_plant_sim.core.pwm import EDGE_TOLERANCE_S, PwmConfig, PwmModulator
 
 __all__ = ['PwmForceSensorConfig', 'PwmForceSensorMeasurement', 'PwmForceSensorModel',
@@ -285,7 +286,7 @@ class PwmForceSensorModel:
 
     def __init__(self, config: PwmForceSensorConfig) -> None:
         self.state = np.zeros(12 if config.single_rod_areas else 10)
-        self.time_s = 0.0
+        self._time_s = 0.0
         self._mean_current_a = 0.0
         self._coil_current_a = 0.0
         self._disturbance_current_a = 0.0
@@ -321,6 +322,11 @@ class PwmForceSensorModel:
     def config(self) -> PwmForceSensorConfig:
         return self._config
 
+    @property
+    def time_s(self) -> float:
+        """Model time [s], 0 at the start, advanced by :meth:`step`."""
+        return self._time_s
+
     def reconfigure(self, config: PwmForceSensorConfig) -> None:
         """New parameters, same state; a new carrier frequency starts a period now."""
         if config.single_rod_areas != self._config.single_rod_areas:
@@ -330,9 +336,9 @@ class PwmForceSensorModel:
                 config.cylinder_stroke_m != self._config.cylinder_stroke_m or \
                 config.flow_saturation_current_a != self._config.flow_saturation_current_a:
             self._build(config)
-        self._pwm.reconfigure(config.pwm, self.time_s)
+        self._pwm.reconfigure(config.pwm, self._time_s)
         if config.disturbance_loop_rate_hz != self._config.disturbance_loop_rate_hz:
-            self._next_disturbance_sample_s = self.time_s
+            self._next_disturbance_sample_s = self._time_s
         self._config = config
 
     # --- disturbance piston ----------------------------------------------------------------
@@ -348,7 +354,7 @@ class PwmForceSensorModel:
 
     def _disturbance_sample(self) -> None:
         config, params = self._config, self._config.params
-        reference, rate = self.disturbance_reference(self.time_s)
+        reference, rate = self.disturbance_reference(self._time_s)
         feed_forward = rate / params.piston_speed_per_current_m_s_a
         current = config.disturbance_gain_a_per_m * (reference - self.state[_D + _Y]) \
             + feed_forward
@@ -384,7 +390,7 @@ class PwmForceSensorModel:
         if self._beyond_limits(start) or self._beyond_limits(state):
             state = self._advance_limited(start, duration_s, u)
         self.state = state
-        self.time_s += duration_s
+        self._time_s += duration_s
 
     def _beyond_limits(self, state: np.ndarray) -> bool:
         """Whether a state is at or past a limit (then the exact linear step is not valid)."""
@@ -475,9 +481,8 @@ class PwmForceSensorModel:
         return state
 
     def step(self, mean_current_a: float, dt_s: float) -> None:
-        """Advance by ``dt_s`` with the commanded mean current held (sanitised, in A)."""
-        if not (math.isfinite(dt_s) and dt_s >= 0.0):
-            raise ValueError(f'dt_s must be finite and >= 0, got {dt_s!r}')
+        """Advance by ``dt_s`` (> 0) with the commanded mean current held (sanitised, in A)."""
+        dt_s = require_step_length(dt_s)
         if not math.isfinite(mean_current_a):
             raise ValueError(f'mean_current_a must be finite, got {mean_current_a!r}')
         self._mean_current_a = mean_current_a
@@ -486,28 +491,28 @@ class PwmForceSensorModel:
         if (pwm.enabled and pwm.saturates(mean_current_a)) or \
                 abs(mean_current_a) >= self._config.params.rated_current_a:
             self._limits_active |= LIMIT_VALVE_SATURATED
-        end_s = self.time_s + dt_s
+        end_s = self._time_s + dt_s
         sample_period_s = 1.0 / self._config.disturbance_loop_rate_hz
-        while end_s - self.time_s > EDGE_TOLERANCE_S:
-            if self.time_s >= self._next_disturbance_sample_s - EDGE_TOLERANCE_S:
+        while end_s - self._time_s > EDGE_TOLERANCE_S:
+            if self._time_s >= self._next_disturbance_sample_s - EDGE_TOLERANCE_S:
                 self._disturbance_sample()
                 self._next_disturbance_sample_s += sample_period_s
-                if self._next_disturbance_sample_s <= self.time_s:   # after a rate change
-                    self._next_disturbance_sample_s = self.time_s + sample_period_s
+                if self._next_disturbance_sample_s <= self._time_s:   # after a rate change
+                    self._next_disturbance_sample_s = self._time_s + sample_period_s
             chunk_end_s = min(end_s, self._next_disturbance_sample_s)
-            for duration_s, coil_a in self._pwm.pieces(self.time_s, chunk_end_s,
+            for duration_s, coil_a in self._pwm.pieces(self._time_s, chunk_end_s,
                                                         mean_current_a):
                 self._coil_current_a = coil_a
                 self._advance(duration_s, coil_a)
-            self.time_s = chunk_end_s     # absorb rounding: events land on their instants
-        self.time_s = end_s
+            self._time_s = chunk_end_s     # absorb rounding: events land on their instants
+        self._time_s = end_s
         self.limit_counter.record(self._limits_active)
 
     # --- output -------------------------------------------------------------------------------
     def coil_current_now(self) -> float:
         """Coil current at the current instant (the level of the piece that starts now)."""
         limit = self._config.params.rated_current_a
-        level = self._pwm.level_at(self.time_s, self._mean_current_a)
+        level = self._pwm.level_at(self._time_s, self._mean_current_a)
         return max(-limit, min(limit, level))
 
     def measurement(self) -> PwmForceSensorMeasurement:
@@ -519,9 +524,9 @@ class PwmForceSensorModel:
                 * config.lvdt_resolution_m
         stroke = params.lvdt_stroke_m
         reading = max(-stroke, min(stroke, reading))
-        reference, _rate = self.disturbance_reference(self.time_s)
+        reference, _rate = self.disturbance_reference(self._time_s)
         return PwmForceSensorMeasurement(
-            time_s=self.time_s,
+            time_s=self._time_s,
             deflection_m=reading,
             true_deflection_m=true_deflection,
             force_n=params.spring_rate_n_per_m * reading,

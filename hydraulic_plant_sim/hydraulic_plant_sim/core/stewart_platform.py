@@ -52,6 +52,7 @@ from hydraulic_models.stewart.kinematics import (MIN_LEG_LENGTH_M, leg_lengths,
 from hydraulic_plant_sim.core.limits import (LIMIT_END_STOP_EXTENDED, LIMIT_END_STOP_RETRACTED,
                                              LIMIT_VALVE_SATURATED, LimitCounter,
                                              clamp_pressure)
+from hydraulic_plant_sim.core.plant_model import require_step_length
 
 __all__ = ['StewartPlatformConfig', 'StewartPlatformMeasurement', 'StewartPlatformModel',
            'holding_pressures']
@@ -241,15 +242,13 @@ class StewartPlatformModel:
         self._evaluate()
 
     def step(self, valve_current_a, dt_s: float) -> None:
-        """Advance by ``dt_s`` with the six currents held (clipped to the rated current)."""
+        """Advance by ``dt_s`` (> 0) with the six currents held (clipped to the rated
+        current)."""
         current = np.asarray(valve_current_a, dtype=float)
         currents = current.tolist() if current.shape == (6,) else None
         if currents is None or not all(map(math.isfinite, currents)):
             raise ValueError(f'valve_current_a must be 6 finite currents, got {valve_current_a!r}')
-        if not (math.isfinite(dt_s) and dt_s >= 0.0):
-            raise ValueError(f'dt_s must be finite and >= 0, got {dt_s!r}')
-        if dt_s == 0.0:
-            return
+        dt_s = require_step_length(dt_s)
         rated = self._rated
         currents = [min(max(value, -rated), rated) for value in currents]   # np.clip
         self._current = np.array(currents)
