@@ -1,5 +1,9 @@
 """Identification of Conrad & Jensen's linear force-actuator model from a record (ROS-free).
 
+(Over 500 lines on purpose: one fit is one module, as CONTRIBUTING.md's "Adding a fit" lays
+out - experiment and loader, the model's responses that the fit and
+:func:`simulate_force_model` share, the judged fit and what it gives the design.)
+
 The model (the paper's eqs. (3)-(5), see :mod:`hydraulic_models.conrad_jensen`), with the
 valve current ``i`` as input and an input delay ``Td`` (the loop's answer delay plus the
 transport delay of the fluid channels)::
