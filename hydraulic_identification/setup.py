@@ -22,14 +22,17 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'excitation = hydraulic_identification.excitation_node:main',
-            'identify_bag = hydraulic_identification.identify_bag:main',
+            'crane_excitation = hydraulic_identification.crane_excitation_node:main',
+            'crane_identify_bag = hydraulic_identification.crane_identify_bag:main',
             'identifier = hydraulic_identification.identifier_node:main',
             'force_excitation = hydraulic_identification.force_excitation_node:main',
             'identify_force_bag = hydraulic_identification.identify_force_bag:main',
-            # Moved to hydraulic_recording; aliases that warn, for one release.
+            # Old names (moved to hydraulic_recording, or renamed): aliases that warn, for
+            # one release.
             'bag_recorder = hydraulic_identification.moved_executables:bag_recorder',
             'salvage_bag = hydraulic_identification.moved_executables:salvage_bag',
+            'excitation = hydraulic_identification.moved_executables:excitation',
+            'identify_bag = hydraulic_identification.moved_executables:identify_bag',
         ],
     },
 )

@@ -22,7 +22,7 @@ REPO = Path(__file__).resolve().parents[1]
 def node_tables():
     from hydraulic_controllers.crane_controller_node import CRANE_CONTROLLER_PARAMETERS
     from hydraulic_controllers.force_controller_node import FORCE_CONTROLLER_PARAMETERS
-    from hydraulic_identification.excitation_node import EXCITATION_PARAMETERS
+    from hydraulic_identification.crane_excitation_node import CRANE_EXCITATION_PARAMETERS
     from hydraulic_identification.force_excitation_node import FORCE_EXCITATION_PARAMETERS
     from hydraulic_identification.identifier_node import IDENTIFIER_PARAMETERS
     from hydraulic_recording.bag_recorder_node import RECORDER_PARAMETERS
@@ -40,7 +40,7 @@ def node_tables():
         ('hydraulic_controllers', 'force_controller', list(FORCE_CONTROLLER_PARAMETERS)),
         ('hydraulic_recording', 'bag_recorder', list(RECORDER_PARAMETERS)),
         ('hydraulic_controllers', 'crane_controller', list(CRANE_CONTROLLER_PARAMETERS)),
-        ('hydraulic_identification', 'excitation', list(EXCITATION_PARAMETERS)),
+        ('hydraulic_identification', 'crane_excitation', list(CRANE_EXCITATION_PARAMETERS)),
         ('hydraulic_identification', 'force_excitation', list(FORCE_EXCITATION_PARAMETERS)),
         ('hydraulic_identification', 'identifier', list(IDENTIFIER_PARAMETERS)),
         ('hydraulic_controllers', 'pwm_force_controller', list(PWM_FORCE_CONTROLLER_PARAMETERS)),

@@ -21,7 +21,8 @@ Reference (``trajectory``): ``hold`` (the stroke at the start), ``A`` (0.02 Hz, 
 older than ``reference_timeout_s`` gives u = 0 (the valve closed holds the joint). The start is
 the first sample after start-up, after ``enabled`` becomes true, after ``trajectory`` is set, or
 after the sample time jumps back (a restarted plant). With ``enabled`` false the node commands
-nothing (another node, e.g. ``excitation``, may drive the valve). A non-finite stroke gives u = 0.
+nothing (another node, e.g. ``crane_excitation``, may drive the valve). A non-finite stroke
+gives u = 0.
 
 Inputs as every controller (:mod:`hydraulic_common.controller_node`): nothing commanded
 before the first fresh sample; samples stamped in the future or older than

@@ -16,7 +16,7 @@ hydraulic capacitance (and with it kq and ct) identifiable, move the rod meanwhi
 Inputs as every controller (:mod:`hydraulic_common.controller_node`): nothing before the
 first fresh sample; future or stale samples are rejected; no fresh sample for
 ``sensor_timeout_s`` -> one 0 A command, ``stale_sensor``, then nothing. A sibling of
-``excitation`` (the crane's, normalised input on ``CraneJointMeasurement``) rather than a mode
+``crane_excitation`` (the crane's, normalised input on ``CraneJointMeasurement``) rather than a mode
 of it: sample type, unit and law all differ.
 """
 

@@ -29,8 +29,9 @@ import sys
 from dataclasses import dataclass
 
 from hydraulic_common.cli import fail
+from hydraulic_identification.moved_executables import keep_node_name
 
-__all__ = ['NODES', 'ComposedNode', 'parse_command_line', 'main']
+__all__ = ['NODES', 'OLD_NAMES', 'ComposedNode', 'parse_command_line', 'main']
 
 PROGRAM = 'compose'
 
@@ -45,17 +46,24 @@ NODES = {
                            'StewartControllerNode'),
     'pose_observer': ('stewart_observer.pose_observer_node', 'PoseObserverNode'),
     'bag_recorder': ('hydraulic_recording.bag_recorder_node', 'BagRecorderNode'),
-    'excitation': ('hydraulic_identification.excitation_node', 'ExcitationNode'),
+    'crane_excitation': ('hydraulic_identification.crane_excitation_node',
+                         'CraneExcitationNode'),
     'identifier': ('hydraulic_identification.identifier_node', 'IdentifierNode'),
 }
+
+#: old name -> node of :data:`NODES`, for one release: one line on stderr, and the node keeps
+#: its old name (as the old executable does, :mod:`hydraulic_identification.moved_executables`).
+OLD_NAMES = {'excitation': 'crane_excitation'}
 
 
 @dataclass(frozen=True)
 class ComposedNode:
-    """One node to load: its executable's name and its own ``--ros-args ...`` words."""
+    """One node to load: its executable's name and its own ``--ros-args ...`` words
+    (``old_name``: the deprecated name it was asked for by)."""
 
     name: str
     ros_args: tuple[str, ...] = ()
+    old_name: str = ''
 
     def node_class(self):
         module, cls = NODES[self.name]
@@ -77,7 +85,7 @@ def parse_command_line(words: list[str]) -> list[ComposedNode]:
         if word == '--':                       # a stray separator between nodes
             i += 1
             continue
-        if word not in NODES:
+        if word not in NODES and word not in OLD_NAMES:
             raise ValueError(f'{word!r} is not a node (one of {", ".join(NODES)})'
                              if not word.startswith('-') or not nodes
                              else f'{word!r}: a node\'s arguments start with --ros-args')
@@ -87,7 +95,11 @@ def parse_command_line(words: list[str]) -> list[ComposedNode]:
             end = words.index('--', i) if '--' in words[i:] else len(words)
             arguments = words[i:end]
             i = end + 1
-        nodes.append(ComposedNode(word, tuple(arguments)))
+        if word in OLD_NAMES:
+            nodes.append(ComposedNode(OLD_NAMES[word], tuple(keep_node_name(arguments, word)),
+                                      old_name=word))
+        else:
+            nodes.append(ComposedNode(word, tuple(arguments)))
     if not nodes:
         raise ValueError(f'no node given (one or more of {", ".join(NODES)})')
     return nodes
@@ -105,6 +117,10 @@ def main(args: list[str] | None = None) -> int:
         nodes = parse_command_line(words)
     except ValueError as error:
         fail(PROGRAM, error)
+    for node in nodes:
+        if node.old_name:
+            print(f'{PROGRAM}: node "{node.old_name}" is deprecated and goes in the next '
+                  f'release; use "{node.name}"', file=sys.stderr, flush=True)
     from hydraulic_common.node_runtime import run_nodes
 
     # No global ROS arguments: each node has its own (rclpy.init would take sys.argv's).

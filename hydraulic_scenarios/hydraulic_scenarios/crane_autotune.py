@@ -3,7 +3,7 @@
 1. ``crane_controller`` starts disabled with an untuned model (K = 0.1 m/s, Td = 0, W = 0) and
    derives its gains from the model (``feedforward_from_gain``: F = 1/K; ``tuning crossover``
    at 0.2 Hz: P = 2 pi 0.2 / K); ``identifier`` starts with ``controller_node:=/crane_controller``.
-2. Excite the joint open loop (``excitation``) and record the bag.
+2. Excite the joint open loop (``crane_excitation``) and record the bag.
 3. Call ``/identifier/identify`` on the bag with ``apply``: the identifier fits K, Td, W and
    pushes them into the running controller (atomically).
 4. Enable the controller and track trajectory A on the plant; analyse the bag.

@@ -1,6 +1,6 @@
 """The loader-crane paper's experiments as runs through the ROS graph, in lockstep.
 
-:class:`IdentificationRun` (``plant_sim`` model ``crane_joint`` + ``excitation`` +
+:class:`IdentificationRun` (``plant_sim`` model ``crane_joint`` + ``crane_excitation`` +
 ``bag_recorder``, identified offline) and :class:`TrackingRun` (``plant_sim`` +
 ``crane_controller`` + ``bag_recorder``), with the analyses and plots of their bags. The
 command line is :mod:`hydraulic_scenarios.crane_scenario`; the auto-tune loop
@@ -26,7 +26,7 @@ from hydraulic_recording.bag import BagError, read_bag, stamp_s
 from hydraulic_identification.core.crane_bag import load_crane_experiment
 from hydraulic_identification.core.extended_model import identify_crane_model
 from hydraulic_identification.core.minimal_model import IdentificationData, identify_minimal_model
-from hydraulic_identification.identify_bag import plot_identification, table_row
+from hydraulic_identification.crane_identify_bag import plot_identification, table_row
 from hydraulic_models.crane import PAPER_PEAK_ERROR_REDUCTION_PCT, PAPER_TABLE_I
 
 __all__ = ['IdentificationRun', 'RampRun', 'TrackingRun', 'analyse_ramp', 'analyse_tracking',
@@ -94,7 +94,7 @@ def _record(run: IdentificationRun | TrackingRun, out_dir: Path, topics: list[st
 
 def record_identification(run: IdentificationRun, out_dir: Path, progress: bool = True) -> Path:
     """Excite the plant open loop and record; returns the bag path."""
-    excitation = NodeSpec('excitation', 'hydraulic_identification', 'excitation', {
+    excitation = NodeSpec('crane_excitation', 'hydraulic_identification', 'crane_excitation', {
         'amplitude': run.amplitude, 'frequency_hz': run.frequency_hz,
         'duration_s': run.duration_s}, exits_by_itself=True)
     # Only what identification needs: every 1 kHz topic more is load on the recorder, which
@@ -276,7 +276,7 @@ class RampRun:
 
 
 def record_ramp(run: RampRun, out_dir: Path, progress: bool = True) -> Path:
-    excitation = NodeSpec('excitation', 'hydraulic_identification', 'excitation', {
+    excitation = NodeSpec('crane_excitation', 'hydraulic_identification', 'crane_excitation', {
         'waveform': 'ramp', 'amplitude': run.amplitude, 'duration_s': run.duration_s},
         exits_by_itself=True)
     return _record(run, out_dir, [MEASUREMENT_TOPIC, COMMAND_TOPIC, TRUTH_TOPIC,

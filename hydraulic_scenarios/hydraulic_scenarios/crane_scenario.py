@@ -2,13 +2,13 @@
 
 Subcommands (each writes bags, logs, figures and ``metrics.json`` under ``--out``):
 
-* ``identify --frequency 0.2``: ``plant_sim`` (model ``crane_joint``) + ``excitation`` +
+* ``identify --frequency 0.2``: ``plant_sim`` (model ``crane_joint``) + ``crane_excitation`` +
   ``bag_recorder``; the plant runs the excitation's duration, then the bag is identified
   offline (paper Figs. 3-5 and a Table I row).
 * ``table1``: ``identify`` at 0.2 Hz and at 0.1 Hz, Table I with the paper's columns, and the
   cross-validation: the model identified at each frequency predicts the other's record
   (prediction RMS, against the noise floor); everything in ``metrics.json``.
-* ``ramp``: the paper's Fig. 7, an open-loop input ramp from rest (``excitation
+* ``ramp``: the paper's Fig. 7, an open-loop input ramp from rest (``crane_excitation
   waveform:=ramp``): at which input the joint starts to move, against the true W/2; once on
   the ``--plant`` plant, and with ``--beside-default`` once more on the default plant.
 * ``track --trajectory A``: ``plant_sim`` + ``crane_controller`` + ``bag_recorder``; with
@@ -40,7 +40,7 @@ from hydraulic_scenarios.crane_autotune import run_autotune
 from hydraulic_scenarios.crane_runs import (IdentificationRun, RampRun, TrackingRun,
                                             identify_recording, run_identification, run_ramp,
                                             run_tracking)
-from hydraulic_identification.identify_bag import table_row
+from hydraulic_identification.crane_identify_bag import table_row
 from hydraulic_scenarios.launch_free import LaunchError, add_layout_option, apply_layout_option
 
 __all__ = ['format_table_one', 'main']

@@ -2,8 +2,8 @@
 
 For each of ``--plants`` plants drawn (seeded by ``--seed``) from the ranges of
 :data:`hydraulic_scenarios.core.crane_study.PLANT_RANGES` around the ``loader_crane`` preset:
-``plant_sim`` (model ``crane_joint``) + ``excitation`` + ``bag_recorder`` in lockstep, then the
-identification of the recorded bag (the one every crane run uses,
+``plant_sim`` (model ``crane_joint``) + ``crane_excitation`` + ``bag_recorder`` in lockstep, then
+the identification of the recorded bag (the one every crane run uses,
 :data:`hydraulic_scenarios.crane_runs.identify`), compared with the plant's truth. One line per
 plant as it finishes; ``metrics.json`` (rewritten after every plant: per plant the drawn
 parameters, truth, estimate, errors, verdict, residual against the noise floor; the summary) and

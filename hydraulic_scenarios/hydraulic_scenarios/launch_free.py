@@ -426,7 +426,7 @@ class NodeSpec:
     """One node of a scenario: ``ros2 run package executable --ros-args -p ...``.
 
     ``name`` names the process and its log (``logs/<name>.log``), not the ROS node.
-    ``exits_by_itself``: the node ends on its own once the plant is done (e.g. ``excitation``
+    ``exits_by_itself``: the node ends on its own once the plant is done (e.g. ``crane_excitation``
     with ``exit_when_done``); the runner waits for it instead of stopping it.
     """
 

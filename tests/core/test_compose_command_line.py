@@ -50,3 +50,13 @@ def test_layout_comes_from_the_environment():
     assert scenario_layout({LAYOUT_VARIABLE: 'composed'}) == 'composed'
     with pytest.raises(LaunchError, match='not one of'):
         scenario_layout({LAYOUT_VARIABLE: 'both'})
+
+
+def test_an_old_node_name_loads_the_new_node_under_its_old_name():
+    nodes = parse_command_line(['excitation', '--ros-args', '-p', 'amplitude:=0.5', '--',
+                                'excitation', '--ros-args', '-r', '__node:=other'])
+    assert nodes == [
+        ComposedNode('crane_excitation', ('--ros-args', '-p', 'amplitude:=0.5', '--ros-args',
+                                          '-r', '__node:=excitation'), old_name='excitation'),
+        ComposedNode('crane_excitation', ('--ros-args', '-r', '__node:=other'),
+                     old_name='excitation')]

@@ -9,7 +9,7 @@ import pytest
 from bag_corpus import MAY_READ, RANDOM_FLIPS, broken_bags, content_variants, write_run_bag
 
 from hydraulic_common.atomic_file import atomic_output, write_atomically
-from hydraulic_identification import identify_bag
+from hydraulic_identification import crane_identify_bag
 from hydraulic_identification.core.crane_bag import load_crane_experiment
 from hydraulic_recording import salvage_bag
 from hydraulic_recording.bag import BagError, read_bag, reports_bag_errors
@@ -110,12 +110,12 @@ def test_identify_bag_exits_2_with_one_line_and_writes_nothing(corpus, damage, t
                                                                  capsys):
     path = corpus['crane'][damage]
     out = tmp_path / 'out'
-    code = identify_bag.main([str(path), '--out', str(out), '--no-figures'])
+    code = crane_identify_bag.main([str(path), '--out', str(out), '--no-figures'])
     if damage in MAY_READ and code == 0:
         assert json.loads((out / 'identification.json').read_text())
         return
     assert code == 2
-    assert str(path) in _one_line(capsys, 'identify_bag')
+    assert str(path) in _one_line(capsys, 'crane_identify_bag')
     assert not out.exists()
 
 
@@ -182,5 +182,5 @@ def test_reports_bag_errors_makes_one_line_and_exit_2(capsys):
 def test_the_scenarios_report_bag_errors_in_one_line():
     from hydraulic_scenarios import force_scenario, pwm_scenario, stewart_scenario
 
-    for module in (force_scenario, pwm_scenario, stewart_scenario, identify_bag, salvage_bag):
+    for module in (force_scenario, pwm_scenario, stewart_scenario, crane_identify_bag, salvage_bag):
         assert module.main.__wrapped__, module.__name__

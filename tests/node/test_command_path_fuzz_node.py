@@ -20,7 +20,7 @@ from hydraulic_controllers.crane_controller_node import CraneControllerNode
 from hydraulic_controllers.force_controller_node import ForceControllerNode
 from hydraulic_controllers.pwm_force_controller_node import PwmForceControllerNode
 from hydraulic_controllers.stewart_controller_node import StewartControllerNode
-from hydraulic_identification.excitation_node import ExcitationNode
+from hydraulic_identification.crane_excitation_node import CraneExcitationNode
 from hydraulic_interfaces.msg import (ActuatorState, CraneJointMeasurement, ForceSensorState,
                                       Reference, StewartSensors, ValveCommand)
 from hydraulic_plant_sim.plant_sim_node import PlantSimNode
@@ -121,7 +121,7 @@ CONTROLLERS = [
     (CraneControllerNode, {'trajectory': 'topic'}, '_on_sample', _crane_sample, 1.0, 5000, 1),
     (StewartControllerNode, {'start_when_converged': False, 'reference_source': 'topic'},
      '_on_sensors', _stewart_sample, 0.01, 1500, 6),
-    (ExcitationNode, {'exit_when_done': False, 'duration_s': 1e6}, '_on_sample', _crane_sample,
+    (CraneExcitationNode, {'exit_when_done': False, 'duration_s': 1e6}, '_on_sample', _crane_sample,
      1.0, 5000, 0),
 ]
 

@@ -27,7 +27,7 @@ from hydraulic_controllers.crane_controller_node import CraneControllerNode
 from hydraulic_controllers.force_controller_node import ForceControllerNode
 from hydraulic_controllers.pwm_force_controller_node import PwmForceControllerNode
 from hydraulic_controllers.stewart_controller_node import StewartControllerNode
-from hydraulic_identification.excitation_node import ExcitationNode
+from hydraulic_identification.crane_excitation_node import CraneExcitationNode
 from hydraulic_interfaces.msg import (ActuatorState, ControllerStatus, CraneJointMeasurement,
                                       ForceSensorState, StewartSensors, ValveCommand)
 from hydraulic_plant_sim.plants import PLANTS
@@ -67,7 +67,7 @@ CASES = [
          (('trajectory', 'A'),)),
     Case(StewartControllerNode, 'stewart_controller', 'stewart_sensors', _stewart_sample, 6,
          (('start_when_converged', False), ('reference_source', 'hold'))),
-    Case(ExcitationNode, 'excitation', 'crane_joint_measurement',
+    Case(CraneExcitationNode, 'crane_excitation', 'crane_joint_measurement',
          lambda k: CraneJointMeasurement(sequence=k, stroke=0.3), 1,
          (('exit_when_done', False),)),
 ]

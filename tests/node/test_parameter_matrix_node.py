@@ -31,7 +31,7 @@ from hydraulic_controllers.force_controller_node import ForceControllerNode
 from hydraulic_controllers.pwm_force_controller_node import PwmForceControllerNode
 from hydraulic_controllers.stewart_controller_node import StewartControllerNode
 from hydraulic_recording.bag_recorder_node import BagRecorderNode
-from hydraulic_identification.excitation_node import ExcitationNode
+from hydraulic_identification.crane_excitation_node import CraneExcitationNode
 from hydraulic_identification.identifier_node import IdentifierNode
 from hydraulic_interfaces.msg import ActuatorState, ValveCommand
 from hydraulic_plant_sim.plant_sim_node import PlantSimNode
@@ -97,7 +97,7 @@ NODES = {
     'crane_controller': lambda context, _tmp: CraneControllerNode(context=context),
     'stewart_controller': lambda context, _tmp: StewartControllerNode(context=context),
     'pose_observer': lambda context, _tmp: PoseObserverNode(context=context),
-    'excitation': lambda context, _tmp: ExcitationNode(context=context),
+    'crane_excitation': lambda context, _tmp: CraneExcitationNode(context=context),
     'identifier': lambda context, _tmp: IdentifierNode(context=context),
     'bag_recorder': _recorder,
 }
@@ -180,7 +180,7 @@ INCONSISTENT = [
                           'delay_compensation': False}, ['unstable']),
     ('force_controller', {'sample_rate_hz': 5000.0, 'command_delay_s': 0.001},
      ['command_delay_s']),
-    ('excitation', {'amplitude': 0.8, 'offset': 0.5}, ['exceeds']),
+    ('crane_excitation', {'amplitude': 0.8, 'offset': 0.5}, ['exceeds']),
     ('crane_controller', {'tuning': 'phase_margin', 'dead_time_s': 0.0}, ['dead_time']),
 ]
 

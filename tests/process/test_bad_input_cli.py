@@ -18,7 +18,7 @@ from hydraulic_scenarios.launch_free import child_environment, executable_comman
 
 REPO = Path(__file__).resolve().parents[2]
 FORCE_BAG = REPO / 'bags' / 'force_feedback_lockstep'      # a bag without the crane topics
-PACKAGES = {'identify_bag': 'hydraulic_identification', 'salvage_bag': 'hydraulic_recording',
+PACKAGES = {'crane_identify_bag': 'hydraulic_identification', 'salvage_bag': 'hydraulic_recording',
             'identify_force_bag': 'hydraulic_identification',
             'force_identification': 'hydraulic_scenarios',
             'force_scenario': 'hydraulic_scenarios', 'pwm_scenario': 'hydraulic_scenarios',
@@ -49,15 +49,15 @@ def _command(program: str) -> list[str]:
 
 # (program, arguments, what the line must name; TEXT, EMPTY, MISSING, FORCE_BAG: see places)
 CASES = [
-    ('identify_bag', ['MISSING'], 'MISSING'),
-    ('identify_bag', ['EMPTY'], 'EMPTY'),
-    ('identify_bag', ['TEXT'], 'TEXT'),
-    ('identify_bag', ['FORCE_BAG'], '/crane_joint_measurement'),
-    ('identify_bag', ['FORCE_BAG', '--valve-index', 'abc'], "--valve-index: 'abc'"),
-    ('identify_bag', ['FORCE_BAG', '--frequency', '-1'], "--frequency: '-1'"),
-    ('identify_bag', ['FORCE_BAG', '--start', 'nan'], "--start: 'nan'"),
-    ('identify_bag', ['FORCE_BAG', '--out', 'TEXT'], 'TEXT'),
-    ('identify_bag', [], 'bag'),
+    ('crane_identify_bag', ['MISSING'], 'MISSING'),
+    ('crane_identify_bag', ['EMPTY'], 'EMPTY'),
+    ('crane_identify_bag', ['TEXT'], 'TEXT'),
+    ('crane_identify_bag', ['FORCE_BAG'], '/crane_joint_measurement'),
+    ('crane_identify_bag', ['FORCE_BAG', '--valve-index', 'abc'], "--valve-index: 'abc'"),
+    ('crane_identify_bag', ['FORCE_BAG', '--frequency', '-1'], "--frequency: '-1'"),
+    ('crane_identify_bag', ['FORCE_BAG', '--start', 'nan'], "--start: 'nan'"),
+    ('crane_identify_bag', ['FORCE_BAG', '--out', 'TEXT'], 'TEXT'),
+    ('crane_identify_bag', [], 'bag'),
     ('salvage_bag', ['TEXT'], 'TEXT'),
     ('salvage_bag', ['EMPTY'], 'EMPTY'),
     ('salvage_bag', ['MISSING'], 'MISSING'),

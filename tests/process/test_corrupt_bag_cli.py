@@ -9,7 +9,7 @@ from bag_corpus import broken_bags, write_run_bag
 
 from hydraulic_scenarios.launch_free import child_environment, executable_command
 
-PACKAGES = {'identify_bag': 'hydraulic_identification', 'salvage_bag': 'hydraulic_recording'}
+PACKAGES = {'crane_identify_bag': 'hydraulic_identification', 'salvage_bag': 'hydraulic_recording'}
 
 
 @pytest.fixture(scope='module')
@@ -19,7 +19,7 @@ def corpus(tmp_path_factory):
 
 
 @pytest.mark.parametrize('executable, damage', [
-    *[('identify_bag', damage) for damage in ('truncated_half', 'no_metadata', 'empty_dir',
+    *[('crane_identify_bag', damage) for damage in ('truncated_half', 'no_metadata', 'empty_dir',
                                               'metadata_garbage', 'missing_path', 'empty_file')],
     # (what salvage_bag recovers: tests/core/test_bag_salvage.py)
     *[('salvage_bag', damage) for damage in ('truncated_to_magic', 'empty_dir', 'missing_path',

@@ -64,7 +64,7 @@ LOOPS = [
          'stewart_sensors', {}),
     Loop('crane', 'hydraulic_controllers', 'crane_controller', 'crane_joint',
          'crane_joint_measurement', {}),
-    Loop('excitation', 'hydraulic_identification', 'excitation', 'crane_joint',
+    Loop('excitation', 'hydraulic_identification', 'crane_excitation', 'crane_joint',
          'crane_joint_measurement', {'exit_when_done': False, 'duration_s': 600.0},
          has_status=False),
 ]

@@ -40,10 +40,11 @@ def test_every_executable_is_where_ros2_run_looks():
                                   'stewart_controller'],
         'stewart_observer': ['pose_observer'],
         'hydraulic_recording': ['bag_recorder', 'salvage_bag'],
-        # bag_recorder and salvage_bag: aliases of hydraulic_recording's, for one release
-        'hydraulic_identification': ['bag_recorder', 'excitation', 'force_excitation',
-                                     'identifier', 'identify_bag', 'identify_force_bag',
-                                     'salvage_bag'],
+        # bag_recorder and salvage_bag (hydraulic_recording's), excitation and identify_bag
+        # (crane_excitation, crane_identify_bag): old names, aliases for one release
+        'hydraulic_identification': ['bag_recorder', 'crane_excitation', 'crane_identify_bag',
+                                     'excitation', 'force_excitation', 'identifier',
+                                     'identify_bag', 'identify_force_bag', 'salvage_bag'],
         'hydraulic_scenarios': ['compose', 'crane_scenario', 'crane_study',
                                 'force_identification', 'force_scenario', 'pwm_scenario',
                                 'reproduce',

@@ -1,6 +1,6 @@
-"""``identify_bag``: identify the crane joint's minimal model (K, Td, W) from a recorded bag.
+"""``crane_identify_bag``: identify the crane joint's minimal model (K, Td, W) from a recorded bag.
 
-    ros2 run hydraulic_identification identify_bag BAG [--out DIR] [--start S --end S] ...
+    ros2 run hydraulic_identification crane_identify_bag BAG [--out DIR] [--start S --end S] ...
 
 Prints a Table-I-like row (with standard errors), the fit's quality and its verdict
 (``adequate`` / ``inadequate``: does the minimal model explain the data?) and writes the
@@ -165,9 +165,9 @@ def plot_identification(fit: MinimalModelFit, out_dir: Path, title: str = '') ->
     return paths
 
 
-@reports_bag_errors('identify_bag', IdentificationError, OSError)
+@reports_bag_errors('crane_identify_bag', IdentificationError, OSError)
 def main(argv: list[str] | None = None) -> int:
-    parser = ArgumentParser(prog='identify_bag', description=__doc__.split('\n\n')[0])
+    parser = ArgumentParser(prog='crane_identify_bag', description=__doc__.split('\n\n')[0])
     parser.add_argument('bag', type=Path, help='rosbag2 directory (MCAP or sqlite3)')
     parser.add_argument('--command-topic', default=DEFAULT_COMMAND_TOPIC)
     parser.add_argument('--measurement-topic', default=DEFAULT_MEASUREMENT_TOPIC)
@@ -194,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
                              'the result (0.2 or 0.1)')
     parser.add_argument('--out', type=output_directory, default=None,
                         help='directory for the figures and identification.json '
-                             '(default: out/identify_bag/<bag name>)')
+                             '(default: out/crane_identify_bag/<bag name>)')
     parser.add_argument('--no-figures', action='store_true')
     args = parser.parse_args(argv)
     data = load_crane_experiment(args.bag, args.command_topic, args.measurement_topic,
@@ -217,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
                                        if selection.extended is not None else 0.0)
     print(f'fit time {fit_time_s:.2f} s for {data.duration_s:.1f} s of data '
           f'({args.sample_times} sample times)')
-    out = args.out or Path('out/identify_bag') / args.bag.resolve().name
+    out = args.out or Path('out/crane_identify_bag') / args.bag.resolve().name
     out.mkdir(parents=True, exist_ok=True)
     # The minimal fit's keys at the top (as before), the choice beside them.
     result = fit.as_dict() | {'sample_times': args.sample_times,

@@ -1,4 +1,5 @@
-"""``excitation``: open-loop sinusoidal valve input for identification (loader-crane paper §IV).
+"""``crane_excitation``: open-loop sinusoidal valve input for identification (loader-crane
+paper §IV).
 
 Answers every ``crane_joint_measurement`` sample with one ``valve_command``
 (``UNIT_NORMALIZED``, ``sensor_sequence`` = the sample's, so a lockstep plant steps on)::
@@ -33,11 +34,11 @@ from hydraulic_common.parameters import ParameterSpec, ParameterTable
 from hydraulic_common.qos import STREAM_PUBLISHER_QOS
 from hydraulic_interfaces.msg import CraneJointMeasurement, ValveCommand
 
-__all__ = ['EXCITATION_PARAMETERS', 'ExcitationConfig', 'ExcitationNode', 'main']
+__all__ = ['CRANE_EXCITATION_PARAMETERS', 'CraneExcitationConfig', 'CraneExcitationNode', 'main']
 
 _ACK_TIMEOUT_S = 5.0  # wall time to let the readers (a recorder) take every command [s]
 
-EXCITATION_PARAMETERS = ParameterTable([
+CRANE_EXCITATION_PARAMETERS = ParameterTable([
     ParameterSpec('amplitude', 0.8, 'Amplitude of the sinusoidal valve input (normalised).', '',
                   0.0, 1.0),
     ParameterSpec('frequency_hz', 0.2,
@@ -62,7 +63,7 @@ EXCITATION_PARAMETERS = ParameterTable([
 
 
 @dataclass(frozen=True)
-class ExcitationConfig:
+class CraneExcitationConfig:
     amplitude: float
     frequency_hz: float
     offset: float
@@ -92,8 +93,8 @@ class ExcitationConfig:
         return self.offset + self.amplitude * math.sin(2.0 * math.pi * self.frequency_hz * t_s)
 
 
-class ExcitationNode(ControllerNode):
-    parameters = EXCITATION_PARAMETERS
+class CraneExcitationNode(ControllerNode):
+    parameters = CRANE_EXCITATION_PARAMETERS
     sample_type, sample_topic = CraneJointMeasurement, 'crane_joint_measurement'
     unit = ValveCommand.UNIT_NORMALIZED
     status_qos = STREAM_PUBLISHER_QOS
@@ -104,19 +105,19 @@ class ExcitationNode(ControllerNode):
     shutdown_ack_timeout_s = _ACK_TIMEOUT_S
 
     def __init__(self, **kwargs) -> None:
-        super().__init__('excitation', **kwargs)
+        super().__init__('crane_excitation', **kwargs)
 
     @property
     def valve_count(self) -> int:     # read-only parameter: fixed at start-up
         return self._config.valve_count
 
     @staticmethod
-    def build_config(values: Mapping[str, Any]) -> ExcitationConfig:
-        return ExcitationConfig(guard=guard_config(values), **{
-            name: values[name] for name in ExcitationConfig.__dataclass_fields__
+    def build_config(values: Mapping[str, Any]) -> CraneExcitationConfig:
+        return CraneExcitationConfig(guard=guard_config(values), **{
+            name: values[name] for name in CraneExcitationConfig.__dataclass_fields__
             if name != 'guard'})
 
-    def on_configure(self, config: ExcitationConfig) -> None:
+    def on_configure(self, config: CraneExcitationConfig) -> None:
         self._start_s: float | None = None
         self._done = False
         shape = (f'{config.amplitude:g} t / {config.duration_s:g}' if config.waveform == 'ramp'
@@ -151,7 +152,7 @@ class ExcitationNode(ControllerNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(ExcitationNode, args)
+    return run_node(CraneExcitationNode, args)
 
 
 if __name__ == '__main__':

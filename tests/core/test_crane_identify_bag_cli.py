@@ -1,4 +1,4 @@
-"""identify_bag: a bag in, Table-I row and three figures out; every bad bag one clear line."""
+"""crane_identify_bag: a bag in, Table-I row and three figures out; every bad bag one clear line."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from crane_experiments import write_crane_bag
 
 from hydraulic_recording.bag import BagError
 from hydraulic_identification.core.crane_bag import load_crane_experiment
-from hydraulic_identification.identify_bag import main
+from hydraulic_identification.crane_identify_bag import main
 from hydraulic_plant_sim.core.crane_joint import CraneJointConfig
 
 

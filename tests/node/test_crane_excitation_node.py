@@ -10,7 +10,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hydraulic_common.conversions import seconds_to_stamp
-from hydraulic_identification.excitation_node import ExcitationConfig, ExcitationNode
+from hydraulic_identification.crane_excitation_node import (CraneExcitationConfig,
+                                                            CraneExcitationNode)
 from hydraulic_interfaces.msg import CraneJointMeasurement, ValveCommand
 from sim_clock import SIM_TIME, SimClock
 
@@ -22,7 +23,7 @@ AMPLITUDE, FREQUENCY_HZ, DURATION_S = 0.5, 50.0, 0.0035
 
 @pytest.fixture
 def loop(ros_context, ros_executor, spin_until):
-    excitation = ExcitationNode(context=ros_context, parameter_overrides=[
+    excitation = CraneExcitationNode(context=ros_context, parameter_overrides=[
         Parameter('amplitude', value=AMPLITUDE), Parameter('frequency_hz', value=FREQUENCY_HZ),
         Parameter('duration_s', value=DURATION_S), Parameter('valve_count', value=2),
         Parameter('valve_index', value=1), SIM_TIME])
@@ -85,11 +86,11 @@ def test_shutdown_sends_a_final_zero_answering_the_last_sample(loop, spin_until)
 
 def test_the_ramp_waveform_rises_linearly_from_the_offset():
     # Paper Fig. 7: a low-rate input ramp from rest; 0 again from duration_s on.
-    config = ExcitationConfig(amplitude=0.5, frequency_hz=1.0, offset=0.1, duration_s=2.0,
+    config = CraneExcitationConfig(amplitude=0.5, frequency_hz=1.0, offset=0.1, duration_s=2.0,
                               valve_count=1, valve_index=0, exit_when_done=True,
                               waveform='ramp')
     assert [config.input_at(t) for t in (0.0, 1.0, 1.5)] == pytest.approx([0.1, 0.35, 0.475])
     assert config.input_at(2.0) == 0.0 and config.input_at(-0.1) == 0.0
     with pytest.raises(ValueError, match='waveform'):
-        ExcitationConfig(amplitude=0.5, frequency_hz=1.0, offset=0.0, duration_s=2.0,
+        CraneExcitationConfig(amplitude=0.5, frequency_hz=1.0, offset=0.0, duration_s=2.0,
                          valve_count=1, valve_index=0, exit_when_done=True, waveform='square')
