@@ -16,13 +16,14 @@ import argparse
 import statistics
 import time
 
+from hydraulic_common.core.topics import CRANE_JOINT_MEASUREMENT, VALVE_COMMAND, recorded
 from hydraulic_recording.bag import read_bag
 from hydraulic_identification.core.crane_bag import load_crane_experiment
 from hydraulic_identification.core.extended_model import identify_crane_model
 from hydraulic_identification.core.minimal_model import identify_minimal_model
 
-TOPICS = {'/valve_command': 'hydraulic_interfaces/msg/ValveCommand',
-          '/crane_joint_measurement': 'hydraulic_interfaces/msg/CraneJointMeasurement'}
+TOPICS = {recorded(VALVE_COMMAND): 'hydraulic_interfaces/msg/ValveCommand',
+          recorded(CRANE_JOINT_MEASUREMENT): 'hydraulic_interfaces/msg/CraneJointMeasurement'}
 
 
 def _timed(function):

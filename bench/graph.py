@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, VALVE_COMMAND, recorded
 from hydraulic_scenarios.launch_free import (GraphProbe, LaunchError, ProcessGroup,
                                              child_environment, ros_args)
 
@@ -31,7 +32,7 @@ __all__ = ['GraphRun', 'run_graph', 'run_realtime_disturbance', 'lockstep_distur
 
 WARMUP_S = 1.0       # [s] left out at the start of every run (discovery, first allocations)
 TAIL_S = 0.5         # [s] the plant runs on after the measured window (CPU is read before)
-RECORDED_TOPICS = ('/actuator_state', '/valve_command', '/plant_status',
+RECORDED_TOPICS = (recorded(ACTUATOR_STATE), recorded(VALVE_COMMAND), recorded(PLANT_STATUS),
                    '/force_controller/status')
 _CLOCK_TICKS_S = os.sysconf('SC_CLK_TCK')
 
@@ -197,8 +198,8 @@ def run_graph(out_dir: Path, duration_s: float, record: bool,
                     pids['bag_recorder'] = recorder.process.pid
             subscribers = 2 if record else 1
             probe.wait_until(
-                lambda: (len(probe.subscribers('/actuator_state')) >= subscribers
-                         and 'force_controller' in probe.publishers('/valve_command')),
+                lambda: (len(probe.subscribers(recorded(ACTUATOR_STATE))) >= subscribers
+                         and 'force_controller' in probe.publishers(recorded(VALVE_COMMAND))),
                 60.0, 'plant_sim and force_controller in the graph', group)
             if record:
                 probe.wait_until(ready, 60.0, 'bag_recorder ready', group)
@@ -231,9 +232,9 @@ def run_graph(out_dir: Path, duration_s: float, record: bool,
     if record:
         answered = _answered(controller.log_path.read_text(errors='replace'))
         steps = int(np.unique(log['publish_sequence']).size)   # samples published
-        expected = {'/actuator_state': steps, '/valve_command': answered + 1,
+        expected = {recorded(ACTUATOR_STATE): steps, recorded(VALVE_COMMAND): answered + 1,
                     '/force_controller/status': answered,
-                    '/plant_status': int(log['statuses_published'])}
+                    recorded(PLANT_STATUS): int(log['statuses_published'])}
         written = _bag_counts(bag_path)
         run.recorder = {topic: {'expected': expected[topic],
                                 'written': int(written.get(topic, 0))}
@@ -365,7 +366,8 @@ def run_watchdog(out_dir: Path, trials: int, command_timeout_s: float = 0.02) ->
 
     from hydraulic_common.qos import STREAM_SUBSCRIBER_QOS
     from hydraulic_interfaces.msg import PlantStatus
-    probe.node.create_subscription(PlantStatus, '/plant_status', on_status, STREAM_SUBSCRIBER_QOS)
+    probe.node.create_subscription(PlantStatus, recorded(PLANT_STATUS), on_status,
+                                   STREAM_SUBSCRIBER_QOS)
     kills: list[float] = []
     try:
         with ProcessGroup(out_dir / 'logs') as group:

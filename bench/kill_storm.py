@@ -48,6 +48,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND, recorded
+
 __all__ = ['main', 'run_storm', 'publish_figures', 'kill_gaps', 'gap_figures',
            'worst_publishes', 'storm_figures', 'format_table', 'CONFIGS', 'DEFAULT_CONFIGS',
            'ACTIONS', 'TRANSPORTS', 'VICTIMS']
@@ -61,8 +63,8 @@ TRANSPORTS = {'loopback_udp': 'loopback_udp', 'shared_memory': 'shared_memory',
               'quiet': 'loopback_udp', 'graceful': 'loopback_udp'}
 ACTIONS = {'loopback_udp': 'kill', 'shared_memory': 'kill', 'quiet': 'none', 'graceful': 'stop'}
 VICTIMS = ('bag_recorder', 'storm_controller', 'echo')
-ECHO_TOPICS = ('/actuator_state', '/valve_command', '/force_controller/status')
-STATE_TOPIC = '/actuator_state'
+ECHO_TOPICS = (recorded(ACTUATOR_STATE), recorded(VALVE_COMMAND), '/force_controller/status')
+STATE_TOPIC = recorded(ACTUATOR_STATE)
 WARMUP_S = 4.0            # [s] graph up before the first kill (discovery, matching)
 SLOW_MS = (5.0, 2.0)      # publish() wall-time thresholds counted
 GAP_MS = 5.0              # a kill whose state gap exceeds this is counted
@@ -257,7 +259,7 @@ def format_table(result: dict) -> str:
             key = f'over_{threshold:g}ms'
             row(f'{node} publish() > {threshold:g} ms',
                 lambda r, n=node, k=key: r[n]['publish'][k])
-    for node, topic in (('plant', STATE_TOPIC), ('controller', '/valve_command')):
+    for node, topic in (('plant', STATE_TOPIC), ('controller', recorded(VALVE_COMMAND))):
         row(f'{node} {topic} publish() max [ms]',
             lambda r, n=node, t=topic: r[n]['per_topic'][t]['max_ms'])
         row(f'{node} {topic} publish() > 5 ms',
@@ -453,7 +455,7 @@ def _start_victim(group, victim: str, serial: int, out: Path):
     if victim == 'storm_controller':
         return group.start(name, 'hydraulic_controllers', 'force_controller', ros_args(
             _controller_parameters(), {'__node': 'storm_controller', '__ns': '/storm',
-                                       'actuator_state': '/actuator_state'}),
+                                       ACTUATOR_STATE: recorded(ACTUATOR_STATE)}),
             prefix=NORMAL_PRIORITY)
     return _start_module(group, name, ['--echo'], prefix=NORMAL_PRIORITY)
 

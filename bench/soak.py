@@ -43,6 +43,7 @@ import numpy as np
 from hydraulic_common.atomic_file import write_atomically
 from hydraulic_common.cli import (ArgumentParser, env_default, non_negative_int,
                                   output_directory, positive_float)
+from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, VALVE_COMMAND, recorded
 from hydraulic_scenarios.launch_free import (GraphProbe, LaunchError, ProcessGroup,
                                              child_environment, ros_args)
 
@@ -136,7 +137,7 @@ class _PlantWatch:
         self.step = 0
         self.accepted = 0
         self.trips = 0
-        probe.node.create_subscription(PlantStatus, '/plant_status', self._on_status,
+        probe.node.create_subscription(PlantStatus, recorded(PLANT_STATUS), self._on_status,
                                        STREAM_SUBSCRIBER_QOS)
 
     def _on_status(self, message) -> None:
@@ -168,8 +169,8 @@ def run_soak(out_dir: Path, settings: SoakSettings) -> dict:
 
             controller = start_controller(0)
             probe.wait_until(
-                lambda: (len(probe.subscribers('/actuator_state')) >= 2
-                         and 'force_controller' in probe.publishers('/valve_command')),
+                lambda: (len(probe.subscribers(recorded(ACTUATOR_STATE))) >= 2
+                         and 'force_controller' in probe.publishers(recorded(VALVE_COMMAND))),
                 60.0, 'plant_sim and force_controller in the graph', group)
             probe.wait_until(ready, 60.0, 'bag_recorder ready', group)
             probe.spin_for(1.0)       # matching completes a little after discovery
@@ -427,14 +428,14 @@ def _recorder_lag(bag_path: Path, raw: dict, bin_s: float) -> dict:
     from hydraulic_recording.bag import BagError, read_bag_columns
 
     try:
-        columns = read_bag_columns(bag_path, {'/actuator_state': None}, {
-            '/actuator_state': ('header.stamp.sec', 'header.stamp.nanosec')})
+        columns = read_bag_columns(bag_path, {recorded(ACTUATOR_STATE): None}, {
+            recorded(ACTUATOR_STATE): ('header.stamp.sec', 'header.stamp.nanosec')})
     except BagError:
         return {}
-    fields = columns.columns['/actuator_state']
+    fields = columns.columns[recorded(ACTUATOR_STATE)]
     stamp_ns = (fields['header.stamp.sec'].astype(np.int64) * 1_000_000_000
                 + fields['header.stamp.nanosec'].astype(np.int64))
-    lag_ms = (columns.timestamps['/actuator_state'] - stamp_ns) / 1e6
+    lag_ms = (columns.timestamps[recorded(ACTUATOR_STATE)] - stamp_ns) / 1e6
     offset_s = raw.get('wall_minus_monotonic_s')
     if offset_s is None:            # a raw record of an older soak: the first sample is t = 0
         t_s = (stamp_ns - stamp_ns[0]) / 1e9
@@ -521,9 +522,9 @@ def _sequences(bag_path: Path, topic: str) -> tuple[np.ndarray, int]:
     from hydraulic_recording.bag import read_bag
 
     messages = read_bag(bag_path, [topic]).messages[topic]
-    if topic == '/plant_status':
+    if topic == recorded(PLANT_STATUS):
         values = [m.step for m in messages]
-    elif topic == '/actuator_state':
+    elif topic == recorded(ACTUATOR_STATE):
         values = [m.sequence for m in messages]
     else:
         values = [m.sensor_sequence for m in messages]
@@ -585,7 +586,7 @@ def _bag_figures(bag_path: Path, log: dict[str, np.ndarray], kills: list[dict]) 
     last_of_life = [received[command_s <= kill['monotonic_s']][-1:] for kill in kills]
     answered = np.unique(received)
     status_expected = np.setdiff1d(answered, np.concatenate(last_of_life or [[]]))
-    expected = {'/actuator_state': published, '/valve_command': answered,
+    expected = {recorded(ACTUATOR_STATE): published, recorded(VALVE_COMMAND): answered,
                 '/force_controller/status': status_expected}
     lost: dict[str, dict[str, int]] = {}
     validity: dict = {'readable': True, 'problems': []}
@@ -595,7 +596,7 @@ def _bag_figures(bag_path: Path, log: dict[str, np.ndarray], kills: list[dict]) 
             # Each message once: a publisher's history resent to the recorder twice would show.
             if duplicated:
                 validity['problems'].append(f'{topic}: {duplicated} message(s) recorded twice')
-            if topic == '/plant_status':
+            if topic == recorded(PLANT_STATUS):
                 wanted = int(log['statuses_published'])
                 lost[topic] = {'expected': wanted, 'written': int(sequence.size),
                                'lost': max(0, wanted - int(sequence.size)),
@@ -604,12 +605,12 @@ def _bag_figures(bag_path: Path, log: dict[str, np.ndarray], kills: list[dict]) 
             missing = np.setdiff1d(expected[topic], sequence)
             lost[topic] = {'expected': int(expected[topic].size), 'written': int(sequence.size),
                            'lost': int(missing.size), 'duplicated': duplicated}
-            if missing.size and topic != '/actuator_state':
+            if missing.size and topic != recorded(ACTUATOR_STATE):
                 lost[topic].update(_where_lost(missing, sequence, kills_sequence))
             if topic == '/force_controller/status':
                 continue
             gaps = _gaps(sequence, expected[topic], published,
-                         kills_sequence if topic == '/valve_command' else [])
+                         kills_sequence if topic == recorded(VALVE_COMMAND) else [])
             validity[topic] = gaps
             # A hole within a controller's life, once the recorder had it: the bag is not
             # contiguous there (answers sent before it matched the writer are only 'lost').
@@ -753,7 +754,7 @@ def format_summary(report: dict, verdicts: list[tuple[str, bool, str]]) -> str:
         + (f' ({entry["before_recorder_matched"]} sent by a new controller before the '
            f'recorder had matched it)' if entry.get('before_recorder_matched') else '')
         for topic, entry in report.get('lost', {}).items()))
-    commands = report.get('bag', {}).get('/valve_command')
+    commands = report.get('bag', {}).get(recorded(VALVE_COMMAND))
     if commands:
         lines.append(f'controller outages (no answer to > {OUTAGE_SAMPLES} published samples): '
                      f'{commands["outages"]}, {commands["outages_at_kills"]} of them at a kill')

@@ -17,6 +17,9 @@ from typing import Callable
 import numpy as np
 from rosbags.interfaces import Nodetype
 
+from hydraulic_common.core.topics import (ACTUATOR_STATE, CRANE_JOINT_MEASUREMENT,
+                                          FORCE_SENSOR_STATE, STEWART_SENSORS, VALVE_COMMAND,
+                                          recorded)
 from hydraulic_recording.bag import BagSink, default_typestore, register_type
 
 REPO = Path(__file__).resolve().parents[1]
@@ -90,23 +93,23 @@ def _pose(s, k):
 #: analysis -> {topic: (type, field values of sample k)}
 RUNS: dict[str, dict[str, tuple[str, Factory]]] = {
     'force': {
-        '/actuator_state': ('hydraulic_interfaces/msg/ActuatorState', lambda s, k: {
+        recorded(ACTUATOR_STATE): ('hydraulic_interfaces/msg/ActuatorState', lambda s, k: {
             'header': _header(s, k), 'sequence': k, 'force': 500.0 * (1 - math.exp(-k / 20)),
             'position': 1e-4 * k, 'pressure_a': 7e6, 'pressure_b': 1e5}),
-        '/valve_command': _command(1),
+        recorded(VALVE_COMMAND): _command(1),
     },
     'pwm': {
-        '/force_sensor_state': ('hydraulic_interfaces/msg/ForceSensorState', lambda s, k: {
+        recorded(FORCE_SENSOR_STATE): ('hydraulic_interfaces/msg/ForceSensorState', lambda s, k: {
             'header': _header(s, k), 'sequence': k, 'deflection': 1e-5 * math.sin(k / 5),
             'force': 0.1 * math.sin(k / 5)}),
-        '/valve_command': _command(1),
+        recorded(VALVE_COMMAND): _command(1),
     },
     'stewart': {
-        '/stewart_sensors': ('hydraulic_interfaces/msg/StewartSensors', lambda s, k: {
+        recorded(STEWART_SENSORS): ('hydraulic_interfaces/msg/StewartSensors', lambda s, k: {
             'header': _header(s, k), 'sequence': k, 'leg_length': np.full(6, 1.0 + 1e-4 * k),
             'actuator_force': np.full(6, 100.0)}),
         '/stewart_ground_truth': (POSE, _pose),
-        '/valve_command': _command(6),
+        recorded(VALVE_COMMAND): _command(6),
         '/stewart_controller/status': ('hydraulic_interfaces/msg/ControllerStatus',
                                        lambda s, k: {'header': _header(s, k), 'state': 'running',
                                                      'sensor_sequence': k,
@@ -119,8 +122,8 @@ RUNS: dict[str, dict[str, tuple[str, Factory]]] = {
         '/platform_pose_newton_raphson': (POSE, _pose),
     },
     'crane': {
-        '/valve_command': _command(1),
-        '/crane_joint_measurement': ('hydraulic_interfaces/msg/CraneJointMeasurement',
+        recorded(VALVE_COMMAND): _command(1),
+        recorded(CRANE_JOINT_MEASUREMENT): ('hydraulic_interfaces/msg/CraneJointMeasurement',
                                      lambda s, k: {'header': _header(s, k), 'sequence': k,
                                                    'stroke': 0.5 + 1e-4 * k,
                                                    'stroke_stamp': stamp(s, k * 1e-3),

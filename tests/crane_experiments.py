@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from hydraulic_common.core.topics import CRANE_JOINT_MEASUREMENT, VALVE_COMMAND, recorded
 from hydraulic_controllers.core.crane_feedforward import CraneController, SinusoidTrajectory
 from hydraulic_identification.core.minimal_model import IdentificationData
 from hydraulic_plant_sim.core.crane_joint import CraneJointConfig, CraneJointModel
@@ -79,8 +80,8 @@ def write_crane_bag(path, config: CraneJointConfig, frequency_hz: float, amplitu
                                                      nanosec=nanoseconds % 1_000_000_000)
 
     sink = BagSink(Path(path), 'mcap', typestore=store)
-    commands = sink.add_topic('/valve_command', command_type)
-    samples = sink.add_topic('/crane_joint_measurement', sample_type)
+    commands = sink.add_topic(recorded(VALVE_COMMAND), command_type)
+    samples = sink.add_topic(recorded(CRANE_JOINT_MEASUREMENT), sample_type)
     model = CraneJointModel(config)
     steps = int(round(duration_s / DT_S))
     for k in range(steps + 1):

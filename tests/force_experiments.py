@@ -6,6 +6,7 @@ import dataclasses
 
 import numpy as np
 
+from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND, recorded
 from hydraulic_identification.core.force_excitation import (ForceExcitationConfig,
                                                             ForceExcitationSignal)
 from hydraulic_identification.core.force_model import ForceExperiment
@@ -68,8 +69,8 @@ def write_force_bag(path, rows: np.ndarray) -> None:
                                                      nanosec=nanoseconds % 1_000_000_000)
 
     sink = BagSink(Path(path), 'mcap', typestore=store)
-    commands = sink.add_topic('/valve_command', command_type)
-    states = sink.add_topic('/actuator_state', state_type)
+    commands = sink.add_topic(recorded(VALVE_COMMAND), command_type)
+    states = sink.add_topic(recorded(ACTUATOR_STATE), state_type)
     for k, (t, u, force, velocity, position) in enumerate(rows):
         header = types['std_msgs/msg/Header'](stamp=stamp(t), frame_id='')
         state = types[state_type](header=header, sequence=k, position=position,

@@ -9,17 +9,18 @@ import pytest
 from bag_corpus import MAY_READ, broken_bags, content_variants, write_run_bag
 from crane_experiments import write_crane_bag
 
+from hydraulic_common.core.topics import CRANE_JOINT_MEASUREMENT, VALVE_COMMAND, recorded
 from hydraulic_recording.bag import BagError, read_bag, read_bag_columns
 from hydraulic_identification.core.crane_bag import load_crane_experiment
 from hydraulic_identification.core.minimal_model import identify_minimal_model
 from hydraulic_plant_sim.core.crane_joint import CraneJointConfig
 
-TOPICS = {'/valve_command': 'hydraulic_interfaces/msg/ValveCommand',
-          '/crane_joint_measurement': 'hydraulic_interfaces/msg/CraneJointMeasurement'}
-FIELDS = {'/valve_command': ['header.stamp.sec', 'header.stamp.nanosec', 'sensor_sequence',
-                             'current', 'unit'],
-          '/crane_joint_measurement': ['stroke_update_count', 'stroke_stamp.nanosec', 'stroke',
-                                       'limits_active', 'command_timed_out']}
+TOPICS = {recorded(VALVE_COMMAND): 'hydraulic_interfaces/msg/ValveCommand',
+          recorded(CRANE_JOINT_MEASUREMENT): 'hydraulic_interfaces/msg/CraneJointMeasurement'}
+FIELDS = {recorded(VALVE_COMMAND): ['header.stamp.sec', 'header.stamp.nanosec',
+                                   'sensor_sequence', 'current', 'unit'],
+          recorded(CRANE_JOINT_MEASUREMENT): ['stroke_update_count', 'stroke_stamp.nanosec',
+                                             'stroke', 'limits_active', 'command_timed_out']}
 
 
 @pytest.fixture(scope='module')

@@ -19,11 +19,12 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import Reader
 from ruamel.yaml import YAML
 
+from hydraulic_common.core.topics import ACTUATOR_STATE, recorded
 from hydraulic_recording.bag import writer as bag_writer
 from hydraulic_recording.bag import BagError, BagSink, read_bag, salvage_bag, verify_mcap
 
 STATE = 'hydraulic_interfaces/msg/ActuatorState'
-TOPIC = '/actuator_state'
+TOPIC = recorded(ACTUATOR_STATE)
 NOTE = '/note'
 RATE_HZ = 1000
 INFINITE = QosTime(9223372036, 854775807)

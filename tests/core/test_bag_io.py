@@ -7,14 +7,15 @@ from pathlib import Path
 
 import pytest
 
+from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND, recorded
 from hydraulic_recording import bag
 from hydraulic_recording.bag import (BagError, BagSink, default_typestore, read_messages,
                                      register_type)
 
 REPO = Path(__file__).resolve().parents[2]
 MSG_DIR = REPO / 'hydraulic_interfaces' / 'msg'
-ACTUATOR_STATE = 'hydraulic_interfaces/msg/ActuatorState'
-TOPIC = '/actuator_state'
+ACTUATOR_STATE_TYPE = 'hydraulic_interfaces/msg/ActuatorState'
+TOPIC = recorded(ACTUATOR_STATE)
 
 
 def _repo_definition(msgtype: str) -> str:
@@ -27,7 +28,7 @@ def _repo_definition(msgtype: str) -> str:
 
 def _typestore():
     store = default_typestore()
-    register_type(store, ACTUATOR_STATE, _repo_definition)
+    register_type(store, ACTUATOR_STATE_TYPE, _repo_definition)
     return store
 
 
@@ -36,7 +37,7 @@ def _actuator_state(store, sequence: int):
     stamp = types['builtin_interfaces/msg/Time'](sec=sequence // 1000,
                                                  nanosec=(sequence % 1000) * 1_000_000)
     header = types['std_msgs/msg/Header'](stamp=stamp, frame_id='cylinder')
-    return types[ACTUATOR_STATE](
+    return types[ACTUATOR_STATE_TYPE](
         header=header, sequence=sequence, position=0.001 * sequence, velocity=-0.5 * sequence,
         pressure_a=70e5 - sequence, pressure_b=1e5 + sequence, force=500.0 + 0.25 * sequence,
         valve_current=1e-4 * sequence, command_timed_out=sequence % 2 == 1,
@@ -46,9 +47,9 @@ def _actuator_state(store, sequence: int):
 def _write_bag(path: Path, storage: str, count: int) -> BagSink:
     store = _typestore()
     sink = BagSink(path, storage, typestore=store)
-    handle = sink.add_topic(TOPIC, ACTUATOR_STATE)
+    handle = sink.add_topic(TOPIC, ACTUATOR_STATE_TYPE)
     for sequence in range(count):
-        rawdata = store.serialize_cdr(_actuator_state(store, sequence), ACTUATOR_STATE)
+        rawdata = store.serialize_cdr(_actuator_state(store, sequence), ACTUATOR_STATE_TYPE)
         sink.write(handle, 1_000_000 * sequence + 5, bytes(rawdata))
     return sink
 
@@ -63,12 +64,12 @@ def test_register_type_makes_the_type_known_and_leaves_std_msgs_to_the_store() -
         return _repo_definition(msgtype)
 
     store = default_typestore()
-    assert ACTUATOR_STATE not in store.fielddefs
-    register_type(store, ACTUATOR_STATE, find)
-    assert ACTUATOR_STATE in store.fielddefs
-    assert asked == [ACTUATOR_STATE]  # std_msgs/Header came from the default store
-    register_type(store, ACTUATOR_STATE, find)  # already known: nothing asked
-    assert asked == [ACTUATOR_STATE]
+    assert ACTUATOR_STATE_TYPE not in store.fielddefs
+    register_type(store, ACTUATOR_STATE_TYPE, find)
+    assert ACTUATOR_STATE_TYPE in store.fielddefs
+    assert asked == [ACTUATOR_STATE_TYPE]  # std_msgs/Header came from the default store
+    register_type(store, ACTUATOR_STATE_TYPE, find)  # already known: nothing asked
+    assert asked == [ACTUATOR_STATE_TYPE]
 
 
 def test_register_type_asks_for_every_type_the_store_lacks() -> None:
@@ -97,7 +98,7 @@ def test_sink_writes_a_bag_that_read_messages_gives_back_in_order(tmp_path: Path
     path = tmp_path / f'bag_{storage}'
     sink = _write_bag(path, storage, count=50)
     counts = sink.close()
-    assert [(c.topic, c.msgtype, c.written) for c in counts] == [(TOPIC, ACTUATOR_STATE, 50)]
+    assert [(c.topic, c.msgtype, c.written) for c in counts] == [(TOPIC, ACTUATOR_STATE_TYPE, 50)]
     assert (path / 'metadata.yaml').is_file()
     assert any(child.name.endswith(data_file) for child in path.iterdir())
 
@@ -130,12 +131,12 @@ def test_sink_records_several_topics_and_counts_each(tmp_path: Path) -> None:
     store = _typestore()
     path = tmp_path / 'bag'
     sink = BagSink(path, 'mcap', typestore=store)
-    state = sink.add_topic(TOPIC, ACTUATOR_STATE)
+    state = sink.add_topic(TOPIC, ACTUATOR_STATE_TYPE)
     note = sink.add_topic('/note', 'std_msgs/msg/String')
     string = store.types['std_msgs/msg/String']
     for k in range(4):
         sink.write(state, 10 * k, bytes(store.serialize_cdr(_actuator_state(store, k),
-                                                            ACTUATOR_STATE)))
+                                                            ACTUATOR_STATE_TYPE)))
     sink.write(note, 7, bytes(store.serialize_cdr(string(data='hello'), 'std_msgs/msg/String')))
     counts = sink.close()
     assert [(c.topic, c.written) for c in counts] == [(TOPIC, 4), ('/note', 1)]
@@ -184,7 +185,7 @@ def test_missing_topic_raises_bag_error_listing_the_available_ones(tmp_path: Pat
     path = tmp_path / 'bag'
     _write_bag(path, 'mcap', count=1).close()
     with pytest.raises(BagError) as caught:
-        read_messages(path, [TOPIC, '/valve_command'])
+        read_messages(path, [TOPIC, recorded(VALVE_COMMAND)])
     message = str(caught.value)
     assert 'no topic /valve_command' in message
     assert message.endswith(f'it has {TOPIC}')

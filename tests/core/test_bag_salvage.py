@@ -17,11 +17,12 @@ import pytest
 from bag_corpus import make_message, typestore
 from ruamel.yaml import YAML
 
+from hydraulic_common.core.topics import ACTUATOR_STATE, recorded
 from hydraulic_recording.bag import (COUNTS_FILE, BagError, BagSink, read_bag,
                                      salvage_bag)
 
 STATE = 'hydraulic_interfaces/msg/ActuatorState'
-TOPIC = '/actuator_state'
+TOPIC = recorded(ACTUATOR_STATE)
 RATE_HZ = 1000
 
 

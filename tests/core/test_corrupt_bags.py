@@ -9,6 +9,7 @@ import pytest
 from bag_corpus import MAY_READ, RANDOM_FLIPS, broken_bags, content_variants, write_run_bag
 
 from hydraulic_common.atomic_file import atomic_output, write_atomically
+from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND, recorded
 from hydraulic_identification import crane_identify_bag
 from hydraulic_identification.core.crane_bag import load_crane_experiment
 from hydraulic_recording import salvage_bag
@@ -87,11 +88,11 @@ def test_the_errors_say_what_is_wrong(corpus):
 
 def test_read_bag_without_types_accepts_any_type_but_not_a_missing_topic(corpus):
     bag = corpus['force']['wrong_topic_type']
-    contents = read_bag(bag, ['/actuator_state'])
-    assert contents.messages['/actuator_state'][0].data == 'sample 0'
-    assert contents.timestamps['/actuator_state'][:2] == [0, 1_000_000]
-    assert read_bag(corpus['force']['empty_topic'], ['/actuator_state'],
-                    require_messages=False).messages['/actuator_state'] == []
+    contents = read_bag(bag, [recorded(ACTUATOR_STATE)])
+    assert contents.messages[recorded(ACTUATOR_STATE)][0].data == 'sample 0'
+    assert contents.timestamps[recorded(ACTUATOR_STATE)][:2] == [0, 1_000_000]
+    assert read_bag(corpus['force']['empty_topic'], [recorded(ACTUATOR_STATE)],
+                    require_messages=False).messages[recorded(ACTUATOR_STATE)] == []
     # No topics asked for: the bag is opened (and so checked), no message read.
     assert read_bag(bag, []).messages == {}
 
@@ -130,7 +131,7 @@ def test_salvage_bag_recovers_or_refuses_in_one_line(corpus, damage, tmp_path, c
         assert (target / 'metadata.yaml').is_file()
         read_bag(target, [], require_messages=False)
         try:
-            read_bag(target, ['/actuator_state'], require_messages=False)
+            read_bag(target, [recorded(ACTUATOR_STATE)], require_messages=False)
         except BagError as error:
             assert 'has no topic /actuator_state' in str(error), str(error)
         return
@@ -142,10 +143,10 @@ def test_salvage_bag_recovers_or_refuses_in_one_line(corpus, damage, tmp_path, c
 def test_salvage_of_a_truncated_mcap_keeps_the_complete_chunks(corpus, tmp_path):
     target = tmp_path / 'salvaged'
     assert salvage_bag.main([str(corpus['force']['truncated_tail']), '--out', str(target)]) == 0
-    messages = read_bag(target, ['/actuator_state', '/valve_command']).messages
+    messages = read_bag(target, [recorded(ACTUATOR_STATE), recorded(VALVE_COMMAND)]).messages
     # The cut took the end of the summary: the one chunk of the good bag's 400 samples is
     # intact and kept whole. (Cuts into a chunk: test_bag_salvage.py.)
-    assert len(messages['/actuator_state']) == len(messages['/valve_command']) == 400
+    assert len(messages[recorded(ACTUATOR_STATE)]) == len(messages[recorded(VALVE_COMMAND)]) == 400
 
 
 def test_atomic_output_leaves_no_half_written_file(tmp_path):

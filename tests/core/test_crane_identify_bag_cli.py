@@ -8,6 +8,7 @@ import shutil
 import pytest
 from crane_experiments import write_crane_bag
 
+from hydraulic_common.core.topics import CRANE_JOINT_MEASUREMENT, VALVE_COMMAND, recorded
 from hydraulic_recording.bag import BagError
 from hydraulic_identification.core.crane_bag import load_crane_experiment
 from hydraulic_identification.crane_identify_bag import main
@@ -91,13 +92,13 @@ def test_missing_topic_lists_the_topics_present(good_bag, capsys):
     assert main([str(good_bag), '--measurement-topic', '/boom/crane_joint_measurement']) == 2
     line = _one_clear_line(capsys)
     assert '/boom/crane_joint_measurement' in line
-    assert '/crane_joint_measurement' in line.split('it has')[1]
-    assert '/valve_command' in line
+    assert recorded(CRANE_JOINT_MEASUREMENT) in line.split('it has')[1]
+    assert recorded(VALVE_COMMAND) in line
 
 
 def test_wrong_topic_type_is_named(good_bag):
     with pytest.raises(BagError, match='expected hydraulic_interfaces/msg/CraneJointMeasurement'):
-        load_crane_experiment(good_bag, measurement_topic='/valve_command')
+        load_crane_experiment(good_bag, measurement_topic=recorded(VALVE_COMMAND))
 
 
 def test_too_little_excitation(tmp_path, capsys):

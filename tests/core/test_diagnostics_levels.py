@@ -7,6 +7,7 @@ import dataclasses
 from hydraulic_common.core.diagnostics import (ERROR, OK, WARN, ControllerCounters,
                                                ControllerDiagnostics, CounterDeltas,
                                                PlantCounters, PlantDiagnostics)
+from hydraulic_common.core.topics import ACTUATOR_STATE, recorded
 
 PLANT_QUIET = PlantCounters(
     mode='lockstep', step=1000, watchdog_active=False, watchdog_trips=0, commands_accepted=1000,
@@ -15,7 +16,7 @@ PLANT_QUIET = PlantCounters(
     limits_active=(), limit_steps={'relief': 0, 'valve_saturated': 0})
 
 CONTROLLER_QUIET = ControllerCounters(
-    sensor_topic='/actuator_state', sensor_state='running', stale_sensor_events=0,
+    sensor_topic=recorded(ACTUATOR_STATE), sensor_state='running', stale_sensor_events=0,
     samples_rejected={}, incompatible_qos_publishers=0, cycles=1000, last_cycle_state='running',
     cycle_time_total_s=0.1, cycle_time_max_s=0.0005, references_rejected={})
 

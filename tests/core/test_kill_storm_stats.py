@@ -10,6 +10,7 @@ import pytest
 from bench.kill_storm import (format_table, gap_figures, kill_gaps, machine_stalls,
                               outside_stalls, publish_figures,
                               storm_figures, worst_publishes)
+from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, recorded
 
 MS = 1_000_000      # [ns]
 
@@ -109,13 +110,14 @@ def test_storm_figures_keeps_to_the_storm_window_and_formats():
     hit = int(np.searchsorted(state, 2 * second + 3 * MS))
     wall[hit] = 12 * MS                               # 3 ms after the 2nd kill
     kills = np.array([1 * second, 2 * second, 3 * second], np.int64)
-    log = {'topics': np.array(['/actuator_state', '/plant_status']), 'topic_index': index,
-           'start_ns': start, 'wall_ns': wall}
-    figures = storm_figures(log, kills, second, '/actuator_state')
+    log = {'topics': np.array([recorded(ACTUATOR_STATE), recorded(PLANT_STATUS)]),
+           'topic_index': index, 'start_ns': start, 'wall_ns': wall}
+    figures = storm_figures(log, kills, second, recorded(ACTUATOR_STATE))
     assert figures['publish']['max_ms'] == pytest.approx(12.0)
     assert figures['publish']['over_5ms'] == 1
-    assert figures['per_topic_calls'] == {'/actuator_state': 3001, '/plant_status': 31}
-    assert figures['worst'][0]['topic'] == '/actuator_state'
+    assert figures['per_topic_calls'] == {recorded(ACTUATOR_STATE): 3001,
+                                          recorded(PLANT_STATUS): 31}
+    assert figures['worst'][0]['topic'] == recorded(ACTUATOR_STATE)
     assert figures['worst'][0]['after_kill_s'] == pytest.approx(0.003)
     assert figures['state_gap']['max_ms'] == pytest.approx(1.0)
     assert figures['state_gap']['kills_over_5ms'] == 0

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from hydraulic_common.core.topics import VALVE_COMMAND
 from hydraulic_scenarios.launch_free import LaunchError, NodeSpec, check_exit_codes, ros_args
 
 
@@ -23,7 +24,7 @@ class RecordingGroup:
 def test_node_parameters_sit_over_the_defaults_and_under_the_overrides():
     spec = NodeSpec('plant_sim_excite', 'hydraulic_plant_sim', 'plant_sim',
                     {'model': 'crane_joint', 'use_sim_time': False, 'mode': 'realtime'},
-                    {'valve_command': '/other'})
+                    {VALVE_COMMAND: '/other'})
     group = RecordingGroup()
     spec.start(group, defaults={'use_sim_time': True, 'sample_rate_hz': 1000.0},
                overrides={'mode': 'lockstep', 'duration_s': 2.5})
@@ -32,7 +33,7 @@ def test_node_parameters_sit_over_the_defaults_and_under_the_overrides():
                                            'plant_sim')
     assert arguments == ros_args({'use_sim_time': False, 'sample_rate_hz': 1000.0,
                                   'model': 'crane_joint', 'mode': 'lockstep',
-                                  'duration_s': 2.5}, {'valve_command': '/other'})
+                                  'duration_s': 2.5}, {VALVE_COMMAND: '/other'})
     assert arguments[:1] == ['--ros-args'] and '-r' in arguments
     assert 'mode:=\'lockstep\'' in arguments and 'use_sim_time:=false' in arguments
 

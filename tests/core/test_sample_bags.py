@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND, recorded
 from hydraulic_recording.bag import read_messages
 from hydraulic_scenarios.core.force_run_analysis import analyse_force_run, load_force_run
 from hydraulic_scenarios.force_scenario import ForceScenario
@@ -17,10 +18,10 @@ INDEX = json.loads((BAGS / 'index.json').read_text())
 def test_force_feedback_sample_bag_is_complete_and_contiguous():
     bag = BAGS / 'force_feedback_lockstep'
     assert (bag / 'metadata.yaml').is_file()
-    messages = read_messages(bag, ['/actuator_state', '/valve_command'])
-    sequences = sorted({state.sequence for _, state in messages['/actuator_state']})
+    messages = read_messages(bag, [recorded(ACTUATOR_STATE), recorded(VALVE_COMMAND)])
+    sequences = sorted({state.sequence for _, state in messages[recorded(ACTUATOR_STATE)]})
     assert sequences == list(range(4001))
-    answered = {command.sensor_sequence for _, command in messages['/valve_command']}
+    answered = {command.sensor_sequence for _, command in messages[recorded(VALVE_COMMAND)]}
     assert set(sequences) <= answered
 
 

@@ -8,6 +8,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND, recorded
 from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS
 from hydraulic_controllers.force_controller_node import ForceControllerNode
 from hydraulic_interfaces.msg import ActuatorState, ValveCommand
@@ -47,9 +48,9 @@ def _sample(controller, sequence: int) -> ActuatorState:
 def test_controller_diagnostics_follow_the_sensor(ros_context, node_graph, spin_until):
     controller = _controller(ros_context, diagnostics_period_s=0.05, sensor_timeout_s=0.5)
     plant = rclpy.create_node('fake_plant', context=ros_context)
-    publisher = plant.create_publisher(ActuatorState, 'actuator_state', QOS)
+    publisher = plant.create_publisher(ActuatorState, ACTUATOR_STATE, QOS)
     commands: list[ValveCommand] = []
-    plant.create_subscription(ValveCommand, 'valve_command', commands.append, QOS)
+    plant.create_subscription(ValveCommand, VALVE_COMMAND, commands.append, QOS)
     arrays = _diagnostics(plant)
     node_graph([controller, plant])
     assert spin_until(lambda: _statuses(arrays, 'force_controller'))
@@ -96,15 +97,15 @@ def test_controller_without_diagnostics_advertises_none(ros_context, node_graph)
     node_graph([controller])
     topics = {name for name, _ in controller.get_publisher_names_and_types_by_node(
         'force_controller', '/')}
-    assert '/diagnostics' not in topics and '/valve_command' in topics
+    assert '/diagnostics' not in topics and recorded(VALVE_COMMAND) in topics
 
 
 def _best_effort_graph(ros_context, node_graph, **overrides):
     controller = _controller(ros_context, diagnostics_period_s=0.05, **overrides)
     driver = rclpy.create_node('best_effort_driver', context=ros_context)
-    publisher = driver.create_publisher(ActuatorState, 'actuator_state', BEST_EFFORT)
+    publisher = driver.create_publisher(ActuatorState, ACTUATOR_STATE, BEST_EFFORT)
     commands: list[ValveCommand] = []
-    driver.create_subscription(ValveCommand, 'valve_command', commands.append, QOS)
+    driver.create_subscription(ValveCommand, VALVE_COMMAND, commands.append, QOS)
     arrays = _diagnostics(driver)
     node_graph([controller, driver])
     return controller, publisher, commands, arrays

@@ -14,6 +14,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND
 from hydraulic_controllers.force_controller_node import ForceControllerNode
 from sim_clock import SIM_TIME, SimClock
 from hydraulic_interfaces.msg import ActuatorState, ControllerStatus, Reference, ValveCommand
@@ -48,10 +49,10 @@ class FakePlant:
         self.spin_until = spin_until
         self.commands: list[ValveCommand] = []
         self.statuses: list[ControllerStatus] = []
-        self.state_pub = self.node.create_publisher(ActuatorState, 'actuator_state', TEST_QOS)
+        self.state_pub = self.node.create_publisher(ActuatorState, ACTUATOR_STATE, TEST_QOS)
         self.reference_pub = self.node.create_publisher(Reference, '/force_controller/reference',
                                                         TEST_QOS)
-        self.command_sub = self.node.create_subscription(ValveCommand, 'valve_command',
+        self.command_sub = self.node.create_subscription(ValveCommand, VALVE_COMMAND,
                                                          self.commands.append, TEST_QOS)
         self.status_sub = self.node.create_subscription(
             ControllerStatus, '/force_controller/status', self.statuses.append, TEST_QOS)

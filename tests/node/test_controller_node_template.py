@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import pytest
 from rclpy.parameter import Parameter
 
+from hydraulic_common.core.topics import ACTUATOR_STATE
 from hydraulic_common.diagnostics import diagnostics_parameter_rows
 from hydraulic_common.controller_guard import GuardConfig, InputRejected
 from hydraulic_common.controller_node import INVALID_SENSOR, ControllerNode, Cycle
@@ -48,7 +49,7 @@ class StandInConfig:
 
 class StandIn(ControllerNode):
     parameters = STAND_IN_PARAMETERS
-    sample_type, sample_topic = ActuatorState, 'actuator_state'
+    sample_type, sample_topic = ActuatorState, ACTUATOR_STATE
 
     def __init__(self, **kwargs) -> None:
         self.resumed_at: list[float] = []

@@ -23,6 +23,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hydraulic_common.conversions import seconds_to_stamp
+from hydraulic_common.core.topics import (ACTUATOR_STATE, CRANE_JOINT_MEASUREMENT,
+                                          FORCE_SENSOR_STATE, STEWART_SENSORS, VALVE_COMMAND)
 from hydraulic_controllers.crane_controller_node import CraneControllerNode
 from hydraulic_controllers.force_controller_node import ForceControllerNode
 from hydraulic_controllers.pwm_force_controller_node import PwmForceControllerNode
@@ -56,18 +58,18 @@ class Case:
 
 
 CASES = [
-    Case(ForceControllerNode, 'force_controller', 'actuator_state',
+    Case(ForceControllerNode, 'force_controller', ACTUATOR_STATE,
          lambda k: ActuatorState(sequence=k, force=400.0), 1,
          (('reference_force_n', 500.0),)),
-    Case(PwmForceControllerNode, 'pwm_force_controller', 'force_sensor_state',
+    Case(PwmForceControllerNode, 'pwm_force_controller', FORCE_SENSOR_STATE,
          lambda k: ForceSensorState(sequence=k, deflection=1e-3), 1,
          (('reference_force_n', 20.0), ('control_rate_hz', 1000.0))),
-    Case(CraneControllerNode, 'crane_controller', 'crane_joint_measurement',
+    Case(CraneControllerNode, 'crane_controller', CRANE_JOINT_MEASUREMENT,
          lambda k: CraneJointMeasurement(sequence=k, stroke=0.3), 1,
          (('trajectory', 'A'),)),
-    Case(StewartControllerNode, 'stewart_controller', 'stewart_sensors', _stewart_sample, 6,
+    Case(StewartControllerNode, 'stewart_controller', STEWART_SENSORS, _stewart_sample, 6,
          (('start_when_converged', False), ('reference_source', 'hold'))),
-    Case(CraneExcitationNode, 'crane_excitation', 'crane_joint_measurement',
+    Case(CraneExcitationNode, 'crane_excitation', CRANE_JOINT_MEASUREMENT,
          lambda k: CraneJointMeasurement(sequence=k, stroke=0.3), 1,
          (('exit_when_done', False),)),
 ]
@@ -81,7 +83,7 @@ class FakePlant:
         self.commands: list[ValveCommand] = []
         self.statuses: list[ControllerStatus] = []
         self.publisher = self.node.create_publisher(type(case.sample(0)), case.topic, QOS)
-        self.node.create_subscription(ValveCommand, 'valve_command', self.commands.append, QOS)
+        self.node.create_subscription(ValveCommand, VALVE_COMMAND, self.commands.append, QOS)
         self.node.create_subscription(ControllerStatus, f'/{case.name}/status',
                                       self.statuses.append, QOS)
         self.clock = SimClock(self.node, spin_until)

@@ -11,6 +11,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import Float64
 
 from hydraulic_common.conversions import seconds_to_stamp
+from hydraulic_common.core.topics import CRANE_JOINT_MEASUREMENT, VALVE_COMMAND
 from hydraulic_controllers.crane_controller_node import CraneControllerNode
 from hydraulic_interfaces.msg import ControllerStatus, CraneJointMeasurement, ValveCommand
 from sim_clock import SIM_TIME, SimClock
@@ -29,8 +30,8 @@ class FakePlant:
         self.statuses: list[ControllerStatus] = []
         self.margins: list[float] = []
         self.publisher = self.node.create_publisher(CraneJointMeasurement,
-                                                    'crane_joint_measurement', QOS)
-        self.node.create_subscription(ValveCommand, 'valve_command', self.commands.append, QOS)
+                                                    CRANE_JOINT_MEASUREMENT, QOS)
+        self.node.create_subscription(ValveCommand, VALVE_COMMAND, self.commands.append, QOS)
         self.node.create_subscription(ControllerStatus, '/crane_controller/status',
                                       self.statuses.append, QOS)
         self.node.create_subscription(Float64, '/crane_controller/phase_margin',

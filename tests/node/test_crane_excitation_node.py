@@ -10,6 +10,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hydraulic_common.conversions import seconds_to_stamp
+from hydraulic_common.core.topics import CRANE_JOINT_MEASUREMENT, VALVE_COMMAND
 from hydraulic_identification.crane_excitation_node import (CraneExcitationConfig,
                                                             CraneExcitationNode)
 from hydraulic_interfaces.msg import CraneJointMeasurement, ValveCommand
@@ -29,14 +30,14 @@ def loop(ros_context, ros_executor, spin_until):
         Parameter('valve_index', value=1), SIM_TIME])
     plant = rclpy.create_node('fake_crane_plant', context=ros_context)
     commands: list[ValveCommand] = []
-    publisher = plant.create_publisher(CraneJointMeasurement, 'crane_joint_measurement', QOS)
-    plant.create_subscription(ValveCommand, 'valve_command', commands.append, QOS)
+    publisher = plant.create_publisher(CraneJointMeasurement, CRANE_JOINT_MEASUREMENT, QOS)
+    plant.create_subscription(ValveCommand, VALVE_COMMAND, commands.append, QOS)
     clock = SimClock(plant, spin_until)
     clock.watched.append(excitation)
     ros_executor.add_node(excitation)
     ros_executor.add_node(plant)
     assert spin_until(lambda: publisher.get_subscription_count() >= 1
-                      and plant.count_publishers('valve_command') >= 1)
+                      and plant.count_publishers(VALVE_COMMAND) >= 1)
 
     def sample(sequence: int) -> ValveCommand:
         message = CraneJointMeasurement(sequence=sequence, stroke=0.3)

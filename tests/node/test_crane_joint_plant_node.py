@@ -10,6 +10,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hydraulic_common.conversions import stamp_to_seconds
+from hydraulic_common.core.topics import CRANE_JOINT_MEASUREMENT, VALVE_COMMAND
 from hydraulic_interfaces.msg import ActuatorState, CraneJointMeasurement, ValveCommand
 from hydraulic_plant_sim.plant_sim_node import PlantSimNode
 
@@ -30,8 +31,8 @@ def crane(ros_context, ros_executor, spin_until):
         client = rclpy.create_node('fake_crane_controller', context=ros_context)
         samples: list[CraneJointMeasurement] = []
         truths: list[ActuatorState] = []
-        publisher = client.create_publisher(ValveCommand, 'valve_command', TEST_QOS)
-        client.create_subscription(CraneJointMeasurement, 'crane_joint_measurement',
+        publisher = client.create_publisher(ValveCommand, VALVE_COMMAND, TEST_QOS)
+        client.create_subscription(CraneJointMeasurement, CRANE_JOINT_MEASUREMENT,
                                    samples.append, TEST_QOS)
         truth_sub = client.create_subscription(ActuatorState, 'crane_joint_truth',
                                                truths.append, TEST_QOS)

@@ -25,6 +25,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND
 from hydraulic_common.parameters import ParameterSpec
 from hydraulic_controllers.crane_controller_node import CraneControllerNode
 from hydraulic_controllers.force_controller_node import ForceControllerNode
@@ -257,8 +258,8 @@ def test_a_thousand_atomic_retunings_while_running_never_mix_old_and_new(
         Parameter('proportional_gain_a_per_n', value=PAIRS[0][1])])
     peer = rclpy.create_node('retuner', context=ros_context)
     commands: list[ValveCommand] = []
-    sample_pub = peer.create_publisher(ActuatorState, 'actuator_state', QOS)
-    peer.create_subscription(ValveCommand, 'valve_command', commands.append, QOS)
+    sample_pub = peer.create_publisher(ActuatorState, ACTUATOR_STATE, QOS)
+    peer.create_subscription(ValveCommand, VALVE_COMMAND, commands.append, QOS)
     clock = SimClock(peer, spin_until)
     clock.watched.append(controller)
     client = AsyncParameterClient(peer, 'force_controller')

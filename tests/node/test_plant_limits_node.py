@@ -11,6 +11,8 @@ import rclpy
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from hydraulic_common.core.topics import (ACTUATOR_STATE, CRANE_JOINT_MEASUREMENT,
+                                          FORCE_SENSOR_STATE, STEWART_SENSORS, VALVE_COMMAND)
 from hydraulic_interfaces.msg import (ActuatorState, CraneJointMeasurement, ForceSensorState,
                                       StewartSensors, ValveCommand)
 from hydraulic_plant_sim.core import limits
@@ -20,10 +22,10 @@ TEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 
-STATE_TOPICS = {'force_actuator': ('actuator_state', ActuatorState),
-                'crane_joint': ('crane_joint_measurement', CraneJointMeasurement),
-                'pwm_force_sensor': ('force_sensor_state', ForceSensorState),
-                'stewart_platform': ('stewart_sensors', StewartSensors)}
+STATE_TOPICS = {'force_actuator': (ACTUATOR_STATE, ActuatorState),
+                'crane_joint': (CRANE_JOINT_MEASUREMENT, CraneJointMeasurement),
+                'pwm_force_sensor': (FORCE_SENSOR_STATE, ForceSensorState),
+                'stewart_platform': (STEWART_SENSORS, StewartSensors)}
 
 
 @pytest.mark.parametrize('message_type', [t for _topic, t in STATE_TOPICS.values()])
@@ -45,7 +47,7 @@ def plant(ros_context, ros_executor):
         client = rclpy.create_node('fake_controller', context=ros_context)
         samples: list = []
         topic, message_type = STATE_TOPICS[model]
-        publisher = client.create_publisher(ValveCommand, 'valve_command', TEST_QOS)
+        publisher = client.create_publisher(ValveCommand, VALVE_COMMAND, TEST_QOS)
         client.create_subscription(message_type, topic, samples.append, TEST_QOS)
         ros_executor.add_node(node)
         ros_executor.add_node(client)

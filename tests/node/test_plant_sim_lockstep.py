@@ -11,6 +11,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hydraulic_common.conversions import seconds_to_stamp
+from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, VALVE_COMMAND
 from hydraulic_interfaces.msg import ActuatorState, PlantStatus, ValveCommand
 from hydraulic_plant_sim.plant_sim_node import PlantSimNode
 
@@ -26,10 +27,10 @@ class FakeController:
         self.node = rclpy.create_node('fake_controller', context=context)
         self.states: list[ActuatorState] = []
         self.statuses: list[PlantStatus] = []
-        self.command_pub = self.node.create_publisher(ValveCommand, 'valve_command', TEST_QOS)
-        self.node.create_subscription(ActuatorState, 'actuator_state', self.states.append,
+        self.command_pub = self.node.create_publisher(ValveCommand, VALVE_COMMAND, TEST_QOS)
+        self.node.create_subscription(ActuatorState, ACTUATOR_STATE, self.states.append,
                                       TEST_QOS)
-        self.node.create_subscription(PlantStatus, 'plant_status', self.statuses.append,
+        self.node.create_subscription(PlantStatus, PLANT_STATUS, self.statuses.append,
                                       TEST_QOS)
 
     def answer(self, sequence: int, current: list[float],

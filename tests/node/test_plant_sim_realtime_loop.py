@@ -13,6 +13,7 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 
+from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND
 from hydraulic_common.node_runtime import make_executor
 from hydraulic_interfaces.msg import ActuatorState, ValveCommand
 from hydraulic_plant_sim.plant_sim_node import PlantSimNode
@@ -82,13 +83,13 @@ def test_run_by_its_own_spin_the_loop_runs_in_the_executors_thread_and_takes_com
         plants, ros_context):
     plant = plants(duration_s=0.3)
     controller = rclpy.create_node('answering_controller', context=ros_context)
-    answers = controller.create_publisher(ValveCommand, 'valve_command', 10)
+    answers = controller.create_publisher(ValveCommand, VALVE_COMMAND, 10)
 
     def answer(sample: ActuatorState) -> None:
         answers.publish(ValveCommand(header=sample.header, sensor_sequence=sample.sequence,
                                      current=[CURRENT_A]))
 
-    controller.create_subscription(ActuatorState, 'actuator_state', answer, 10)
+    controller.create_subscription(ActuatorState, ACTUATOR_STATE, answer, 10)
     executor = make_executor(ros_context)
     executor.add_node(plant)
     executor.add_node(controller)
@@ -111,7 +112,7 @@ def test_spun_by_another_executor_the_loop_runs_in_a_thread_of_its_own(plants, r
     plant = plants()
     samples = []
     listener = rclpy.create_node('listener', context=ros_context)
-    listener.create_subscription(ActuatorState, 'actuator_state', samples.append, 100)
+    listener.create_subscription(ActuatorState, ACTUATOR_STATE, samples.append, 100)
     ros_executor.add_node(plant)
     ros_executor.add_node(listener)
     try:

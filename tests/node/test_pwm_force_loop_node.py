@@ -13,6 +13,7 @@ import rclpy
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from hydraulic_common.core.topics import FORCE_SENSOR_STATE, VALVE_COMMAND
 from hydraulic_models.yaman import YamanParameters
 from hydraulic_controllers.pwm_force_controller_node import PwmForceControllerNode
 from hydraulic_interfaces.msg import ControllerStatus, ForceSensorState, Reference, ValveCommand
@@ -32,9 +33,9 @@ class Listener:
         self.states: list[ForceSensorState] = []
         self.commands: list[ValveCommand] = []
         self.statuses: list[ControllerStatus] = []
-        self.node.create_subscription(ForceSensorState, 'force_sensor_state',
+        self.node.create_subscription(ForceSensorState, FORCE_SENSOR_STATE,
                                       self.states.append, TEST_QOS)
-        self.node.create_subscription(ValveCommand, 'valve_command', self.commands.append,
+        self.node.create_subscription(ValveCommand, VALVE_COMMAND, self.commands.append,
                                       TEST_QOS)
         self.node.create_subscription(ControllerStatus, '/pwm_force_controller/status',
                                       self.statuses.append, TEST_QOS)
@@ -73,7 +74,7 @@ def loop(ros_context, ros_executor):
 def _start(plant, listener, spin_until):
     """Release the paused plant through its ~/start service once both readers are matched."""
     assert spin_until(lambda: plant.count_subscribers(
-        plant.resolve_topic_name('force_sensor_state')) >= 2
+        plant.resolve_topic_name(FORCE_SENSOR_STATE)) >= 2
         and listener.start_client.service_is_ready())
     future = listener.start_client.call_async(Trigger.Request())
     assert spin_until(future.done) and future.result().success

@@ -15,6 +15,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import JointState
 
 from hydraulic_common.conversions import seconds_to_stamp, stamp_to_nanoseconds
+from hydraulic_common.core.topics import (ACTUATOR_STATE, CRANE_JOINT_MEASUREMENT,
+                                          FORCE_SENSOR_STATE, STEWART_SENSORS, VALVE_COMMAND)
 from hydraulic_interfaces.msg import (ActuatorState, CraneJointMeasurement, ForceSensorState,
                                       StewartSensors, ValveCommand)
 from hydraulic_plant_sim.plant_sim_node import PlantSimNode
@@ -32,7 +34,7 @@ class Listener:
         self.received: dict[str, list] = {topic: [] for topic in topics}
         for topic, message_type in topics.items():
             self.node.create_subscription(message_type, topic, self.received[topic].append, QOS)
-        self._command = self.node.create_publisher(ValveCommand, 'valve_command', QOS)
+        self._command = self.node.create_publisher(ValveCommand, VALVE_COMMAND, QOS)
         self._valves, self._current = valves, current
 
     def answer(self, sequence: int) -> None:
@@ -62,8 +64,8 @@ def _run(plant, listener, state_topic, spin_until, steps: int = STEPS) -> dict:
 
 
 @pytest.mark.parametrize('model, state_type, state_topic, frame, force_of', [
-    ('force_actuator', ActuatorState, 'actuator_state', 'rod', lambda m: m.force),
-    ('pwm_force_sensor', ForceSensorState, 'force_sensor_state', 'force_sensor',
+    ('force_actuator', ActuatorState, ACTUATOR_STATE, 'rod', lambda m: m.force),
+    ('pwm_force_sensor', ForceSensorState, FORCE_SENSOR_STATE, 'force_sensor',
      lambda m: m.force),
 ])
 def test_wrench_carries_each_samples_force_reading(ros_context, node_graph, spin_until, model,
@@ -87,14 +89,14 @@ def test_wrench_carries_each_samples_force_reading(ros_context, node_graph, spin
 
 def test_crane_joint_states_are_the_simulated_joint(ros_context, node_graph, spin_until):
     plant = _plant(ros_context, model='crane_joint')
-    listener = Listener(ros_context, {'crane_joint_measurement': CraneJointMeasurement,
+    listener = Listener(ros_context, {CRANE_JOINT_MEASUREMENT: CraneJointMeasurement,
                                       'crane_joint_truth': ActuatorState,
                                       'joint_states': JointState}, 1, 1.0)
     node_graph([plant, listener.node])
     # Beyond the transport delay, so that the boom moves.
-    by_stamp = _run(plant, listener, 'crane_joint_measurement', spin_until, steps=200)
+    by_stamp = _run(plant, listener, CRANE_JOINT_MEASUREMENT, spin_until, steps=200)
     truth, joints = by_stamp['crane_joint_truth'], by_stamp['joint_states']
-    assert sorted(joints) == sorted(by_stamp['crane_joint_measurement'])
+    assert sorted(joints) == sorted(by_stamp[CRANE_JOINT_MEASUREMENT])
     assert any(t.velocity != 0.0 for t in truth.values())
     for stamp, joint in joints.items():
         assert list(joint.name) == ['crane_cylinder']
@@ -106,11 +108,11 @@ def test_crane_joint_states_are_the_simulated_joint(ros_context, node_graph, spi
 def test_stewart_joint_states_are_the_six_legs(ros_context, node_graph, spin_until):
     plant = _plant(ros_context, model='stewart_platform', stewart_force_noise_n=10.0,
                    stewart_leg_length_noise_m=1e-4)
-    listener = Listener(ros_context, {'stewart_sensors': StewartSensors,
+    listener = Listener(ros_context, {STEWART_SENSORS: StewartSensors,
                                       'joint_states': JointState}, 6, 5e-3)
     node_graph([plant, listener.node])
-    by_stamp = _run(plant, listener, 'stewart_sensors', spin_until)
-    sensors, joints = by_stamp['stewart_sensors'], by_stamp['joint_states']
+    by_stamp = _run(plant, listener, STEWART_SENSORS, spin_until)
+    sensors, joints = by_stamp[STEWART_SENSORS], by_stamp['joint_states']
     assert sorted(joints) == sorted(sensors)
     velocities = set()
     for stamp, joint in joints.items():
@@ -153,7 +155,7 @@ def test_switched_off_topics_are_not_advertised(ros_context, node_graph, spin_un
 
 def test_plant_diagnostics_name_levels_and_rejected_commands(ros_context, node_graph, spin_until):
     plant = _plant(ros_context, diagnostics_period_s=0.05)
-    listener = Listener(ros_context, {'actuator_state': ActuatorState}, 1, 1e-3)
+    listener = Listener(ros_context, {ACTUATOR_STATE: ActuatorState}, 1, 1e-3)
     arrays = _diagnostics(listener.node)
     node_graph([plant, listener.node])
     assert spin_until(lambda: _statuses(arrays, 'plant_sim'))
@@ -169,7 +171,7 @@ def test_plant_diagnostics_name_levels_and_rejected_commands(ros_context, node_g
     future = ValveCommand(sensor_sequence=0, unit=ValveCommand.UNIT_AMPERE, current=[1e-3])
     seconds_to_stamp(1.0, future.header.stamp)
     listener._command.publish(future)
-    _run(plant, listener, 'actuator_state', spin_until, steps=5)
+    _run(plant, listener, ACTUATOR_STATE, spin_until, steps=5)
 
     def warned() -> bool:
         commands = _statuses(arrays, 'plant_sim').get('plant_sim: valve commands')

@@ -10,6 +10,7 @@ import rclpy
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from hydraulic_common.core.topics import STEWART_SENSORS, VALVE_COMMAND
 from hydraulic_controllers.stewart_controller_node import StewartControllerNode
 from hydraulic_interfaces.msg import (ControllerStatus, PlatformPoseEstimate, StewartSensors,
                                       ValveCommand)
@@ -31,11 +32,11 @@ class FakePlant:
     def __init__(self, context, spin_until) -> None:
         self.node = rclpy.create_node('fake_stewart_plant', context=context)
         self.clock = SimClock(self.node, spin_until)
-        self.pub = self.node.create_publisher(StewartSensors, 'stewart_sensors', TEST_QOS)
+        self.pub = self.node.create_publisher(StewartSensors, STEWART_SENSORS, TEST_QOS)
         self.received: dict[str, list] = {}
         for topic, kind in (('platform_pose_estimate', PlatformPoseEstimate),
                             ('platform_pose_newton_raphson', PlatformPoseEstimate),
-                            ('valve_command', ValveCommand),
+                            (VALVE_COMMAND, ValveCommand),
                             ('/stewart_controller/status', ControllerStatus)):
             self.received[topic] = []
             self.node.create_subscription(kind, topic, self.received[topic].append, TEST_QOS)
@@ -122,8 +123,8 @@ def test_pose_observer_rejects_a_zero_leg_length_and_goes_on(graph, spin_until, 
 def test_controller_answers_each_sample_waits_for_the_observer_then_runs(graph, spin_until):
     node, plant = graph(StewartControllerNode, reference_source='hold',
                         observer_initial_posture=[0.0, 0.0, 0.56, 0.0, 0.0, 0.0])
-    _feed(plant, spin_until, 'valve_command', 150)
-    commands = plant.received['valve_command']
+    _feed(plant, spin_until, VALVE_COMMAND, 150)
+    commands = plant.received[VALVE_COMMAND]
     assert [c.sensor_sequence for c in commands] == list(range(150))
     assert all(len(c.current) == 6 for c in commands)
     statuses = plant.received['/stewart_controller/status']
@@ -139,9 +140,9 @@ def test_controller_answers_each_sample_waits_for_the_observer_then_runs(graph, 
 def test_controller_commands_zero_on_non_finite_sensors(graph, spin_until):
     node, plant = graph(StewartControllerNode, reference_source='hold',
                         start_when_converged=False)
-    _feed(plant, spin_until, 'valve_command', 3)
-    _feed(plant, spin_until, 'valve_command', 1, start=3, leg_length=[math.nan] + [0.6079] * 5)
-    assert list(plant.received['valve_command'][-1].current) == [0.0] * 6
+    _feed(plant, spin_until, VALVE_COMMAND, 3)
+    _feed(plant, spin_until, VALVE_COMMAND, 1, start=3, leg_length=[math.nan] + [0.6079] * 5)
+    assert list(plant.received[VALVE_COMMAND][-1].current) == [0.0] * 6
     statuses = plant.received['/stewart_controller/status']
     assert spin_until(lambda: statuses and statuses[-1].sensor_sequence == 3)
     assert statuses[-1].state in ('invalid_sensor', 'estimate_unhealthy')
@@ -150,14 +151,14 @@ def test_controller_commands_zero_on_non_finite_sensors(graph, spin_until):
 def test_controller_commands_zero_on_a_zero_leg_length(graph, spin_until):
     node, plant = graph(StewartControllerNode, reference_source='hold',
                         start_when_converged=False)
-    _feed(plant, spin_until, 'valve_command', 3)
-    _feed(plant, spin_until, 'valve_command', 1, start=3, leg_length=[0.0] * 6)
-    assert list(plant.received['valve_command'][-1].current) == [0.0] * 6
+    _feed(plant, spin_until, VALVE_COMMAND, 3)
+    _feed(plant, spin_until, VALVE_COMMAND, 1, start=3, leg_length=[0.0] * 6)
+    assert list(plant.received[VALVE_COMMAND][-1].current) == [0.0] * 6
     statuses = plant.received['/stewart_controller/status']
     assert spin_until(lambda: statuses and statuses[-1].sensor_sequence == 3)
     assert statuses[-1].state == 'invalid_sensor'
     assert statuses[-1].samples_rejected == 1
-    _feed(plant, spin_until, 'valve_command', 3, start=4)                  # still answering
+    _feed(plant, spin_until, VALVE_COMMAND, 3, start=4)                    # still answering
 
 
 def test_controller_gains_change_at_runtime_and_bad_ones_are_rejected(graph):
@@ -190,7 +191,7 @@ def test_controller_follows_a_topic_reference_and_rejects_a_malformed_one(graph,
             break
     assert list(statuses[-1].reference) == pytest.approx(target)
     # 1 cm above: the legs are told to extend.
-    assert min(plant.received['valve_command'][-1].current) > 0.0
+    assert min(plant.received[VALVE_COMMAND][-1].current) > 0.0
 
 
 def test_a_stale_topic_reference_is_held_with_zero_rates(graph, spin_until):
@@ -200,7 +201,7 @@ def test_a_stale_topic_reference_is_held_with_zero_rates(graph, spin_until):
                         start_when_converged=False, reference_timeout_s=0.005)
     publisher = plant.node.create_publisher(Reference, '/stewart_controller/reference', TEST_QOS)
     assert spin_until(lambda: publisher.get_subscription_count() > 0)
-    _feed(plant, spin_until, 'valve_command', 2)
+    _feed(plant, spin_until, VALVE_COMMAND, 2)
     publisher.publish(Reference(value=[0.0, 0.0, 0.55, 0.0, 0.0, 0.0],
                                 first_derivative=[0.0, 0.0, 0.1, 0.0, 0.0, 0.0]))
     assert spin_until(lambda: node._topic_reference is not None)

@@ -8,6 +8,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hydraulic_common.conversions import seconds_to_stamp
+from hydraulic_common.core.topics import PLANT_STATUS, STEWART_SENSORS, VALVE_COMMAND
 from hydraulic_interfaces.msg import PlantStatus, PlatformPoseEstimate, StewartSensors, ValveCommand
 from hydraulic_plant_sim.plant_sim_node import PlantSimNode
 
@@ -22,12 +23,12 @@ class FakeController:
         self.sensors: list[StewartSensors] = []
         self.truth: list[PlatformPoseEstimate] = []
         self.statuses: list[PlantStatus] = []
-        self.command_pub = self.node.create_publisher(ValveCommand, 'valve_command', TEST_QOS)
-        self.node.create_subscription(StewartSensors, 'stewart_sensors', self.sensors.append,
+        self.command_pub = self.node.create_publisher(ValveCommand, VALVE_COMMAND, TEST_QOS)
+        self.node.create_subscription(StewartSensors, STEWART_SENSORS, self.sensors.append,
                                       TEST_QOS)
         self.node.create_subscription(PlatformPoseEstimate, 'stewart_ground_truth',
                                       self.truth.append, TEST_QOS)
-        self.node.create_subscription(PlantStatus, 'plant_status', self.statuses.append,
+        self.node.create_subscription(PlantStatus, PLANT_STATUS, self.statuses.append,
                                       TEST_QOS)
 
     def answer(self, sequence: int, current) -> None:

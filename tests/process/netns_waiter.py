@@ -12,6 +12,7 @@ import sys
 import time
 
 import rclpy
+from hydraulic_common.core.topics import VALVE_COMMAND, recorded
 from hydraulic_common.qos import RECORDER_QOS
 from hydraulic_interfaces.msg import ValveCommand
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -23,7 +24,7 @@ def main() -> int:
     rclpy.init()
     node = rclpy.create_node('netns_waiter')
     received = [0]
-    node.create_subscription(ValveCommand, '/valve_command',
+    node.create_subscription(ValveCommand, recorded(VALVE_COMMAND),
                              lambda _message: received.__setitem__(0, received[0] + 1),
                              RECORDER_QOS)
     ready = [len(sys.argv) < 4]

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import pytest
 
+from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, VALVE_COMMAND, recorded
 from hydraulic_scenarios.launch_free import ProcessGroup, ros_args
 from hydraulic_recording.bag import read_messages
 from watchdog_readoff import plant_run
@@ -105,8 +106,8 @@ def test_loop_across_two_hosts_and_a_cut_link(tmp_path, two_hosts):
     with ProcessGroup(tmp_path / 'logs') as group:
         recorder = group.start(
             'bag_recorder', 'hydraulic_recording', 'bag_recorder',
-            ros_args({'topics': ['/actuator_state', '/valve_command', '/plant_status',
-                                 '/force_controller/status'],
+            ros_args({'topics': [recorded(ACTUATOR_STATE), recorded(VALVE_COMMAND),
+                                 recorded(PLANT_STATUS), '/force_controller/status'],
                       'output_path': str(bag)}), prefix=_prefix(two_hosts, 'io'))
         plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
                             ros_args({**EVERY_SAMPLE, **MOVING_LOAD}),
@@ -126,10 +127,10 @@ def test_loop_across_two_hosts_and_a_cut_link(tmp_path, two_hosts):
         for node in (controller, plant, recorder):
             assert group.stop(node, signal.SIGINT) == 0, node.log_tail()
 
-    topics = read_messages(bag, ['/actuator_state', '/valve_command',
+    topics = read_messages(bag, [recorded(ACTUATOR_STATE), recorded(VALVE_COMMAND),
                                  '/force_controller/status'])
     # Recorder and plant share a host: nothing lost, the cut or not (plant_run asserts it).
-    run = plant_run(message for _t, message in topics['/actuator_state'])
+    run = plant_run(message for _t, message in topics[recorded(ACTUATOR_STATE)])
     assert run.commanded(run.stamps_s < cut_at), 'no command crossed the link'
 
     # As for a killed controller (tests/process/test_faults.py).

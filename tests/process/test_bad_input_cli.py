@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from hydraulic_common.core.topics import CRANE_JOINT_MEASUREMENT, recorded
 from hydraulic_scenarios.launch_free import child_environment, executable_command
 
 REPO = Path(__file__).resolve().parents[2]
@@ -52,7 +53,7 @@ CASES = [
     ('crane_identify_bag', ['MISSING'], 'MISSING'),
     ('crane_identify_bag', ['EMPTY'], 'EMPTY'),
     ('crane_identify_bag', ['TEXT'], 'TEXT'),
-    ('crane_identify_bag', ['FORCE_BAG'], '/crane_joint_measurement'),
+    ('crane_identify_bag', ['FORCE_BAG'], recorded(CRANE_JOINT_MEASUREMENT)),
     ('crane_identify_bag', ['FORCE_BAG', '--valve-index', 'abc'], "--valve-index: 'abc'"),
     ('crane_identify_bag', ['FORCE_BAG', '--frequency', '-1'], "--frequency: '-1'"),
     ('crane_identify_bag', ['FORCE_BAG', '--start', 'nan'], "--start: 'nan'"),

@@ -9,6 +9,7 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
+from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, recorded
 from hydraulic_interfaces.msg import PlantStatus
 from hydraulic_interfaces.srv import IdentifyMinimalModel
 from rcl_interfaces.srv import GetParameters
@@ -64,7 +65,7 @@ def test_each_node_has_its_own_names_parameters_and_services(tmp_path):
             assert '/plant_sim/start' not in services
             # Topics follow each node's own namespace: the renamed controller is at the root.
             probe.wait_until(lambda: probe.subscribers('/left/actuator_state')
-                             == {'force_controller'} and probe.subscribers('/actuator_state')
+                             == {'force_controller'} and probe.subscribers(recorded(ACTUATOR_STATE))
                              == {'other_controller'}, 30.0, 'the subscriptions', group)
             assert probe.publishers('/left/actuator_state') == {'plant_sim'}
             assert group.stop(composed, signal.SIGINT) == 0
@@ -86,7 +87,7 @@ def test_the_identifier_composed_answers_while_the_loop_runs(tmp_path):
                  + ros_args({'reference_force_n': 500.0}) + ['--', 'identifier'])
     probe = GraphProbe('compose_identify_probe', sim_time_topic=None)
     statuses: list[PlantStatus] = []
-    probe.node.create_subscription(PlantStatus, '/plant_status', statuses.append, 10)
+    probe.node.create_subscription(PlantStatus, recorded(PLANT_STATUS), statuses.append, 10)
     try:
         with ProcessGroup(tmp_path / 'logs') as group:
             composed = group.start('composed', 'hydraulic_scenarios', 'compose', arguments)

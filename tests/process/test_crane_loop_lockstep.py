@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from hydraulic_common.core.topics import CRANE_JOINT_MEASUREMENT, VALVE_COMMAND, recorded
 from hydraulic_recording.bag import read_bag
 from hydraulic_scenarios.crane_runs import (IdentificationRun, TrackingRun, run_identification,
                                             run_tracking)
@@ -25,12 +26,13 @@ def test_excitation_recorded_in_lockstep_identifies_the_plant(tmp_path):
     for name in ('fig3_stroke_fit.png', 'fig4_convergence.png', 'fig5_residuals.png'):
         assert (tmp_path / name).is_file()
     messages = read_bag(tmp_path / 'bag', {
-        '/valve_command': 'hydraulic_interfaces/msg/ValveCommand',
-        '/crane_joint_measurement': 'hydraulic_interfaces/msg/CraneJointMeasurement'}).messages
-    sequences = sorted({m.sequence for m in messages['/crane_joint_measurement']})
+        recorded(VALVE_COMMAND): 'hydraulic_interfaces/msg/ValveCommand',
+        recorded(CRANE_JOINT_MEASUREMENT): 'hydraulic_interfaces/msg/CraneJointMeasurement',
+    }).messages
+    sequences = sorted({m.sequence for m in messages[recorded(CRANE_JOINT_MEASUREMENT)]})
     assert len(sequences) >= 7200 and sequences[0] == 0   # see the recorder note below
     answered = {}
-    for command in messages['/valve_command']:
+    for command in messages[recorded(VALVE_COMMAND)]:
         answered.setdefault(command.sensor_sequence, command.current[0])
     assert max(answered) == 8000 and answered[8000] == 0.0   # ends with the valve closed
     assert max(abs(u) for u in answered.values()) == pytest.approx(0.8, rel=1e-3)

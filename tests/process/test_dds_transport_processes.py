@@ -29,6 +29,7 @@ import pytest
 from hydraulic_common.core.dds_transport import (
     NORMAL_PRIORITY_THREADS, PROFILE_VARIABLE, RANGE_VARIABLE, mapped_shared_memory,
     shared_memory_environment, thread_policies, udp_sockets_off_loopback)
+from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND, recorded
 from hydraulic_scenarios.launch_free import (GraphProbe, ProcessGroup, child_environment,
                                              process_group_members, ros_args)
 from plant_parameters import EVERY_SAMPLE
@@ -64,7 +65,7 @@ def _mapped_by_others(names: set[str], ours: set[int]) -> set[str]:
 
 def _start_graph(group: ProcessGroup, tmp_path: Path):
     recorder = group.start('bag_recorder', 'hydraulic_recording', 'bag_recorder',
-                           ros_args({'topics': ['/actuator_state', '/valve_command'],
+                           ros_args({'topics': [recorded(ACTUATOR_STATE), recorded(VALVE_COMMAND)],
                                      'output_path': str(tmp_path / 'bag')}))
     plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
                         ros_args({'model': 'force_actuator', **EVERY_SAMPLE}),

@@ -24,6 +24,9 @@ import numpy as np
 import pytest
 
 from hydraulic_common.conversions import stamp_to_seconds
+from hydraulic_common.core.topics import (ACTUATOR_STATE, CRANE_JOINT_MEASUREMENT,
+                                          FORCE_SENSOR_STATE, PLANT_STATUS, STEWART_SENSORS,
+                                          VALVE_COMMAND, recorded)
 from hydraulic_scenarios.launch_free import GraphProbe, ProcessGroup, ros_args
 from hydraulic_recording.bag import read_messages
 from watchdog_readoff import plant_run
@@ -57,15 +60,15 @@ class Loop:
 
 LOOPS = [
     Loop('force', 'hydraulic_controllers', 'force_controller', 'force_actuator',
-         'actuator_state', {'reference_force_n': 500.0}),
+         ACTUATOR_STATE, {'reference_force_n': 500.0}),
     Loop('pwm', 'hydraulic_controllers', 'pwm_force_controller', 'pwm_force_sensor',
-         'force_sensor_state', {}),
+         FORCE_SENSOR_STATE, {}),
     Loop('stewart', 'hydraulic_controllers', 'stewart_controller', 'stewart_platform',
-         'stewart_sensors', {}),
+         STEWART_SENSORS, {}),
     Loop('crane', 'hydraulic_controllers', 'crane_controller', 'crane_joint',
-         'crane_joint_measurement', {}),
+         CRANE_JOINT_MEASUREMENT, {}),
     Loop('excitation', 'hydraulic_identification', 'crane_excitation', 'crane_joint',
-         'crane_joint_measurement', {'exit_when_done': False, 'duration_s': 600.0},
+         CRANE_JOINT_MEASUREMENT, {'exit_when_done': False, 'duration_s': 600.0},
          has_status=False),
 ]
 
@@ -73,7 +76,7 @@ LOOPS = [
 class CommandTap:
     """Every ValveCommand the probe sees, with the probe's wall-clock receive time."""
 
-    def __init__(self, probe: GraphProbe, topic: str = '/valve_command') -> None:
+    def __init__(self, probe: GraphProbe, topic: str = recorded(VALVE_COMMAND)) -> None:
         from hydraulic_common.qos import RECORDER_QOS
         from hydraulic_interfaces.msg import ValveCommand
 
@@ -162,7 +165,7 @@ def test_a_signal_stops_a_valve_owner_with_a_final_zero_command(tmp_path, loop, 
 @pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGTERM],
                          ids=['SIGINT', 'SIGTERM'])
 @pytest.mark.parametrize('package, executable, parameters', [
-    ('hydraulic_recording', 'bag_recorder', {'topics': ['/actuator_state']}),
+    ('hydraulic_recording', 'bag_recorder', {'topics': [recorded(ACTUATOR_STATE)]}),
     ('hydraulic_identification', 'identifier', {}),
     ('stewart_observer', 'pose_observer', {}),
 ], ids=['bag_recorder', 'identifier', 'pose_observer'])
@@ -203,8 +206,9 @@ def _kill_and_restart(out_dir):
         tap = CommandTap(probe)
         with ProcessGroup(out_dir / 'logs') as group:
             recorder = group.start('bag_recorder', 'hydraulic_recording', 'bag_recorder',
-                                   ros_args({'topics': ['/actuator_state', '/valve_command',
-                                                        '/plant_status'],
+                                   ros_args({'topics': [recorded(ACTUATOR_STATE),
+                                                        recorded(VALVE_COMMAND),
+                                                        recorded(PLANT_STATUS)],
                                              'output_path': str(bag)}))
             plant = _start_plant(group, loop.model, start_paused=True, **MOVING_LOAD)
             controller = _start_loop(group, loop)
@@ -227,8 +231,8 @@ def _kill_and_restart(out_dir):
             assert group.stop(recorder, signal.SIGINT) == 0, recorder.log_tail()
     finally:
         probe.close()
-    run = plant_run(message for _t, message in read_messages(bag, ['/actuator_state'])
-                    ['/actuator_state'])
+    run = plant_run(message for _t, message in read_messages(bag, [recorded(ACTUATOR_STATE)])
+                    [recorded(ACTUATOR_STATE)])
     return run, killed_at, restarted_at, restart_stopped_at
 
 

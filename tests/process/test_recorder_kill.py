@@ -19,12 +19,13 @@ import numpy as np
 import pytest
 from ruamel.yaml import YAML
 
+from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, recorded
 from hydraulic_scenarios.launch_free import (GraphProbe, ProcessGroup, child_environment,
                                              executable_command, ros_args)
 from hydraulic_recording.bag import COUNTS_FILE, BagError, read_bag
 from plant_parameters import EVERY_SAMPLE
 
-STATE = '/actuator_state'
+STATE = recorded(ACTUATOR_STATE)
 FLUSH_PERIOD_S = 0.5
 RATE_HZ = 1000.0   # plant_sim's default sample rate
 
@@ -42,7 +43,7 @@ def _follow(probe: GraphProbe) -> list[int]:
 
 def _recorder(group: ProcessGroup, name: str, bag: Path, storage: str):
     return group.start(name, 'hydraulic_recording', 'bag_recorder', ros_args({
-        'topics': [STATE, '/plant_status'], 'output_path': str(bag), 'storage': storage,
+        'topics': [STATE, recorded(PLANT_STATUS)], 'output_path': str(bag), 'storage': storage,
         'flush_period_s': FLUSH_PERIOD_S}) + ['-r', f'__node:={name}'])
 
 

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, recorded
 from hydraulic_scenarios.launch_free import GraphProbe, ProcessGroup, executable_command, ros_args
 from hydraulic_recording.bag import read_messages
 from plant_parameters import EVERY_SAMPLE
@@ -67,7 +68,8 @@ def _record_realtime_plant(tmp_path: Path, storage: str, stop_signal: int):
     try:
         with ProcessGroup(tmp_path / 'logs') as group:
             recorder = group.start('bag_recorder', 'hydraulic_recording', 'bag_recorder',
-                                   ros_args({'topics': ['/actuator_state', '/plant_status'],
+                                   ros_args({'topics': [recorded(ACTUATOR_STATE),
+                                                        recorded(PLANT_STATUS)],
                                              'output_path': str(bag), 'storage': storage}))
             plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
                                 ros_args(EVERY_SAMPLE))
@@ -86,7 +88,7 @@ def _record_realtime_plant(tmp_path: Path, storage: str, stop_signal: int):
 def test_ctrl_c_during_recording_leaves_a_complete_bag(tmp_path, storage):
     bag, log = _record_realtime_plant(tmp_path, storage, signal.SIGINT)
     assert (bag / 'metadata.yaml').is_file()
-    messages = read_messages(bag, ['/actuator_state'])['/actuator_state']
+    messages = read_messages(bag, [recorded(ACTUATOR_STATE)])[recorded(ACTUATOR_STATE)]
     sequences = np.array([message.sequence for _, message in messages])
     assert len(sequences) > 200
     # Nothing lost between the first and the last recorded sample, and the recorder's own
@@ -98,7 +100,7 @@ def test_ctrl_c_during_recording_leaves_a_complete_bag(tmp_path, storage):
 
 def test_sigterm_during_recording_leaves_a_complete_bag(tmp_path):
     bag, _log = _record_realtime_plant(tmp_path, 'mcap', signal.SIGTERM)
-    assert len(read_messages(bag, ['/actuator_state'])['/actuator_state']) > 200
+    assert len(read_messages(bag, [recorded(ACTUATOR_STATE)])[recorded(ACTUATOR_STATE)]) > 200
 
 
 @pytest.mark.parametrize('package, executable', [

@@ -23,6 +23,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from hydraulic_common.core.topics import (ACTUATOR_STATE, CRANE_JOINT_MEASUREMENT, PLANT_STATUS,
+                                          VALVE_COMMAND, recorded)
 from hydraulic_scenarios.launch_free import ProcessGroup, child_environment, ros_args
 
 REPO = Path(__file__).resolve().parents[2]
@@ -389,12 +391,13 @@ def test_bag_info_prints_rosbag2_s_layout() -> None:
         assert kind.startswith('Type: hydraulic_interfaces/msg/') and \
             form == 'Serialization Format: cdr', topic
         counts[name.removeprefix('Topic: ')] = int(count.removeprefix('Count: '))
-    assert set(counts) == {'/actuator_state', '/plant_status', '/valve_command',
-                           '/force_controller/status'}
-    assert counts['/actuator_state'] == 4001 and counts['/plant_status'] == 41
+    assert set(counts) == {recorded(ACTUATOR_STATE), recorded(PLANT_STATUS),
+                           recorded(VALVE_COMMAND), '/force_controller/status'}
+    assert counts[recorded(ACTUATOR_STATE)] == 4001 and counts[recorded(PLANT_STATUS)] == 41
     assert lines[8] == f'Messages:          {sum(counts.values())}'
     assert lines[13:] == ['Service:           0', 'Service information: ']
     names = ros2('bag', 'info', '-t', 'bags/crane_excitation_0p1hz')
-    assert sorted(names.stdout.split()) == ['/crane_joint_measurement', '/valve_command'], names
+    assert sorted(names.stdout.split()) == [recorded(CRANE_JOINT_MEASUREMENT),
+                                            recorded(VALVE_COMMAND)], names
     missing = ros2('bag', 'info', 'no_such_bag')
     assert missing.returncode == 1 and 'no_such_bag' in missing.stderr

@@ -15,9 +15,11 @@ import sys
 from pathlib import Path
 
 from bench.soak import judge
+from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, VALVE_COMMAND, recorded
 
 REPO = Path(__file__).resolve().parents[2]
-TOPICS = ('/actuator_state', '/valve_command', '/plant_status', '/force_controller/status')
+TOPICS = (recorded(ACTUATOR_STATE), recorded(VALVE_COMMAND), recorded(PLANT_STATUS),
+          '/force_controller/status')
 
 
 def _clean_report() -> dict:
@@ -48,7 +50,7 @@ def test_judge_passes_a_clean_report_and_fails_each_criterion():
     grown['processes']['bag_recorder']['rss_growth'] = 0.08
     assert [c for c in _failed(grown) if c.startswith('RSS growth')]
     lossy = _clean_report()
-    lossy['lost']['/valve_command']['lost'] = 3
+    lossy['lost'][recorded(VALVE_COMMAND)]['lost'] = 3
     assert _failed(lossy) == ['0 messages lost']
     slow = _clean_report()
     slow['watchdog']['kill_to_zero_ms'] = [26.0, 30.0]
