@@ -3,7 +3,7 @@
 <package format="3">
   <name>hydraulic_controllers</name>
   <version>0.1.0</version>
-  <description>Hydraulic controller nodes: Conrad and Jensen force control (and later crane minimal-model, PWM force sensor, Stewart backstepping).</description>
+  <description>Hydraulic controller nodes: Conrad and Jensen force control, crane minimal-model control, PWM force sensor control, Stewart backstepping.</description>
   <maintainer email="maintainers@users.noreply.hydraulicforce.example">Hydraulic control maintainers</maintainer>
   <license>Apache-2.0</license>
 

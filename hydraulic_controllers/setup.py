@@ -18,8 +18,8 @@ setup(
     maintainer='Hydraulic control maintainers',
     maintainer_email='maintainers@users.noreply.hydraulicforce.example',
     description=(
-        'Hydraulic controller nodes: Conrad & Jensen force control (and later crane '
-        'minimal-model, PWM force sensor, Stewart backstepping).'),
+        'Hydraulic controller nodes: Conrad & Jensen force control, crane minimal-model '
+        'control, PWM force sensor control, Stewart backstepping.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -3,7 +3,7 @@
 <package format="3">
   <name>hydraulic_plant_sim</name>
   <version>0.1.0</version>
-  <description>Hydraulic plant simulator node: Conrad and Jensen force actuator (and later crane joint, PWM force sensor, Stewart platform), realtime or lockstep at 1 kHz.</description>
+  <description>Hydraulic plant simulator node: Conrad and Jensen force actuator, crane joint, PWM force sensor and Stewart platform, realtime or lockstep at 1 kHz.</description>
   <maintainer email="maintainers@users.noreply.hydraulicforce.example">Hydraulic control maintainers</maintainer>
   <license>Apache-2.0</license>
 

@@ -18,8 +18,8 @@ setup(
     maintainer='Hydraulic control maintainers',
     maintainer_email='maintainers@users.noreply.hydraulicforce.example',
     description=(
-        'Hydraulic plant simulator node: Conrad & Jensen force actuator (and later crane '
-        'joint, PWM force sensor, Stewart platform), realtime or lockstep at 1 kHz.'),
+        'Hydraulic plant simulator node: Conrad & Jensen force actuator, crane joint, PWM '
+        'force sensor and Stewart platform, realtime or lockstep at 1 kHz.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -1,3 +1,3 @@
-"""Hydraulic controller nodes: Conrad & Jensen force control (and later crane minimal-model, PWM
-force sensor, Stewart backstepping).
+"""Hydraulic controller nodes: Conrad & Jensen force control, crane minimal-model control, PWM
+force sensor control, Stewart backstepping.
 """

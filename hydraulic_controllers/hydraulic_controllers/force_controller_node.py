@@ -251,9 +251,6 @@ class ForceControllerNode(ControllerNode):
         status.measured[0] = sample.force
         status.error[0] = self._reference_n - sample.force
 
-    # The sample callback's name before the template (tests call it directly).
-    _on_state = ControllerNode._on_sample
-
     def on_stop(self, acked: bool, plant_gone: bool) -> None:
         self.get_logger().info(f'answered {self._cycles} samples; final command 0 A')
 

@@ -173,9 +173,6 @@ class PwmForceControllerNode(ControllerNode):
             if law.feedback == 'deflection' else measured
         status.error[0] = status.reference[0] - status.measured[0]
 
-    # The sample callback's name before the template (tests call it directly).
-    _on_state = ControllerNode._on_sample
-
     def on_stop(self, acked: bool, plant_gone: bool) -> None:
         self.get_logger().info(
             f'answered {self._cycles} samples at {self._controller.control_instants} control '

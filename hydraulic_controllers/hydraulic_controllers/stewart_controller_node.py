@@ -290,9 +290,6 @@ class StewartControllerNode(ControllerNode):
         force.value = [float(v) for v in desired]
         self._desired_pub.publish(force)
 
-    # The sample callback's name before the template (tests call it directly).
-    _on_sensors = ControllerNode._on_sample
-
     def on_stop(self, acked: bool, plant_gone: bool) -> None:
         cycles = max(self._cycles, 1)
         self.get_logger().info(

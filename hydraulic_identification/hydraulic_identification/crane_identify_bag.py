@@ -219,7 +219,8 @@ def main(argv: list[str] | None = None) -> int:
           f'({args.sample_times} sample times)')
     out = args.out or Path('out/crane_identify_bag') / args.bag.resolve().name
     out.mkdir(parents=True, exist_ok=True)
-    # The minimal fit's keys at the top (as before), the choice beside them.
+    # The minimal fit's keys at the top (what a reader of a minimal fit looks for), the choice
+    # beside them.
     result = fit.as_dict() | {'sample_times': args.sample_times,
                               'selection': selection.as_dict()}
     write_atomically(out / 'identification.json', json.dumps(result, indent=2) + '\n')

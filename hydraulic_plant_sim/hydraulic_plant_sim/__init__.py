@@ -1,3 +1,3 @@
-"""Hydraulic plant simulator node: Conrad & Jensen force actuator (and later crane joint, PWM force
-sensor, Stewart platform), realtime or lockstep at 1 kHz.
+"""Hydraulic plant simulator node: Conrad & Jensen force actuator, crane joint, PWM force sensor
+and Stewart platform, realtime or lockstep at 1 kHz.
 """

@@ -111,16 +111,16 @@ def _stewart_sample(rng, k):
 CONTROLLERS = [
     # (node class, parameters, sample callback, sample maker, limit, samples, reference width)
     (ForceControllerNode, {'strategy': 'state_feedback_integral_velocity_ff',
-                           'feedforward_model': 'orifice'}, '_on_state', _force_sample,
+                           'feedforward_model': 'orifice'}, '_on_sample', _force_sample,
      0.02, 5000, 1),
     (ForceControllerNode, {'strategy': 'force_feedback', 'integral_gain_a_per_n_s': 1e-4},
-     '_on_state', _force_sample, 0.02, 5000, 1),
+     '_on_sample', _force_sample, 0.02, 5000, 1),
     (PwmForceControllerNode, {'strategy': 'pi', 'disturbance_feedforward': True,
-                              'control_rate_hz': 1000.0}, '_on_state', _pwm_sample,
+                              'control_rate_hz': 1000.0}, '_on_sample', _pwm_sample,
      0.01325, 5000, 1),
     (CraneControllerNode, {'trajectory': 'topic'}, '_on_sample', _crane_sample, 1.0, 5000, 1),
     (StewartControllerNode, {'start_when_converged': False, 'reference_source': 'topic'},
-     '_on_sensors', _stewart_sample, 0.01, 1500, 6),
+     '_on_sample', _stewart_sample, 0.01, 1500, 6),
     (CraneExcitationNode, {'exit_when_done': False, 'duration_s': 1e6}, '_on_sample', _crane_sample,
      1.0, 5000, 0),
 ]

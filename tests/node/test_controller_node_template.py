@@ -228,7 +228,7 @@ def test_pwm_controller_answers_a_non_finite_reading_between_instants_with_zero(
         for sequence, deflection in enumerate([1e-3, math.nan]):
             message = ForceSensorState(sequence=sequence, deflection=deflection)
             seconds_to_stamp(now_s + sequence * 1e-3, message.header.stamp)
-            node._on_state(message)
+            node._on_sample(message)
         assert out.commands[0][1][0] != 0.0
         assert out.commands[1] == (1, [0.0])
         assert out.statuses[1][2] == INVALID_SENSOR

@@ -9,8 +9,8 @@ The matrix exponential is numpy's own (:func:`expm`): the matrices are small and
 whose thread pool cost 50 ms a call on a loaded machine - too much for a design that runs in a
 controller's loop thread when a parameter changes. The PWM plant's 12-state single-rod model
 (:mod:`hydraulic_plant_sim.core.pwm_force_sensor`) is in SI units, badly scaled, and keeps
-scipy's Pade-based ``expm``: through this one its equal-area case no longer matched the
-single-area model to 1e-9 (``tests/core/test_pwm_force_sensor_single_rod.py``).
+scipy's Pade-based ``expm``: with numpy's its equal-area case does not match the single-area
+model to 1e-9 (``tests/core/test_pwm_force_sensor_single_rod.py``).
 """
 
 from __future__ import annotations
