@@ -43,6 +43,7 @@ import numpy as np
 from hydraulic_common.atomic_file import write_atomically
 from hydraulic_common.cli import (ArgumentParser, env_default, non_negative_int,
                                   output_directory, positive_float)
+from hydraulic_common.core.plotting import headless_pyplot
 from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, VALVE_COMMAND, recorded
 from hydraulic_scenarios.launch_free import (GraphProbe, LaunchError, ProcessGroup,
                                              child_environment, ros_args)
@@ -770,9 +771,7 @@ def format_summary(report: dict, verdicts: list[tuple[str, bool, str]]) -> str:
 
 def plot_report(report: dict, path: Path) -> Path:
     """RSS and fds per process over time, rate and stale share per window, kill -> 0 A."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = headless_pyplot()
 
     figure, axes = plt.subplots(5, 1, figsize=(9, 13), constrained_layout=True)
     for name, entry in report['processes'].items():

@@ -234,13 +234,8 @@ def step_study(out: Path, frequencies=(10.0, 50.0, 100.0, 200.0), step_m: float 
 
 
 # --- plots -------------------------------------------------------------------------------
-def _pyplot():
-    plt = headless_pyplot()
-    return plt
-
-
 def plot_pulse(results: dict, path: Path) -> None:
-    plt = _pyplot()
+    plt = headless_pyplot()
     figure, (band_axis, trace_axis) = plt.subplots(1, 2, figsize=(12, 4.8))
     markers = {'paper_p': 'o-', 'pi': 's--', 'p_feedforward': '^:', 'three_level_pwm': 'd-.',
                'pulse_amplitude_1ma': 'v:'}
@@ -279,7 +274,7 @@ def plot_pulse(results: dict, path: Path) -> None:
 
 
 def plot_disturbance(results: dict, path: Path) -> None:
-    plt = _pyplot()
+    plt = headless_pyplot()
     figure, axis = plt.subplots(figsize=(7.5, 4.8))
     for variant, data in results['variants'].items():
         axis.plot([r['frequency_hz'] for r in data['rows']], [r['ratio'] for r in data['rows']],
@@ -300,7 +295,7 @@ def plot_disturbance(results: dict, path: Path) -> None:
 
 
 def plot_step(results: dict, path: Path) -> None:
-    plt = _pyplot()
+    plt = headless_pyplot()
     figure, (position_axis, current_axis) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
     for frequency, (t, position, current) in results['traces'].items():
         position_axis.plot(t, position * 1e3, lw=0.8, label=f'{frequency:g} Hz')
