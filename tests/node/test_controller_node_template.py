@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import pytest
 from rclpy.parameter import Parameter
 
+from hydraulic_common.core.topics import ACTUATOR_STATE
 from hydraulic_common.diagnostics import diagnostics_parameter_rows
 from hydraulic_common.controller_guard import GuardConfig, InputRejected
 from hydraulic_common.controller_node import INVALID_SENSOR, ControllerNode, Cycle
@@ -48,7 +49,7 @@ class StandInConfig:
 
 class StandIn(ControllerNode):
     parameters = STAND_IN_PARAMETERS
-    sample_type, sample_topic = ActuatorState, 'actuator_state'
+    sample_type, sample_topic = ActuatorState, ACTUATOR_STATE
 
     def __init__(self, **kwargs) -> None:
         self.resumed_at: list[float] = []
@@ -227,7 +228,7 @@ def test_pwm_controller_answers_a_non_finite_reading_between_instants_with_zero(
         for sequence, deflection in enumerate([1e-3, math.nan]):
             message = ForceSensorState(sequence=sequence, deflection=deflection)
             seconds_to_stamp(now_s + sequence * 1e-3, message.header.stamp)
-            node._on_state(message)
+            node._on_sample(message)
         assert out.commands[0][1][0] != 0.0
         assert out.commands[1] == (1, [0.0])
         assert out.statuses[1][2] == INVALID_SENSOR

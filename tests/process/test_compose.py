@@ -11,6 +11,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+from hydraulic_common.core.topics import (ACTUATOR_STATE, PLANT_STATUS, VALVE_COMMAND,
+                                          recorded)
 from hydraulic_interfaces.msg import ActuatorState, PlantStatus, ValveCommand
 from hydraulic_interfaces.srv import IdentifyMinimalModel
 from rcl_interfaces.srv import GetParameters
@@ -67,7 +69,7 @@ def test_each_node_has_its_own_names_parameters_and_services(tmp_path):
             assert '/plant_sim/start' not in services
             # Topics follow each node's own namespace: the renamed controller is at the root.
             probe.wait_until(lambda: probe.subscribers('/left/actuator_state')
-                             == {'force_controller'} and probe.subscribers('/actuator_state')
+                             == {'force_controller'} and probe.subscribers(recorded(ACTUATOR_STATE))
                              == {'other_controller'}, 30.0, 'the subscriptions', group)
             assert probe.publishers('/left/actuator_state') == {'plant_sim'}
             assert group.stop(composed, signal.SIGINT) == 0
@@ -89,7 +91,7 @@ def test_the_identifier_composed_answers_while_the_loop_runs(tmp_path):
                  + ros_args({'reference_force_n': 500.0}) + ['--', 'identifier'])
     probe = GraphProbe('compose_identify_probe', sim_time_topic=None)
     statuses: list[PlantStatus] = []
-    probe.node.create_subscription(PlantStatus, '/plant_status', statuses.append, 10)
+    probe.node.create_subscription(PlantStatus, recorded(PLANT_STATUS), statuses.append, 10)
     try:
         with ProcessGroup(tmp_path / 'logs') as group:
             composed = group.start('composed', 'hydraulic_scenarios', 'compose', arguments)
@@ -165,16 +167,16 @@ def test_composed_realtime_answers_every_sample_within_its_step_by_a_call(tmp_pa
     probe = GraphProbe('compose_direct_probe', sim_time_topic=None)
     states: list[int] = []
     commands: list[int] = []
-    probe.node.create_subscription(ActuatorState, '/actuator_state',
+    probe.node.create_subscription(ActuatorState, ACTUATOR_STATE,
                                    lambda m: states.append(m.sequence), STREAM_SUBSCRIBER_QOS)
-    probe.node.create_subscription(ValveCommand, '/valve_command',
+    probe.node.create_subscription(ValveCommand, VALVE_COMMAND,
                                    lambda m: commands.append(m.sensor_sequence),
                                    STREAM_SUBSCRIBER_QOS)
     try:
         with ProcessGroup(tmp_path / 'logs') as group:
             composed = group.start('composed', 'hydraulic_scenarios', 'compose', arguments)
-            probe.wait_until(lambda: probe.publishers('/valve_command') == {'force_controller'}
-                             and len(probe.subscribers('/actuator_state')) == 2, 30.0,
+            probe.wait_until(lambda: probe.publishers(VALVE_COMMAND) == {'force_controller'}
+                             and len(probe.subscribers(ACTUATOR_STATE)) == 2, 30.0,
                              'the composed nodes and the probe matched', group)
             probe.spin_for(0.5)
             probe.call_trigger('/plant_sim/start', 30.0)

@@ -10,7 +10,9 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hydraulic_common.conversions import seconds_to_stamp
-from hydraulic_identification.excitation_node import ExcitationConfig, ExcitationNode
+from hydraulic_common.core.topics import CRANE_JOINT_MEASUREMENT, VALVE_COMMAND
+from hydraulic_identification.crane_excitation_node import (CraneExcitationConfig,
+                                                            CraneExcitationNode)
 from hydraulic_interfaces.msg import CraneJointMeasurement, ValveCommand
 from sim_clock import SIM_TIME, SimClock
 
@@ -22,20 +24,20 @@ AMPLITUDE, FREQUENCY_HZ, DURATION_S = 0.5, 50.0, 0.0035
 
 @pytest.fixture
 def loop(ros_context, ros_executor, spin_until):
-    excitation = ExcitationNode(context=ros_context, parameter_overrides=[
+    excitation = CraneExcitationNode(context=ros_context, parameter_overrides=[
         Parameter('amplitude', value=AMPLITUDE), Parameter('frequency_hz', value=FREQUENCY_HZ),
         Parameter('duration_s', value=DURATION_S), Parameter('valve_count', value=2),
         Parameter('valve_index', value=1), SIM_TIME])
     plant = rclpy.create_node('fake_crane_plant', context=ros_context)
     commands: list[ValveCommand] = []
-    publisher = plant.create_publisher(CraneJointMeasurement, 'crane_joint_measurement', QOS)
-    plant.create_subscription(ValveCommand, 'valve_command', commands.append, QOS)
+    publisher = plant.create_publisher(CraneJointMeasurement, CRANE_JOINT_MEASUREMENT, QOS)
+    plant.create_subscription(ValveCommand, VALVE_COMMAND, commands.append, QOS)
     clock = SimClock(plant, spin_until)
     clock.watched.append(excitation)
     ros_executor.add_node(excitation)
     ros_executor.add_node(plant)
     assert spin_until(lambda: publisher.get_subscription_count() >= 1
-                      and plant.count_publishers('valve_command') >= 1)
+                      and plant.count_publishers(VALVE_COMMAND) >= 1)
 
     def sample(sequence: int) -> ValveCommand:
         message = CraneJointMeasurement(sequence=sequence, stroke=0.3)
@@ -85,11 +87,11 @@ def test_shutdown_sends_a_final_zero_answering_the_last_sample(loop, spin_until)
 
 def test_the_ramp_waveform_rises_linearly_from_the_offset():
     # Paper Fig. 7: a low-rate input ramp from rest; 0 again from duration_s on.
-    config = ExcitationConfig(amplitude=0.5, frequency_hz=1.0, offset=0.1, duration_s=2.0,
+    config = CraneExcitationConfig(amplitude=0.5, frequency_hz=1.0, offset=0.1, duration_s=2.0,
                               valve_count=1, valve_index=0, exit_when_done=True,
                               waveform='ramp')
     assert [config.input_at(t) for t in (0.0, 1.0, 1.5)] == pytest.approx([0.1, 0.35, 0.475])
     assert config.input_at(2.0) == 0.0 and config.input_at(-0.1) == 0.0
     with pytest.raises(ValueError, match='waveform'):
-        ExcitationConfig(amplitude=0.5, frequency_hz=1.0, offset=0.0, duration_s=2.0,
+        CraneExcitationConfig(amplitude=0.5, frequency_hz=1.0, offset=0.0, duration_s=2.0,
                          valve_count=1, valve_index=0, exit_when_done=True, waveform='square')
