@@ -472,7 +472,6 @@ def _reap(group, leaving: list) -> list:
             node.kill()
         node.process.wait()
         node.returncode = 0        # stopped on purpose
-        group.nodes.remove(node)
     return still
 
 
@@ -507,59 +506,71 @@ def run_storm(config: str, kills: int, kill_period_s: float, out: Path) -> dict:
     loads: list[float] = []
     victims_killed: dict[str, int] = {v: 0 for v in VICTIMS}
     leaving: list = []             # graceful: victims told to stop, not yet exited
-    with ProcessGroup(out / 'logs', env=env, stop_timeout_s=30.0) as group:
-        controller = _start_module(group, 'force_controller', [
-            'controller', str(controller_out), capacity, *ros_args(_controller_parameters())],
-            prefix=_LOOP)
-        time.sleep(1.0)            # the controller up before the plant's first sample
-        plant = _start_module(group, 'plant_sim', [
-            'plant', str(plant_out), capacity,
-            *ros_args({'mode': 'realtime', 'start_paused': False})], prefix=_LOOP)
-        # The machine's own stalls, measured beside the storm (bench.sleep_floor's bare loop).
-        floor_out = out / 'floor_timing.npz'
-        floor_s = WARMUP_S + (kills + 1) * kill_period_s + 2.0
-        floor = _start_module(group, 'sleep_floor', ['--out', str(floor_out), '--duration',
-                                                     repr(floor_s)], module='bench.sleep_floor',
-                              prefix=_FLOOR)
-        victims = {v: _start_victim(group, v, 0, out) for v in VICTIMS}
-        serial = 1
-        deadline = time.monotonic() + WARMUP_S
-        while time.monotonic() < deadline:
-            group.check_alive()
-            time.sleep(0.1)
-        next_kill = time.monotonic()
-        for kill in range(kills):
-            victim = VICTIMS[kill % len(VICTIMS)]
-            now = time.monotonic()
-            if next_kill > now:
-                time.sleep(next_kill - now)
-            group.check_alive()
-            kills_ns.append(time.monotonic_ns())
-            kill_victims.append(victim)
-            loads.append(os.getloadavg()[0])
-            leaving = _reap(group, leaving)
-            if action != 'none':
-                if action == 'kill':
-                    _kill(group, victims[victim])
-                else:
-                    # SIGINT, and the replacement at once: a slow exit does not shift the
-                    # storm's schedule (the old one is reaped at the next instants)
-                    victims[victim].signal(signal.SIGINT)
-                    leaving.append((victims[victim], time.monotonic() + LEAVE_TIMEOUT_S))
-                victims[victim] = _start_victim(group, victim, serial, out)
-                serial += 1
-                victims_killed[victim] += 1
-            _progress(f'{config}: {action} {kill + 1}/{kills} {victim} '
-                      f'(load {os.getloadavg()[0]:.2f})')
-            next_kill += kill_period_s
-        time.sleep(max(0.0, next_kill - time.monotonic()))   # the last kill's window
-        for node in [*victims.values(), *(node for node, _ in leaving)]:
-            group.stop(node)
-        floor_deadline = time.monotonic() + 30.0
-        while floor.process.poll() is None and time.monotonic() < floor_deadline:
-            time.sleep(0.1)
-        # the controller first: its last zero command still reaches the plant
-        code = {'force_controller': group.stop(controller), 'plant_sim': group.stop(plant)}
+    try:
+        with ProcessGroup(out / 'logs', env=env, stop_timeout_s=30.0) as group:
+            controller = _start_module(group, 'force_controller', [
+                'controller', str(controller_out), capacity, *ros_args(_controller_parameters())],
+                prefix=_LOOP)
+            time.sleep(1.0)            # the controller up before the plant's first sample
+            plant = _start_module(group, 'plant_sim', [
+                'plant', str(plant_out), capacity,
+                *ros_args({'mode': 'realtime', 'start_paused': False})], prefix=_LOOP)
+            # The machine's own stalls, measured beside the storm (bench.sleep_floor's bare loop).
+            floor_out = out / 'floor_timing.npz'
+            floor_s = WARMUP_S + (kills + 1) * kill_period_s + 2.0
+            floor = _start_module(group, 'sleep_floor', ['--out', str(floor_out), '--duration',
+                                                         repr(floor_s)], module='bench.sleep_floor',
+                                  prefix=_FLOOR)
+            victims = {v: _start_victim(group, v, 0, out) for v in VICTIMS}
+            serial = 1
+            deadline = time.monotonic() + WARMUP_S
+            while time.monotonic() < deadline:
+                group.check_alive()
+                time.sleep(0.1)
+            next_kill = time.monotonic()
+            for kill in range(kills):
+                victim = VICTIMS[kill % len(VICTIMS)]
+                now = time.monotonic()
+                if next_kill > now:
+                    time.sleep(next_kill - now)
+                group.check_alive()
+                kills_ns.append(time.monotonic_ns())
+                kill_victims.append(victim)
+                loads.append(os.getloadavg()[0])
+                leaving = _reap(group, leaving)
+                if action != 'none':
+                    if action == 'kill':
+                        _kill(group, victims[victim])
+                    else:
+                        # SIGINT, and the replacement at once: a slow exit does not shift the
+                        # storm's schedule (the old one is reaped at the next instants)
+                        victims[victim].signal(signal.SIGINT)
+                        # Out of the group's checks: a SIGINT that lands while the victim is
+                        # still importing ends it with 1 (a KeyboardInterrupt), a stop all the same.
+                        group.nodes.remove(victims[victim])
+                        leaving.append((victims[victim], time.monotonic() + LEAVE_TIMEOUT_S))
+                    victims[victim] = _start_victim(group, victim, serial, out)
+                    serial += 1
+                    victims_killed[victim] += 1
+                _progress(f'{config}: {action} {kill + 1}/{kills} {victim} '
+                          f'(load {os.getloadavg()[0]:.2f})')
+                next_kill += kill_period_s
+            time.sleep(max(0.0, next_kill - time.monotonic()))   # the last kill's window
+            for node in victims.values():
+                group.stop(node)
+            for node, _deadline in leaving:
+                group.stop(node)
+                node.returncode = 0
+            leaving = []
+            floor_deadline = time.monotonic() + 30.0
+            while floor.process.poll() is None and time.monotonic() < floor_deadline:
+                time.sleep(0.1)
+            # the controller first: its last zero command still reaches the plant
+            code = {'force_controller': group.stop(controller), 'plant_sim': group.stop(plant)}
+    finally:                       # graceful victims still leaving when a check failed
+        for node, _deadline in leaving:
+            if node.process.poll() is None:
+                node.kill()
     period_ns = int(kill_period_s * 1e9)
     result = {'action': action, 'transport': TRANSPORTS[config],
               'kills_done': len(kills_ns), 'victims_killed': victims_killed,
