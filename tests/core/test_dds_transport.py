@@ -260,9 +260,10 @@ def test_a_profile_without_the_thread_blocks_is_refused():
         dds_transport.realtime_profile_text(50, '<dds></dds>')
 
 
-def test_a_realtime_process_selects_the_realtime_profile(tmp_path):
-    """In a child (the scheduling policy is the process's): SCHED_FIFO 30 granted, the
-    environment's profile becomes the copy with the service threads at 20."""
+def test_a_realtime_process_selects_the_realtime_profile_on_request(tmp_path):
+    """In a child (the scheduling policy is the process's): SCHED_FIFO 30 granted and
+    HYDRAULIC_DDS_SERVICE_THREADS=below_loop, the environment's profile becomes the copy with
+    the service threads at 20."""
     import subprocess
     import sys
 
@@ -273,6 +274,7 @@ def test_a_realtime_process_selects_the_realtime_profile(tmp_path):
             'print(env[\'FASTRTPS_DEFAULT_PROFILES_FILE\'])\n')
     env = dds_transport.loopback_environment()
     env['HYDRAULIC_REALTIME_PRIORITY'] = '30'
+    env['HYDRAULIC_DDS_SERVICE_THREADS'] = 'below_loop'
     result = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
                             text=True, timeout=60)
     assert result.returncode == 0, result.stderr
@@ -287,9 +289,32 @@ def test_a_realtime_process_selects_the_realtime_profile(tmp_path):
 def test_a_normal_process_keeps_the_shipped_profile():
     from hydraulic_common.realtime import apply_realtime_priority
 
-    env = dds_transport.loopback_environment({'HYDRAULIC_REALTIME_PRIORITY': '0'})
+    env = dds_transport.loopback_environment({'HYDRAULIC_REALTIME_PRIORITY': '0',
+                                              'HYDRAULIC_DDS_SERVICE_THREADS': 'below_loop'})
     assert apply_realtime_priority(env) == ''
     assert env[dds_transport.PROFILE_VARIABLE] == str(dds_transport.loopback_profile())
+
+
+def test_by_default_a_realtime_process_keeps_the_shipped_profile():
+    import subprocess
+    import sys
+
+    code = ('import os\n'
+            'from hydraulic_common.realtime import apply_realtime_priority\n'
+            'env = dict(os.environ)\n'
+            'print(apply_realtime_priority(env))\n'
+            'print(env[\'FASTRTPS_DEFAULT_PROFILES_FILE\'])\n')
+    env = dds_transport.loopback_environment()
+    env['HYDRAULIC_REALTIME_PRIORITY'] = '30'
+    env.pop('HYDRAULIC_DDS_SERVICE_THREADS', None)
+    result = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    said, profile = result.stdout.splitlines()
+    if 'refused' in said:
+        pytest.skip(f'SCHED_FIFO not allowed here: {said}')
+    assert said == 'SCHED_FIFO priority 30'
+    assert profile == str(dds_transport.loopback_profile())
 
 
 def test_mapped_shared_memory_of_this_process_is_a_list_of_fast_dds_files():

@@ -22,14 +22,14 @@
   Threads: a process that runs the loop under SCHED_FIFO (HYDRAULIC_REALTIME_PRIORITY) would
   pass that policy on to every thread Fast DDS starts. The sender thread of the built-in flow
   controllers (dds.asyn: resends to readers that lost samples, history for late joiners) and
-  the timed-events thread (dds.ev: heartbeats) must not run at the loop's priority: a reader
-  that falls behind asks for resends, and at that priority those resends took the CPU for
-  minutes. Nor at normal priority under a loop: the loop's publish() then waits for one of them
-  holding a writer's lock while the machine's load has preempted it. This file keeps them at
-  SCHED_OTHER (right for a process at normal priority); a process that the node runtime puts
-  under SCHED_FIFO P loads a copy with both at SCHED_FIFO P - 10
-  (hydraulic_common.core.dds_transport.realtime_profile; docs/safety.md). The reception threads
-  (dds.udp) keep the process's policy: they deliver the loop's commands.
+  the timed-events thread (dds.ev: heartbeats) run at normal priority instead: at the loop's
+  priority, resends to a reader that fell behind took the CPU for minutes. The price: the
+  loop's publish() can wait for one of them that holds a writer's lock while the load has
+  preempted it. HYDRAULIC_DDS_SERVICE_THREADS=below_loop makes the node runtime load a copy
+  with both at SCHED_FIFO P - 10 (hydraulic_common.core.dds_transport.realtime_profile),
+  which removes most of those waits in kill storms but starved the recorder in a 30-min soak
+  (docs/safety.md). The reception threads (dds.udp) keep the process's policy: they deliver
+  the loop's commands.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
