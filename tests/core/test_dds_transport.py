@@ -260,10 +260,10 @@ def test_a_profile_without_the_thread_blocks_is_refused():
         dds_transport.realtime_profile_text(50, '<dds></dds>')
 
 
-def test_a_realtime_process_selects_the_realtime_profile_on_request(tmp_path):
-    """In a child (the scheduling policy is the process's): SCHED_FIFO 30 granted and
-    HYDRAULIC_DDS_SERVICE_THREADS=below_loop, the environment's profile becomes the copy with
-    the service threads at 20."""
+def _realtime_child(**extra: str) -> tuple[str, str]:
+    """In a child (the scheduling policy is the process's), SCHED_FIFO 30 asked for with
+    ``extra`` in its environment: what ``apply_realtime_priority`` said, and the profile it
+    left selected (skips the test where SCHED_FIFO is refused)."""
     import subprocess
     import sys
 
@@ -273,14 +273,21 @@ def test_a_realtime_process_selects_the_realtime_profile_on_request(tmp_path):
             'print(apply_realtime_priority(env))\n'
             'print(env[\'FASTRTPS_DEFAULT_PROFILES_FILE\'])\n')
     env = dds_transport.loopback_environment()
-    env['HYDRAULIC_REALTIME_PRIORITY'] = '30'
-    env['HYDRAULIC_DDS_SERVICE_THREADS'] = 'below_loop'
+    env.pop('HYDRAULIC_DDS_SERVICE_THREADS', None)
+    env.update(HYDRAULIC_REALTIME_PRIORITY='30', **extra)
     result = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
                             text=True, timeout=60)
     assert result.returncode == 0, result.stderr
     said, profile = result.stdout.splitlines()
     if 'refused' in said:
         pytest.skip(f'SCHED_FIFO not allowed here: {said}')
+    return said, profile
+
+
+def test_a_realtime_process_selects_the_realtime_profile_on_request(tmp_path):
+    """SCHED_FIFO 30 granted and HYDRAULIC_DDS_SERVICE_THREADS=below_loop: the environment's
+    profile becomes the copy with the service threads at 20."""
+    said, profile = _realtime_child(HYDRAULIC_DDS_SERVICE_THREADS='below_loop')
     assert said == 'SCHED_FIFO priority 30, Fast DDS service threads 20'
     assert profile != str(dds_transport.loopback_profile())
     assert '<priority>20</priority>' in Path(profile).read_text()
@@ -296,23 +303,7 @@ def test_a_normal_process_keeps_the_shipped_profile():
 
 
 def test_by_default_a_realtime_process_keeps_the_shipped_profile():
-    import subprocess
-    import sys
-
-    code = ('import os\n'
-            'from hydraulic_common.realtime import apply_realtime_priority\n'
-            'env = dict(os.environ)\n'
-            'print(apply_realtime_priority(env))\n'
-            'print(env[\'FASTRTPS_DEFAULT_PROFILES_FILE\'])\n')
-    env = dds_transport.loopback_environment()
-    env['HYDRAULIC_REALTIME_PRIORITY'] = '30'
-    env.pop('HYDRAULIC_DDS_SERVICE_THREADS', None)
-    result = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
-                            text=True, timeout=60)
-    assert result.returncode == 0, result.stderr
-    said, profile = result.stdout.splitlines()
-    if 'refused' in said:
-        pytest.skip(f'SCHED_FIFO not allowed here: {said}')
+    said, profile = _realtime_child()
     assert said == 'SCHED_FIFO priority 30'
     assert profile == str(dds_transport.loopback_profile())
 
