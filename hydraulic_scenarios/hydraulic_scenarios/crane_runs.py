@@ -21,7 +21,8 @@ from hydraulic_common.core.topics import (CRANE_JOINT_MEASUREMENT, PLANT_STATUS,
                                           node_topic, recorded)
 from hydraulic_common.core.plotting import headless_pyplot
 from hydraulic_common.atomic_file import write_atomically
-from hydraulic_scenarios.launch_free import NodeSpec, run_lockstep_scenario
+from hydraulic_scenarios.node_spec import NodeSpec
+from hydraulic_scenarios.scenario_runner import ScenarioSpec, run_scenario
 from hydraulic_recording.bag import BagError, read_bag, stamp_s
 from hydraulic_identification.core.crane_bag import load_crane_experiment
 from hydraulic_identification.core.extended_model import identify_crane_model
@@ -87,9 +88,9 @@ def _record(run: IdentificationRun | TrackingRun, out_dir: Path, topics: list[st
     plant = NodeSpec(f'plant_sim_{label}', 'hydraulic_plant_sim', 'plant_sim', {
         'model': 'crane_joint', 'lockstep_command_delay_s': run.lockstep_command_delay_s,
         'lockstep_wait_for_subscribers': subscribers, **run.plant_parameters})
-    return run_lockstep_scenario(out_dir, plant, run.duration_s, topics, nodes,
-                                 progress=progress, label=label,
-                                 probe_name='crane_scenario_probe').bag_path
+    spec = ScenarioSpec(plant, run.duration_s, topics, nodes, label=label,
+                        probe_name='crane_scenario_probe')
+    return run_scenario(spec, out_dir, progress=progress).bag_path
 
 
 def record_identification(run: IdentificationRun, out_dir: Path, progress: bool = True) -> Path:

@@ -52,8 +52,10 @@ from hydraulic_identification.identify_force_bag import (DEFAULT_START_S,
 from hydraulic_models.conrad_jensen import DESIGN_MODEL_FIELDS, ConradJensenParameters
 from hydraulic_scenarios.force_scenario import ForceScenario, run_force_scenario
 from hydraulic_scenarios.core.force_run_analysis import analyse_force_run, load_force_run
-from hydraulic_scenarios.launch_free import GraphProbe, LaunchError, NodeSpec, \
-    run_lockstep_scenario
+from hydraulic_scenarios.graph_probe import GraphProbe
+from hydraulic_scenarios.node_spec import NodeSpec
+from hydraulic_scenarios.processes import LaunchError
+from hydraulic_scenarios.scenario_runner import ScenarioSpec, run_scenario
 
 __all__ = ['VARIED_PARAMETERS', 'draw_plant', 'record_excitation', 'run_plant', 'main']
 
@@ -99,11 +101,10 @@ def record_excitation(truth_parameters: dict, out_dir: Path, excitation: ForceEx
         'disturbance_enabled': True, 'disturbance_amplitude_m': EXCITATION_ROD_AMPLITUDE_M,
         'disturbance_frequency_hz': EXCITATION_ROD_FREQUENCY_HZ,
         'disturbance_start_s': excitation.settle_s, **truth_parameters})
-    return run_lockstep_scenario(out_dir, plant, excitation.end_s + 0.005,
-                                 [recorded(t) for t in (ACTUATOR_STATE, VALVE_COMMAND,
-                                                        PLANT_STATUS)], [node],
-                                 progress=progress, label='excite',
-                                 probe_name='force_identification_probe').bag_path
+    spec = ScenarioSpec(plant, excitation.end_s + 0.005,
+                        [recorded(t) for t in (ACTUATOR_STATE, VALVE_COMMAND, PLANT_STATUS)],
+                        [node], label='excite', probe_name='force_identification_probe')
+    return run_scenario(spec, out_dir, progress=progress).bag_path
 
 
 def _push_through_identifier(bag: Path, area_m2: float, supply_pa: float, record: dict):

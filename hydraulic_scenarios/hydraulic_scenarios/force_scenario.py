@@ -33,8 +33,9 @@ from hydraulic_common.core.plotting import headless_pyplot
 from hydraulic_common.cli import (ArgumentParser, finite_float, non_negative_float,
                                   output_directory, positive_int)
 from hydraulic_common.atomic_file import write_atomically
-from hydraulic_scenarios.launch_free import (GraphProbe, NodeSpec, ScenarioRun, add_layout_option,
-                                             apply_layout_option, run_lockstep_scenario)
+from hydraulic_scenarios.graph_probe import GraphProbe
+from hydraulic_scenarios.node_spec import NodeSpec, add_layout_option, apply_layout_option
+from hydraulic_scenarios.scenario_runner import RunHooks, ScenarioRun, ScenarioSpec, run_scenario
 from hydraulic_recording.bag import reports_bag_errors
 from hydraulic_scenarios.core.force_run_analysis import (COMMAND_TOPIC, PAPER_DISTURBANCE_PCT,
                                                          PAPER_SETTLING_S, STATE_TOPIC,
@@ -91,7 +92,7 @@ def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = 
                        extra_nodes: Sequence[NodeSpec] = (), mode: str = 'lockstep',
                        composed: bool | None = None) -> ForceRun:
     """Run the scenario through the ROS graph (``mode``, ``composed``: see
-    :func:`~hydraulic_scenarios.launch_free.run_lockstep_scenario`; in ``realtime`` the
+    :class:`~hydraulic_scenarios.scenario_runner.ScenarioSpec`; in ``realtime`` the
     samples' stamps are wall-clock time, their simulated time is sequence / sample rate).
 
     ``before_start(probe)`` runs once everything is connected and before the plant's first
@@ -113,11 +114,12 @@ def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = 
         'disturbance_frequency_hz': scenario.disturbance_frequency_hz or 1.0,
         'disturbance_start_s': scenario.step_duration_s,
         **scenario.plant_parameters})
-    return run_lockstep_scenario(
-        out_dir, plant, scenario.duration_s,
-        [STATE_TOPIC, COMMAND_TOPIC, STATUS_TOPIC, PLANT_STATUS_TOPIC], [controller, *extra_nodes],
-        progress=progress, connect_timeout_s=connect_timeout_s, before_start=before_start,
-        during_run=during_run, mode=mode, composed=composed)
+    spec = ScenarioSpec(plant, scenario.duration_s,
+                        [STATE_TOPIC, COMMAND_TOPIC, STATUS_TOPIC, PLANT_STATUS_TOPIC],
+                        [controller, *extra_nodes], mode=mode, composed=composed,
+                        connect_timeout_s=connect_timeout_s)
+    return run_scenario(spec, out_dir, RunHooks(before_start=before_start, during_run=during_run),
+                        progress=progress)
 
 
 def plot_force_run(run: dict[str, np.ndarray], metrics: dict, scenario: ForceScenario,

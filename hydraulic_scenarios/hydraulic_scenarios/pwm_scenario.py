@@ -38,8 +38,8 @@ from hydraulic_common.cli import (ArgumentParser, finite_float, output_directory
                                   positive_float_list)
 from hydraulic_common.atomic_file import write_atomically
 from hydraulic_models.yaman import KGF_N, YamanParameters
-from hydraulic_scenarios.launch_free import (NodeSpec, add_layout_option, apply_layout_option,
-                                             run_lockstep_scenario)
+from hydraulic_scenarios.node_spec import NodeSpec, add_layout_option, apply_layout_option
+from hydraulic_scenarios.scenario_runner import ScenarioSpec, run_scenario
 from hydraulic_recording.bag import reports_bag_errors
 from hydraulic_scenarios.core.pwm_run_analysis import (COMMAND_TOPIC, PAPER_BAND_UM,
                                                        PAPER_PISTON_BAND_MM,
@@ -96,10 +96,10 @@ def run_pwm_graph(spec: PwmRunSpec, out_dir: Path, progress: bool = True,
         'model': 'pwm_force_sensor',
         'lockstep_command_delay_s': spec.lockstep_command_delay_s,
         'lockstep_wait_for_subscribers': 2, **spec.plant_parameters})
-    return run_lockstep_scenario(
-        out_dir, plant, spec.duration_s + spec.tail_s,
-        [STATE_TOPIC, COMMAND_TOPIC, PLANT_STATUS_TOPIC], [controller], progress=progress,
-        label=spec.name, connect_timeout_s=connect_timeout_s, drain_s=drain_s).bag_path
+    graph = ScenarioSpec(plant, spec.duration_s + spec.tail_s,
+                         [STATE_TOPIC, COMMAND_TOPIC, PLANT_STATUS_TOPIC], [controller],
+                         label=spec.name, connect_timeout_s=connect_timeout_s, drain_s=drain_s)
+    return run_scenario(graph, out_dir, progress=progress).bag_path
 
 
 def load_run(bag: Path, duration_s: float) -> dict:

@@ -43,9 +43,10 @@ from hydraulic_controllers.core.stewart_backstepping import (default_integral_li
 from hydraulic_models.stewart.geometry import StewartGeometry
 from hydraulic_models.stewart.hydraulics import StewartActuatorParameters
 from stewart_observer.core.observer import ObserverConfig
-from hydraulic_scenarios.launch_free import (GraphProbe, NodeSpec, ProcessGroup, ScenarioRun,
-                                             WaitTimeout, add_layout_option,
-                                             apply_layout_option, run_lockstep_scenario)
+from hydraulic_scenarios.graph_probe import GraphProbe
+from hydraulic_scenarios.node_spec import NodeSpec, add_layout_option, apply_layout_option
+from hydraulic_scenarios.processes import ProcessGroup, WaitTimeout
+from hydraulic_scenarios.scenario_runner import RunHooks, ScenarioRun, ScenarioSpec, run_scenario
 from hydraulic_recording.bag import reports_bag_errors
 from hydraulic_scenarios.core.stewart_run_analysis import (AXES, TOPICS, analyse_stewart_run,
                                                            load_stewart_run, report,
@@ -181,11 +182,12 @@ def run_stewart_scenario(scenario: StewartScenario, out_dir: Path, progress: boo
         'stewart_force_noise_n': scenario.force_noise_n,
         'stewart_pressure_noise_pa': scenario.pressure_noise_pa,
         **scenario.plant_parameters})
-    return run_lockstep_scenario(
-        out_dir, plant, scenario.duration_s, list(TOPICS.values()) + ['/plant_status'], nodes,
-        progress=progress, connect_timeout_s=connect_timeout_s,
-        run_timeout_s=100.0 * scenario.duration_s + 60.0, on_probe=follow_newton_raphson,
-        after_plant=wait_for_observer)
+    spec = ScenarioSpec(plant, scenario.duration_s, list(TOPICS.values()) + ['/plant_status'],
+                        nodes, connect_timeout_s=connect_timeout_s,
+                        run_timeout_s=100.0 * scenario.duration_s + 60.0)
+    return run_scenario(spec, out_dir, RunHooks(on_probe=follow_newton_raphson,
+                                                after_plant=wait_for_observer),
+                        progress=progress)
 
 
 def plot_stewart_run(run: dict, metrics: dict, out_dir: Path) -> list[Path]:
