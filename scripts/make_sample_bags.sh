@@ -43,7 +43,8 @@ make_crane() {
     python - "$crane_work" <<'PY'
 import json, shutil, sys
 from pathlib import Path
-from hydraulic_identification.core.crane_bag import compact_bag, load_crane_experiment
+from hydraulic_identification.core.crane_bag import load_crane_experiment
+from hydraulic_recording.bag import compact_bag
 from hydraulic_identification.core.minimal_model import identify_minimal_model
 work = Path(sys.argv[1])
 index = {}

@@ -22,12 +22,11 @@ from pathlib import Path
 import numpy as np
 
 from hydraulic_common.core.topics import VALVE_COMMAND, recorded
-from hydraulic_recording.bag import (BagError, McapBagWriter, read_bag_columns,
-                                     require_finite)
+from hydraulic_recording.bag import read_bag_columns, require_finite
 from hydraulic_identification.core.fit_quality import IdentificationError
 from hydraulic_identification.core.minimal_model import IdentificationData, segment_by_command_gaps
 
-__all__ = ['DEFAULT_COMMAND_TOPIC', 'DEFAULT_MEASUREMENT_TOPIC', 'SAMPLE_TIMES', 'compact_bag',
+__all__ = ['DEFAULT_COMMAND_TOPIC', 'DEFAULT_MEASUREMENT_TOPIC', 'SAMPLE_TIMES',
            'load_crane_experiment']
 
 #: How the samples are timed (see :func:`load_crane_experiment`): the encoder's own
@@ -167,39 +166,3 @@ def load_crane_experiment(path: Path | str, command_topic: str = DEFAULT_COMMAND
                                      f'{measurement_topic}{note}'
                                      + (f'; {sample_times} times' if receive else '') + ')',
                               segment=kept)
-
-
-def compact_bag(source: Path | str, target: Path | str, topics: list[str]) -> Path:
-    """Copy ``topics`` of ``source`` into a new MCAP bag ``target`` (zstd-compressed chunks with
-    CRCs: :class:`~hydraulic_recording.bag.McapBagWriter`).
-
-    For the small sample bags in ``bags/``: the messages (serialised bytes, timestamps,
-    definitions, type hashes, QoS) are copied unchanged; ``ros2 bag``, ``rosbags`` and the
-    ``mcap`` tools read the result.
-    """
-    from rosbags.rosbag2 import Reader
-
-    source, target = Path(source), Path(target)
-    if target.exists():
-        raise BagError(f'{target} exists already, not overwriting.')
-    with Reader(source) as reader:
-        present = {c.topic for c in reader.connections}
-        missing = [topic for topic in topics if topic not in present]
-        if missing:
-            raise BagError(f'{source} has no topic {", ".join(missing)}')
-        writer = McapBagWriter(target)
-        try:
-            channels = {}
-            for connection in reader.connections:
-                if connection.topic in topics:
-                    channels[connection.id] = writer.add_connection(
-                        connection.topic, connection.msgtype, connection.msgdef.data,
-                        connection.digest, connection.ext.offered_qos_profiles)
-            chosen = [c for c in reader.connections if c.id in channels]
-            for connection, timestamp, rawdata in reader.messages(connections=chosen):
-                writer.write(channels[connection.id], timestamp, rawdata)
-        except BaseException:
-            writer.abort()
-            raise
-        writer.close({'compacted_from': str(source)})
-    return target

@@ -8,6 +8,8 @@
   through a hand-written MCAP/CDR scanner, with ``read_bag``'s checks and errors;
 - :mod:`~hydraulic_recording.bag.salvage`: :func:`salvage_bag`, a complete bag out of a
   recording that was never closed;
+- :mod:`~hydraulic_recording.bag.compact`: :func:`compact_bag`, chosen topics of a bag copied
+  unchanged into a compressed MCAP bag (the sample bags in ``bags/``);
 - shared by them: :mod:`~hydraulic_recording.bag.errors` (:class:`BagError`),
   :mod:`~hydraulic_recording.bag.layout` (what a bag on disk is) and
   :mod:`~hydraulic_recording.bag.message_types`.
@@ -33,6 +35,7 @@ _HOMES = {
     'stamp_s': 'reader', 'require_finite': 'reader',
     'BagColumns': 'columns', 'read_bag_columns': 'columns',
     'SalvageReport': 'salvage', 'salvage_bag': 'salvage',
+    'compact_bag': 'compact',
 }
 
 __all__ = list(_HOMES)
