@@ -180,8 +180,37 @@ def test_reports_bag_errors_makes_one_line_and_exit_2(capsys):
         main(ValueError('not ours: a bug shows its traceback'))
 
 
-def test_the_scenarios_report_bag_errors_in_one_line():
-    from hydraulic_scenarios import force_scenario, pwm_scenario, stewart_scenario
+#: scenario -> (its module's run function that returns the bag, main's arguments): the run is
+#: replaced by one that "recorded" a damaged bag, so main meets it where a real run's bag is.
+SCENARIO_MAINS = {
+    'force': ('run_force_scenario', ['--strategy', 'force_feedback', '--no-static-check']),
+    'pwm': ('run_pwm_graph', ['--study', 'pulse', '--pulse-frequencies', '50']),
+    'stewart': ('run_stewart_scenario', ['--duration', '1.0']),
+}
 
-    for module in (force_scenario, pwm_scenario, stewart_scenario, crane_identify_bag, salvage_bag):
-        assert module.main.__wrapped__, module.__name__
+
+@pytest.mark.parametrize('damage', ['truncated_half', 'metadata_garbage', 'missing_topic',
+                                    'non_finite'])
+@pytest.mark.parametrize('analysis', list(SCENARIO_MAINS))
+def test_a_scenario_that_meets_a_bad_bag_exits_2_with_one_line_naming_it(
+        corpus, analysis, damage, monkeypatch, tmp_path, capsys):
+    import importlib
+
+    from hydraulic_scenarios.scenario_runner import ScenarioRun
+
+    module = importlib.import_module(f'hydraulic_scenarios.{analysis}_scenario')
+    function, arguments = SCENARIO_MAINS[analysis]
+    bad = corpus[analysis][damage]
+    ran = []
+
+    def recorded_a_bad_bag(spec, out_dir, *args, **kwargs):
+        ran.append(out_dir)
+        return bad if function == 'run_pwm_graph' else ScenarioRun(out_dir, bad, {}, 0.0)
+
+    monkeypatch.setattr(module, function, recorded_a_bad_bag)
+    out = tmp_path / 'out'
+    code = module.main(['--out', str(out), '--no-progress', *arguments])
+    assert ran, f'{analysis}_scenario never reached its run'
+    assert code == 2
+    assert str(bad) in _one_line(capsys, f'{analysis}_scenario')
+    assert not (out / 'metrics.json').exists()
