@@ -84,9 +84,8 @@ def _record_realtime_plant(tmp_path: Path, storage: str, stop_signal: int):
     return bag, log
 
 
-@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
-def test_ctrl_c_during_recording_leaves_a_complete_bag(tmp_path, storage):
-    bag, log = _record_realtime_plant(tmp_path, storage, signal.SIGINT)
+def _assert_complete(bag: Path, log: str) -> None:
+    """A closed bag holding an unbroken run of samples, as many as the recorder says it got."""
     assert (bag / 'metadata.yaml').is_file()
     messages = read_messages(bag, [recorded(ACTUATOR_STATE)])[recorded(ACTUATOR_STATE)]
     sequences = np.array([message.sequence for _, message in messages])
@@ -98,9 +97,13 @@ def test_ctrl_c_during_recording_leaves_a_complete_bag(tmp_path, storage):
            f'{len(sequences)}, written {len(sequences)}' in log
 
 
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_ctrl_c_during_recording_leaves_a_complete_bag(tmp_path, storage):
+    _assert_complete(*_record_realtime_plant(tmp_path, storage, signal.SIGINT))
+
+
 def test_sigterm_during_recording_leaves_a_complete_bag(tmp_path):
-    bag, _log = _record_realtime_plant(tmp_path, 'mcap', signal.SIGTERM)
-    assert len(read_messages(bag, [recorded(ACTUATOR_STATE)])[recorded(ACTUATOR_STATE)]) > 200
+    _assert_complete(*_record_realtime_plant(tmp_path, 'mcap', signal.SIGTERM))
 
 
 @pytest.mark.parametrize('package, executable', [
