@@ -32,7 +32,8 @@ def test_dead_zone_is_the_papers_eq_1():
     assert dead_zone(0.3, 0.0) == 0.3
 
 
-def test_default_true_parameters_are_about_table_one():
+def test_regression_default_parameters_keep_their_calibration_to_table_one():
+    # The defaults were chosen to land near Table I (calibrated, not predicted).
     config = CraneJointConfig()
     assert config.gain_m_per_s == pytest.approx(0.0333, abs=5e-5)
     assert config.dead_zone_width == 0.5

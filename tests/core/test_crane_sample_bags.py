@@ -49,7 +49,10 @@ def test_sample_bag_reproduces_its_recorded_fit(name):
 
 
 @pytest.mark.parametrize('name', sorted(FREQUENCY_HZ))
-def test_sample_bag_reproduces_table_one_within_the_stated_tolerance(name):
+def test_regression_sample_bag_fit_stays_near_table_one_its_plant_was_calibrated_to(name):
+    """A regression check, not a reproduction: the default crane plant was calibrated so that
+    its fit lands near Table I, so this catches drift of that calibration and nothing more
+    (the uncalibrated plants are in ``crane_study``)."""
     fit = fitted(name)
     paper = PAPER_TABLE_I[FREQUENCY_HZ[name]]
     assert fit.gain == pytest.approx(paper['gain'], rel=0.10)

@@ -45,7 +45,8 @@ def test_minimal_plants_with_other_parameters_give_k_and_w_within_5_percent(chan
     assert fit.dead_time_s == pytest.approx(config.transport_delay_s, abs=0.01)
 
 
-def test_default_plant_gives_about_table_one_and_its_own_aggregated_lag():
+def test_regression_calibrated_default_plant_fits_near_table_one_and_its_own_lag():
+    # The default plant was calibrated to Table I: a drift check, not a reproduction.
     config = CraneJointConfig()
     fit = identify_minimal_model(open_loop(config, 0.2, 1.0, 25.0))
     assert fit.gain == pytest.approx(0.033, rel=0.10)
