@@ -3,9 +3,9 @@
 Publishes the model's state topic once per sample (and its further topics: standard
 ``joint_states`` / ``wrench`` beside ours, ground truth), ``plant_status`` at ``status_rate_hz``,
 ``/diagnostics`` every ``diagnostics_period_s`` and, in lockstep, ``/clock``; subscribes
-``valve_command``. The node wires topics, parameters and
-status to the ROS-free cores: :mod:`~hydraulic_plant_sim.core.realtime_schedule` (``realtime``)
-or :mod:`~hydraulic_plant_sim.core.lockstep` (``lockstep``) say when to step,
+``valve_command``. The node wires topics, parameters and status to the ROS-free cores, and
+steps the model: its step driver (:mod:`hydraulic_plant_sim.drivers`, one per ``mode``:
+``realtime`` on the wall clock, ``lockstep`` with the controller) says when and on which clock,
 :class:`~hydraulic_plant_sim.core.command_schedule.CommandSchedule` which current acts when.
 """
 
@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from hydraulic_common.core.topics import PLANT_STATUS, VALVE_COMMAND
-from hydraulic_common.conversions import seconds_to_stamp, stamp_to_seconds
+from hydraulic_common.conversions import stamp_to_seconds
 from hydraulic_common.core.diagnostics import PlantCounters, PlantDiagnostics
 from hydraulic_common.core.local_delivery import LOCAL
 from hydraulic_common.diagnostics import DiagnosticsPublisher, diagnostics_parameter_rows
@@ -28,16 +28,14 @@ from hydraulic_common.qos import (CONTROL_SUBSCRIBER_QOS, STREAM_PUBLISHER_QOS,
                                   stream_publisher_qos)
 from hydraulic_common.timing_log import StepTimingLog
 from hydraulic_common.valve_command import CommandGate, CommandRejected
-from hydraulic_common.valve_output import command_key
 from hydraulic_interfaces.msg import PlantStatus, ValveCommand
 from rclpy.duration import Duration
-from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from hydraulic_plant_sim.core.command_schedule import CommandSchedule
 from hydraulic_plant_sim.core.limits import combined_mask, limit_names
-from hydraulic_plant_sim.core.lockstep import LockstepStepper, command_effect_s
-from hydraulic_plant_sim.core.realtime_schedule import RealtimeConfig, RealtimeSchedule
+from hydraulic_plant_sim.core.realtime_schedule import RealtimeConfig
+from hydraulic_plant_sim.drivers import DRIVERS
 from hydraulic_plant_sim.plants import PLANTS
 
 __all__ = ['PlantSimNode', 'SIM_PARAMETERS', 'main']
@@ -55,7 +53,7 @@ SIM_PARAMETERS = ParameterTable([
     ParameterSpec('model', 'force_actuator', 'Plant model to simulate.',
                   choices=tuple(PLANTS), read_only=True),
     ParameterSpec('mode', 'realtime', 'Wall-clock schedule or lockstep with the controller.',
-                  choices=('realtime', 'lockstep'), read_only=True),
+                  choices=tuple(DRIVERS), read_only=True),
     ParameterSpec('sample_rate_hz', 1000.0, 'Sensor sample rate = simulation step rate.', 'Hz',
                   10.0, 10000.0, read_only=True),
     ParameterSpec('duration_s', 0.0,
@@ -201,16 +199,15 @@ class PlantSimNode(StoppableNode):
         self._model_parameter_names = frozenset(spec.name for spec in self._plant.parameters)
         self._model = self._plant.make_model(self._model_config)
         self._rated_current_a = self._plant.rated_current_a(self._model_config)
-        self._lockstep = self._sim.mode == 'lockstep'
+        driver_type = DRIVERS[self._sim.mode]
         self._schedule = CommandSchedule(self._plant.valve_count, self._sim.command_timeout_s)
         self._gate = CommandGate(self._plant.valve_count, self._rated_current_a)
 
         self._state_msg = self._plant.state_type()
         self._state_pub = self.create_publisher(self._plant.state_type, self._plant.state_topic,
                                                 STREAM_PUBLISHER_QOS)
-        # Everything but the sample goes off the critical path (realtime: a writer thread
-        # that drops rather than blocks; lockstep: inline, so recordings do not depend on load).
-        noncritical_mode = 'inline' if self._lockstep else 'thread'
+        # Everything but the sample goes off the critical path, as the driver says.
+        noncritical_mode = driver_type.noncritical_mode
         self._extra = [(output, self._extra_message(output),
                         self.create_noncritical_publisher(output.message_type, output.topic,
                                                           STREAM_PUBLISHER_QOS, noncritical_mode))
@@ -221,31 +218,19 @@ class PlantSimNode(StoppableNode):
         self._status_pub = self.create_noncritical_publisher(
             PlantStatus, PLANT_STATUS, stream_publisher_qos(self._sim.status_rate_hz),
             noncritical_mode)
-        self._clock_pub = self.create_publisher(Clock, '/clock', 10) if self._lockstep else None
-        self._clock_msg = Clock()            # refilled per sample (publish serialises it)
         self._timing = (StepTimingLog(self._sim.timing_log_path, self._sim.period_s)
                         if self._sim.timing_log_path else None)
         self._take_command = self._on_command if self._timing is None \
             else self._on_command_timed
         self._stop = threading.Event()
-        self._realtime_schedule = RealtimeSchedule(time.monotonic, self._stop.is_set)
-        self._stepper = LockstepStepper(self._lockstep_step, time.monotonic, self._stop.wait,
-                                        self._stop.is_set)
-        self._wall_start_s = time.monotonic()
-        command_subscription = self.create_subscription(
-            ValveCommand, VALVE_COMMAND,
-            self._on_command_lockstep if self._lockstep else self._on_command_received,
-            CONTROL_SUBSCRIBER_QOS)
-        # Composed in realtime: the controller's command arrives as a call, and this node's
-        # samples go to the controller the same way (hydraulic_common.core.local_delivery).
-        # Not in lockstep, where the command callback takes the next step: a call would
-        # recurse through the whole run.
-        self._local_commands = None if self._lockstep else self.add_local_sink(
-            command_subscription, self._take_command, command_key)
-        self._state_topic = self._state_pub.topic_name
-
         self._step = 0                       # index of the latest published sample
         self._published_wall_s = 0.0         # monotonic time of that publication
+        self._driver = driver_type(self)
+        self._wall_start_s = time.monotonic()
+        command_subscription = self.create_subscription(
+            ValveCommand, VALVE_COMMAND, self._driver.on_command, CONTROL_SUBSCRIBER_QOS)
+        self._state_topic = self._state_pub.topic_name
+
         self._started = threading.Event()
         if not self._sim.start_paused:
             self._started.set()
@@ -256,8 +241,6 @@ class PlantSimNode(StoppableNode):
         # is costly even when it drops the message.
         self._rejected_log = LogThrottle(1.0)
         self._clamped_log = LogThrottle(1.0)
-        self._lag_log = LogThrottle(1.0)
-        self._lockstep_log = LogThrottle(1.0)
         self._limits_log = LogThrottle(1.0)
         self._next_status_step = self._sim.status_every_steps
         self._statuses_published = 0
@@ -266,17 +249,9 @@ class PlantSimNode(StoppableNode):
         self._diagnostics_publisher = DiagnosticsPublisher(
             self, f'simulated_{self._plant.name}', self._diagnostic_reports,
             self._sim.diagnostics_period_s) if self._sim.publish_diagnostics else None
-        # Lockstep steps in the command callback (and this thread when an answer is overdue);
-        # realtime runs its loop in the executor's thread (spin) or in this one.
-        self._thread = None
+        self._thread = None          # the loop's own thread, if it has one (the driver's choice)
         self._ran_to_end = False     # duration_s reached (not stopped by a signal)
-        self._loop_fallback = None
-        if self._lockstep or self._sim.realtime_loop == 'thread':
-            self._start_loop_thread()
-        else:
-            # Spun by an executor of someone else's (in-process use, tests) rather than by
-            # spin(): this fires at once and the loop runs in a thread of its own instead.
-            self._loop_fallback = self.create_timer(0.0, self._start_loop_thread)
+        self._driver.start(command_subscription)
         self.get_logger().info(
             f'simulating {self._plant.name} in {self._sim.mode} mode at '
             f'{self._sim.sample_rate_hz:g} Hz; state on {self._state_pub.topic_name}')
@@ -313,36 +288,22 @@ class PlantSimNode(StoppableNode):
         timing.command_sequence.append(message.sensor_sequence)
         self._on_command(message)
 
-    def _on_command_received(self, message: ValveCommand) -> None:
-        local = self._local_commands
-        if local is not None and local.seen(message):
-            return                       # the DDS copy of a command delivered directly
-        self._take_command(message)
-
     def _on_command(self, message: ValveCommand) -> None:
         stamp_s = stamp_to_seconds(message.header.stamp)
         try:
             with self._lock:
                 config = self._sim
-                period_s = config.period_s
-                now_s = self._step * period_s        # simulated time of the latest sample
-                # The stamp window is judged on the clock the stamps come from: simulated time
-                # in lockstep, the ROS clock (the samples' stamps) in realtime.
-                clock_s = now_s if self._lockstep \
-                    else self.get_clock().now().nanoseconds * 1e-9
+                now_s = self._step * config.period_s   # simulated time of the latest sample
+                # The stamp window is judged on the clock the stamps come from (the driver's:
+                # simulated time in lockstep, the ROS clock in realtime); the driver says
+                # from when the command acts.
+                driver = self._driver
                 currents, clamped = self._gate.admit(
-                    message.current, message.unit, message.sensor_sequence, stamp_s, clock_s,
-                    self._step, config.command_timeout_s, config.stamp_tolerance_s)
-                if self._lockstep:
-                    effect_s = command_effect_s(message.sensor_sequence, period_s,
-                                                config.lockstep_command_delay_s)
-                else:
-                    effect_s = now_s + (time.monotonic() - self._published_wall_s)
-                    now_s = effect_s
-                self._schedule.submit(tuple(currents), now_s, effect_s)
+                    message.current, message.unit, message.sensor_sequence, stamp_s,
+                    driver.command_clock_s(now_s), self._step, config.command_timeout_s,
+                    config.stamp_tolerance_s)
+                driver.schedule_command(tuple(currents), message.sensor_sequence, config, now_s)
                 self._commands_accepted = self._gate.accepted
-                if self._lockstep:
-                    self._stepper.note_answer(message.sensor_sequence, self._step)
         except CommandRejected as error:
             self._commands_rejected = self._gate.rejected_total
             if self._rejected_log.due():
@@ -353,112 +314,42 @@ class PlantSimNode(StoppableNode):
             self.get_logger().warn(f'valve command clamped to +-{self._rated_current_a} A')
 
     # --- simulation loop ---------------------------------------------------------------------
-    def _cancel_loop_fallback(self) -> None:
-        if self._loop_fallback is not None:
-            self.destroy_timer(self._loop_fallback)
-            self._loop_fallback = None
-
     def _start_loop_thread(self) -> None:
-        self._cancel_loop_fallback()
         if self._thread is None:
             self._thread = threading.Thread(target=self._run, args=(self._stop.wait,),
                                             name='plant_sim_loop', daemon=True)
             self._thread.start()
 
     def spin(self, executor, running) -> None:
-        self._cancel_loop_fallback()             # realtime_loop 'executor': the loop is here
-        if self._thread is not None:
+        if not self._driver.spin(executor, running):   # realtime_loop 'executor': loop there
             super().spin(executor, running)
-            return
-
-        # The loop's wait is the executor's: a command is taken the moment it arrives, in this
-        # thread, with no hand-over between two threads per step. A spin_once runs one
-        # callback; sharing the executor with other nodes (compose), "take what has arrived"
-        # (a zero wait, when behind) runs as many as a step gives rise to: one per node and
-        # one per node's answer.
-        polls = 2 * len(executor.get_nodes()) - 1
-
-        def wait(timeout_s: float) -> None:   # take commands until the timeout
-            if timeout_s > 0.0 or polls == 1:
-                executor.spin_once(timeout_sec=timeout_s)
-            else:
-                for _ in range(polls):
-                    executor.spin_once(timeout_sec=0.0)
-            if not running():
-                self._stop.set()
-
-        self._run(wait)
 
     def _run(self, wait) -> None:
         """The loop; ``wait(timeout_s)`` passes the time until the next deadline."""
         try:
             self._loop(wait)
         except Exception as error:  # noqa: BLE001 - report, then stop the node
-            self.get_logger().error(f'simulation loop failed: {error!r}')
-            self.finish(1)
+            self._fail(error)
 
-    def _wait_for_graph(self) -> bool:
-        """Lockstep: hold step 0 until enough subscribers and a command publisher exist."""
-        while not self._stop.is_set():
-            wanted = self._sim.lockstep_wait_for_subscribers
-            if (self._state_pub.get_subscription_count() >= wanted
-                    and self.count_publishers(self.resolve_topic_name(VALVE_COMMAND)) >= 1):
-                return True
-            self._stop.wait(0.01)
-        return False
+    def _fail(self, error: Exception) -> None:
+        self.get_logger().error(f'simulation loop failed: {error!r}')
+        self.finish(1)
 
     def _loop(self, wait) -> None:
         while not self._started.is_set():
             wait(0.05)
             if self._stop.is_set():
                 return
-        if self._lockstep and not self._wait_for_graph():
-            return
+        self._driver.run(wait)
+
+    def _start_run(self) -> float:
+        """The run starts now: sample 0 is published; returns the start [s, monotonic]."""
         wall_start_s = time.monotonic()
         self._wall_start_s = wall_start_s
         if self._timing is not None:
             self._timing.start_s = wall_start_s
         self._publish_sample()
-        if self._lockstep:
-            self._lockstep_loop()
-            return
-        realtime = self._realtime_schedule
-        while not self._stop.is_set():
-            config = self._sim
-            if self._duration_reached(config):
-                return
-            deadline_s = realtime.deadline_s(config.realtime, wall_start_s, self._step + 1)
-            realtime.wait_until(config.realtime, deadline_s, wait,
-                                self._catch_up_not_before(config, deadline_s))
-            if self._stop.is_set():
-                return
-            self._apply_overrun_policy(config, wall_start_s)
-            self._advance(config)
-
-    # The schedule in the node's terms (config, start time); the realtime tests drive these.
-    def _catch_up_not_before(self, config: SimConfig, deadline_s: float) -> float:
-        return self._realtime_schedule.not_before_s(config.realtime, deadline_s,
-                                                    self._published_wall_s)
-
-    def _apply_overrun_policy(self, config: SimConfig, wall_start_s: float) -> None:
-        outcome = self._realtime_schedule.apply_overrun_policy(
-            config.realtime, wall_start_s, self._step, lambda: self._advance(config, False))
-        if (outcome.samples_skipped and config.realtime_overrun_policy == 'catch_up'
-                and self._lag_log.due()):
-            self.get_logger().warn(
-                f'{outcome.lag_s * 1e3:.0f} ms behind the wall clock: '
-                f'{outcome.samples_skipped} samples simulated without publishing '
-                f'them (realtime_max_lag_s {config.realtime_max_lag_s:g} s; '
-                f'{self._samples_skipped} so far)')
-
-    def _skip_overdue_samples(self, config: SimConfig, wall_start_s: float,
-                              lag_s: float = 0.0) -> int:
-        return self._realtime_schedule.skip_overdue(config.realtime, wall_start_s, self._step,
-                                                    lambda: self._advance(config, False), lag_s)
-
-    @property
-    def _samples_skipped(self) -> int:
-        return self._realtime_schedule.samples_skipped
+        return wall_start_s
 
     def _duration_reached(self, config: SimConfig) -> bool:
         """At the end of ``duration_s``: last status, report, finish the node."""
@@ -497,61 +388,20 @@ class PlantSimNode(StoppableNode):
                              segment.duration_s)
         with self._lock:
             self._step += 1
-            self._stepper.note_step()
+            self._driver.note_step()
         if not publish:
             return
         self._publish_sample()
         if self._step >= self._next_status_step:
             self._publish_status()
 
-    # --- lockstep ------------------------------------------------------------------------------
-    def _lockstep_loop(self) -> None:
-        if self._duration_reached(self._sim):
-            return
-        if not self._stepper.wait_for_first_answer(self._publish_sample):
-            return
-        self._stepper.start()
-        # From here the command callback takes the steps; this thread only steps on when an
-        # answer is overdue.
-        self._stepper.watch(lambda: self._sim.lockstep_timeout_s, self._warn_lockstep_timeout)
-
-    def _lockstep_step(self) -> bool:
-        """One lockstep step (the stepper holds its lock); False at the end or on failure."""
-        try:
-            config = self._sim
-            self._advance(config)
-            return not self._duration_reached(config)
-        except Exception as error:  # noqa: BLE001 - report, then stop the node
-            self.get_logger().error(f'simulation loop failed: {error!r}')
-            self.finish(1)
-            return False
-
-    def _warn_lockstep_timeout(self, timeout_s: float) -> None:
-        if self._lockstep_log.due():
-            self.get_logger().warn(f'lockstep: no command answered sample {self._step} within '
-                                   f'{timeout_s:g} s; stepping on')
-
-    def _on_command_lockstep(self, message: ValveCommand) -> None:
-        self._take_command(message)
-        self._stepper.step_if_answered()
-
-    def _stamp_now(self, out) -> None:
-        if self._lockstep:
-            seconds_to_stamp(self._step * self._sim.period_s, out)
-        else:
-            out.sec, out.nanosec = self.get_clock().now().seconds_nanoseconds()
-
     def _publish_sample(self) -> None:
         state_type = self._plant.state_type
-        local = not self._lockstep and LOCAL.has_sinks(self._state_topic, state_type)
+        local = self._driver.local_delivery and LOCAL.has_sinks(self._state_topic, state_type)
         # A direct reader gets the message object itself and may keep parts of it (a stamp):
         # a new one per sample then; over DDS the one message is refilled.
         message = state_type() if local else self._state_msg
-        if self._clock_pub is not None:
-            clock = self._clock_msg
-            seconds_to_stamp(self._step * self._sim.period_s, clock.clock)
-            self._clock_pub.publish(clock)
-        self._stamp_now(message.header.stamp)
+        self._driver.stamp_sample(message.header.stamp)     # lockstep: /clock first
         message.sequence = self._step
         measurement = self._model.measurement()
         self._plant.fill_state(message, measurement)
@@ -580,14 +430,15 @@ class PlantSimNode(StoppableNode):
         self._next_status_step = (self._step // every + 1) * every
         self._statuses_published += 1
         status = PlantStatus()
-        self._stamp_now(status.header.stamp)
+        self._driver.stamp(status.header.stamp)
         status.model = self._plant.name
         status.mode = self._sim.mode
         status.step = self._step
-        status.overruns = self._realtime_schedule.overruns
-        status.max_lateness = self._realtime_schedule.max_lateness_s
-        status.samples_skipped = self._realtime_schedule.samples_skipped
-        status.lockstep_timeouts = self._stepper.timeouts
+        counters = self._driver.counters()
+        status.overruns = counters.overruns
+        status.max_lateness = counters.max_lateness_s
+        status.samples_skipped = counters.samples_skipped
+        status.lockstep_timeouts = counters.lockstep_timeouts
         status.commands_accepted = self._commands_accepted
         status.commands_rejected = self._commands_rejected
         status.commands_rejected_malformed = self._gate.rejected['malformed']
@@ -600,15 +451,15 @@ class PlantSimNode(StoppableNode):
 
     def _diagnostic_reports(self):
         """/diagnostics, about once a second: the counters plant_status carries, judged."""
-        schedule = self._realtime_schedule
+        counters = self._driver.counters()
         return self._diagnostics.reports(PlantCounters(
             mode=self._sim.mode, step=self._step,
             watchdog_active=self._schedule.watchdog_active,
             watchdog_trips=self._schedule.watchdog_trips,
             commands_accepted=self._gate.accepted, commands_rejected=dict(self._gate.rejected),
-            commands_clamped=self._gate.clamped, overruns=schedule.overruns,
-            max_lateness_s=schedule.max_lateness_s, samples_skipped=schedule.samples_skipped,
-            lockstep_timeouts=self._stepper.timeouts,
+            commands_clamped=self._gate.clamped, overruns=counters.overruns,
+            max_lateness_s=counters.max_lateness_s, samples_skipped=counters.samples_skipped,
+            lockstep_timeouts=counters.lockstep_timeouts,
             limits_active=tuple(limit_names(self._limits_mask)),
             limit_steps=dict(self._model.limit_counter.counts)))
 
@@ -638,27 +489,28 @@ class PlantSimNode(StoppableNode):
     def on_shutdown(self) -> None:
         self._stop.set()
         self._started.set()
-        self._stepper.release()
+        self._driver.stop()
         if (self._thread is not None and self._thread.is_alive()
                 and threading.current_thread() is not self._thread):
             self._thread.join(timeout=2.0)
         self._wait_for_readers()
-        by_call = self._local_commands.delivered if self._local_commands is not None else None
+        counters = self._driver.counters()
+        by_call = counters.commands_by_call
         if self._timing is not None:
             path = self._timing.save(commands_accepted=self._commands_accepted,
                                      commands_by_call=by_call or 0,
                                      commands_rejected=self._commands_rejected,
-                                     overruns=self._realtime_schedule.overruns,
-                                     samples_skipped=self._realtime_schedule.samples_skipped,
+                                     overruns=counters.overruns,
+                                     samples_skipped=counters.samples_skipped,
                                      statuses_published=self._statuses_published,
                                      watchdog_trips=self._schedule.watchdog_trips)
             self.get_logger().info(f'timing log written to {path}')
         self.get_logger().info(
             f'stopped at step {self._step}: {self._commands_accepted} commands accepted'
             + ('' if by_call is None else f' ({by_call} taken by a call, composed)')
-            + f', {self._commands_rejected} rejected, {self._realtime_schedule.overruns} overruns, '
-            f'{self._realtime_schedule.samples_skipped} samples skipped, '
-            f'{self._stepper.timeouts} lockstep timeouts, '
+            + f', {self._commands_rejected} rejected, {counters.overruns} overruns, '
+            f'{counters.samples_skipped} samples skipped, '
+            f'{counters.lockstep_timeouts} lockstep timeouts, '
             f'{self._schedule.watchdog_trips} watchdog trips')
 
 

@@ -42,6 +42,10 @@ def _published(plant: PlantSimNode) -> list[int]:
     return list(plant._timing.publish_sequence)
 
 
+def _skipped(plant: PlantSimNode) -> int:
+    return plant._driver.counters().samples_skipped
+
+
 def test_skip_simulates_every_overdue_step_but_publishes_only_the_sample_due(plants, tmp_path):
     # Two plants held before their first step (the loop is not running), driven by hand: one
     # woken 10.5 periods late skips, the other catches up step by step.
@@ -53,8 +57,8 @@ def test_skip_simulates_every_overdue_step_but_publishes_only_the_sample_due(pla
         plant._schedule.submit((CURRENT_A,), 0.0, 0.0)
     at_rest = skipping._model.measurement()
 
-    skipping._skip_overdue_samples(skipping._sim, time.monotonic() - 10.5e-3)
-    assert skipping._step == 9 and skipping._samples_skipped == 9
+    skipping._driver.apply_overrun_policy(skipping._sim, time.monotonic() - 10.5e-3)
+    assert skipping._step == 9 and _skipped(skipping) == 9
     assert _published(skipping) == []       # samples 1..9 were overdue: not published
     skipping._advance(skipping._sim)        # sample 10, due now
     for _ in range(10):
@@ -69,14 +73,14 @@ def test_skip_simulates_every_overdue_step_but_publishes_only_the_sample_due(pla
 
 def test_skip_stops_at_the_end_of_duration(plants):
     plant = plants(realtime_overrun_policy='skip', start_paused=True, duration_s=0.005)
-    plant._skip_overdue_samples(plant._sim, time.monotonic() - 0.5)
-    assert plant._step == 4 and plant._samples_skipped == 4   # sample 5 is the last one
+    plant._driver.apply_overrun_policy(plant._sim, time.monotonic() - 0.5)
+    assert plant._step == 4 and _skipped(plant) == 4   # sample 5 is the last one
 
 
 def test_a_wake_up_within_one_period_skips_nothing(plants):
     plant = plants(realtime_overrun_policy='skip', start_paused=True)
-    plant._skip_overdue_samples(plant._sim, time.monotonic() - 1.5e-3)
-    assert plant._step == 0 and plant._samples_skipped == 0
+    plant._driver.apply_overrun_policy(plant._sim, time.monotonic() - 1.5e-3)
+    assert plant._step == 0 and _skipped(plant) == 0
 
 
 def test_run_by_its_own_spin_the_loop_runs_in_the_executors_thread_and_takes_commands(
@@ -129,12 +133,12 @@ def test_spun_by_another_executor_the_loop_runs_in_a_thread_of_its_own(plants, r
 def test_catch_up_drops_only_the_samples_beyond_the_maximum_lag(plants, tmp_path):
     plant = plants(start_paused=True, realtime_max_lag_s=0.1,
                    timing_log_path=str(tmp_path / 'lag.npz'))
-    plant._apply_overrun_policy(plant._sim, time.monotonic() - 0.05)   # 50 ms behind: kept
-    assert plant._step == 0 and plant._samples_skipped == 0
+    plant._driver.apply_overrun_policy(plant._sim, time.monotonic() - 0.05)   # 50 ms behind: kept
+    assert plant._step == 0 and _skipped(plant) == 0
     # 500 ms behind: the samples due more than 100 ms ago are simulated, not published, so
     # the next one published is the one due 100 ms ago (sample 400 of a loop started 0.5 s ago).
-    plant._apply_overrun_policy(plant._sim, time.monotonic() - 0.5)
-    assert plant._step in (399, 400) and plant._samples_skipped == plant._step
+    plant._driver.apply_overrun_policy(plant._sim, time.monotonic() - 0.5)
+    assert plant._step in (399, 400) and _skipped(plant) == plant._step
     assert _published(plant) == []
 
 
@@ -153,7 +157,7 @@ def test_after_a_stall_catch_up_publishes_every_sample_at_least_the_spacing_apar
 
     plant._loop(wait)
     assert plant.finished.is_set() and plant.exit_code == 0
-    assert _published(plant) == list(range(401)) and plant._samples_skipped == 0
+    assert _published(plant) == list(range(401)) and _skipped(plant) == 0
     intervals_s = np.diff(np.asarray(plant._timing.publish_s))
     assert intervals_s.min() >= 0.5e-3            # never closer than half a period
     assert np.count_nonzero(intervals_s < 0.95e-3) >= 10   # and they did catch up
@@ -165,6 +169,6 @@ def test_catch_up_is_paced_only_while_close_behind(plants):
     plant._published_wall_s = published_s = time.monotonic()
     now_s = time.monotonic()
     # 5 ms behind: the next sample half a period after the last one
-    assert plant._catch_up_not_before(plant._sim, now_s - 0.005) == published_s + 0.5e-3
+    assert plant._driver.not_before_s(plant._sim, now_s - 0.005) == published_s + 0.5e-3
     # 30 ms behind: back to back
-    assert plant._catch_up_not_before(plant._sim, now_s - 0.030) == 0.0
+    assert plant._driver.not_before_s(plant._sim, now_s - 0.030) == 0.0
