@@ -61,11 +61,11 @@ from scipy.optimize import least_squares
 from scipy.signal import csd, lfilter, welch
 
 from hydraulic_common.core.sampled import zoh_with_input_delay
-from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND, recorded
 from hydraulic_models.conrad_jensen import DESIGN_MODEL_FIELDS, ConradJensenParameters
 
 from hydraulic_recording.bag import BagError
-from hydraulic_identification.core.closed_loop_bag import closed_loop_arrays
+from hydraulic_identification.core.force_bag import (DEFAULT_COMMAND_TOPIC, DEFAULT_STATE_TOPIC,
+                                                     load_force_actuator_run)
 from hydraulic_identification.core.fit_quality import (FitQuality, IdentificationError,
                                                        InsufficientExcitationError, JudgedFit,
                                                        assess_fit)
@@ -75,9 +75,6 @@ __all__ = ['DEFAULT_COMMAND_TOPIC', 'DEFAULT_STATE_TOPIC', 'ForceExperiment', 'F
            'design_parameters', 'controller_parameters', 'FORCE_RESOLUTION_N',
            'MIN_EXPLAINED_VARIANCE']
 
-DEFAULT_COMMAND_TOPIC = recorded(VALVE_COMMAND)
-DEFAULT_STATE_TOPIC = recorded(ACTUATOR_STATE)
-_STATE_TYPE = 'hydraulic_interfaces/msg/ActuatorState'
 
 #: The residual floor of the verdict [N]: a load cell's resolution (0.05 % of a 2 kN cell).
 #: A simulated force has no noise, so the neighbour-based noise floor alone would be ~0.
@@ -150,8 +147,7 @@ def load_force_experiment(path: Path | str, state_topic: str = DEFAULT_STATE_TOP
     command_topic = command_topic or DEFAULT_COMMAND_TOPIC
     if start_s < 0.0 or end_s < 0.0 or (end_s and end_s <= start_s):
         raise IdentificationError(f'window [{start_s:g}, {end_s:g}] s is empty or negative')
-    run = closed_loop_arrays(path, state_topic, _STATE_TYPE,
-                             {'force_n': 'force', 'velocity_m_s': 'velocity'}, command_topic)
+    run = load_force_actuator_run(path, ('force_n', 'velocity_m_s'), state_topic, command_topic)
     answered = np.isin(run['sequence'], run['command_sequence'])
     if not np.any(answered):
         raise BagError(f'{path}: no command on {command_topic} answers a sample of '

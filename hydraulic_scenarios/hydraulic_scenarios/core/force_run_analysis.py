@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND, recorded
-from hydraulic_identification.core.closed_loop_bag import closed_loop_arrays
+from hydraulic_identification.core.force_bag import load_force_actuator_run
 from hydraulic_scenarios.core.response_metrics import fit_sinusoid, step_metrics, window
 
 __all__ = ['PAPER_DISTURBANCE_PCT', 'PAPER_SETTLING_S', 'STATE_TOPIC', 'COMMAND_TOPIC',
@@ -29,7 +29,6 @@ PAPER_SETTLING_S = {'state_feedback': 0.015, 'state_feedback_integral': 0.020,
 
 STATE_TOPIC = recorded(ACTUATOR_STATE)
 COMMAND_TOPIC = recorded(VALVE_COMMAND)
-STATE_TYPE = 'hydraulic_interfaces/msg/ActuatorState'
 
 
 def load_force_run(bag_path: Path) -> dict[str, np.ndarray]:
@@ -37,9 +36,9 @@ def load_force_run(bag_path: Path) -> dict[str, np.ndarray]:
 
     Raises :class:`~hydraulic_recording.bag.BagError` for any unusable bag.
     """
-    return closed_loop_arrays(bag_path, STATE_TOPIC, STATE_TYPE, {
-        'force_n': 'force', 'position_m': 'position', 'valve_current_a': 'valve_current',
-        'pressure_a_pa': 'pressure_a', 'pressure_b_pa': 'pressure_b'}, COMMAND_TOPIC)
+    return load_force_actuator_run(bag_path, ('force_n', 'position_m', 'valve_current_a',
+                                              'pressure_a_pa', 'pressure_b_pa'),
+                                   STATE_TOPIC, COMMAND_TOPIC)
 
 
 def analyse_force_run(run: dict[str, np.ndarray], scenario) -> dict:
