@@ -42,11 +42,11 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from hydraulic_identification.core.fit_quality import (FitQuality, IdentificationError,
-                                                       InsufficientExcitationError, JudgedFit,
+                                                       InsufficientExcitationError,
                                                        assess_fit)
 from hydraulic_identification.core.minimal_model import (MAX_DEAD_TIME_S, MAX_DEAD_ZONE_WIDTH,
                                                          IdentificationData, MinimalModelFit,
-                                                         identify_minimal_model)
+                                                         StrokeFit, identify_minimal_model)
 
 __all__ = ['EXTENDED_PARAMETER_NAMES', 'EXTENDED_MODES', 'CRITERION', 'ExtendedModelFit',
            'CraneModelSelection', 'identify_extended_model', 'identify_crane_model',
@@ -135,7 +135,7 @@ def information_criteria(ssr: float, samples: int, parameters: int) -> tuple[flo
 
 
 @dataclass(frozen=True)
-class ExtendedModelFit(JudgedFit):
+class ExtendedModelFit(StrokeFit):
     """Result of :func:`identify_extended_model`.
 
     ``gain`` and ``dead_zone_width`` are the means of the two directions (what a user of the
@@ -176,14 +176,6 @@ class ExtendedModelFit(JudgedFit):
     @property
     def dead_zone_width(self) -> float:
         return 0.5 * (self.dead_zone_width_extending + self.dead_zone_width_retracting)
-
-    @property
-    def residuals_m(self) -> np.ndarray:
-        return self.measured_m - self.fitted_m
-
-    @property
-    def sample_count(self) -> int:
-        return len(self.sample_time_s)
 
     def as_dict(self) -> dict:
         return {

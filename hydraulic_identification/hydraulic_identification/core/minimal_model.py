@@ -66,7 +66,7 @@ from hydraulic_identification.core.fit_quality import (FitQuality, Identificatio
                                                         InsufficientExcitationError, JudgedFit,
                                                         assess_fit)
 
-__all__ = ['IdentificationData', 'MinimalModelFit', 'identify_minimal_model',
+__all__ = ['IdentificationData', 'MinimalModelFit', 'StrokeFit', 'identify_minimal_model',
            'simulate_minimal_model', 'dead_zone_array', 'segment_by_command_gaps',
            'MAX_DEAD_TIME_S', 'PARAMETER_NAMES']
 
@@ -250,8 +250,22 @@ def simulate_minimal_model(data: IdentificationData, gain: float, dead_time_s: f
     return prediction
 
 
+class StrokeFit(JudgedFit):
+    """What every fit of the crane's stroke has beside its parameters: the encoder samples it
+    was fitted to (``sample_time_s`` [s], ``measured_m``) and its simulation of them
+    (``fitted_m``) [m]."""
+
+    @property
+    def residuals_m(self) -> np.ndarray:
+        return self.measured_m - self.fitted_m
+
+    @property
+    def sample_count(self) -> int:
+        return len(self.sample_time_s)
+
+
 @dataclass(frozen=True)
-class MinimalModelFit(JudgedFit):
+class MinimalModelFit(StrokeFit):
     """Result of :func:`identify_minimal_model` (like scipy's ``OptimizeResult``).
 
     ``history`` has one row per iteration (the start first), columns :data:`PARAMETER_NAMES`
@@ -283,14 +297,6 @@ class MinimalModelFit(JudgedFit):
     source: str = ''
     segment_count: int = 1            # stretches of known input (see IdentificationData)
     quality: FitQuality | None = field(default=None, repr=False)
-
-    @property
-    def residuals_m(self) -> np.ndarray:
-        return self.measured_m - self.fitted_m
-
-    @property
-    def sample_count(self) -> int:
-        return len(self.sample_time_s)
 
     def as_dict(self) -> dict:
         return {
