@@ -162,27 +162,28 @@ def test_a_signal_stops_a_valve_owner_with_a_final_zero_command(tmp_path, loop, 
         probe.close()
 
 
-@pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGTERM],
-                         ids=['SIGINT', 'SIGTERM'])
-@pytest.mark.parametrize('package, executable, parameters', [
-    ('hydraulic_recording', 'bag_recorder', {'topics': [recorded(ACTUATOR_STATE)]}),
-    ('hydraulic_identification', 'identifier', {}),
-    ('stewart_observer', 'pose_observer', {}),
-], ids=['bag_recorder', 'identifier', 'pose_observer'])
-def test_a_signal_stops_every_other_node_with_exit_code_0(tmp_path, package, executable,
-                                                          parameters, stop_signal):
+@pytest.mark.parametrize('stop_signal', ['SIGINT', 'SIGTERM'])
+def test_a_signal_stops_every_other_node_with_exit_code_0(tmp_path, stop_signal):
     # plant_sim and force_controller alone: tests/process/test_recording_and_signals.py.
-    if executable == 'bag_recorder':
-        parameters = {**parameters, 'output_path': str(tmp_path / 'bag')}
+    # The three started together (one start-up wait instead of three), stopped one by one.
+    nodes = {'bag_recorder': ('hydraulic_recording',
+                              {'topics': [recorded(ACTUATOR_STATE)],
+                               'output_path': str(tmp_path / 'bag')}),
+             'identifier': ('hydraulic_identification', {}),
+             'pose_observer': ('stewart_observer', {})}
     probe = GraphProbe()
     try:
         with ProcessGroup(tmp_path / 'logs') as group:
-            node = group.start(executable, package, executable, ros_args(parameters))
-            probe.wait_until(lambda: executable in probe.node.get_node_names(),
-                             STARTUP_TIMEOUT_S, f'{executable} to appear', group)
-            assert group.stop(node, stop_signal) == 0, node.log_tail()
-        if executable == 'bag_recorder':
-            assert (tmp_path / 'bag' / 'metadata.yaml').is_file()
+            started = {executable: group.start(executable, package, executable,
+                                               ros_args(parameters))
+                       for executable, (package, parameters) in nodes.items()}
+            probe.wait_until(lambda: set(nodes) <= set(probe.node.get_node_names()),
+                             STARTUP_TIMEOUT_S, f'{", ".join(nodes)} to appear', group)
+            codes = {executable: group.stop(node, getattr(signal, stop_signal))
+                     for executable, node in started.items()}
+            assert codes == dict.fromkeys(nodes, 0), \
+                '\n'.join(node.log_tail() for node in started.values())
+        assert (tmp_path / 'bag' / 'metadata.yaml').is_file()
     finally:
         probe.close()
 
