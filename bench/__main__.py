@@ -9,6 +9,8 @@ Settings (environment, as ``make bench`` passes them through; or the options bel
   and baselines alike; 0 = normal scheduling), except a separate ``bag_recorder``, which runs
   at normal priority: the layout docs/safety.md recommends for a rig;
 * ``BENCH_WATCHDOG_TRIALS`` (5): controller kills for the watchdog figure;
+* the volume tests of ``bench.volume`` (fuzz, retunings) at full volume: the bench exits 1
+  when one fails;
 * ``BENCH_STORM_KILLS`` (100), ``BENCH_STORM_KILL_PERIOD_S`` (2.0): subscriber kills of the
   kill storm (``bench.kill_storm``: loopback UDP, shared memory, and no kills at all) and the
   time between.
@@ -28,7 +30,7 @@ from hydraulic_common.atomic_file import write_atomically
 from hydraulic_common.cli import (ArgumentParser, env_default, non_negative_int, output_directory,
                                   positive_float, positive_int)
 from bench import graph, offline
-from bench import kill_storm
+from bench import kill_storm, volume
 from bench.cores import core_step_costs
 from bench.report import format_report
 from bench.stats import loop_figures, median_of_runs
@@ -107,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
                              'docs/safety.md (kill_storm:latest)')
     parser.add_argument('--skip', action='append', default=[],
                         choices=('loops', 'kill_storm', 'disturbance', 'cores', 'scenarios',
-                                 'identification', 'watchdog'))
+                                 'identification', 'watchdog', 'volume'))
     args = parser.parse_args(argv)
     if args.priority:
         os.environ['HYDRAULIC_REALTIME_PRIORITY'] = str(args.priority)
@@ -193,6 +195,12 @@ def main(argv: list[str] | None = None) -> int:
     if 'identification' not in args.skip:
         _progress('identification of 100 s of 1 kHz data')
         result['identification'] = offline.identification_time()
+    if 'volume' not in args.skip:
+        _progress(f'volume tests at full volume: {len(volume.TESTS)} tests')
+        result['volume'] = volume.run()
+        if not result['volume']['passed']:
+            _progress('FAIL: a volume test failed at full volume:\n'
+                      + result['volume']['output_tail'])
     if 'watchdog' not in args.skip:
         _progress(f'watchdog: {args.watchdog_trials} controller kills')
         result['watchdog'] = graph.run_watchdog(args.out / 'watchdog', args.watchdog_trials)
@@ -211,6 +219,9 @@ def main(argv: list[str] | None = None) -> int:
         _progress(f'wrote {targets.write_docs(result, result.get("kill_storm"))} (targets)')
         if 'kill_storm' in result:
             _progress(f'wrote {kill_storm.write_docs(result["kill_storm"])}')
+    if 'volume' in result and not result['volume']['passed']:
+        _progress('FAIL: bench.volume (see above); exit 1')
+        return 1
     return 0
 
 

@@ -221,6 +221,11 @@ def format_report(result: dict) -> str:
                      f'data ({ident["inputs"]} inputs, {ident["encoder_samples"]} encoder '
                      f'samples): {ident["seconds_median"]:.2f} s (median of '
                      f'{len(ident["seconds"])})')
+    if 'volume' in result:
+        volume = result['volume']
+        lines.append(f'volume tests at full volume (bench.volume): '
+                     f'{"PASS" if volume["passed"] else "FAIL"}, {volume["tests"]} tests in '
+                     f'{volume["seconds"]:.0f} s')
     if 'watchdog' in result:
         dog = result['watchdog']
         if dog['kill_to_zero_ms']:

@@ -10,9 +10,10 @@ volume here: the node tier drives its real callback).
 Property checked everywhere: no current that reaches a valve (plant) or is sent (controller) is
 non-finite or beyond its limit, and nothing raises except the documented rejections.
 
-Volume: numpy draws ``PLANT_COMMANDS`` (10^6) commands for the plant and
-``CONTROLLER_SAMPLES`` per controller law; hypothesis adds structured and shrinking cases.
-The counts are printed (``pytest -s``).
+Volume: numpy draws ``PLANT_COMMANDS`` commands for the plant (2 x 10^5 in the suite, 10^6
+in the bench: ``tests/volume.py``) and ``CONTROLLER_SAMPLES`` per controller law; hypothesis
+adds structured and shrinking cases (a third to a quarter of the bench's examples in the
+suite). The counts are printed (``pytest -s``).
 """
 
 from __future__ import annotations
@@ -35,8 +36,9 @@ from hydraulic_controllers.core.crane_feedforward import CraneController, CraneC
 from hydraulic_controllers.core.force_feedback import ForceFeedbackConfig
 from hydraulic_controllers.core.pwm_force_control import PwmForceControlConfig, PwmForceController
 from hydraulic_plant_sim.core.command_schedule import CommandSchedule
+from volume import volume
 
-PLANT_COMMANDS = 1_000_000
+PLANT_COMMANDS = volume(200_000, 1_000_000)   # blocks of 10^5 alternate 1 and 6 valves
 CONTROLLER_SAMPLES = 100_000      # PWM and crane laws each
 FORCE_SAMPLES = 40_000            # per force strategy (5): the numpy observer is the slow one
 PERIOD_S = 1e-3
@@ -91,7 +93,7 @@ class _Plant:
         self.step += 1
 
 
-def test_a_million_random_commands_never_apply_an_unsafe_current() -> None:
+def test_random_commands_never_apply_an_unsafe_current() -> None:
     rng = np.random.default_rng(20261212)
     plants = {1: _Plant(1), 6: _Plant(6)}
     block = 100_000
@@ -131,7 +133,8 @@ def test_a_million_random_commands_never_apply_an_unsafe_current() -> None:
           f'{sum(plant.step for plant in plants.values())} steps; 0 unsafe currents')
 
 
-@settings(max_examples=3000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=volume(1000, 3000), deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(current=st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=8),
        unit=st.integers(0, 255), sequence=st.integers(0, 2**64 - 1),
        latest=st.integers(0, 10**6),
@@ -245,7 +248,7 @@ def test_crane_controller_chain_never_sends_an_unsafe_input() -> None:
           f'rejected, 0 unsafe')
 
 
-@settings(max_examples=1000, deadline=None)
+@settings(max_examples=volume(300, 1000), deadline=None)
 @given(st.lists(st.tuples(st.floats(allow_nan=True, allow_infinity=True),
                           st.floats(allow_nan=True, allow_infinity=True),
                           st.floats(allow_nan=True, allow_infinity=True)),
@@ -264,7 +267,7 @@ def test_force_law_sequences_keep_a_finite_state_and_a_safe_output(samples, stra
         assert np.all(np.isfinite(controller.x_hat))
 
 
-@settings(max_examples=2000, deadline=None)
+@settings(max_examples=volume(500, 2000), deadline=None)
 @given(st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=8),
        st.floats(min_value=1e-9, max_value=1e3))
 def test_safe_command_output_is_always_finite_and_within_the_limit(values, limit) -> None:

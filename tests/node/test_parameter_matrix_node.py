@@ -10,8 +10,8 @@ through ``SetParametersAtomically``: rejected as a whole, nothing applied.
 
 Then the atomicity of accepted changes: one ``SetParametersAtomically`` request reaches a node
 as one config (plant_sim: across its simulator and model rows, under the loop's lock), and a
-force controller retuned 1000 times while it answers samples never computes a cycle with half
-a change.
+force controller retuned many times (200 in the suite, 1000 in the bench: ``tests/volume.py``)
+while it answers samples never computes a cycle with half a change.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ from hydraulic_interfaces.msg import ActuatorState, ValveCommand
 from hydraulic_plant_sim.plant_sim_node import PlantSimNode
 from hydraulic_plant_sim.plants import PLANTS
 from sim_clock import SIM_TIME, SimClock
+from volume import volume
 from stewart_observer.pose_observer_node import PoseObserverNode
 
 _NOT_A_NUMBER = 'not a number'
@@ -243,10 +244,10 @@ def test_plant_atomic_request_across_simulator_and_model_rows_is_one_apply(
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                  reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 PAIRS = [(500.0, 1e-5), (300.0, 2e-5)]   # (reference_force_n, proportional_gain_a_per_n)
-CHANGES = 1000
+CHANGES = volume(200, 1000)
 
 
-def test_a_thousand_atomic_retunings_while_running_never_mix_old_and_new(
+def test_atomic_retunings_while_running_never_mix_old_and_new(
         ros_context, ros_executor, spin_until):
     # Force 0 N measured: a cycle computes Kp * reference: 5e-3 A or 6e-3 A for the two pairs,
     # 3e-3 A or 1e-2 A for a half-applied change.
