@@ -103,20 +103,24 @@ def test_sigterm_during_recording_leaves_a_complete_bag(tmp_path):
     assert len(read_messages(bag, [recorded(ACTUATOR_STATE)])[recorded(ACTUATOR_STATE)]) > 200
 
 
-@pytest.mark.parametrize('package, executable', [
-    ('hydraulic_plant_sim', 'plant_sim'),
-    ('hydraulic_controllers', 'force_controller'),
-])
-@pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGTERM])
-def test_nodes_exit_with_zero_on_sigint_and_sigterm(tmp_path, package, executable,
-                                                     stop_signal):
+@pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_nodes_exit_with_zero_on_sigint_and_sigterm(tmp_path, stop_signal):
+    # Both started at once (one start-up wait instead of two), each alone: the controller in a
+    # namespace of its own, where no plant publishes.
+    nodes = {'plant_sim': ('hydraulic_plant_sim', {}),
+             'force_controller': ('hydraulic_controllers', {'__ns': '/alone'})}
     probe = GraphProbe()
     try:
         with ProcessGroup(tmp_path / 'logs') as group:
-            node = group.start(executable, package, executable, ros_args({}))
-            probe.wait_until(lambda: executable in probe.node.get_node_names(), 60.0,
-                             f'{executable} to appear', group)
-            assert group.stop(node, stop_signal) == 0, node.log_tail()
+            started = {executable: group.start(executable, package, executable,
+                                               ros_args({}, remappings))
+                       for executable, (package, remappings) in nodes.items()}
+            probe.wait_until(lambda: set(nodes) <= set(probe.node.get_node_names()), 60.0,
+                             'plant_sim and force_controller to appear', group)
+            codes = {executable: group.stop(node, stop_signal)
+                     for executable, node in started.items()}
+            assert codes == dict.fromkeys(nodes, 0), \
+                '\n'.join(node.log_tail() for node in started.values())
     finally:
         probe.close()
 
