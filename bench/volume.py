@@ -3,7 +3,8 @@
 The fuzz and race tests (``tests/volume.py``) run in ``make test`` at a fraction of their
 volume; here the same tests run under pytest with ``HYDRAULIC_TEST_VOLUME=bench``: 10^6
 random plant commands and the hypothesis example counts of tests/core/test_command_path_fuzz.py,
-1000 atomic retunings in tests/node/test_parameter_matrix_node.py. Exit code 1 (and
+the callbacks' counts of tests/node/test_command_path_fuzz_node.py, 1000 atomic retunings in
+tests/node/test_parameter_matrix_node.py. Exit code 1 (and
 ``passed: false`` in ``make bench``'s result) when any of them fails.
 """
 
@@ -25,6 +26,10 @@ TESTS = [
     'test_force_law_sequences_keep_a_finite_state_and_a_safe_output',
     'tests/core/test_command_path_fuzz.py::'
     'test_safe_command_output_is_always_finite_and_within_the_limit',
+    'tests/node/test_command_path_fuzz_node.py::'
+    'test_plant_on_command_never_schedules_an_unsafe_current',
+    'tests/node/test_command_path_fuzz_node.py::'
+    'test_controller_callbacks_never_send_an_unsafe_current',
     'tests/node/test_parameter_matrix_node.py::'
     'test_atomic_retunings_while_running_never_mix_old_and_new',
 ]

@@ -4,6 +4,8 @@ messages take seconds). Every current that reaches the plant's schedule or leave
 must be finite and within its limit; nothing may raise.
 
 The volume run (10^6 commands) of the same decisions is tests/core/test_command_path_fuzz.py.
+The counts here are the bench's (``python -m bench.volume``); the suite runs a quarter of them
+(``tests/volume.py``).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from hydraulic_interfaces.msg import (ActuatorState, CraneJointMeasurement, Forc
                                       Reference, StewartSensors, ValveCommand)
 from hydraulic_plant_sim.plant_sim_node import PlantSimNode
 from stewart_observer.pose_observer_node import PoseObserverNode
+from volume import volume
 
 _SPECIALS = [math.nan, math.inf, -math.inf, 1e308, -1e308, 0.0, -0.0, 1e-300]
 
@@ -56,7 +59,7 @@ def test_plant_on_command_never_schedules_an_unsafe_current(ros_context):
         period = plant._sim.period_s
         sent = 0
         # The loop thread waits for a graph that never comes; the test plays the loop.
-        for step in range(10_000):
+        for step in range(volume(2500, 10_000)):
             with plant._lock:
                 plant._step = step
             for _ in range(int(rng.integers(1, 4))):
@@ -108,21 +111,22 @@ def _stewart_sample(rng, k):
                           valve_current=[0.0] * 6)
 
 
+SAMPLES = volume(1250, 5000)       # per controller (stewart_controller's law: fewer)
 CONTROLLERS = [
     # (node class, parameters, sample callback, sample maker, limit, samples, reference width)
     (ForceControllerNode, {'strategy': 'state_feedback_integral_velocity_ff',
                            'feedforward_model': 'orifice'}, '_on_sample', _force_sample,
-     0.02, 5000, 1),
+     0.02, SAMPLES, 1),
     (ForceControllerNode, {'strategy': 'force_feedback', 'integral_gain_a_per_n_s': 1e-4},
-     '_on_sample', _force_sample, 0.02, 5000, 1),
+     '_on_sample', _force_sample, 0.02, SAMPLES, 1),
     (PwmForceControllerNode, {'strategy': 'pi', 'disturbance_feedforward': True,
                               'control_rate_hz': 1000.0}, '_on_sample', _pwm_sample,
-     0.01325, 5000, 1),
-    (CraneControllerNode, {'trajectory': 'topic'}, '_on_sample', _crane_sample, 1.0, 5000, 1),
+     0.01325, SAMPLES, 1),
+    (CraneControllerNode, {'trajectory': 'topic'}, '_on_sample', _crane_sample, 1.0, SAMPLES, 1),
     (StewartControllerNode, {'start_when_converged': False, 'reference_source': 'topic'},
-     '_on_sample', _stewart_sample, 0.01, 1500, 6),
+     '_on_sample', _stewart_sample, 0.01, volume(400, 1500), 6),
     (CraneExcitationNode, {'exit_when_done': False, 'duration_s': 1e6}, '_on_sample', _crane_sample,
-     1.0, 5000, 0),
+     1.0, SAMPLES, 0),
 ]
 
 
