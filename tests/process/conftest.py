@@ -21,3 +21,21 @@ def pytest_collection_modifyitems(items):
     for item in items:
         if '/process/' in str(item.fspath):
             item.add_marker(pytest.mark.process)
+
+
+@pytest.fixture(scope='session')
+def separate_lockstep_run(tmp_path_factory):
+    """``(scenario, run)``: one short lockstep force run as separate processes, which both
+    bit-identity tests compare against (test_force_loop_lockstep.py: a second separate run;
+    test_compose.py: the composed run), so that it runs once."""
+    from hydraulic_scenarios.force_scenario import ForceScenario, run_force_scenario
+    from hydraulic_scenarios.launch_free import LAYOUT_VARIABLE
+
+    scenario = ForceScenario(reference_force_n=500.0, step_duration_s=0.1,
+                             disturbance_periods=2, disturbance_frequency_hz=10.0,
+                             controller_parameters={'strategy': 'state_feedback_integral'})
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv(LAYOUT_VARIABLE, 'separate')
+        run = run_force_scenario(scenario, tmp_path_factory.mktemp('separate_lockstep'),
+                                 progress=False)
+    return scenario, run

@@ -18,7 +18,7 @@ from hydraulic_interfaces.srv import IdentifyMinimalModel
 from rcl_interfaces.srv import GetParameters
 
 from hydraulic_scenarios.compose import NODES
-from hydraulic_scenarios.force_scenario import ForceScenario, load_force_run, run_force_scenario
+from hydraulic_scenarios.force_scenario import load_force_run, run_force_scenario
 from hydraulic_scenarios.launch_free import (LAYOUT_VARIABLE, GraphProbe, ProcessGroup,
                                              executable_command, ros_args)
 from hydraulic_common.qos import STREAM_SUBSCRIBER_QOS
@@ -137,12 +137,9 @@ def test_bad_command_lines_are_refused_with_one_line():
     assert result.returncode == 2 and 'strategy' in result.stderr
 
 
-def test_lockstep_results_are_bit_identical_separate_or_composed(tmp_path, monkeypatch):
-    scenario = ForceScenario(reference_force_n=500.0, step_duration_s=0.1,
-                             disturbance_periods=2, disturbance_frequency_hz=10.0,
-                             controller_parameters={'strategy': 'state_feedback_integral'})
-    monkeypatch.setenv(LAYOUT_VARIABLE, 'separate')
-    separate = run_force_scenario(scenario, tmp_path / 'separate', progress=False)
+def test_lockstep_results_are_bit_identical_separate_or_composed(tmp_path, monkeypatch,
+                                                                separate_lockstep_run):
+    scenario, separate = separate_lockstep_run      # (tests/process/conftest.py)
     monkeypatch.setenv(LAYOUT_VARIABLE, 'composed')
     composed = run_force_scenario(scenario, tmp_path / 'composed', progress=False)
     assert set(separate.exit_codes) == {'bag_recorder', 'force_controller', 'plant_sim'}

@@ -10,6 +10,7 @@ from scipy.optimize import brentq
 from hydraulic_controllers.core.force_feedback import paper_gain_in_amperes
 from hydraulic_plant_sim.core.force_actuator import steady_operating_point
 from hydraulic_plant_sim.plants import PLANTS
+from hydraulic_scenarios.launch_free import LAYOUT_VARIABLE
 from hydraulic_scenarios.force_scenario import (ForceScenario, analyse_force_run, load_force_run,
                                                 run_force_scenario)
 
@@ -54,12 +55,12 @@ def test_closed_loop_step_settles_where_the_p_loop_must(tmp_path):
     assert run['force_n'][run['time_s'] >= 0.003][0] > 0.0
 
 
-def test_lockstep_runs_are_bit_identical(tmp_path):
-    scenario = ForceScenario(reference_force_n=REFERENCE_N, step_duration_s=0.1,
-                             disturbance_periods=2, disturbance_frequency_hz=10.0)
-    first = load_force_run(run_force_scenario(scenario, tmp_path / 'a', progress=False).bag_path)
-    second = load_force_run(run_force_scenario(scenario, tmp_path / 'b',
-                                               progress=False).bag_path)
+def test_lockstep_runs_are_bit_identical(tmp_path, monkeypatch, separate_lockstep_run):
+    # The first run is shared with test_compose.py's comparison (tests/process/conftest.py).
+    scenario, first_run = separate_lockstep_run
+    monkeypatch.setenv(LAYOUT_VARIABLE, 'separate')
+    first = load_force_run(first_run.bag_path)
+    second = load_force_run(run_force_scenario(scenario, tmp_path, progress=False).bag_path)
     assert len(first['force_n']) == 301
     for key in ('force_n', 'valve_current_a', 'pressure_a_pa', 'command_current_a'):
         np.testing.assert_array_equal(first[key], second[key], err_msg=key)
