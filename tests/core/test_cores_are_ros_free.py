@@ -44,15 +44,37 @@ def _forbidden(module: str) -> bool:
                module.startswith(prefix + '_') for prefix in FORBIDDEN_PREFIXES)
 
 
-def _import_in_fresh_interpreter(package: str) -> dict:
+def _start_fresh_interpreter(package: str) -> subprocess.Popen:
     env = dict(os.environ)
     env['PYTHONPATH'] = os.pathsep.join(
         [str(path) for path in SOURCE_DIRS] + ([env['PYTHONPATH']] if env.get('PYTHONPATH')
                                                else []))
-    result = subprocess.run([sys.executable, '-c', _PROBE, package], env=env, cwd=REPO,
-                            capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, f'importing {package} failed:\n{result.stderr}'
-    return json.loads(result.stdout.strip().splitlines()[-1])
+    return subprocess.Popen([sys.executable, '-c', _PROBE, package], env=env, cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.fixture(scope='module')
+def fresh_imports():
+    """Every core package imported, each in an interpreter of its own, all at once (the
+    imports take seconds each): package -> (exit code, stdout, stderr)."""
+    processes = {package: _start_fresh_interpreter(package) for package in CORE_PACKAGES}
+    results = {}
+    try:
+        for package, process in processes.items():
+            stdout, stderr = process.communicate(timeout=120)
+            results[package] = (process.returncode, stdout, stderr)
+    finally:
+        for process in processes.values():
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+    return results
+
+
+def _import_in_fresh_interpreter(fresh_imports, package: str) -> dict:
+    returncode, stdout, stderr = fresh_imports[package]
+    assert returncode == 0, f'importing {package} failed:\n{stderr}'
+    return json.loads(stdout.strip().splitlines()[-1])
 
 
 def test_forbidden_module_filter_catches_ros_modules_and_spares_others() -> None:
@@ -64,8 +86,8 @@ def test_forbidden_module_filter_catches_ros_modules_and_spares_others() -> None
 
 
 @pytest.mark.parametrize('package', CORE_PACKAGES)
-def test_core_package_and_its_submodules_import_without_ros(package: str) -> None:
-    report = _import_in_fresh_interpreter(package)
+def test_core_package_and_its_submodules_import_without_ros(fresh_imports, package: str) -> None:
+    report = _import_in_fresh_interpreter(fresh_imports, package)
     top = package.split('.')[0]
     # The source tree was tested, not an installed copy.
     assert Path(report['file']).resolve().is_relative_to(REPO / top / package.replace('.', '/'))
