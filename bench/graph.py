@@ -382,10 +382,10 @@ def run_watchdog(out_dir: Path, trials: int, command_timeout_s: float = 0.02) ->
     def on_status(message) -> None:
         accepted['count'] = message.commands_accepted
 
-    from hydraulic_common.qos import STREAM_SUBSCRIBER_QOS
+    from hydraulic_common.qos import stream_subscriber_qos
     from hydraulic_interfaces.msg import PlantStatus
     probe.node.create_subscription(PlantStatus, recorded(PLANT_STATUS), on_status,
-                                   STREAM_SUBSCRIBER_QOS)
+                                   stream_subscriber_qos(realtime=True))
     kills: list[float] = []
     try:
         with ProcessGroup(out_dir / 'logs') as group:

@@ -23,7 +23,7 @@ Per configuration (:func:`hydraulic_common.core.dds_transport.loopback_environme
   ``bag_recorder`` (a fresh bag each time), a second ``force_controller``
   in namespace ``/storm`` (subscribes to ``/actuator_state``, commands ``/storm/valve_command``,
   which nothing reads) and an echo subscriber (``--echo`` mode of this module: volatile,
-  reliable) of ``/actuator_state``, ``/valve_command``, ``/force_controller/status``.
+  best effort) of ``/actuator_state``, ``/valve_command``, ``/force_controller/status``.
 
 Figures (:func:`storm_figures`, ROS-free): per measured node over its publish() calls from
 the first kill to the last kill + one period: max, p99.9, median, counts over 5 ms and over
@@ -191,13 +191,14 @@ def _role(argv: list[str]) -> int:
 
 
 def _echo() -> int:
-    """A plain subscriber of :data:`ECHO_TOPICS` (volatile, reliable), until killed."""
+    """A plain subscriber of :data:`ECHO_TOPICS` (volatile, best effort: as ``ros2 topic echo``
+    subscribes to the realtime streams, hydraulic_common.qos), until killed."""
     import rclpy
     from hydraulic_interfaces.msg import ActuatorState, ControllerStatus, ValveCommand
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                     reliability=ReliabilityPolicy.RELIABLE,
+                     reliability=ReliabilityPolicy.BEST_EFFORT,
                      durability=DurabilityPolicy.VOLATILE)
     rclpy.init()
     node = rclpy.create_node('kill_storm_echo')

@@ -92,14 +92,14 @@ class _PlantWatch:
     """plant_status (10 Hz) through the probe: steps and commands accepted, for progress."""
 
     def __init__(self, probe: GraphProbe) -> None:
-        from hydraulic_common.qos import STREAM_SUBSCRIBER_QOS
+        from hydraulic_common.qos import stream_subscriber_qos
         from hydraulic_interfaces.msg import PlantStatus
 
         self.step = 0
         self.accepted = 0
         self.trips = 0
         probe.node.create_subscription(PlantStatus, recorded(PLANT_STATUS), self._on_status,
-                                       STREAM_SUBSCRIBER_QOS)
+                                       stream_subscriber_qos(realtime=True))
 
     def _on_status(self, message) -> None:
         self.step, self.accepted = message.step, message.commands_accepted

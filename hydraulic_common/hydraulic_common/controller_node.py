@@ -62,7 +62,7 @@ from hydraulic_common.log_throttle import LogThrottle
 from hydraulic_common.guarded_controller import InputGuard
 from hydraulic_common.node_runtime import StoppableNode
 from hydraulic_common.parameters import ParameterTable, declare_table
-from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STATUS_QOS, STREAM_SUBSCRIBER_QOS
+from hydraulic_common.qos import control_subscriber_qos, stream_qos, stream_subscriber_qos
 from hydraulic_common.valve_output import ValveCommandOutput
 
 __all__ = ['ControllerNode', 'Cycle', 'INVALID_SENSOR', 'sample_key']
@@ -98,7 +98,6 @@ class ControllerNode(StoppableNode):
     valve_count: int = 1                  # entries of each ValveCommand
     channels: int = 1                     # entries of ~/status reference, measured, error
     unit: int = ValveCommand.UNIT_AMPERE
-    status_qos = STATUS_QOS
     has_reference = True                  # subscribe ~/reference (Reference)
     cycle_status = True                   # one ~/status per cycle (else only the idle ones)
     shutdown_ack_timeout_s = 1.0          # [s] wall time for the final 0 to be acknowledged
@@ -120,7 +119,9 @@ class ControllerNode(StoppableNode):
         self._incompatible_qos_log = LogThrottle(1.0)
         self.cycle_time_s = 0.0          # [s] summed over the cycles, callback to last publish
         self.cycle_time_max_s = 0.0
-        self._output = ValveCommandOutput(self, self.valve_count, unit=self.unit)
+        realtime = self.streams_realtime()
+        self._output = ValveCommandOutput(self, self.valve_count, unit=self.unit,
+                                          qos=stream_qos(realtime))
         self._status = ControllerStatus(reference=[0.0] * self.channels,
                                         measured=[0.0] * self.channels,
                                         error=[0.0] * self.channels,
@@ -128,7 +129,7 @@ class ControllerNode(StoppableNode):
         # Off the critical path: the command goes out first, the status through a writer that
         # drops rather than blocks (realtime; inline under use_sim_time).
         self._status_pub = self.create_noncritical_publisher(ControllerStatus, '~/status',
-                                                             self.status_qos)
+                                                             stream_qos(realtime))
         self._guard = InputGuard(self, self._config.guard, self._on_stale, self._status_pub,
                                  self.strategy, channels=self.channels, valves=self.valve_count)
         # The law exists before the first sample can arrive.
@@ -139,7 +140,7 @@ class ControllerNode(StoppableNode):
         # them to every later subscription of the process).
         self._sample_subscription = self.create_subscription(
             self.sample_type, self.sample_topic, self._on_sample_received,
-            copy.copy(CONTROL_SUBSCRIBER_QOS),
+            copy.copy(control_subscriber_qos(realtime)),
             qos_overriding_options=QoSOverridingOptions.with_default_policies(),
             event_callbacks=SubscriptionEventCallbacks(
                 incompatible_qos=self._on_incompatible_qos))
@@ -148,7 +149,7 @@ class ControllerNode(StoppableNode):
                                                   sample_key)
         if self.has_reference:
             self.create_subscription(Reference, '~/reference', self._on_reference,
-                                     STREAM_SUBSCRIBER_QOS)
+                                     stream_subscriber_qos(realtime))
         self._diagnostics = ControllerDiagnostics()
         self._diagnostics_publisher = DiagnosticsPublisher(
             self, self.get_fully_qualified_name(), self._diagnostic_reports,

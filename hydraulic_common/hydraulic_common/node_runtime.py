@@ -88,6 +88,13 @@ class StoppableNode(Node):
         self.exit_code = 0
         self._noncritical: list[NonCriticalPublisher] = []
 
+    def streams_realtime(self) -> bool:
+        """Whether this node's 1 kHz streams are a realtime loop's - best effort - or a lockstep
+        run's - reliable (:func:`hydraulic_common.qos.stream_qos`): on the wall clock, i.e.
+        not ``use_sim_time``. The plant, which keeps the wall clock in lockstep too, says by
+        its ``mode``."""
+        return not self.get_parameter('use_sim_time').value
+
     def create_noncritical_publisher(self, message_type, topic: str, qos,
                                      mode: str | None = None) -> NonCriticalPublisher:
         """A publisher off the loop's critical path (:mod:`hydraulic_common.noncritical_publisher`):

@@ -15,6 +15,7 @@ from hydraulic_common.core.topics import VALVE_COMMAND
 from hydraulic_interfaces.msg import ValveCommand
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from hydraulic_common.qos import STREAM_PUBLISHER_QOS
 
@@ -34,11 +35,14 @@ class ValveCommandOutput:
     """Publisher of ``valve_command`` for ``valve_count`` valves in ``unit``."""
 
     def __init__(self, node: Node, valve_count: int, unit: int = ValveCommand.UNIT_AMPERE,
-                 topic: str = VALVE_COMMAND) -> None:
+                 topic: str = VALVE_COMMAND, qos=STREAM_PUBLISHER_QOS) -> None:
         self._node = node
         self._valve_count = valve_count
         self._message = ValveCommand(unit=unit, current=[0.0] * valve_count)
-        self.publisher = node.create_publisher(ValveCommand, topic, STREAM_PUBLISHER_QOS)
+        # qos_overrides.<topic>.publisher.* (read-only), as the plant's samples.
+        self.publisher = node.create_publisher(
+            ValveCommand, topic, qos,
+            qos_overriding_options=QoSOverridingOptions.with_default_policies())
         self._topic = self.publisher.topic_name
         self.last_sequence = 0
         self.sent = 0

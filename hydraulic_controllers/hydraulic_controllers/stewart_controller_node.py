@@ -43,7 +43,7 @@ from hydraulic_common.conversions import observer_estimate_message
 from hydraulic_common.guarded_controller import guard_config, guard_parameter_rows
 from hydraulic_common.node_runtime import run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable
-from hydraulic_common.qos import STREAM_PUBLISHER_QOS
+from hydraulic_common.qos import stream_qos
 from hydraulic_interfaces.msg import (ControllerStatus, PlatformPoseEstimate, Reference,
                                       StewartSensors)
 from hydraulic_models.stewart.geometry import StewartGeometry
@@ -125,7 +125,6 @@ class StewartControllerNode(ControllerNode):
     parameters = STEWART_CONTROLLER_PARAMETERS
     sample_type, sample_topic = StewartSensors, 'stewart_sensors'
     valve_count = channels = 6
-    status_qos = STREAM_PUBLISHER_QOS
 
     def __init__(self, **kwargs) -> None:
         super().__init__('stewart_controller', **kwargs)
@@ -159,10 +158,10 @@ class StewartControllerNode(ControllerNode):
         self._start: tuple[float, np.ndarray] | None = None
         self._topic_reference: tuple[float, ReferenceSample] | None = None
         # Reports, not the command: off the critical path (see ControllerNode's ~/status).
+        qos = stream_qos(self.streams_realtime())
         self._estimate_pub = self.create_noncritical_publisher(PlatformPoseEstimate, '~/estimate',
-                                                               STREAM_PUBLISHER_QOS)
-        self._desired_pub = self.create_noncritical_publisher(Reference, '~/desired_force',
-                                                              STREAM_PUBLISHER_QOS)
+                                                               qos)
+        self._desired_pub = self.create_noncritical_publisher(Reference, '~/desired_force', qos)
 
     def on_reconfigure(self, config: StewartControllerConfig,
                        previous: StewartControllerConfig, changed: frozenset[str]) -> None:

@@ -31,7 +31,6 @@ from hydraulic_common.controller_node import ControllerNode, Cycle
 from hydraulic_common.guarded_controller import guard_config, guard_parameter_rows
 from hydraulic_common.node_runtime import run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable
-from hydraulic_common.qos import STREAM_PUBLISHER_QOS
 from hydraulic_interfaces.msg import CraneJointMeasurement, ValveCommand
 
 __all__ = ['CRANE_EXCITATION_PARAMETERS', 'CraneExcitationConfig', 'CraneExcitationNode', 'main']
@@ -97,7 +96,6 @@ class CraneExcitationNode(ControllerNode):
     parameters = CRANE_EXCITATION_PARAMETERS
     sample_type, sample_topic = CraneJointMeasurement, 'crane_joint_measurement'
     unit = ValveCommand.UNIT_NORMALIZED
-    status_qos = STREAM_PUBLISHER_QOS
     has_reference = False
     cycle_status = False              # ~/status: only the guard's waiting / stale messages
     # A reliable writer that is destroyed drops what its readers have not acknowledged: wait

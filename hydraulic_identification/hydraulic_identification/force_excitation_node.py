@@ -32,7 +32,6 @@ from hydraulic_common.diagnostics import diagnostics_parameter_rows
 from hydraulic_common.guarded_controller import guard_config, guard_parameter_rows
 from hydraulic_common.node_runtime import run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable
-from hydraulic_common.qos import STREAM_PUBLISHER_QOS
 from hydraulic_interfaces.msg import ActuatorState
 
 from hydraulic_identification.core.force_excitation import (SIGNALS, ForceExcitationConfig,
@@ -90,7 +89,6 @@ class ForceExcitationNodeConfig:
 class ForceExcitationNode(ControllerNode):
     parameters = FORCE_EXCITATION_PARAMETERS
     sample_type, sample_topic = ActuatorState, 'actuator_state'
-    status_qos = STREAM_PUBLISHER_QOS
     has_reference = False
     cycle_status = False              # ~/status: only the guard's waiting / stale messages
     shutdown_ack_timeout_s = _ACK_TIMEOUT_S

@@ -24,12 +24,12 @@ from hydraulic_common.diagnostics import DiagnosticsPublisher, diagnostics_param
 from hydraulic_common.log_throttle import LogThrottle
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
-from hydraulic_common.qos import (CONTROL_SUBSCRIBER_QOS, STREAM_PUBLISHER_QOS,
-                                  stream_publisher_qos)
+from hydraulic_common.qos import control_subscriber_qos, stream_qos
 from hydraulic_common.timing_log import StepTimingLog
 from hydraulic_common.valve_command import CommandGate, CommandRejected
 from hydraulic_interfaces.msg import PlantStatus, ValveCommand
 from rclpy.duration import Duration
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from std_srvs.srv import Trigger
 
 from hydraulic_plant_sim.core.command_schedule import CommandSchedule
@@ -204,19 +204,23 @@ class PlantSimNode(StoppableNode):
         self._gate = CommandGate(self._plant.valve_count, self._rated_current_a)
 
         self._state_msg = self._plant.state_type()
-        self._state_pub = self.create_publisher(self._plant.state_type, self._plant.state_topic,
-                                                STREAM_PUBLISHER_QOS)
+        realtime = self.streams_realtime()
+        # qos_overrides.<topic>.publisher.* (read-only): e.g. reliable, for a recording that
+        # must be complete at the price the qos module describes.
+        self._state_pub = self.create_publisher(
+            self._plant.state_type, self._plant.state_topic, stream_qos(realtime),
+            qos_overriding_options=QoSOverridingOptions.with_default_policies())
         # Everything but the sample goes off the critical path, as the driver says.
         noncritical_mode = driver_type.noncritical_mode
         self._extra = [(output, self._extra_message(output),
                         self.create_noncritical_publisher(output.message_type, output.topic,
-                                                          STREAM_PUBLISHER_QOS, noncritical_mode))
+                                                          stream_qos(realtime), noncritical_mode))
                        for output in self._plant.extra_outputs
                        if not output.switch or getattr(self._sim, output.switch)]
         # Its history spans STREAM_HISTORY_S at the initial status_rate_hz (transient local: a
         # deeper one would fill the plant's memory for minutes at 10 Hz).
         self._status_pub = self.create_noncritical_publisher(
-            PlantStatus, PLANT_STATUS, stream_publisher_qos(self._sim.status_rate_hz),
+            PlantStatus, PLANT_STATUS, stream_qos(realtime, self._sim.status_rate_hz),
             noncritical_mode)
         self._timing = (StepTimingLog(self._sim.timing_log_path, self._sim.period_s)
                         if self._sim.timing_log_path else None)
@@ -228,7 +232,8 @@ class PlantSimNode(StoppableNode):
         self._driver = driver_type(self)
         self._wall_start_s = time.monotonic()
         command_subscription = self.create_subscription(
-            ValveCommand, VALVE_COMMAND, self._driver.on_command, CONTROL_SUBSCRIBER_QOS)
+            ValveCommand, VALVE_COMMAND, self._driver.on_command,
+            control_subscriber_qos(realtime))
         self._state_topic = self._state_pub.topic_name
 
         self._started = threading.Event()
@@ -319,6 +324,11 @@ class PlantSimNode(StoppableNode):
             self._thread = threading.Thread(target=self._run, args=(self._stop.wait,),
                                             name='plant_sim_loop', daemon=True)
             self._thread.start()
+
+    def streams_realtime(self) -> bool:
+        """Its streams are a realtime loop's in ``mode:=realtime`` (the plant keeps the wall
+        clock in lockstep too; :func:`hydraulic_common.qos.stream_qos`)."""
+        return self._sim.mode == 'realtime'
 
     def spin(self, executor, running) -> None:
         if not self._driver.spin(executor, running):   # realtime_loop 'executor': loop there

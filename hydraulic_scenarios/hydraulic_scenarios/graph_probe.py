@@ -48,8 +48,12 @@ class GraphProbe:
         if sim_time_topic == '/clock':
             self.node.create_subscription(Clock, '/clock', on_clock, 10)
         elif sim_time_topic is not None:
+            # Best effort: it matches the plant's status in both modes (reliable in lockstep,
+            # best effort in realtime: hydraulic_common.qos).
+            from hydraulic_common.qos import stream_subscriber_qos
             from hydraulic_interfaces.msg import PlantStatus
-            self.node.create_subscription(PlantStatus, sim_time_topic, on_status, 10)
+            self.node.create_subscription(PlantStatus, sim_time_topic, on_status,
+                                          stream_subscriber_qos(realtime=True))
 
     def spin_for(self, seconds: float) -> None:
         deadline = time.monotonic() + seconds

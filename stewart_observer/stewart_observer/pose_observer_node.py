@@ -35,7 +35,7 @@ from hydraulic_common.guarded_controller import InputGuard, guard_config, guard_
 from hydraulic_common.log_throttle import LogThrottle
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
-from hydraulic_common.qos import CONTROL_SUBSCRIBER_QOS, STREAM_PUBLISHER_QOS
+from hydraulic_common.qos import control_subscriber_qos, stream_qos
 from hydraulic_interfaces.msg import PlatformPoseEstimate, StewartSensors
 
 from hydraulic_models.stewart.kinematics import forward_kinematics
@@ -105,14 +105,15 @@ class PoseObserverNode(StoppableNode):
         self._nr_log = LogThrottle(1.0)
         self._observer_time_s = self._nr_time_s = 0.0
         self._guard = InputGuard(self, self._config.guard, lambda: None)
+        realtime = self.streams_realtime()
         self._estimate_pub = self.create_publisher(PlatformPoseEstimate, 'platform_pose_estimate',
-                                                   STREAM_PUBLISHER_QOS)
+                                                   stream_qos(realtime))
         self._nr_pub = self.create_publisher(PlatformPoseEstimate, 'platform_pose_newton_raphson',
-                                             STREAM_PUBLISHER_QOS)
+                                             stream_qos(realtime))
+        control = control_subscriber_qos(realtime)
         queue = QoSProfile(history=HistoryPolicy.KEEP_LAST,
                            depth=self._config.sensor_queue_depth,
-                           reliability=CONTROL_SUBSCRIBER_QOS.reliability,
-                           durability=CONTROL_SUBSCRIBER_QOS.durability)
+                           reliability=control.reliability, durability=control.durability)
         self.create_subscription(StewartSensors, 'stewart_sensors', self._on_sensors, queue)
 
     def _apply(self, config: PoseObserverConfig, changed: frozenset[str]) -> None:

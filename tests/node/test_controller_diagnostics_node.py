@@ -1,5 +1,6 @@
 """A controller's ``/diagnostics`` (ControllerNode, through force_controller) and its sensor
-subscription's QoS override for drivers that publish best effort, in-process."""
+subscription's QoS: best effort in realtime (hydraulic_common.qos), and the standard override
+that makes it reliable, in-process."""
 
 from __future__ import annotations
 
@@ -50,7 +51,8 @@ def test_controller_diagnostics_follow_the_sensor(ros_context, node_graph, spin_
     plant = rclpy.create_node('fake_plant', context=ros_context)
     publisher = plant.create_publisher(ActuatorState, ACTUATOR_STATE, QOS)
     commands: list[ValveCommand] = []
-    plant.create_subscription(ValveCommand, VALVE_COMMAND, commands.append, QOS)
+    # A realtime controller's commands are best effort (hydraulic_common.qos).
+    plant.create_subscription(ValveCommand, VALVE_COMMAND, commands.append, BEST_EFFORT)
     arrays = _diagnostics(plant)
     node_graph([controller, plant])
     assert spin_until(lambda: _statuses(arrays, 'force_controller'))
@@ -105,18 +107,19 @@ def _best_effort_graph(ros_context, node_graph, **overrides):
     driver = rclpy.create_node('best_effort_driver', context=ros_context)
     publisher = driver.create_publisher(ActuatorState, ACTUATOR_STATE, BEST_EFFORT)
     commands: list[ValveCommand] = []
-    driver.create_subscription(ValveCommand, VALVE_COMMAND, commands.append, QOS)
+    driver.create_subscription(ValveCommand, VALVE_COMMAND, commands.append, BEST_EFFORT)
     arrays = _diagnostics(driver)
     node_graph([controller, driver])
     return controller, publisher, commands, arrays
 
 
-def test_a_best_effort_sensor_is_answered_with_the_qos_override(ros_context, node_graph,
-                                                                spin_until):
-    name = 'qos_overrides./actuator_state.subscription.reliability'
-    controller, publisher, commands, _arrays = _best_effort_graph(
-        ros_context, node_graph, **{name: 'best_effort'})
-    assert controller.get_parameter(name).value == 'best_effort'
+OVERRIDE = 'qos_overrides./actuator_state.subscription.reliability'
+
+
+def test_in_realtime_a_best_effort_sensor_is_answered_without_an_override(
+        ros_context, node_graph, spin_until):
+    controller, publisher, commands, _arrays = _best_effort_graph(ros_context, node_graph)
+    assert controller.get_parameter(OVERRIDE).value == 'best_effort'
     assert spin_until(lambda: publisher.get_subscription_count() >= 1)
     sequence = 0
 
@@ -130,15 +133,17 @@ def test_a_best_effort_sensor_is_answered_with_the_qos_override(ros_context, nod
 
     assert spin_until(answered)
     assert commands[-1].sensor_sequence < sequence
-    # The override went into the controller's own copy, not the shared profile.
+    # The lockstep profile, shared by every node of the process, is left reliable.
     assert CONTROL_SUBSCRIBER_QOS.reliability == ReliabilityPolicy.RELIABLE
 
 
-def test_without_the_override_a_best_effort_sensor_does_not_match_and_says_so(
+def test_overridden_to_reliable_a_best_effort_sensor_does_not_match_and_says_so(
         ros_context, node_graph, spin_until):
-    controller, publisher, commands, arrays = _best_effort_graph(ros_context, node_graph)
-    assert controller.get_parameter(
-        'qos_overrides./actuator_state.subscription.reliability').value == 'reliable'
+    controller, publisher, commands, arrays = _best_effort_graph(
+        ros_context, node_graph, **{OVERRIDE: 'reliable'})
+    assert controller.get_parameter(OVERRIDE).value == 'reliable'
+    # The override went into the controller's own copy, not a shared profile.
+    assert CONTROL_SUBSCRIBER_QOS.reliability == ReliabilityPolicy.RELIABLE
     # The reliable subscription and the best-effort publisher see each other, but do not
     # match: the controller counts the incompatible publisher and its diagnostics name it.
     assert spin_until(lambda: controller.incompatible_qos_publishers >= 1)

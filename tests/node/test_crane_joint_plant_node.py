@@ -17,6 +17,11 @@ from hydraulic_plant_sim.plant_sim_node import PlantSimNode
 TEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
+# A realtime plant's streams are best effort (hydraulic_common.qos): a reliable reader would
+# not match them.
+REALTIME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                          reliability=ReliabilityPolicy.BEST_EFFORT,
+                          durability=DurabilityPolicy.VOLATILE)
 
 
 @pytest.fixture
@@ -32,10 +37,11 @@ def crane(ros_context, ros_executor, spin_until):
         samples: list[CraneJointMeasurement] = []
         truths: list[ActuatorState] = []
         publisher = client.create_publisher(ValveCommand, VALVE_COMMAND, TEST_QOS)
+        observed = REALTIME_QOS if parameters['mode'] == 'realtime' else TEST_QOS
         client.create_subscription(CraneJointMeasurement, CRANE_JOINT_MEASUREMENT,
-                                   samples.append, TEST_QOS)
+                                   samples.append, observed)
         truth_sub = client.create_subscription(ActuatorState, 'crane_joint_truth',
-                                               truths.append, TEST_QOS)
+                                               truths.append, observed)
         ros_executor.add_node(plant)
         ros_executor.add_node(client)
         made.append((plant, client))

@@ -15,6 +15,7 @@ from rclpy.parameter import Parameter
 
 from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND
 from hydraulic_common.node_runtime import make_executor
+from hydraulic_common.qos import stream_subscriber_qos
 from hydraulic_interfaces.msg import ActuatorState, ValveCommand
 from hydraulic_plant_sim.plant_sim_node import PlantSimNode
 
@@ -93,7 +94,8 @@ def test_run_by_its_own_spin_the_loop_runs_in_the_executors_thread_and_takes_com
         answers.publish(ValveCommand(header=sample.header, sensor_sequence=sample.sequence,
                                      current=[CURRENT_A]))
 
-    controller.create_subscription(ActuatorState, ACTUATOR_STATE, answer, 10)
+    controller.create_subscription(ActuatorState, ACTUATOR_STATE, answer,
+                                  stream_subscriber_qos(realtime=True))   # best effort
     executor = make_executor(ros_context)
     executor.add_node(plant)
     executor.add_node(controller)
@@ -116,7 +118,8 @@ def test_spun_by_another_executor_the_loop_runs_in_a_thread_of_its_own(plants, r
     plant = plants()
     samples = []
     listener = rclpy.create_node('listener', context=ros_context)
-    listener.create_subscription(ActuatorState, ACTUATOR_STATE, samples.append, 100)
+    listener.create_subscription(ActuatorState, ACTUATOR_STATE, samples.append,
+                                 stream_subscriber_qos(realtime=True))   # best effort
     ros_executor.add_node(plant)
     ros_executor.add_node(listener)
     try:

@@ -13,7 +13,7 @@ import time
 
 import rclpy
 from hydraulic_common.core.topics import VALVE_COMMAND, recorded
-from hydraulic_common.qos import RECORDER_QOS
+from hydraulic_common.qos import stream_subscriber_qos
 from hydraulic_interfaces.msg import ValveCommand
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool
@@ -26,7 +26,7 @@ def main() -> int:
     received = [0]
     node.create_subscription(ValveCommand, recorded(VALVE_COMMAND),
                              lambda _message: received.__setitem__(0, received[0] + 1),
-                             RECORDER_QOS)
+                             stream_subscriber_qos(realtime=True))
     ready = [len(sys.argv) < 4]
     if not ready[0]:
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,

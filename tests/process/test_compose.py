@@ -21,7 +21,7 @@ from hydraulic_scenarios.compose import NODES
 from hydraulic_scenarios.force_scenario import ForceScenario, load_force_run, run_force_scenario
 from hydraulic_scenarios.launch_free import (LAYOUT_VARIABLE, GraphProbe, ProcessGroup,
                                              executable_command, ros_args)
-from hydraulic_common.qos import STREAM_SUBSCRIBER_QOS
+from hydraulic_common.qos import STREAM_SUBSCRIBER_QOS, stream_subscriber_qos
 
 
 def _parameters(probe: GraphProbe, node: str, names: list[str]) -> dict[str, object]:
@@ -91,7 +91,8 @@ def test_the_identifier_composed_answers_while_the_loop_runs(tmp_path):
                  + ros_args({'reference_force_n': 500.0}) + ['--', 'identifier'])
     probe = GraphProbe('compose_identify_probe', sim_time_topic=None)
     statuses: list[PlantStatus] = []
-    probe.node.create_subscription(PlantStatus, recorded(PLANT_STATUS), statuses.append, 10)
+    probe.node.create_subscription(PlantStatus, recorded(PLANT_STATUS), statuses.append,
+                                   stream_subscriber_qos(realtime=True))   # as the stream
     try:
         with ProcessGroup(tmp_path / 'logs') as group:
             composed = group.start('composed', 'hydraulic_scenarios', 'compose', arguments)
@@ -158,12 +159,17 @@ def test_composed_realtime_answers_every_sample_within_its_step_by_a_call(tmp_pa
     the same way (hydraulic_common.core.local_delivery): every sample is answered before the
     next step, whatever the machine's load, since no DDS hop or wake-up is left between them.
     The nodes drop the DDS copies of what they took (each command taken once), and a reader in
-    another process still gets every sample and every command exactly once."""
+    another process still gets every sample and every command exactly once - with both streams
+    made reliable through their standard QoS overrides (best effort by default in realtime,
+    hydraulic_common.qos), which this also checks."""
     timing_path = tmp_path / 'timing.npz'
+    reliable = 'qos_overrides./{}.publisher.reliability'   # of the resolved topic name
     arguments = (['plant_sim'] + ros_args({'mode': 'realtime', 'start_paused': True,
                                            'duration_s': 1.0,
-                                           'timing_log_path': str(timing_path)})
-                 + ['--', 'force_controller'] + ros_args({'reference_force_n': 500.0}))
+                                           'timing_log_path': str(timing_path),
+                                           reliable.format(ACTUATOR_STATE): 'reliable'})
+                 + ['--', 'force_controller'] + ros_args({
+                     'reference_force_n': 500.0, reliable.format(VALVE_COMMAND): 'reliable'}))
     probe = GraphProbe('compose_direct_probe', sim_time_topic=None)
     states: list[int] = []
     commands: list[int] = []

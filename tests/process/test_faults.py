@@ -16,6 +16,7 @@ kill -> 0 A, is printed (and measured by ``make bench``).
 
 from __future__ import annotations
 
+import dataclasses
 import signal
 import time
 from dataclasses import dataclass, field
@@ -77,7 +78,7 @@ class CommandTap:
     """Every ValveCommand the probe sees, with the probe's wall-clock receive time."""
 
     def __init__(self, probe: GraphProbe, topic: str = recorded(VALVE_COMMAND)) -> None:
-        from hydraulic_common.qos import RECORDER_QOS
+        from hydraulic_common.qos import stream_subscriber_qos
         from hydraulic_interfaces.msg import ValveCommand
 
         self.received: list[tuple[float, tuple[float, ...]]] = []
@@ -87,7 +88,9 @@ class CommandTap:
             self.received.append((time.time(), tuple(message.current)))
             self.stamps_s.append(stamp_to_seconds(message.header.stamp))
 
-        probe.node.create_subscription(ValveCommand, topic, on_command, RECORDER_QOS)
+        # Best effort: the realtime streams are (hydraulic_common.qos).
+        probe.node.create_subscription(ValveCommand, topic, on_command,
+                                       stream_subscriber_qos(realtime=True))
 
     def count(self) -> int:
         return len(self.received)
@@ -100,13 +103,14 @@ class StatusTap:
     """The ``state`` of every ControllerStatus on ``topic``, with receive times."""
 
     def __init__(self, probe: GraphProbe, topic: str) -> None:
-        from hydraulic_common.qos import RECORDER_QOS
+        from hydraulic_common.qos import stream_subscriber_qos
         from hydraulic_interfaces.msg import ControllerStatus
 
         self.states: list[tuple[float, str]] = []
         probe.node.create_subscription(
             ControllerStatus, topic,
-            lambda message: self.states.append((time.time(), message.state)), RECORDER_QOS)
+            lambda message: self.states.append((time.time(), message.state)),
+            stream_subscriber_qos(realtime=True))
 
 
 def _start_loop(group: ProcessGroup, loop: Loop, name: str | None = None):
@@ -256,23 +260,36 @@ def test_kill_9_of_the_controller_closes_the_valve_and_a_restart_resumes(tmp_pat
           f'watchdog active in {np.mean(run.timed_out[resumed]) * 100:.1f} % of the samples')
 
 
-def test_the_plant_stops_promptly_after_its_controller_was_killed(tmp_path):
-    # A killed reader stays matched until its DDS lease ends (Fast DDS: 20 s) and never
-    # acknowledges: the plant's shutdown waits for it only within its budget (0.25 s once the
-    # commands have stopped; before, 5 s per writer), says so, and exits with 0.
+@pytest.mark.parametrize('reliable', [False, True], ids=['best_effort', 'reliable'])
+def test_the_plant_stops_promptly_after_its_controller_was_killed(tmp_path, reliable):
+    # Best effort (realtime's default): nothing to acknowledge, the plant's shutdown waits for
+    # no reader. Reliable (both QoS overrides): a killed reader stays matched until its DDS
+    # lease ends (Fast DDS: 20 s) and never acknowledges; the shutdown waits for it only within
+    # its budget (0.25 s once the commands have stopped; before, 5 s per writer), says so, and
+    # exits with 0.
     loop = LOOPS[0]
+    if reliable:
+        loop = dataclasses.replace(loop, parameters={
+            **loop.parameters, f'qos_overrides./{ACTUATOR_STATE}.subscription.reliability':
+            'reliable'})
     probe = GraphProbe()
     try:
         tap = CommandTap(probe)
         with ProcessGroup(tmp_path / 'logs') as group:
-            plant, controller = _start_commanding(group, probe, tap, loop)
+            plant = _start_plant(group, loop.model, **({
+                f'qos_overrides./{ACTUATOR_STATE}.publisher.reliability': 'reliable'}
+                if reliable else {}))
+            controller = _start_loop(group, loop)
+            probe.wait_until(lambda: tap.count() >= 300, STARTUP_TIMEOUT_S,
+                             f'300 commands from {loop.executable}', group)
             _kill_9(controller)
             probe.spin_for(0.5)   # > realtime_max_lag_s + command_timeout_s: watchdog tripped
             assert group.stop(plant, signal.SIGINT) == 0, plant.log_tail()
     finally:
         probe.close()
     log = plant.log_path.read_text(errors='replace')
-    assert 'not acknowledged by every reader within 0.25 s: /actuator_state' in log, log[-2000:]
+    waited = 'not acknowledged by every reader within 0.25 s: /actuator_state' in log
+    assert waited == reliable, log[-2000:]
 
 
 # --- kill -9 of the plant -------------------------------------------------------------------

@@ -32,12 +32,12 @@ RATE_HZ = 1000.0   # plant_sim's default sample rate
 
 def _follow(probe: GraphProbe) -> list[int]:
     """Sequence numbers of the plant's samples as a live subscriber receives them."""
-    from hydraulic_common.qos import RECORDER_QOS
+    from hydraulic_common.qos import stream_subscriber_qos
     from hydraulic_interfaces.msg import ActuatorState
 
     seen: list[int] = []
     probe.node.create_subscription(ActuatorState, STATE, lambda m: seen.append(m.sequence),
-                                   RECORDER_QOS)
+                                   stream_subscriber_qos(realtime=True))   # as the stream
     return seen
 
 

@@ -307,7 +307,8 @@ def test_topic_list_and_info(graph) -> None:
     assert info.stdout.splitlines() == expected, info
     verbose = ros2_until(lambda r: 'Node name: force_controller' in r.stdout,
                          'topic', 'info', '/valve_command', '-v')
-    assert 'Endpoint type: PUBLISHER' in verbose.stdout and 'Reliability: RELIABLE' \
+    # The graph runs in realtime: the controller's commands are best effort (hydraulic_common.qos).
+    assert 'Endpoint type: PUBLISHER' in verbose.stdout and 'Reliability: BEST_EFFORT' \
         in verbose.stdout, verbose
     unknown = ros2('topic', 'info', '/no_such_topic')
     assert (unknown.returncode, unknown.stderr.strip()) == (1, "Unknown topic '/no_such_topic'")
