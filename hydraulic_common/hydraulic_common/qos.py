@@ -49,7 +49,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 __all__ = ['STREAM_HISTORY_S', 'STREAM_HISTORY', 'READER_HISTORY', 'REALTIME_HISTORY',
            'STREAM_PUBLISHER_QOS', 'STREAM_SUBSCRIBER_QOS', 'CONTROL_SUBSCRIBER_QOS',
-           'REALTIME_STREAM_QOS', 'RECORDER_QOS', 'STATUS_QOS', 'LATCHED_QOS',
+           'REALTIME_STREAM_QOS', 'RECORDER_QOS', 'LATCHED_QOS',
            'stream_publisher_qos', 'stream_qos', 'control_subscriber_qos',
            'stream_subscriber_qos']
 
@@ -119,7 +119,6 @@ def control_subscriber_qos(realtime: bool) -> QoSProfile:
 def stream_subscriber_qos(realtime: bool) -> QoSProfile:
     """A whole-stream subscription (a probe, a ``~/reference``)."""
     return _best_effort(STREAM_SUBSCRIBER_QOS) if realtime else copy.copy(STREAM_SUBSCRIBER_QOS)
-STATUS_QOS = STREAM_PUBLISHER_QOS
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
