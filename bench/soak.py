@@ -124,9 +124,13 @@ def run_soak(out_dir: Path, settings: SoakSettings) -> dict:
             plant = start_realtime_plant(group, timing_path, WARMUP_S + settings.duration_s,
                                          {'command_timeout_s': settings.command_timeout_s})
 
+            # As the README advises for a rig that records: no command before both readers
+            # of valve_command (the plant, the recorder) have matched the new controller.
+            controller_parameters = {**_controller_parameters(), 'command_readers_min': 2}
+
             def start_controller(index: int):
                 return group.start(f'force_controller_{index}', 'hydraulic_controllers',
-                                   'force_controller', ros_args(_controller_parameters()))
+                                   'force_controller', ros_args(controller_parameters))
 
             controller = start_controller(0)
             probe.wait_until(

@@ -23,6 +23,8 @@ and calls the hooks a controller writes. It owns:
                                       the law not run (a lockstep plant republishes its first
                                       sample until it is answered)
       screen(sample)                  InputRejected: counted, not answered
+      reader wait (realtime, once)    until the outputs' readers are matched: not answered
+                                      (:mod:`hydraulic_common.core.reader_wait`)
       guard.admit_sample(stamp)       rejected: counted, not answered
       on_resume(sample, stamp_s)      only on the first fresh sample after stale_sensor
       compute(sample, stamp_s)        -> Cycle(command, state, detail); InputRejected:
@@ -57,10 +59,12 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from hydraulic_common.controller_guard import RUNNING, InputRejected, safe_command
 from hydraulic_common.core.diagnostics import ControllerCounters, ControllerDiagnostics
+from hydraulic_common.core.reader_wait import ReaderWait, ReaderWaitConfig
 from hydraulic_common.diagnostics import DiagnosticsPublisher, diagnostics_parameter_rows
 from hydraulic_common.log_throttle import LogThrottle
 from hydraulic_common.guarded_controller import InputGuard
 from hydraulic_common.node_runtime import StoppableNode
+from hydraulic_common.output_readers import reader_wait_parameter_rows, unmatched_outputs
 from hydraulic_common.parameters import ParameterTable, declare_table
 from hydraulic_common.qos import control_subscriber_qos, stream_qos, stream_subscriber_qos
 from hydraulic_common.valve_output import ValveCommandOutput
@@ -68,7 +72,8 @@ from hydraulic_common.valve_output import ValveCommandOutput
 __all__ = ['ControllerNode', 'Cycle', 'INVALID_SENSOR', 'sample_key']
 
 INVALID_SENSOR = 'invalid_sensor'
-_DIAGNOSTICS_ROWS = tuple(spec.name for spec in diagnostics_parameter_rows())
+_SHARED_ROWS = tuple(spec.name for spec in diagnostics_parameter_rows()
+                     + reader_wait_parameter_rows())
 
 
 def sample_key(sample: Any) -> tuple[int, int, int]:
@@ -103,10 +108,11 @@ class ControllerNode(StoppableNode):
     shutdown_ack_timeout_s = 1.0          # [s] wall time for the final 0 to be acknowledged
 
     def __init__(self, node_name: str, **kwargs) -> None:
-        missing = [name for name in _DIAGNOSTICS_ROWS if name not in self.parameters.by_name]
+        missing = [name for name in _SHARED_ROWS if name not in self.parameters.by_name]
         if missing:
             raise TypeError(f'{type(self).__name__}.parameters lacks {missing}: add '
-                            'diagnostics_parameter_rows() to its table')
+                            'diagnostics_parameter_rows() and reader_wait_parameter_rows() '
+                            'to its table')
         super().__init__(node_name, **kwargs)
         self._config = declare_table(self, self.parameters, self.build_config,
                                      self._apply_parameters)
@@ -132,6 +138,13 @@ class ControllerNode(StoppableNode):
                                                              stream_qos(realtime))
         self._guard = InputGuard(self, self._config.guard, self._on_stale, self._status_pub,
                                  self.strategy, channels=self.channels, valves=self.valve_count)
+        # Realtime: no answer before the readers of the outputs (the recorder) are matched;
+        # best-effort volatile streams would never deliver what went out before.
+        self._reader_wait = ReaderWait(ReaderWaitConfig(
+            command_readers_min=self.get_parameter('command_readers_min').value,
+            timeout_s=self.get_parameter('reader_wait_timeout_s').value), enabled=realtime)
+        self._outputs = ((self._output.publisher, self.get_parameter('command_readers_min').value),
+                         (self._status_pub.publisher, 0))
         # The law exists before the first sample can arrive.
         self.on_configure(self._config)
         # Real drivers often publish best effort: qos_overrides.<topic>.subscription.* (the
@@ -244,6 +257,20 @@ class ControllerNode(StoppableNode):
         if self.commanding() and self._output.sent:
             self._output.send_zero()
 
+    def _readers_ready(self) -> bool:
+        wait = self._reader_wait
+        if not wait.admit(time.monotonic(), lambda: unmatched_outputs(self, self._outputs)):
+            return False
+        if wait.missing_at_timeout:
+            self.get_logger().warn(
+                f'started after waiting {wait.waited_s:.3f} s for readers, without: '
+                + '; '.join(wait.missing_at_timeout) + ' (what went out before they matched '
+                'is not theirs: best-effort volatile streams)')
+        elif wait.held:
+            self.get_logger().info(f'readers matched after {wait.waited_s:.3f} s '
+                                   f'({wait.held} samples not answered meanwhile)')
+        return True
+
     def _on_sample_received(self, sample: Any) -> None:
         local = self._local_samples
         if local is not None and local.seen(sample):
@@ -265,6 +292,8 @@ class ControllerNode(StoppableNode):
                 return
         except InputRejected as error:
             self._guard.reject_sample(error.kind, str(error))
+            return
+        if not self._reader_wait.is_open and not self._readers_ready():
             return
         guard = self._guard
         restart = guard.admit_sample(sample.header.stamp)

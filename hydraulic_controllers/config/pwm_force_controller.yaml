@@ -43,3 +43,7 @@
     publish_diagnostics: true
     # Period of /diagnostics (node clock: simulated time under use_sim_time). [s] (read-only)
     diagnostics_period_s: 1.0
+    # Realtime: answer no sample until at least this many readers of valve_command are matched (e.g. 2: the plant or valve driver, and bag_recorder), besides every reader the graph lists on valve_command and ~/status; the valves stay at 0 meanwhile. 0: only those listed. (read-only)
+    command_readers_min: 0
+    # Realtime: the longest that wait lasts (wall time from the first sample); then the controller starts anyway and warns what is missing. 0: never wait. Lockstep (use_sim_time) never waits: its streams are reliable and transient-local. [s] (read-only)
+    reader_wait_timeout_s: 2.0

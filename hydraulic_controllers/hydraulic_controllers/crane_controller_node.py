@@ -41,6 +41,7 @@ from rclpy.duration import Duration
 from std_msgs.msg import Float64
 
 from hydraulic_common.diagnostics import diagnostics_parameter_rows
+from hydraulic_common.output_readers import reader_wait_parameter_rows
 from hydraulic_common.controller_guard import (RUNNING, STALE_REFERENCE, GuardConfig,
                                                InputRejected)
 from hydraulic_common.controller_node import ControllerNode, Cycle
@@ -105,7 +106,8 @@ CRANE_CONTROLLER_PARAMETERS = ParameterTable([
                   choices=TRAJECTORY_CHOICES),
     ParameterSpec('reference_timeout_s', 0.5,
                   'trajectory topic: a reference older than this gives u = 0.', 's', 1e-3, 1e3),
-] + guard_parameter_rows() + diagnostics_parameter_rows())
+] + guard_parameter_rows() + diagnostics_parameter_rows()
+    + reader_wait_parameter_rows())
 
 
 @dataclass(frozen=True)

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from hydraulic_common.diagnostics import diagnostics_parameter_rows
+from hydraulic_common.output_readers import reader_wait_parameter_rows
 from hydraulic_common.controller_guard import (RUNNING, STALE_REFERENCE, GuardConfig,
                                                InputRejected)
 from hydraulic_common.controller_node import ControllerNode, Cycle
@@ -121,7 +122,8 @@ FORCE_CONTROLLER_PARAMETERS = ParameterTable([
                   'load pressure.', choices=FEEDFORWARD_MODELS),
     ParameterSpec('current_limit_a', 0.02, 'Largest valve current commanded.', 'A', 1e-6, 1.0),
     REFERENCE_TIMEOUT_ROW,
-] + guard_parameter_rows() + diagnostics_parameter_rows())
+] + guard_parameter_rows() + diagnostics_parameter_rows()
+    + reader_wait_parameter_rows())
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from hydraulic_common.diagnostics import diagnostics_parameter_rows
+from hydraulic_common.output_readers import reader_wait_parameter_rows
 from hydraulic_common.controller_guard import (RUNNING, STALE_REFERENCE, GuardConfig,
                                                InputRejected)
 from hydraulic_common.controller_node import ControllerNode, Cycle
@@ -85,7 +86,8 @@ PWM_FORCE_CONTROLLER_PARAMETERS = ParameterTable([
                   'Piston speed per valve current Kh/A, for the feed-forward.', 'm/(s A)',
                   1e-3, 1e4),
     REFERENCE_TIMEOUT_ROW,
-] + guard_parameter_rows() + diagnostics_parameter_rows())
+] + guard_parameter_rows() + diagnostics_parameter_rows()
+    + reader_wait_parameter_rows())
 
 
 @dataclass(frozen=True)

@@ -38,6 +38,7 @@ import numpy as np
 from hydraulic_common.controller_guard import (RUNNING, GuardConfig, InputRejected,
                                               require_positive)
 from hydraulic_common.diagnostics import diagnostics_parameter_rows
+from hydraulic_common.output_readers import reader_wait_parameter_rows
 from hydraulic_common.controller_node import ControllerNode, Cycle
 from hydraulic_common.conversions import observer_estimate_message
 from hydraulic_common.guarded_controller import guard_config, guard_parameter_rows
@@ -98,7 +99,8 @@ STEWART_CONTROLLER_PARAMETERS = ParameterTable([
     ParameterSpec('pitch_frequency_rad_s', 2.0, 'pitch_oscillation: angular frequency.',
                   'rad/s', 0.0, 50.0),
 ] + guard_parameter_rows() + observer_parameter_rows('observer_')
-    + diagnostics_parameter_rows())
+    + diagnostics_parameter_rows()
+    + reader_wait_parameter_rows())
 
 
 @dataclass(frozen=True)

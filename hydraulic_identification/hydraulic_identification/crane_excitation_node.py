@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from hydraulic_common.diagnostics import diagnostics_parameter_rows
+from hydraulic_common.output_readers import reader_wait_parameter_rows
 from hydraulic_common.controller_guard import GuardConfig
 from hydraulic_common.controller_node import ControllerNode, Cycle
 from hydraulic_common.guarded_controller import guard_config, guard_parameter_rows
@@ -58,7 +59,8 @@ CRANE_EXCITATION_PARAMETERS = ParameterTable([
     ParameterSpec('exit_when_done', True,
                   'Exit (code 0) after the first sample past duration_s has been answered with 0.',
                   read_only=True),
-] + guard_parameter_rows() + diagnostics_parameter_rows())
+] + guard_parameter_rows() + diagnostics_parameter_rows()
+    + reader_wait_parameter_rows())
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,7 @@ from typing import Any, Mapping
 from hydraulic_common.controller_guard import GuardConfig, InputRejected
 from hydraulic_common.controller_node import ControllerNode, Cycle
 from hydraulic_common.diagnostics import diagnostics_parameter_rows
+from hydraulic_common.output_readers import reader_wait_parameter_rows
 from hydraulic_common.guarded_controller import guard_config, guard_parameter_rows
 from hydraulic_common.node_runtime import run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable
@@ -76,7 +77,8 @@ FORCE_EXCITATION_PARAMETERS = ParameterTable([
     ParameterSpec('exit_when_done', True,
                   'Exit (code 0) after the first sample past the end has been answered with 0.',
                   read_only=True),
-] + guard_parameter_rows() + diagnostics_parameter_rows())
+] + guard_parameter_rows() + diagnostics_parameter_rows()
+    + reader_wait_parameter_rows())
 
 
 @dataclass(frozen=True)

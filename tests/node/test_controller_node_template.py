@@ -16,6 +16,7 @@ from rclpy.parameter import Parameter
 
 from hydraulic_common.core.topics import ACTUATOR_STATE
 from hydraulic_common.diagnostics import diagnostics_parameter_rows
+from hydraulic_common.output_readers import reader_wait_parameter_rows
 from hydraulic_common.controller_guard import GuardConfig, InputRejected
 from hydraulic_common.controller_node import INVALID_SENSOR, ControllerNode, Cycle
 from hydraulic_common.conversions import seconds_to_stamp
@@ -31,7 +32,8 @@ STAND_IN_PARAMETERS = ParameterTable([
     ParameterSpec('gain_a_s_per_m', 0.1, 'u = gain * velocity.', 'A s/m', 0.0, 10.0),
     ParameterSpec('current_limit_a', LIMIT_A, 'Largest current.', 'A', 1e-6, 1.0),
     REFERENCE_TIMEOUT_ROW,
-] + guard_parameter_rows() + diagnostics_parameter_rows())
+] + guard_parameter_rows() + diagnostics_parameter_rows()
+    + reader_wait_parameter_rows())
 
 
 @dataclass(frozen=True)
