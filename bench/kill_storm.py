@@ -58,14 +58,20 @@ __all__ = ['main', 'run_storm', 'publish_figures', 'kill_gaps', 'gap_figures',
            'worst_publishes', 'storm_figures', 'format_table', 'CONFIGS', 'DEFAULT_CONFIGS',
            'ACTIONS', 'TRANSPORTS', 'VICTIMS']
 
-CONFIGS = ('loopback_udp', 'shared_memory', 'quiet', 'graceful')
-#: The configurations a storm runs by default (``graceful`` on request: ``--configs``).
+CONFIGS = ('loopback_udp', 'shared_memory', 'quiet', 'graceful', 'below_loop')
+#: The configurations a storm runs by default (``graceful``, ``below_loop`` on request:
+#: ``--configs``).
 DEFAULT_CONFIGS = ('loopback_udp', 'shared_memory', 'quiet')
 #: Per configuration: the DDS transport of every process and what happens to a victim at its
 #: instant (``kill``: SIGKILL and restart; ``stop``: SIGINT, wait, restart; ``none``: nothing).
 TRANSPORTS = {'loopback_udp': 'loopback_udp', 'shared_memory': 'shared_memory',
-              'quiet': 'loopback_udp', 'graceful': 'loopback_udp'}
-ACTIONS = {'loopback_udp': 'kill', 'shared_memory': 'kill', 'quiet': 'none', 'graceful': 'stop'}
+              'quiet': 'loopback_udp', 'graceful': 'loopback_udp', 'below_loop': 'loopback_udp'}
+ACTIONS = {'loopback_udp': 'kill', 'shared_memory': 'kill', 'quiet': 'none', 'graceful': 'stop',
+           'below_loop': 'kill'}
+#: Per configuration, further environment of the measured plant and controller: under
+#: ``below_loop`` Fast DDS's service threads run at SCHED_FIFO just below the loop
+#: (:data:`hydraulic_common.realtime.SERVICE_THREADS_VARIABLE`), not at normal priority.
+LOOP_ENVIRONMENT = {'below_loop': ('HYDRAULIC_DDS_SERVICE_THREADS=below_loop',)}
 ECHO_TOPICS = (recorded(ACTUATOR_STATE), recorded(VALVE_COMMAND), '/force_controller/status')
 WARMUP_S = 4.0            # [s] graph up before the first kill (discovery, matching)
 #: SCHED_FIFO priority of the measured plant and controller (``KILL_STORM_PRIORITY``; 0: normal
@@ -301,13 +307,14 @@ def run_storm(config: str, kills: int, kill_period_s: float, out: Path) -> dict:
     leaving: list = []             # graceful: victims told to stop, not yet exited
     try:
         with ProcessGroup(out / 'logs', env=env, stop_timeout_s=30.0) as group:
+            loop = (*_LOOP, *LOOP_ENVIRONMENT.get(config, ()))
             controller = _start_module(group, 'force_controller', [
                 'controller', str(controller_out), capacity, *ros_args(_controller_parameters())],
-                prefix=_LOOP)
+                prefix=loop)
             time.sleep(1.0)            # the controller up before the plant's first sample
             plant = _start_module(group, 'plant_sim', [
                 'plant', str(plant_out), capacity,
-                *ros_args({'mode': 'realtime', 'start_paused': False})], prefix=_LOOP)
+                *ros_args({'mode': 'realtime', 'start_paused': False})], prefix=loop)
             # The machine's own stalls, measured beside the storm (bench.sleep_floor's bare loop).
             floor_out = out / 'floor_timing.npz'
             floor_s = WARMUP_S + (kills + 1) * kill_period_s + 2.0
@@ -366,6 +373,7 @@ def run_storm(config: str, kills: int, kill_period_s: float, out: Path) -> dict:
                 node.kill()
     period_ns = int(kill_period_s * 1e9)
     result = {'action': action, 'transport': TRANSPORTS[config],
+              'loop_environment': list(LOOP_ENVIRONMENT.get(config, ())),
               'kills_done': len(kills_ns), 'victims_killed': victims_killed,
               'kill_victims': kill_victims,
               'load': {'min': min(loads, default=math.nan),
