@@ -26,9 +26,9 @@ import sys
 import time
 from pathlib import Path
 
-from hydraulic_common.atomic_file import write_atomically
-from hydraulic_common.cli import (ArgumentParser, env_default, non_negative_int, output_directory,
-                                  positive_float, positive_int)
+from hydraulic_common.core.atomic_file import write_atomically
+from hydraulic_common.core.cli import (ArgumentParser, env_default, non_negative_int,
+                                       output_directory, positive_float, positive_int)
 from bench import graph, offline
 from bench import kill_storm, volume
 from bench.cores import core_step_costs

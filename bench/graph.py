@@ -3,9 +3,10 @@ the two ping-pong baselines, and the plant's watchdog when the controller dies.
 
 Every process runs as a user would start it (``install/<pkg>/lib/<pkg>/<exe> --ros-args ...``,
 or ``python -m bench.<baseline>``) with DDS on loopback. Timing comes from the timestamps the
-plant records itself (``timing_log_path``, see :class:`hydraulic_common.timing_log.StepTimingLog`)
-- no probe node subscribes to the 1 kHz topics, so nothing extra loads the loop. CPU is read
-from ``/proc/<pid>/stat`` (user + system time) over the measured window.
+plant records itself (``timing_log_path``, see
+:class:`hydraulic_common.core.timing_log.StepTimingLog`) - no probe node subscribes to the 1 kHz
+topics, so nothing extra loads the loop. CPU is read from ``/proc/<pid>/stat`` (user + system
+time) over the measured window.
 """
 
 from __future__ import annotations

@@ -420,8 +420,9 @@ def main(argv: list[str] | None = None) -> int:
         return _echo()
     if argv[:1] in (['plant'], ['controller']):
         return _role(argv)
-    from hydraulic_common.atomic_file import write_atomically
-    from hydraulic_common.cli import ArgumentParser, output_directory, positive_float, positive_int
+    from hydraulic_common.core.atomic_file import write_atomically
+    from hydraulic_common.core.cli import (ArgumentParser, output_directory, positive_float,
+                                           positive_int)
 
     parser = ArgumentParser(prog='kill_storm', description=__doc__.split('\n\n')[0])
     parser.add_argument('--kills', type=positive_int, default=100)
@@ -467,7 +468,7 @@ def run(kills: int, kill_period_s: float, configs: list[str], out: Path) -> dict
               'loop_priority': LOOP_PRIORITY,
               'started': time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime()),
               'victims': list(VICTIMS), 'configs': {}}
-    from hydraulic_common.atomic_file import write_atomically
+    from hydraulic_common.core.atomic_file import write_atomically
 
     for config in configs:
         _progress(f'{config}: {kills} kills every {kill_period_s:g} s after {WARMUP_S:g} s')

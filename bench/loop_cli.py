@@ -12,7 +12,7 @@ def loop_arguments(description: str, argv: list[str] | None, roles: tuple[str, .
                    port: bool = False) -> argparse.Namespace:
     """Parse ``[role] [--port] --duration --rate --out --started-file``, then apply the
     scheduling ``HYDRAULIC_REALTIME_PRIORITY`` asks for - the same as the nodes compared with."""
-    from hydraulic_common.realtime import apply_realtime_priority
+    from hydraulic_common.core.realtime import apply_realtime_priority
 
     parser = argparse.ArgumentParser(description=description.split('\n\n')[0])
     if roles:

@@ -23,7 +23,7 @@ __all__ = ['main']
 
 def _ping(duration_s: float, out: str, period_s: float, started_file: str | None) -> int:
     import rclpy
-    from hydraulic_common.timing_log import StepTimingLog
+    from hydraulic_common.core.timing_log import StepTimingLog
     from hydraulic_interfaces.msg import ActuatorState, ValveCommand
 
     rclpy.init()

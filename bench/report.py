@@ -247,7 +247,7 @@ def write_doc_block(page, kind: str, head: str, table: str):
     """Replace the ``<!-- KIND:latest -->`` block of the Markdown ``page`` by ``head`` and
     ``table`` as a code block: what a measuring command writes into the docs, never a hand.
     Returns ``page``."""
-    from hydraulic_common.atomic_file import write_atomically
+    from hydraulic_common.core.atomic_file import write_atomically
     from hydraulic_scenarios.reproduce import rewrite_blocks
 
     block = head + '\n\n' + '\n'.join('    ' + line if line else '' for line in table.split('\n'))

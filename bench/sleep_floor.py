@@ -16,7 +16,7 @@ __all__ = ['main']
 
 
 def main(argv: list[str] | None = None) -> int:
-    from hydraulic_common.timing_log import StepTimingLog
+    from hydraulic_common.core.timing_log import StepTimingLog
 
     args = loop_arguments(__doc__, argv)
     period_s = 1.0 / args.rate

@@ -38,9 +38,9 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from hydraulic_common.atomic_file import write_atomically
-from hydraulic_common.cli import (ArgumentParser, env_default, non_negative_int,
-                                  output_directory, positive_float)
+from hydraulic_common.core.atomic_file import write_atomically
+from hydraulic_common.core.cli import (ArgumentParser, env_default, non_negative_int,
+                                       output_directory, positive_float)
 from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, VALVE_COMMAND, recorded
 from hydraulic_scenarios.launch_free import (GraphProbe, LaunchError, ProcessGroup,
                                              child_environment, ros_args)

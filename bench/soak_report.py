@@ -9,7 +9,7 @@ import statistics
 from pathlib import Path
 
 import numpy as np
-from hydraulic_common.atomic_file import write_atomically
+from hydraulic_common.core.atomic_file import write_atomically
 from hydraulic_common.core.plotting import headless_pyplot
 from hydraulic_common.core.topics import VALVE_COMMAND, recorded
 

@@ -2,7 +2,7 @@
 
 All three loops the bench compares (plant_sim + controller, the naive rclpy ping-pong and the
 raw-UDP ping-pong) record the same arrays on the machine's monotonic clock (see
-:class:`hydraulic_common.timing_log.StepTimingLog`):
+:class:`hydraulic_common.core.timing_log.StepTimingLog`):
 
 * ``publish_s[i]``, ``publish_sequence[i]``: sample k = ``publish_sequence[i]`` was published;
 * ``step_s[i]``, ``step_index[i]``: the step k -> k+1 took the commands it applies (the plant

@@ -121,7 +121,7 @@ def _head(bench: dict, storm: dict | None) -> str:
 
 
 def write_docs(bench: dict, storm: dict | None, page: Path = DOCS_PAGE) -> Path:
-    from hydraulic_common.atomic_file import write_atomically
+    from hydraulic_common.core.atomic_file import write_atomically
     from hydraulic_scenarios.reproduce import rewrite_blocks
 
     storm = storm if storm is not None else bench.get('kill_storm')
@@ -131,7 +131,7 @@ def write_docs(bench: dict, storm: dict | None, page: Path = DOCS_PAGE) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from hydraulic_common.cli import ArgumentParser
+    from hydraulic_common.core.cli import ArgumentParser
 
     parser = ArgumentParser(prog='bench.targets', description=__doc__.split('\n\n')[0])
     parser.add_argument('bench', nargs='?', type=Path, default=Path('out/bench/latest.json'))

@@ -31,7 +31,7 @@ def _packet(sequence: int) -> bytes:
 
 def _ping(port: int, duration_s: float, out: str, period_s: float,
           started_file: str | None) -> int:
-    from hydraulic_common.timing_log import StepTimingLog
+    from hydraulic_common.core.timing_log import StepTimingLog
 
     log = StepTimingLog(out, period_s)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

@@ -25,7 +25,7 @@ import sys
 import time
 from pathlib import Path
 
-from hydraulic_common.cli import ArgumentParser, output_directory, positive_float, positive_int
+from hydraulic_common.core.cli import ArgumentParser, output_directory, positive_float, positive_int
 from hydraulic_common.core.dds_transport import loopback_configured, loopback_environment
 
 WARMUP_S = 15.0      # [s] before the first kill: a full 10000-sample history takes 10 s

@@ -55,10 +55,10 @@ from hydraulic_interfaces.msg import ControllerStatus, Reference, ValveCommand
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
-from hydraulic_common.controller_guard import RUNNING, InputRejected, safe_command
+from hydraulic_common.core.controller_guard import RUNNING, InputRejected, safe_command
 from hydraulic_common.core.diagnostics import ControllerCounters, ControllerDiagnostics
 from hydraulic_common.diagnostics import DiagnosticsPublisher, diagnostics_parameter_rows
-from hydraulic_common.log_throttle import LogThrottle
+from hydraulic_common.core.log_throttle import LogThrottle
 from hydraulic_common.guarded_controller import InputGuard
 from hydraulic_common.node_runtime import StoppableNode
 from hydraulic_common.parameters import ParameterTable, declare_table

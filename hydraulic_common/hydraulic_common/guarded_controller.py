@@ -1,4 +1,4 @@
-"""The node side of :mod:`hydraulic_common.controller_guard`, shared by every controller.
+"""The node side of :mod:`hydraulic_common.core.controller_guard`, shared by every controller.
 
 :class:`InputGuard` owns a controller's sensor watchdog: the parameter rows
 (:func:`guard_parameter_rows`), a timer on the *steady* clock that polls for stale samples (no
@@ -31,12 +31,12 @@ from hydraulic_interfaces.msg import ControllerStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from hydraulic_common.controller_guard import (RUNNING, STALE_SENSOR, GuardConfig,
-                                               InputRejected, ReferenceAge, RejectionCounts,
-                                               SensorWatchdog, require_finite)
+from hydraulic_common.core.controller_guard import (RUNNING, STALE_SENSOR, GuardConfig,
+                                                    InputRejected, ReferenceAge, RejectionCounts,
+                                                    SensorWatchdog, require_finite)
 from hydraulic_common.conversions import stamp_to_seconds
 from hydraulic_common.parameters import ParameterSpec
-from hydraulic_common.log_throttle import LogThrottle
+from hydraulic_common.core.log_throttle import LogThrottle
 
 __all__ = ['InputGuard', 'guard_parameter_rows', 'guard_config', 'REFERENCE_TIMEOUT_ROW']
 

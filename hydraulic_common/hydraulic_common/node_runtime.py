@@ -12,7 +12,7 @@ Why the runtime looks as it does:
   ``HYDRAULIC_EXECUTOR=single`` selects the ``SingleThreadedExecutor`` instead;
 * the garbage collector's view of everything built at start-up is frozen (``gc.freeze()``): a
   full collection over rclpy, numpy and scipy's objects would stall the loop for tens of ms;
-* ``HYDRAULIC_REALTIME_PRIORITY`` asks for SCHED_FIFO (:mod:`hydraulic_common.realtime`);
+* ``HYDRAULIC_REALTIME_PRIORITY`` asks for SCHED_FIFO (:mod:`hydraulic_common.core.realtime`);
 * composed, a node whose callbacks are long and rare (``StoppableNode.own_thread``: the
   identifier, a fit per service call) spins on an executor of its own in a thread of its own,
   so that such a callback does not hold the loop for its whole length (the two threads still
@@ -41,7 +41,7 @@ from rclpy.signals import SignalHandlerOptions
 from hydraulic_common.core.dds_transport import transport_problems
 from hydraulic_common.core.local_delivery import LOCAL, Sink
 from hydraulic_common.noncritical_publisher import NonCriticalPublisher
-from hydraulic_common.realtime import apply_realtime_priority
+from hydraulic_common.core.realtime import apply_realtime_priority
 
 __all__ = ['run_node', 'run_nodes', 'StoppableNode', 'make_executor', 'EXECUTOR_VARIABLE',
            'check_transport_once']

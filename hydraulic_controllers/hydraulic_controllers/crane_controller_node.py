@@ -41,8 +41,8 @@ from rclpy.duration import Duration
 from std_msgs.msg import Float64
 
 from hydraulic_common.diagnostics import diagnostics_parameter_rows
-from hydraulic_common.controller_guard import (RUNNING, STALE_REFERENCE, GuardConfig,
-                                               InputRejected)
+from hydraulic_common.core.controller_guard import (RUNNING, STALE_REFERENCE, GuardConfig,
+                                                    InputRejected)
 from hydraulic_common.controller_node import ControllerNode, Cycle
 from hydraulic_common.guarded_controller import guard_config, guard_parameter_rows
 from hydraulic_common.node_runtime import run_node

@@ -23,7 +23,7 @@ fresh sample (``waiting_for_sensor``); a sample stamped in the future or older t
 after that resumes bumpless from the 0 A really applied. A ``~/reference`` older than
 ``reference_timeout_s`` (sample time) is held and reported as ``stale_reference`` (a force
 reference that dropped to 0 could drop a load; the parameter reference never goes stale).
-Every command passes :func:`hydraulic_common.controller_guard.safe_command`.
+Every command passes :func:`hydraulic_common.core.controller_guard.safe_command`.
 """
 
 from __future__ import annotations
@@ -34,8 +34,8 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from hydraulic_common.diagnostics import diagnostics_parameter_rows
-from hydraulic_common.controller_guard import (RUNNING, STALE_REFERENCE, GuardConfig,
-                                               InputRejected)
+from hydraulic_common.core.controller_guard import (RUNNING, STALE_REFERENCE, GuardConfig,
+                                                    InputRejected)
 from hydraulic_common.controller_node import ControllerNode, Cycle
 from hydraulic_common.guarded_controller import (REFERENCE_TIMEOUT_ROW, guard_config,
                                                  guard_parameter_rows)

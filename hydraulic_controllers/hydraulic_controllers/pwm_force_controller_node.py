@@ -29,8 +29,8 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from hydraulic_common.diagnostics import diagnostics_parameter_rows
-from hydraulic_common.controller_guard import (RUNNING, STALE_REFERENCE, GuardConfig,
-                                               InputRejected)
+from hydraulic_common.core.controller_guard import (RUNNING, STALE_REFERENCE, GuardConfig,
+                                                    InputRejected)
 from hydraulic_common.controller_node import ControllerNode, Cycle
 from hydraulic_common.guarded_controller import (REFERENCE_TIMEOUT_ROW, guard_config,
                                                  guard_parameter_rows)

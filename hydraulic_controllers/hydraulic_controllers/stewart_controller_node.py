@@ -35,8 +35,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from hydraulic_common.controller_guard import (RUNNING, GuardConfig, InputRejected,
-                                              require_positive)
+from hydraulic_common.core.controller_guard import (RUNNING, GuardConfig, InputRejected,
+                                                    require_positive)
 from hydraulic_common.diagnostics import diagnostics_parameter_rows
 from hydraulic_common.controller_node import ControllerNode, Cycle
 from hydraulic_common.conversions import observer_estimate_message

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from hydraulic_common.diagnostics import diagnostics_parameter_rows
-from hydraulic_common.controller_guard import GuardConfig
+from hydraulic_common.core.controller_guard import GuardConfig
 from hydraulic_common.controller_node import ControllerNode, Cycle
 from hydraulic_common.guarded_controller import guard_config, guard_parameter_rows
 from hydraulic_common.node_runtime import run_node

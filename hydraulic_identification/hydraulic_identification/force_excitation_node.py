@@ -26,7 +26,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
-from hydraulic_common.controller_guard import GuardConfig, InputRejected
+from hydraulic_common.core.controller_guard import GuardConfig, InputRejected
 from hydraulic_common.controller_node import ControllerNode, Cycle
 from hydraulic_common.diagnostics import diagnostics_parameter_rows
 from hydraulic_common.guarded_controller import guard_config, guard_parameter_rows

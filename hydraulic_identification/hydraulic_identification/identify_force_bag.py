@@ -23,9 +23,9 @@ from pathlib import Path
 import numpy as np
 
 from hydraulic_common.core.plotting import headless_pyplot
-from hydraulic_common.cli import (ArgumentParser, non_negative_float, output_directory,
-                                  positive_float)
-from hydraulic_common.atomic_file import atomic_output, write_atomically
+from hydraulic_common.core.cli import (ArgumentParser, non_negative_float, output_directory,
+                                       positive_float)
+from hydraulic_common.core.atomic_file import atomic_output, write_atomically
 from hydraulic_recording.bag import reports_bag_errors
 from hydraulic_identification.core.force_model import (DEFAULT_COMMAND_TOPIC,
                                                        DEFAULT_STATE_TOPIC, ForceModelFit,

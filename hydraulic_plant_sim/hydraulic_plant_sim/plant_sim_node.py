@@ -21,12 +21,12 @@ from hydraulic_common.conversions import stamp_to_seconds
 from hydraulic_common.core.diagnostics import PlantCounters, PlantDiagnostics
 from hydraulic_common.core.local_delivery import LOCAL
 from hydraulic_common.diagnostics import DiagnosticsPublisher, diagnostics_parameter_rows
-from hydraulic_common.log_throttle import LogThrottle
+from hydraulic_common.core.log_throttle import LogThrottle
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
 from hydraulic_common.qos import control_subscriber_qos, stream_qos
-from hydraulic_common.timing_log import StepTimingLog
-from hydraulic_common.valve_command import CommandGate, CommandRejected
+from hydraulic_common.core.timing_log import StepTimingLog
+from hydraulic_common.core.valve_command import CommandGate, CommandRejected
 from hydraulic_interfaces.msg import PlantStatus, ValveCommand
 from rclpy.duration import Duration
 from rclpy.qos_overriding_options import QoSOverridingOptions

@@ -16,7 +16,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from hydraulic_common.cli import ArgumentParser
+from hydraulic_common.core.cli import ArgumentParser
 from hydraulic_recording.bag.errors import reports_bag_errors
 from hydraulic_recording.bag.salvage import salvage_bag
 

@@ -33,7 +33,7 @@ import importlib
 import sys
 from dataclasses import dataclass
 
-from hydraulic_common.cli import fail
+from hydraulic_common.core.cli import fail
 from hydraulic_identification.moved_executables import keep_node_name
 
 __all__ = ['NODES', 'OLD_NAMES', 'ComposedNode', 'parse_command_line', 'main']

@@ -19,7 +19,7 @@ import json
 import time
 from pathlib import Path
 
-from hydraulic_common.atomic_file import write_atomically
+from hydraulic_common.core.atomic_file import write_atomically
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 

@@ -20,7 +20,7 @@ import numpy as np
 from hydraulic_common.core.topics import (CRANE_JOINT_MEASUREMENT, PLANT_STATUS, VALVE_COMMAND,
                                           node_topic, recorded)
 from hydraulic_common.core.plotting import headless_pyplot
-from hydraulic_common.atomic_file import write_atomically
+from hydraulic_common.core.atomic_file import write_atomically
 from hydraulic_scenarios.node_spec import NodeSpec
 from hydraulic_scenarios.scenario_runner import ScenarioSpec, run_scenario
 from hydraulic_recording.bag import BagError, read_bag, stamp_s

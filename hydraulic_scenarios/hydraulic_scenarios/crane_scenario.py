@@ -28,9 +28,9 @@ import json
 import sys
 from pathlib import Path
 
-from hydraulic_common.cli import (ArgumentParser, fail, output_directory, positive_float,
-                                  positive_int)
-from hydraulic_common.atomic_file import write_atomically
+from hydraulic_common.core.cli import (ArgumentParser, fail, output_directory, positive_float,
+                                       positive_int)
+from hydraulic_common.core.atomic_file import write_atomically
 from hydraulic_recording.bag import BagError
 from hydraulic_identification.core.cross_validation import cross_validate
 from hydraulic_identification.core.fit_quality import IdentificationError

@@ -21,9 +21,9 @@ import sys
 import time
 from pathlib import Path
 
-from hydraulic_common.atomic_file import write_atomically
-from hydraulic_common.cli import (ArgumentParser, fail, non_negative_int, output_directory,
-                                  positive_float, positive_int)
+from hydraulic_common.core.atomic_file import write_atomically
+from hydraulic_common.core.cli import (ArgumentParser, fail, non_negative_int, output_directory,
+                                       positive_float, positive_int)
 from hydraulic_recording.bag import BagError
 from hydraulic_identification.core.fit_quality import IdentificationError
 

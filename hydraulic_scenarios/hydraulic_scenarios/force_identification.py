@@ -38,9 +38,9 @@ import numpy as np
 
 from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, VALVE_COMMAND, recorded
 from hydraulic_common.core.plotting import headless_pyplot
-from hydraulic_common.atomic_file import write_atomically
-from hydraulic_common.cli import (ArgumentParser, non_negative_int, output_directory,
-                                  positive_int)
+from hydraulic_common.core.atomic_file import write_atomically
+from hydraulic_common.core.cli import (ArgumentParser, non_negative_int, output_directory,
+                                       positive_int)
 from hydraulic_recording.bag import reports_bag_errors
 from hydraulic_identification.core.force_excitation import ForceExcitationConfig
 from hydraulic_identification.core.force_model import (controller_parameters,

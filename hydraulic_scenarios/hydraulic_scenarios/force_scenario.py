@@ -30,9 +30,9 @@ import numpy as np
 
 from hydraulic_common.core.topics import PLANT_STATUS, node_topic, recorded
 from hydraulic_common.core.plotting import headless_pyplot
-from hydraulic_common.cli import (ArgumentParser, finite_float, non_negative_float,
-                                  output_directory, positive_int)
-from hydraulic_common.atomic_file import write_atomically
+from hydraulic_common.core.cli import (ArgumentParser, finite_float, non_negative_float,
+                                       output_directory, positive_int)
+from hydraulic_common.core.atomic_file import write_atomically
 from hydraulic_scenarios.graph_probe import GraphProbe
 from hydraulic_scenarios.node_spec import NodeSpec, add_layout_option, apply_layout_option
 from hydraulic_scenarios.scenario_runner import RunHooks, ScenarioRun, ScenarioSpec, run_scenario

@@ -34,9 +34,9 @@ from pathlib import Path
 
 from hydraulic_common.core.topics import PLANT_STATUS, recorded
 from hydraulic_common.core.plotting import headless_pyplot
-from hydraulic_common.cli import (ArgumentParser, finite_float, output_directory, positive_float,
-                                  positive_float_list)
-from hydraulic_common.atomic_file import write_atomically
+from hydraulic_common.core.cli import (ArgumentParser, finite_float, output_directory,
+                                       positive_float, positive_float_list)
+from hydraulic_common.core.atomic_file import write_atomically
 from hydraulic_models.yaman import KGF_N, YamanParameters
 from hydraulic_scenarios.node_spec import NodeSpec, add_layout_option, apply_layout_option
 from hydraulic_scenarios.scenario_runner import ScenarioSpec, run_scenario

@@ -37,8 +37,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import Callable, Sequence
 
-from hydraulic_common.atomic_file import write_atomically
-from hydraulic_common.cli import ArgumentParser, fail
+from hydraulic_common.core.atomic_file import write_atomically
+from hydraulic_common.core.cli import ArgumentParser, fail
 
 __all__ = ['ReproduceError', 'known_sources', 'load_source', 'command_line', 'run_all',
            'rewrite_blocks', 'find_docs_dir', 'main']

@@ -35,9 +35,9 @@ from pathlib import Path
 import numpy as np
 
 from hydraulic_common.core.plotting import headless_pyplot
-from hydraulic_common.cli import (ArgumentParser, non_negative_float, output_directory,
-                                  positive_float)
-from hydraulic_common.atomic_file import write_atomically
+from hydraulic_common.core.cli import (ArgumentParser, non_negative_float, output_directory,
+                                       positive_float)
+from hydraulic_common.core.atomic_file import write_atomically
 from hydraulic_controllers.core.stewart_backstepping import (default_integral_limit,
                                                              oil_column_gains)
 from hydraulic_models.stewart.geometry import StewartGeometry

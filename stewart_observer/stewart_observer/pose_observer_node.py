@@ -28,11 +28,11 @@ from typing import Any, Mapping
 import numpy as np
 from rclpy.qos import HistoryPolicy, QoSProfile
 
-from hydraulic_common.controller_guard import InputRejected, require_finite, require_positive
+from hydraulic_common.core.controller_guard import InputRejected, require_finite, require_positive
 from hydraulic_common.conversions import (observer_estimate_message, pose_estimate_message,
                                           stamp_to_seconds)
 from hydraulic_common.guarded_controller import InputGuard, guard_config, guard_parameter_rows
-from hydraulic_common.log_throttle import LogThrottle
+from hydraulic_common.core.log_throttle import LogThrottle
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
 from hydraulic_common.qos import control_subscriber_qos, stream_qos

@@ -1,4 +1,4 @@
-"""Outputs written through hydraulic_common.atomic_file are whole or absent, never partial."""
+"""Outputs written through hydraulic_common.core.atomic_file are whole or absent, never partial."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from hydraulic_common.atomic_file import atomic_output, write_atomically
+from hydraulic_common.core.atomic_file import atomic_output, write_atomically
 
 REPO = Path(__file__).resolve().parents[2]
 OLD = json.dumps({'run': 'old'}) + '\n'
@@ -47,7 +47,7 @@ def test_an_exception_during_a_first_write_leaves_no_file(tmp_path):
 _KILLED_WRITER = r'''
 import json, sys
 from pathlib import Path
-from hydraulic_common.atomic_file import atomic_output
+from hydraulic_common.core.atomic_file import atomic_output
 path, started = Path(sys.argv[1]), Path(sys.argv[2])
 with atomic_output(path) as tmp:
     with open(tmp, 'w') as out:
@@ -94,5 +94,5 @@ def test_a_writer_killed_mid_write_leaves_the_old_file_whole(tmp_path):
 def test_scenarios_and_bench_write_their_reports_atomically(source):
     text = (REPO / source).read_text()
     assert not re.search(r'\.write_(text|bytes)\(|open\([^)]*[\'"]w', text), \
-        f'{source} writes a file directly; use hydraulic_common.atomic_file'
+        f'{source} writes a file directly; use hydraulic_common.core.atomic_file'
     assert 'write_atomically(' in text

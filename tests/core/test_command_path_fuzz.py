@@ -25,9 +25,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hydraulic_common.controller_guard import (GuardConfig, InputRejected, SensorWatchdog,
-                                               require_finite, safe_command)
-from hydraulic_common.valve_command import CommandGate, CommandRejected
+from hydraulic_common.core.controller_guard import (GuardConfig, InputRejected, SensorWatchdog,
+                                                    require_finite, safe_command)
+from hydraulic_common.core.valve_command import CommandGate, CommandRejected
 from hydraulic_controllers.core.conrad_jensen_force import (STRATEGIES,
                                                             ConradJensenForceController,
                                                             ForceControlSpec,

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from hydraulic_common.valve_command import CommandGate, CommandRejected
+from hydraulic_common.core.valve_command import CommandGate, CommandRejected
 from hydraulic_plant_sim.core.command_schedule import CommandSchedule
 
 PERIOD_S = 1e-3

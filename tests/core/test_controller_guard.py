@@ -6,10 +6,10 @@ import math
 
 import pytest
 
-from hydraulic_common.controller_guard import (RUNNING, STALE_SENSOR, WAITING_FOR_SENSOR,
-                                               GuardConfig, InputRejected, ReferenceAge,
-                                               RejectionCounts, SensorWatchdog, check_stamp,
-                                               require_finite, safe_command)
+from hydraulic_common.core.controller_guard import (RUNNING, STALE_SENSOR, WAITING_FOR_SENSOR,
+                                                    GuardConfig, InputRejected, ReferenceAge,
+                                                    RejectionCounts, SensorWatchdog, check_stamp,
+                                                    require_finite, safe_command)
 
 CONFIG = GuardConfig(sensor_timeout_s=0.1, wall_timeout_s=2.0, stamp_tolerance_s=0.005)
 

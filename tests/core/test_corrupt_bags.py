@@ -8,7 +8,7 @@ import json
 import pytest
 from bag_corpus import MAY_READ, RANDOM_FLIPS, broken_bags, content_variants, write_run_bag
 
-from hydraulic_common.atomic_file import atomic_output, write_atomically
+from hydraulic_common.core.atomic_file import atomic_output, write_atomically
 from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND, recorded
 from hydraulic_identification import crane_identify_bag
 from hydraulic_identification.core.crane_bag import load_crane_experiment

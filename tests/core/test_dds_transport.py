@@ -268,7 +268,7 @@ def _realtime_child(**extra: str) -> tuple[str, str]:
     import sys
 
     code = ('import os\n'
-            'from hydraulic_common.realtime import apply_realtime_priority\n'
+            'from hydraulic_common.core.realtime import apply_realtime_priority\n'
             'env = dict(os.environ)\n'
             'print(apply_realtime_priority(env))\n'
             'print(env[\'FASTRTPS_DEFAULT_PROFILES_FILE\'])\n')
@@ -294,7 +294,7 @@ def test_a_realtime_process_selects_the_realtime_profile_on_request(tmp_path):
 
 
 def test_a_normal_process_keeps_the_shipped_profile():
-    from hydraulic_common.realtime import apply_realtime_priority
+    from hydraulic_common.core.realtime import apply_realtime_priority
 
     env = dds_transport.loopback_environment({'HYDRAULIC_REALTIME_PRIORITY': '0',
                                               'HYDRAULIC_DDS_SERVICE_THREADS': 'below_loop'})

@@ -1,6 +1,6 @@
 """LogThrottle: a warning at most once per period, decided before anything is formatted."""
 
-from hydraulic_common.log_throttle import LogThrottle
+from hydraulic_common.core.log_throttle import LogThrottle
 
 
 def test_due_at_most_once_per_period():

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from hydraulic_common.valve_command import (UNIT_AMPERE, UNIT_NORMALIZED, CommandRejected,
-                                            sanitize_valve_command)
+from hydraulic_common.core.valve_command import (UNIT_AMPERE, UNIT_NORMALIZED, CommandRejected,
+                                                 sanitize_valve_command)
 
 RATED_A = 0.02
 
@@ -145,7 +145,7 @@ def test_seeded_random_fuzz_never_yields_a_non_finite_or_out_of_range_current() 
 # --- CommandGate: the plant's whole decision on one message -----------------------------------
 
 def _gate(valve_count: int = 1):
-    from hydraulic_common.valve_command import CommandGate
+    from hydraulic_common.core.valve_command import CommandGate
     return CommandGate(valve_count, RATED_A)
 
 

@@ -16,7 +16,7 @@ from rclpy.parameter import Parameter
 
 from hydraulic_common.core.topics import ACTUATOR_STATE
 from hydraulic_common.diagnostics import diagnostics_parameter_rows
-from hydraulic_common.controller_guard import GuardConfig, InputRejected
+from hydraulic_common.core.controller_guard import GuardConfig, InputRejected
 from hydraulic_common.controller_node import INVALID_SENSOR, ControllerNode, Cycle
 from hydraulic_common.conversions import seconds_to_stamp
 from hydraulic_common.guarded_controller import (REFERENCE_TIMEOUT_ROW, guard_config,

@@ -14,7 +14,7 @@ ROS-free: environment variables and ``/proc`` only.
   benchmarks that compare the two;
 * :func:`loopback_configured` - whether an environment selects the profile;
 * :func:`realtime_profile` - the profile for a process under SCHED_FIFO, with Fast DDS's
-  service threads just below its loop (``hydraulic_common.realtime`` selects it on request);
+  service threads just below its loop (``hydraulic_common.core.realtime`` selects it on request);
 * :func:`mapped_shared_memory` and :func:`udp_sockets_off_loopback` - what a running process
   really uses (its memory maps, its sockets), and :func:`thread_scheduling` its threads'
   policies, for the start-up check and the tests.

@@ -16,7 +16,7 @@ import time
 
 from hydraulic_common.conversions import seconds_to_stamp
 from hydraulic_common.core.topics import VALVE_COMMAND
-from hydraulic_common.log_throttle import LogThrottle
+from hydraulic_common.core.log_throttle import LogThrottle
 from rosgraph_msgs.msg import Clock
 
 from hydraulic_plant_sim.core.lockstep import LockstepStepper, command_effect_s

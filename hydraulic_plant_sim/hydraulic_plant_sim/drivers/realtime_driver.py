@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import time
 
-from hydraulic_common.log_throttle import LogThrottle
+from hydraulic_common.core.log_throttle import LogThrottle
 from hydraulic_common.valve_output import command_key
 
 from hydraulic_plant_sim.core.realtime_schedule import RealtimeSchedule

@@ -47,7 +47,7 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys.store import Typestore
 from ruamel.yaml import YAML
 
-from hydraulic_common.atomic_file import write_atomically
+from hydraulic_common.core.atomic_file import write_atomically
 from hydraulic_recording.bag.errors import BagError, one_line
 from hydraulic_recording.bag.layout import COUNTS_FILE
 from hydraulic_recording.bag.message_types import default_typestore
