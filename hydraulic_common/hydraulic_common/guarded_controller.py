@@ -1,5 +1,8 @@
 """The node side of :mod:`hydraulic_common.core.controller_guard`, shared by every controller.
 
+That module decides (ROS-free: stamps and values in, a verdict out); this one wires those
+decisions into a node (rclpy: parameters, a timer, logs, status messages).
+
 :class:`InputGuard` owns a controller's sensor watchdog: the parameter rows
 (:func:`guard_parameter_rows`), a timer on the *steady* clock that polls for stale samples (no
 callback fires when samples stop; a ROS-time timer would also stop with ``/clock``), the

@@ -1,5 +1,9 @@
 """The one way a controller sends valve commands: answer a sample, close the valves at the end.
 
+The sending side, a ROS writer (a publisher of ``ValveCommand``, the direct delivery between
+composed nodes, the acknowledged last command); what a plant accepts of a command is the
+ROS-free rule of :mod:`hydraulic_common.core.valve_command`.
+
 Every controller answers each sensor sample with one ``ValveCommand`` carrying the sample's
 ``sequence`` (so a lockstep plant knows the answer has arrived), and when it stops it sends a
 final command of 0 for every valve, answering the last sample it saw, and waits until the plant

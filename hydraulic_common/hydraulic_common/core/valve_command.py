@@ -1,4 +1,6 @@
-"""The one gate between a ``ValveCommand`` message and a valve current.
+"""The one gate between a ``ValveCommand`` message and a valve current: the receiving side's
+rule, ROS-free (plain numbers in, no message types). The sending side, the controllers' ROS
+publisher, is :mod:`hydraulic_common.valve_output`.
 
 Every plant and every consumer of valve commands goes through :func:`sanitize_valve_command`:
 wrong size, unknown unit or any non-finite entry rejects the whole message (a partly valid
