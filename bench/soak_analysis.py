@@ -1,6 +1,15 @@
 """The soak's analysis and verdicts (``python -m bench.soak``): from a run's raw record
-(:data:`RAW_FILE`), the plant's timing log and the bag to the report, its verdicts
-(:func:`judge`), the summary and the plot. The run itself is :mod:`bench.soak`.
+(:data:`RAW_FILE`), the plant's timing log and the bag to the report and its verdicts
+(:func:`judge`). The run itself is :mod:`bench.soak`; the summary, the plot and the files
+are :mod:`bench.soak_report`.
+
+(Just over 500 lines: one concept, a run's record made into its report and judged. The report's
+layout - the keys the figures write and :func:`judge` reads - is defined by this module alone
+(:mod:`bench.soak_report` only reads it), and every figure (from the timing log, the ``/proc``
+samples or the bag) is already a small function of its own that :func:`analyse` composes;
+splitting figures from verdicts, or the figures by source, would spread that layout over
+several modules. The jobs that did stand apart, the run and the output, left when
+``bench/soak.py`` was split in three.)
 """
 
 from __future__ import annotations

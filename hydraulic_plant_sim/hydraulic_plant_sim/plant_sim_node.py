@@ -7,6 +7,14 @@ Publishes the model's state topic once per sample (and its further topics: stand
 steps the model: its step driver (:mod:`hydraulic_plant_sim.drivers`, one per ``mode``:
 ``realtime`` on the wall clock, ``lockstep`` with the controller) says when and on which clock,
 :class:`~hydraulic_plant_sim.core.command_schedule.CommandSchedule` which current acts when.
+
+(Just over 500 lines: one node, whose methods - the command path, the step, the sample and
+status publications, the shutdown - share its state: the step index, the command gate and
+schedule (under one lock), the publishers and counters. What can stand alone already does: the
+step drivers in :mod:`hydraulic_plant_sim.drivers`, schedules, models and limits in ``core/``,
+each model's topics and parameters in ``plants/``. About a hundred lines are the node's
+parameter table and its config, kept in the node's module as every node's ``*_PARAMETERS``
+table is (CONTRIBUTING.md), so that the node reads with its interface.)
 """
 
 from __future__ import annotations
