@@ -1,4 +1,7 @@
-"""The node side of :mod:`hydraulic_common.controller_guard`, shared by every controller.
+"""The node side of :mod:`hydraulic_common.core.controller_guard`, shared by every controller.
+
+That module decides (ROS-free: stamps and values in, a verdict out); this one wires those
+decisions into a node (rclpy: parameters, a timer, logs, status messages).
 
 :class:`InputGuard` owns a controller's sensor watchdog: the parameter rows
 (:func:`guard_parameter_rows`), a timer on the *steady* clock that polls for stale samples (no
@@ -31,12 +34,12 @@ from hydraulic_interfaces.msg import ControllerStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from hydraulic_common.controller_guard import (RUNNING, STALE_SENSOR, GuardConfig,
-                                               InputRejected, ReferenceAge, RejectionCounts,
-                                               SensorWatchdog, require_finite)
+from hydraulic_common.core.controller_guard import (RUNNING, STALE_SENSOR, GuardConfig,
+                                                    InputRejected, ReferenceAge, RejectionCounts,
+                                                    SensorWatchdog, require_finite)
 from hydraulic_common.conversions import stamp_to_seconds
 from hydraulic_common.parameters import ParameterSpec
-from hydraulic_common.log_throttle import LogThrottle
+from hydraulic_common.core.log_throttle import LogThrottle
 
 __all__ = ['InputGuard', 'guard_parameter_rows', 'guard_config', 'REFERENCE_TIMEOUT_ROW']
 
