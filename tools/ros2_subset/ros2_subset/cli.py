@@ -21,7 +21,7 @@ COMMANDS = {
               '(describe, dump, get, list, load, set)'),
     'run': ('run', 'Run a package specific executable'),
     'service': ('service', 'Various service related sub-commands (call, list)'),
-    'topic': ('topic', 'Various topic related sub-commands (echo, hz, info, list)'),
+    'topic': ('topic', 'Various topic related sub-commands (echo, hz, info, list, pub)'),
 }
 
 #: Commands of the real ros2 (Jazzy, with the usual extensions) that this subset leaves out.

@@ -1,22 +1,21 @@
-"""Messages <-> YAML as rosidl_runtime_py does it (not on PyPI): what echo and call need.
+"""Messages <-> YAML as rosidl_runtime_py does it (not on PyPI): what echo, pub and call need.
 
 ``message_to_yaml`` gives ``ros2 topic echo``'s layout: fields in ``.msg`` order, block style,
 sequences and strings longer than ``truncate_length`` cut with a ``'...'`` entry.
-``set_message_fields`` fills a request from the YAML dict ``ros2 service call`` takes.
+``set_message_fields`` fills a message or request from the YAML dict that ``ros2 topic pub`` and
+``ros2 service call`` take.
 """
 
 import array
 import importlib
 import sys
 from collections import OrderedDict
+from functools import partial
 
-__all__ = ['message_to_ordereddict', 'message_to_yaml', 'set_message_fields']
+__all__ = ['message_to_ordereddict', 'message_to_yaml', 'set_message_fields',
+           'check_message_fields']
 
 DEFAULT_TRUNCATE_LENGTH = 128
-
-
-def _is_message(value) -> bool:
-    return hasattr(value, 'get_fields_and_field_types')
 
 
 def _abbreviated_array(value, field_type) -> str:
@@ -98,39 +97,89 @@ def _message_class(namespaced_type):
     return getattr(module, namespaced_type.name)
 
 
-def set_message_fields(message, values) -> None:
-    """Fill ``message`` from a dict (field name: value, nested dicts for nested messages)."""
-    import rosidl_parser.definition as definition
+def set_message_fields(message, values, expand_header_auto: bool = False,
+                       expand_time_now: bool = False) -> list:
+    """Fill ``message`` from a dict, as rosidl_runtime_py's ``set_message_fields`` (Jazzy).
 
-    if values is None:
-        return
-    if not isinstance(values, dict):
-        raise TypeError(f'expected a mapping of field names, got {values!r}')
-    slot_types = dict(zip(message.get_fields_and_field_types().keys(), message.SLOT_TYPES))
-    for name, value in values.items():
-        if name not in slot_types:
-            raise AttributeError(f"'{type(message).__name__}' has no field '{name}'")
-        field_type = slot_types[name]
-        current = getattr(message, name)
-        if _is_message(current):
-            set_message_fields(current, value)
-            continue
-        if isinstance(field_type, definition.AbstractNestedType) \
-                and isinstance(field_type.value_type, definition.NamespacedType):
-            item_class = _message_class(field_type.value_type)
-            items = []
-            for item_values in value:
-                item = item_class()
-                set_message_fields(item, item_values)
-                items.append(item)
-            setattr(message, name, items)
-            continue
-        if isinstance(current, bool):
-            value = bool(value)
-        elif isinstance(current, float):
-            value = float(value)
-        elif isinstance(current, int) and not isinstance(value, bool):
-            value = int(value)
-        elif isinstance(current, str):
-            value = str(value)
-        setattr(message, name, value)
+    Field name: value, a dict for a nested message, a list of dicts for a sequence of
+    messages. Each value goes through the field's own type (``float('1')``, ``int(2.7)``:
+    the same conversions, and so the same errors, as the real one). With
+    ``expand_header_auto`` a ``std_msgs/Header`` given as ``auto`` and with
+    ``expand_time_now`` a ``builtin_interfaces/Time`` given as ``now`` are left for the
+    caller: the setters returned take the time to put there (``ros2 topic pub`` calls them with
+    its clock's time before each publish). Raises AttributeError for an unknown field,
+    TypeError or ValueError for a value its field cannot take.
+    """
+    import numpy
+    from rosidl_parser.definition import AbstractNestedType, NamespacedType
+
+    timestamp_fields: list = []
+
+    def fill(message, values) -> None:
+        try:
+            items = values.items()
+        except AttributeError:
+            raise TypeError(f"Value '{values}' is expected to be a dictionary but is a "
+                            f'{type(values).__name__}') from None
+        for field_name, field_value in items:
+            field = getattr(message, field_name)
+            field_type = type(field)
+            qualified_name = f'{field_type.__module__}.{field_type.__name__}'
+            if field_type is array.array:
+                value = field_type(field.typecode, field_value)
+            elif field_type is numpy.ndarray:
+                value = numpy.array(field_value, dtype=field.dtype)
+            elif type(field_value) is field_type:
+                value = field_value
+            elif qualified_name == 'std_msgs.msg._header.Header' and field_value == 'auto' \
+                    and expand_header_auto:
+                timestamp_fields.append(partial(setattr, field, 'stamp'))
+                continue
+            elif qualified_name == 'builtin_interfaces.msg._time.Time' \
+                    and field_value == 'now' and expand_time_now:
+                timestamp_fields.append(partial(setattr, message, field_name))
+                continue
+            else:
+                try:
+                    value = field_type(field_value)
+                except TypeError:
+                    value = field_type()
+                    fill(value, field_value)
+            slot_types = dict(zip(message.get_fields_and_field_types().keys(),
+                                  message.SLOT_TYPES))
+            rosidl_type = slot_types[field_name]
+            if isinstance(rosidl_type, AbstractNestedType) \
+                    and isinstance(rosidl_type.value_type, NamespacedType):
+                item_class = _message_class(rosidl_type.value_type)
+                for index in range(len(value)):
+                    item = item_class()
+                    fill(item, value[index])
+                    value[index] = item
+            setattr(message, field_name, value)
+
+    fill(message, values)
+    return timestamp_fields
+
+
+def check_message_fields(message) -> None:
+    """Raise AssertionError (the message classes' own text) if a field of ``message`` holds a
+    value its type cannot carry: ``-1`` in a uint8, ``2**40`` in an int32.
+
+    The generated classes check this on assignment only under ROS_PYTHON_CHECK_FIELDS=1
+    (always before Jazzy); without it such a value would reach the C conversion at publish
+    time, which wraps it silently or fails with a traceback. Each message is copied into one
+    made with ``check_fields=True``, so the checks run whatever the environment says.
+    """
+    from rosidl_parser.definition import AbstractNestedType, NamespacedType
+
+    checked = type(message)(check_fields=True)
+    for (name, _), slot_type in zip(message.get_fields_and_field_types().items(),
+                                    message.SLOT_TYPES):
+        value = getattr(message, name)
+        if isinstance(slot_type, NamespacedType):
+            check_message_fields(value)
+        elif isinstance(slot_type, AbstractNestedType) \
+                and isinstance(slot_type.value_type, NamespacedType):
+            for item in value:
+                check_message_fields(item)
+        setattr(checked, name, value)

@@ -1,26 +1,34 @@
-"""``ros2 topic list|info|echo|hz`` in ros2topic's output format."""
+"""``ros2 topic list|info|echo|hz|pub`` in ros2topic's output format."""
 
 import argparse
 import math
+import sys
 import threading
 
 from ros2_subset.graph import CliNode, add_node_arguments, interface_class
-from ros2_subset.messages import DEFAULT_TRUNCATE_LENGTH, message_to_yaml
+from ros2_subset.messages import DEFAULT_TRUNCATE_LENGTH, check_message_fields, message_to_yaml, \
+    set_message_fields
 
-__all__ = ['VERBS', 'add_arguments', 'RateMeter']
+__all__ = ['VERBS', 'add_arguments', 'RateMeter', 'message_from_values', 'add_qos_arguments',
+           'qos_profile_from_arguments']
 
 VERBS = {
     'echo': 'Output messages from a topic',
     'hz': 'Print the average publishing rate to screen',
     'info': 'Print information about a topic',
     'list': 'Output a list of available topics',
+    'pub': 'Publish a message to a topic',
 }
 
 DEFAULT_WINDOW_SIZE = 10000
+PUB_WAIT_PERIOD_S = 0.1      # ros2topic pub: how often it looks for matching subscriptions
 
 
 def _positive_float(text: str) -> float:
-    value = float(text)
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError('Expects a floating point number') from None
     if value <= 0.0:
         raise argparse.ArgumentTypeError('Value must be positive')
     return value
@@ -31,6 +39,77 @@ def _positive_int(text: str) -> int:
     if value <= 0:
         raise argparse.ArgumentTypeError('value must be a positive integer')
     return value
+
+
+def _nonnegative_int(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise ValueError('Value must be positive or zero')
+    return value
+
+
+def add_qos_arguments(parser: argparse.ArgumentParser, subscribe_or_publish: str,
+                      default_profile: str) -> None:
+    """ros2topic's ``--qos-*`` options (choices and help texts as in Jazzy)."""
+    from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSLivelinessPolicy,
+                           QoSPresetProfiles, QoSReliabilityPolicy)
+
+    parser.add_argument(
+        '--qos-profile', choices=QoSPresetProfiles.short_keys(), default=default_profile,
+        help=f'Quality of service preset profile to {subscribe_or_publish} with (default: '
+             f'{default_profile})')
+    default_history = QoSPresetProfiles.get_from_short_key(default_profile).history.short_key
+    parser.add_argument(
+        '--qos-depth', metavar='N', type=int,
+        help=f'Queue size setting to {subscribe_or_publish} with (overrides depth value of '
+             '--qos-profile option)')
+    parser.add_argument(
+        '--qos-history', choices=QoSHistoryPolicy.short_keys(),
+        help=f'History of samples setting to {subscribe_or_publish} with (overrides history '
+             f'value of --qos-profile option, default: {default_history})')
+    for policy, name, what in ((QoSReliabilityPolicy, 'reliability', 'reliability'),
+                               (QoSDurabilityPolicy, 'durability', 'durability')):
+        parser.add_argument(
+            f'--qos-{name}', choices=policy.short_keys(),
+            help=f'Quality of service {what} setting to {subscribe_or_publish} with (overrides '
+                 f'{what} value of --qos-profile option, default: Compatible profile with '
+                 'running endpoints )')
+    parser.add_argument(
+        '--qos-liveliness', choices=QoSLivelinessPolicy.short_keys(),
+        help=f'Quality of service liveliness setting to {subscribe_or_publish} with (overrides '
+             'liveliness value of --qos-profile option')
+    parser.add_argument(
+        '--qos-liveliness-lease-duration-seconds', type=float,
+        help=f'Quality of service liveliness lease duration setting to {subscribe_or_publish} '
+             'with (overrides liveliness lease duration value of --qos-profile option')
+
+
+def qos_profile_from_arguments(args: argparse.Namespace):
+    """The preset ``--qos-profile`` with the ``--qos-*`` overrides, as ros2topic's
+    ``profile_configure_short_keys``: a transient-local profile gets depth 1 if it had 0."""
+    import copy
+
+    from rclpy.duration import Duration
+    from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSLivelinessPolicy,
+                           QoSPresetProfiles, QoSReliabilityPolicy)
+
+    profile = copy.copy(QoSPresetProfiles.get_from_short_key(args.qos_profile))
+    if args.qos_history:
+        profile.history = QoSHistoryPolicy.get_from_short_key(args.qos_history)
+    if args.qos_durability:
+        profile.durability = QoSDurabilityPolicy.get_from_short_key(args.qos_durability)
+    if args.qos_reliability:
+        profile.reliability = QoSReliabilityPolicy.get_from_short_key(args.qos_reliability)
+    if args.qos_liveliness:
+        profile.liveliness = QoSLivelinessPolicy.get_from_short_key(args.qos_liveliness)
+    lease_s = args.qos_liveliness_lease_duration_seconds
+    if lease_s and lease_s >= 0:
+        profile.liveliness_lease_duration = Duration(seconds=lease_s)
+    if args.qos_depth and args.qos_depth >= 0:
+        profile.depth = args.qos_depth
+    elif profile.durability == QoSDurabilityPolicy.TRANSIENT_LOCAL and profile.depth == 0:
+        profile.depth = 1
+    return profile
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -88,6 +167,43 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub.add_argument('--wall-time', dest='use_wtime', action='store_true',
                      help='calculates rate using wall time which can be helpful when clock is '
                           'not published during simulation')
+
+    # ros2topic's pub takes only the direct node's options (no --no-daemon).
+    sub = verbs.add_parser('pub', help=VERBS['pub'], description=VERBS['pub'])
+    sub.add_argument('topic_name',
+                     help="Name of the ROS topic to publish to (e.g. '/chatter')")
+    sub.add_argument('message_type', help="Type of the ROS message (e.g. 'std_msgs/String')")
+    group = sub.add_mutually_exclusive_group()
+    group.add_argument('values', nargs='?', default='{}',
+                       help="Values to fill the message with in YAML format (e.g. 'data: Hello "
+                            "World'), otherwise the message will be published with default "
+                            'values')
+    group.add_argument('--stdin', action='store_true', help='Read values from standard input')
+    sub.add_argument('-r', '--rate', metavar='N', type=_positive_float, default=1.0,
+                     help='Publishing rate in Hz (default: 1)')
+    sub.add_argument('-p', '--print', metavar='N', type=int, default=1,
+                     help='Only print every N-th published message (default: 1)')
+    group = sub.add_mutually_exclusive_group()
+    group.add_argument('-1', '--once', action='store_true', help='Publish one message and exit')
+    group.add_argument('-t', '--times', type=_nonnegative_int, default=0,
+                       help='Publish this number of times and then exit')
+    sub.add_argument('-w', '--wait-matching-subscriptions', type=_nonnegative_int, default=None,
+                     help='Wait until finding the specified number of matching subscriptions. '
+                          'Defaults to 1 when using "-1"/"--once"/"--times", otherwise defaults '
+                          'to 0.')
+    sub.add_argument('--max-wait-time-secs', type=_positive_float, default=None,
+                     help='This sets the maximum wait time in seconds if '
+                          '--wait-until-matching-subscriptions is set. By default, this flag is '
+                          'not set meaning the subscriber will wait endlessly.')
+    sub.add_argument('--keep-alive', metavar='N', type=_positive_float, default=0.1,
+                     help='Keep publishing node alive for N seconds after the last msg '
+                          '(default: 0.1)')
+    sub.add_argument('-n', '--node-name', help='Name of the created publishing node')
+    add_qos_arguments(sub, 'publish', 'default')
+    add_node_arguments(sub, daemon=False)
+    sub.add_argument('--include-hidden-topics', action='store_true',
+                     help='Consider hidden topics as well')
+    sub.set_defaults(main=pub_main)
 
 
 def _names_and_types(node, include_hidden: bool):
@@ -319,3 +435,96 @@ def hz_main(args: argparse.Namespace) -> None:
             text = meter.report()
             if text:
                 print(text)
+
+
+def _stdin_values() -> str:
+    return sys.stdin.buffer.read().decode()
+
+
+def message_from_values(message_type: str, values: str):
+    """``(message, stamp_setters)``: the message of ``message_type`` filled from the YAML
+    ``values`` as ros2topic pub fills it (``auto`` for a Header, ``now`` for a Time: the
+    setters put the publish time there). RuntimeError with ros2topic's one-line text else."""
+    import yaml
+
+    try:
+        message_class = interface_class(message_type, kind='msg')
+        if not hasattr(message_class, 'SLOT_TYPES'):
+            raise ValueError(message_type)
+    except (AttributeError, ModuleNotFoundError, ValueError):
+        raise RuntimeError('The passed message type is invalid') from None
+    try:
+        values_dictionary = yaml.safe_load(values)
+    except yaml.YAMLError as error:
+        # ros2topic lets the parser's error out as a traceback; one line here.
+        mark = getattr(error, 'problem_mark', None)
+        where = f' (line {mark.line + 1}, column {mark.column + 1})' if mark else ''
+        problem = getattr(error, 'problem', None) or str(error).splitlines()[0]
+        raise RuntimeError(f'The passed value is not valid YAML: {problem}{where}') from None
+    if not isinstance(values_dictionary, dict):
+        raise RuntimeError('The passed value needs to be a dictionary in YAML format')
+    message = message_class()
+    try:
+        setters = set_message_fields(message, values_dictionary, expand_header_auto=True,
+                                     expand_time_now=True)
+        check_message_fields(message)      # not in ros2topic (Jazzy): see the function
+    except Exception as error:
+        raise RuntimeError(f'Failed to populate field: {error}') from None
+    return message, setters
+
+
+def pub_main(args: argparse.Namespace) -> str | None:
+    import time
+
+    import rclpy
+
+    times = 1 if args.once else args.times
+    wait_matching = args.wait_matching_subscriptions \
+        if args.wait_matching_subscriptions is not None else int(times != 0)
+    qos_profile = qos_profile_from_arguments(args)
+    # Unlike ros2topic, which looks at the values only once its node is up and the wait for
+    # subscriptions is over (so that a typo under --once waits forever where nobody listens),
+    # bad input is refused here before any node starts; the texts are the same.
+    message, stamp_setters = message_from_values(
+        args.message_type, _stdin_values() if args.stdin else args.values)
+    if wait_matching == 0 and args.max_wait_time_secs is not None:
+        return ('--max-wait-time-secs option is only effective with '
+                '--wait-matching-subscriptions, --once or --times')
+
+    with CliNode(args, node_name=args.node_name) as cli:
+        node = cli.node
+        publisher = node.create_publisher(type(message), args.topic_name, qos_profile)
+        waited_s, polls = 0.0, 0
+        while publisher.get_subscription_count() < wait_matching:
+            if not polls:           # one line a second, a look every 0.1 s (as ros2topic)
+                print(f'Waiting for at least {wait_matching} matching subscription(s)...')
+            if args.max_wait_time_secs is not None and args.max_wait_time_secs <= waited_s:
+                return (f'Timed out waiting for subscribers: Expected {wait_matching} '
+                        f'subcribers but only got {publisher.get_subscription_count()} '
+                        'subscribers')     # sic: ros2topic's spelling
+            polls = (polls + 1) % 10
+            time.sleep(PUB_WAIT_PERIOD_S)
+            waited_s += PUB_WAIT_PERIOD_S
+        print('publisher: beginning loop')
+        count = 0
+
+        def publish() -> None:
+            nonlocal count
+            now = node.get_clock().now().to_msg()
+            for setter in stamp_setters:
+                setter(now)
+            count += 1
+            if args.print and count % args.print == 0:
+                print('publishing #%d: %r\n' % (count, message))
+            publisher.publish(message)
+
+        publish()
+        if times != 1:
+            timer = node.create_timer(1.0 / args.rate, publish)
+            while times == 0 or count < times:
+                rclpy.spin_once(node)
+            time.sleep(args.keep_alive)       # for the last messages to reach the wire
+            node.destroy_timer(timer)
+        else:
+            time.sleep(args.keep_alive)
+    return None
