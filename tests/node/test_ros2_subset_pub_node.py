@@ -1,5 +1,5 @@
 """The pip-only ``ros2`` (tools/ros2_subset) in-process: ``topic pub``'s YAML-to-message fill
-and its options.
+and QoS options, and ``param delete`` against a node in this process.
 
 The subset is imported from its source tree (tools/ros2_subset), not from the venv's copy,
 so these tests see the code as it is in the checkout. The fill follows rosidl_runtime_py's
@@ -17,7 +17,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / 'tools' / 'ros2_subset'))
 
-from ros2_subset import cli  # noqa: E402
+from ros2_subset import cli, param  # noqa: E402
 from ros2_subset.messages import set_message_fields  # noqa: E402
 from ros2_subset.topic import message_from_values, qos_profile_from_arguments  # noqa: E402
 
@@ -174,3 +174,50 @@ def test_pub_option_errors_are_argparse_s(options, capsys) -> None:
         _pub_args(*options)
     assert raised.value.code == 2
     assert 'ros2 topic pub: error: ' in capsys.readouterr().err
+
+
+# --- param delete ---------------------------------------------------------------------------
+
+class _Cli:
+    """What param's verbs take of a CliNode: a node and a way to wait for a future."""
+
+    def __init__(self, node, spin_until) -> None:
+        self.node = node
+        self._spin_until = spin_until
+
+    def spin_until_future_complete(self, future, timeout_s=None) -> None:
+        assert self._spin_until(future.done), 'the parameter service did not answer'
+
+
+def test_param_delete_undeclares_a_dynamic_parameter_and_refuses_a_static_one(
+        ros_context, node_graph, spin_until) -> None:
+    import rclpy
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    from hydraulic_controllers.force_controller_node import ForceControllerNode
+
+    target = rclpy.create_node('delete_probe', context=ros_context)
+    target.declare_parameter('loose', 1.0, ParameterDescriptor(dynamic_typing=True))
+    target.declare_parameter('fixed', 2.0)
+    controller = ForceControllerNode(context=ros_context)
+    client = rclpy.create_node('_ros2cli_delete', context=ros_context,
+                               start_parameter_services=False)
+    node_graph([target, controller, client])
+    cli_node = _Cli(client, spin_until)
+
+    deleted = param.delete_parameter(cli_node, '/delete_probe', 'loose')
+    assert param.delete_report(deleted) == ('Deleted parameter successfully', False)
+    assert not target.has_parameter('loose')
+    static = param.delete_parameter(cli_node, '/delete_probe', 'fixed')
+    assert param.delete_report(static) == \
+        ('Deleting parameter failed: Static parameter cannot be undeclared', True)
+    assert target.get_parameter('fixed').value == 2.0
+    # A project node's table is statically typed: nothing of it can be deleted.
+    refused = param.delete_parameter(cli_node, '/force_controller', 'reference_force_n')
+    assert param.delete_report(refused) == \
+        ('Deleting parameter failed: Static parameter cannot be undeclared', True)
+    assert controller.get_parameter('reference_force_n').value == 0.0
+    undeclared = param.delete_parameter(cli_node, '/delete_probe', 'no_such_parameter')
+    text, to_stderr = param.delete_report(undeclared)
+    assert to_stderr and text.startswith(
+        'Deleting parameter failed: Invalid access to undeclared parameter(s)')

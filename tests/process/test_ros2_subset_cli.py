@@ -77,7 +77,7 @@ def test_help_says_it_is_the_pip_only_subset_and_lists_the_commands() -> None:
         assert f'\n  {command} ' in result.stdout
     verb_help = ros2('param', '--help')
     assert verb_help.returncode == 0 and 'pip-only' in verb_help.stdout
-    for verb in ('describe', 'dump', 'get', 'list', 'load', 'set'):
+    for verb in ('delete', 'describe', 'dump', 'get', 'list', 'load', 'set'):
         assert verb in verb_help.stdout
 
 
@@ -240,6 +240,18 @@ def test_param_list_describe_and_a_missing_name_or_node(graph) -> None:
     missing = ros2('param', 'get', '/force_controller', 'no_such_parameter', *NODE_WAIT)
     assert (missing.returncode, missing.stderr.strip()) == (1, 'Parameter not set')
     no_node = ros2('param', 'get', '/no_such_node', 'x')
+    assert (no_node.returncode, no_node.stderr.strip()) == (1, 'Node not found')
+
+
+def test_param_delete_of_a_declared_parameter_is_refused_by_the_node(graph) -> None:
+    # The project's parameters are statically typed: rclpy refuses to undeclare them, and
+    # ros2param reports that on stderr with exit code 0.
+    result = ros2('param', 'delete', '/force_controller', 'reference_timeout_s', *NODE_WAIT)
+    assert (result.returncode, result.stdout, result.stderr) == (
+        0, '', 'Deleting parameter failed: Static parameter cannot be undeclared\n'), result
+    kept = ros2('param', 'get', '/force_controller', 'reference_timeout_s', *NODE_WAIT)
+    assert kept.stdout.strip() == 'Double value is: 0.5', kept
+    no_node = ros2('param', 'delete', '/no_such_node', 'x', '--timeout', '1')
     assert (no_node.returncode, no_node.stderr.strip()) == (1, 'Node not found')
 
 

@@ -18,7 +18,7 @@ COMMANDS = {
     'interface': ('interface', 'Show information about ROS interfaces (show)'),
     'node': ('node', 'Various node related sub-commands (info, list)'),
     'param': ('param', 'Various param related sub-commands '
-              '(describe, dump, get, list, load, set)'),
+              '(delete, describe, dump, get, list, load, set)'),
     'run': ('run', 'Run a package specific executable'),
     'service': ('service', 'Various service related sub-commands (call, list)'),
     'topic': ('topic', 'Various topic related sub-commands (echo, hz, info, list, pub)'),

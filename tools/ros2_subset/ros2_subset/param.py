@@ -1,4 +1,4 @@
-"""``ros2 param list|get|set|describe|dump|load`` through the rcl_interfaces services.
+"""``ros2 param list|get|set|delete|describe|dump|load`` through the rcl_interfaces services.
 
 Values are parsed as ros2param does (YAML: ``1.0e-6`` a double, ``true`` a bool, ``[1, 2]`` an
 integer array, anything else a string) and the answers printed in its words.
@@ -11,9 +11,10 @@ import sys
 from ros2_subset.graph import CliNode, absolute_node_name, add_node_arguments, node_names, \
     wait_for_node
 
-__all__ = ['VERBS', 'add_arguments', 'type_string']
+__all__ = ['VERBS', 'add_arguments', 'type_string', 'delete_parameter', 'delete_report']
 
 VERBS = {
+    'delete': 'Delete parameter',
     'describe': 'Show descriptive information about declared parameters',
     'dump': 'Show all of the parameters of a node in a YAML file format',
     'get': 'Get parameter',
@@ -57,6 +58,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = verb('set', set_main)
     sub.add_argument('parameter_name', help='Name of the parameter')
     sub.add_argument('value', help='Value of the parameter')
+    sub = verb('delete', delete_main)
+    sub.add_argument('parameter_name', help='Name of the parameter')
     sub = verb('describe', describe_main)
     sub.add_argument('parameter_names', nargs='+', help='Names of the parameters')
     verb('dump', dump_main)
@@ -205,6 +208,33 @@ def set_main(cli: CliNode, node_name: str, args: argparse.Namespace) -> None:
     else:
         print('Setting parameter failed' + (f': {result.reason}' if result.reason else ''),
               file=sys.stderr)
+
+
+def delete_parameter(cli: CliNode, node_name: str, parameter_name: str):
+    """Ask ``node_name`` to delete a parameter, as ros2param does: ``set_parameters`` with
+    the type NOT_SET. Returns the node's SetParametersResult (rclpy refuses to undeclare a
+    statically typed parameter: ``Static parameter cannot be undeclared``)."""
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+
+    parameter = Parameter(name=parameter_name,
+                          value=ParameterValue(type=ParameterType.PARAMETER_NOT_SET))
+    response = _call(cli, node_name, _client(cli, node_name).set_parameters([parameter]))
+    return response.results[0]
+
+
+def delete_report(result) -> tuple[str, bool]:
+    """``(text, to_stderr)``: ros2param's words for the result of a delete."""
+    reason = f': {result.reason}' if result.reason else ''
+    if result.successful:
+        return 'Deleted parameter successfully' + reason, False
+    return 'Deleting parameter failed' + reason, True
+
+
+@_with_node
+def delete_main(cli: CliNode, node_name: str, args: argparse.Namespace) -> None:
+    # Exit code 0 either way, as ros2param.
+    text, to_stderr = delete_report(delete_parameter(cli, node_name, args.parameter_name))
+    print(text, file=sys.stderr if to_stderr else sys.stdout)
 
 
 @_with_node
