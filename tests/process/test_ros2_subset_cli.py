@@ -73,7 +73,7 @@ def test_help_says_it_is_the_pip_only_subset_and_lists_the_commands() -> None:
     result = ros2('--help')
     assert result.returncode == 0
     assert 'pip-only' in result.stdout
-    for command in ('bag', 'interface', 'node', 'param', 'run', 'service', 'topic'):
+    for command in ('bag', 'interface', 'node', 'param', 'pkg', 'run', 'service', 'topic'):
         assert f'\n  {command} ' in result.stdout
     verb_help = ros2('param', '--help')
     assert verb_help.returncode == 0 and 'pip-only' in verb_help.stdout
@@ -365,6 +365,49 @@ def test_topic_hz_prints_the_rate_statistics(graph) -> None:
     fields = second.strip().split()
     assert second.startswith('\tmin: ') and fields[2] == 'max:' and fields[4:7] == [
         'std', 'dev:', fields[6]] and fields[7] == 'window:', second
+
+
+# --- pkg, interface, bag (no graph needed) ------------------------------------------------
+
+PROJECT_PACKAGES = ['hydraulic_common', 'hydraulic_controllers', 'hydraulic_identification',
+                    'hydraulic_interfaces', 'hydraulic_models', 'hydraulic_plant_sim',
+                    'hydraulic_recording', 'hydraulic_scenarios', 'stewart_observer']
+
+
+def test_pkg_list_and_prefix_find_the_project_s_packages() -> None:
+    listed = ros2('pkg', 'list')
+    assert listed.returncode == 0, listed
+    names = listed.stdout.splitlines()
+    assert names == sorted(names) and set(PROJECT_PACKAGES) <= set(names)
+    assert 'rclpy' in names                # the venv's ROS packages too, as ros2pkg lists them
+    prefix = ros2('pkg', 'prefix', 'hydraulic_controllers')
+    assert prefix.returncode == 0
+    assert (Path(prefix.stdout.strip()) / 'lib' / 'hydraulic_controllers').is_dir(), prefix
+    share = ros2('pkg', 'prefix', '--share', 'hydraulic_interfaces')
+    assert (Path(share.stdout.strip()) / 'msg' / 'Reference.msg').is_file(), share
+    missing = ros2('pkg', 'prefix', 'no_such_package')
+    assert (missing.returncode, missing.stderr.strip()) == (1, 'Package not found')
+
+
+def test_pkg_executables_lists_what_ros2_run_finds() -> None:
+    prefix = Path(ros2('pkg', 'prefix', 'hydraulic_controllers').stdout.strip())
+    on_disk = sorted(path for path in (prefix / 'lib' / 'hydraulic_controllers').iterdir()
+                     if path.is_file() and os.access(path, os.X_OK))
+    result = ros2('pkg', 'executables', 'hydraulic_controllers')
+    assert result.returncode == 0, result
+    assert result.stdout.splitlines() == [f'hydraulic_controllers {path.name}'
+                                          for path in on_disk]
+    assert 'hydraulic_controllers force_controller' in result.stdout.splitlines()
+    full = ros2('pkg', 'executables', 'hydraulic_controllers', '--full-path')
+    assert full.stdout.splitlines() == [str(path) for path in on_disk]
+    every = ros2('pkg', 'executables').stdout.splitlines()
+    assert [line.split()[0] for line in every] == sorted(line.split()[0] for line in every)
+    assert set(result.stdout.splitlines()) <= set(every)
+    assert {line.split()[0] for line in every} >= set(PROJECT_PACKAGES) - {
+        'hydraulic_interfaces', 'hydraulic_models', 'hydraulic_common'}
+    missing = ros2('pkg', 'executables', 'no_such_package')
+    assert (missing.returncode, missing.stderr.strip()) == \
+        (1, "Package 'no_such_package' not found")
 
 
 # --- interface, bag (no graph needed) -----------------------------------------------------

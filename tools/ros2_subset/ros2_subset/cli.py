@@ -19,6 +19,7 @@ COMMANDS = {
     'node': ('node', 'Various node related sub-commands (info, list)'),
     'param': ('param', 'Various param related sub-commands '
               '(delete, describe, dump, get, list, load, set)'),
+    'pkg': ('pkg', 'Various package related sub-commands (executables, list, prefix)'),
     'run': ('run', 'Run a package specific executable'),
     'service': ('service', 'Various service related sub-commands (call, list)'),
     'topic': ('topic', 'Various topic related sub-commands (echo, hz, info, list, pub)'),
@@ -26,7 +27,7 @@ COMMANDS = {
 
 #: Commands of the real ros2 (Jazzy, with the usual extensions) that this subset leaves out.
 REAL_COMMANDS = {'action', 'component', 'control', 'daemon', 'doctor', 'extension_points',
-                 'extensions', 'launch', 'lifecycle', 'multicast', 'pkg', 'security', 'wtf'}
+                 'extensions', 'launch', 'lifecycle', 'multicast', 'security', 'wtf'}
 
 NOT_PROVIDED = 'not provided by this pip-only subset; use a ROS 2 install from apt'
 

@@ -13,26 +13,47 @@ import shlex
 import signal
 import subprocess
 
-__all__ = ['PackageNotFound', 'package_prefix', 'executable_paths', 'run_executable']
+__all__ = ['PackageNotFound', 'package_prefix', 'package_prefixes', 'executable_paths',
+           'run_executable']
 
 MESSAGE_PREFIX = '[ros2run]:'
+PACKAGES_INDEX = os.path.join('share', 'ament_index', 'resource_index', 'packages')
 
 
 class PackageNotFound(LookupError):
     """No prefix of AMENT_PREFIX_PATH registers the package in the ament index."""
 
 
+def _search_paths() -> list[str]:
+    return [prefix for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep)
+            if prefix and os.path.exists(prefix)]
+
+
 def package_prefix(package: str) -> str:
     """The first prefix of AMENT_PREFIX_PATH whose ament index has ``package``."""
-    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
-        if prefix and os.path.isfile(os.path.join(
-                prefix, 'share', 'ament_index', 'resource_index', 'packages', package)):
+    for prefix in _search_paths():
+        if os.path.isfile(os.path.join(prefix, PACKAGES_INDEX, package)):
             return prefix
     raise PackageNotFound(package)
 
 
+def package_prefixes() -> dict[str, str]:
+    """Every package in the ament index of AMENT_PREFIX_PATH and its prefix (the first that
+    has it), as ament_index_python's ``get_packages_with_prefixes``."""
+    found: dict[str, str] = {}
+    for prefix in _search_paths():
+        index = os.path.join(prefix, PACKAGES_INDEX)
+        if not os.path.isdir(index):
+            continue
+        for name in os.listdir(index):
+            if not name.startswith('.') and not os.path.isdir(os.path.join(index, name)):
+                found.setdefault(name, prefix)
+    return found
+
+
 def executable_paths(package: str) -> list[str]:
-    """Every executable file under ``<prefix>/lib/<package>``, as ros2pkg lists them."""
+    """Every executable file under ``<prefix>/lib/<package>``, as ros2pkg lists them: what
+    ``ros2 run`` picks from and ``ros2 pkg executables`` prints."""
     base = os.path.join(package_prefix(package), 'lib', package)
     paths = []
     for directory, subdirectories, files in os.walk(base):
