@@ -1,8 +1,8 @@
 """The pip-only ``ros2`` (tools/ros2_subset) without ROS: ``ros2 pkg list|executables|prefix``
-on made-up ament prefixes.
+on made-up ament prefixes, and how the dispatcher refuses what the subset lacks.
 
 The subset is imported from its source tree (tools/ros2_subset), not from the venv's copy.
-``pkg`` imports only the standard library (checked below), like ``ros2 run``,
+``pkg`` and the refusals import only the standard library (checked below), like ``ros2 run``,
 whose package lookup ``pkg`` shares. The real packages are listed in
 tests/process/test_ros2_subset_cli.py.
 """
@@ -96,8 +96,43 @@ def test_pkg_without_ament_prefix_path_is_one_line(monkeypatch) -> None:
         cli._run(['pkg', 'list'])
 
 
-def test_pkg_imports_no_ros() -> None:
+@pytest.mark.parametrize(('argv', 'words'), [
+    (['launch', 'pkg', 'file.launch.py'], 'launch'),
+    (['daemon', 'stop'], 'daemon'),
+    (['pkg', 'create', 'new_package'], 'pkg create'),
+    (['topic', 'bw', '/x'], 'topic bw'),
+    (['service', 'echo', '/x'], 'service echo'),
+])
+def test_a_real_command_the_subset_lacks_is_refused_with_the_reason(argv, words) -> None:
+    text = cli._run(argv)
+    assert text.startswith(f'ros2 {words}: {cli.NOT_PROVIDED} (')
+    assert '\n' not in text
+    reason = cli.WHY.get(words, cli.DEFAULT_WHY)
+    assert f'({reason}' in text
+    if ' ' in words:
+        command = words.split()[0]
+        provided = ', '.join(sorted(__import__(f'ros2_subset.{command}',
+                                               fromlist=['VERBS']).VERBS))
+        assert text.endswith(f'; provided: {provided})')
+
+
+def test_only_real_words_are_refused_a_typo_is_argparse_s_error(capsys) -> None:
+    assert cli._run(['no_such_command']).startswith("ros2: unknown command 'no_such_command'")
+    with pytest.raises(SystemExit) as raised:
+        cli._run(['pkg', 'lsit'])
+    assert raised.value.code == 2
+    assert "invalid choice: 'lsit'" in capsys.readouterr().err
+
+
+def test_every_verb_the_subset_has_is_a_real_one() -> None:
+    for command in cli.REAL_VERBS:
+        module = __import__(f'ros2_subset.{cli.COMMANDS[command][0]}', fromlist=['VERBS'])
+        assert set(module.VERBS) <= cli.REAL_VERBS[command], command
+
+
+def test_pkg_and_the_refusals_import_no_ros() -> None:
     probe = ('import sys, ros2_subset.cli as cli; cli.command_parser("pkg"); '
+             'cli._run(["topic", "bw"]); cli._run(["launch"]); '
              'print(sorted(m for m in sys.modules if m.split(".")[0] in '
              '("rclpy", "yaml", "rosbags", "numpy", "rosidl_parser")))')
     result = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,

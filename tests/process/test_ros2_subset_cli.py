@@ -82,7 +82,8 @@ def test_help_says_it_is_the_pip_only_subset_and_lists_the_commands() -> None:
 
 
 @pytest.mark.parametrize('command', [['launch', 'pkg', 'file.launch.py'], ['topic', 'bw', '/x'],
-                                     ['bag', 'record', '-a'], ['no_such_command']])
+                                     ['pkg', 'create', 'x'], ['bag', 'record', '-a'],
+                                     ['no_such_command']])
 def test_what_the_subset_lacks_is_refused_in_one_line_with_exit_code_1(command) -> None:
     result = ros2(*command)
     assert result.returncode == 1
@@ -91,8 +92,10 @@ def test_what_the_subset_lacks_is_refused_in_one_line_with_exit_code_1(command) 
     if command[0] == 'no_such_command':
         assert "unknown command 'no_such_command'" in result.stderr
     else:
-        assert 'not provided by this pip-only subset; use a ROS 2 install from apt' \
-            in result.stderr
+        # the real command, that it is not here, and why
+        words = ' '.join(command[:1 if command[0] == 'launch' else 2])
+        assert result.stderr.startswith(f'ros2 {words}: not provided by this pip-only subset; '
+                                        'use a ROS 2 install from apt ('), result.stderr
 
 
 # --- run ------------------------------------------------------------------------------------

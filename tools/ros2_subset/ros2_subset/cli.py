@@ -29,7 +29,49 @@ COMMANDS = {
 REAL_COMMANDS = {'action', 'component', 'control', 'daemon', 'doctor', 'extension_points',
                  'extensions', 'launch', 'lifecycle', 'multicast', 'security', 'wtf'}
 
+#: The verbs of the real commands (ros2cli and rosbag2, Jazzy): one of these that the subset
+#: lacks is refused with a reason; any other word is left to argparse ("invalid choice").
+REAL_VERBS = {
+    'bag': {'burst', 'convert', 'info', 'list', 'play', 'record', 'reindex'},
+    'interface': {'list', 'package', 'packages', 'proto', 'show'},
+    'node': {'info', 'list'},
+    'param': {'delete', 'describe', 'dump', 'get', 'list', 'load', 'set'},
+    'pkg': {'create', 'executables', 'list', 'prefix', 'xml'},
+    'service': {'call', 'echo', 'find', 'info', 'list', 'type'},
+    'topic': {'bw', 'delay', 'echo', 'find', 'hz', 'info', 'list', 'pub', 'type'},
+}
+
 NOT_PROVIDED = 'not provided by this pip-only subset; use a ROS 2 install from apt'
+
+#: Why a command ('launch') or verb ('pkg create') is left out; others get DEFAULT_WHY.
+WHY = {
+    'action': 'the project has no actions',
+    'component': 'the ROS 2 wheels of requirements-ros-wheels.txt have no component '
+                 'container; the project composes its nodes with ros2 run hydraulic_scenarios '
+                 'compose',
+    'control': 'ros2_control is not part of this project',
+    'daemon': 'this subset has no daemon: every call discovers the graph itself',
+    'extension_points': 'this subset has a fixed set of commands, no plugin system',
+    'extensions': 'this subset has a fixed set of commands, no plugin system',
+    'launch': 'launch and launch_ros are not among the ROS 2 wheels of '
+              'requirements-ros-wheels.txt; the project starts its graphs with '
+              'hydraulic_scenarios.launch_free',
+    'lifecycle': 'no node of the project is a lifecycle node',
+    'multicast': 'the project keeps DDS on loopback UDP and finds peers by unicast, see '
+                 'hydraulic_common/dds/loopback_udp.xml',
+    'security': 'sros2 is not among the ROS 2 wheels of requirements-ros-wheels.txt',
+    'pkg create': 'its package templates come with ros2pkg; a new package of this project is '
+                  'a copy of an existing one, see CONTRIBUTING.md',
+}
+DEFAULT_WHY = 'this subset has only what the documentation of the project uses'
+
+
+def refusal(words: str, provided: list[str] | None = None) -> str:
+    """The one line that refuses ``ros2 <words>``, with the reason (and what is provided)."""
+    why = WHY.get(words, DEFAULT_WHY)
+    if provided:
+        why += f'; provided: {", ".join(sorted(provided))}'
+    return f'ros2 {words}: {NOT_PROVIDED} ({why})'
 
 
 def _top_parser() -> argparse.ArgumentParser:
@@ -73,7 +115,7 @@ def _run(argv: list[str]) -> int | str | None:
     command = rest[0]
     if command not in COMMANDS:
         if command in REAL_COMMANDS:
-            return f"ros2 {command}: {NOT_PROVIDED}"
+            return refusal(command)
         return (f"ros2: unknown command '{command}' (this pip-only subset provides "
                 f"{', '.join(sorted(COMMANDS))}; see ros2 --help)")
     module_name = COMMANDS[command][0]
@@ -82,9 +124,8 @@ def _run(argv: list[str]) -> int | str | None:
     if verbs is not None:
         verb_args = rest[1:]
         verb = next((a for a in verb_args if not a.startswith('-')), None)
-        if verb is not None and verb not in verbs:
-            return f'ros2 {command} {verb}: {NOT_PROVIDED} ' \
-                f'(provided: {", ".join(sorted(verbs))})'
+        if verb is not None and verb not in verbs and verb in REAL_VERBS.get(command, ()):
+            return refusal(f'{command} {verb}', list(verbs))
     parser = command_parser(command)
     args = parser.parse_args(rest[1:])
     if getattr(args, 'main', None) is None:
