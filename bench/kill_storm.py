@@ -58,20 +58,23 @@ __all__ = ['main', 'run_storm', 'publish_figures', 'kill_gaps', 'gap_figures',
            'worst_publishes', 'storm_figures', 'format_table', 'CONFIGS', 'DEFAULT_CONFIGS',
            'ACTIONS', 'TRANSPORTS', 'VICTIMS']
 
-CONFIGS = ('loopback_udp', 'shared_memory', 'quiet', 'graceful', 'below_loop')
-#: The configurations a storm runs by default (``graceful``, ``below_loop`` on request:
+CONFIGS = ('loopback_udp', 'shared_memory', 'quiet', 'graceful', 'normal_service')
+#: The configurations a storm runs by default (``graceful``, ``normal_service`` on request:
 #: ``--configs``).
 DEFAULT_CONFIGS = ('loopback_udp', 'shared_memory', 'quiet')
 #: Per configuration: the DDS transport of every process and what happens to a victim at its
 #: instant (``kill``: SIGKILL and restart; ``stop``: SIGINT, wait, restart; ``none``: nothing).
 TRANSPORTS = {'loopback_udp': 'loopback_udp', 'shared_memory': 'shared_memory',
-              'quiet': 'loopback_udp', 'graceful': 'loopback_udp', 'below_loop': 'loopback_udp'}
+              'quiet': 'loopback_udp', 'graceful': 'loopback_udp',
+              'normal_service': 'loopback_udp'}
 ACTIONS = {'loopback_udp': 'kill', 'shared_memory': 'kill', 'quiet': 'none', 'graceful': 'stop',
-           'below_loop': 'kill'}
-#: Per configuration, further environment of the measured plant and controller: under
-#: ``below_loop`` Fast DDS's service threads run at SCHED_FIFO just below the loop
-#: (:data:`hydraulic_common.realtime.SERVICE_THREADS_VARIABLE`), not at normal priority.
-LOOP_ENVIRONMENT = {'below_loop': ('HYDRAULIC_DDS_SERVICE_THREADS=below_loop',)}
+           'normal_service': 'kill'}
+#: Per configuration, further environment of the measured plant and controller:
+#: ``normal_service`` is the loop processes' earlier scheduling - Fast DDS's service
+#: threads at normal priority, CPython's 5-ms GIL switch interval - instead of the defaults of
+#: :mod:`hydraulic_common.core.realtime` (service threads at SCHED_FIFO P - 10, 0.5 ms).
+LOOP_ENVIRONMENT = {'normal_service': ('HYDRAULIC_DDS_SERVICE_THREADS=normal',
+                                       'HYDRAULIC_GIL_SWITCH_INTERVAL_S=0.005')}
 ECHO_TOPICS = (recorded(ACTUATOR_STATE), recorded(VALVE_COMMAND), '/force_controller/status')
 WARMUP_S = 4.0            # [s] graph up before the first kill (discovery, matching)
 #: SCHED_FIFO priority of the measured plant and controller (``KILL_STORM_PRIORITY``; 0: normal

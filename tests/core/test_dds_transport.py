@@ -260,52 +260,72 @@ def test_a_profile_without_the_thread_blocks_is_refused():
         dds_transport.realtime_profile_text(50, '<dds></dds>')
 
 
-def _realtime_child(**extra: str) -> tuple[str, str]:
-    """In a child (the scheduling policy is the process's), SCHED_FIFO 30 asked for with
-    ``extra`` in its environment: what ``apply_realtime_priority`` said, and the profile it
-    left selected (skips the test where SCHED_FIFO is refused)."""
+def _realtime_child(priority: str = '30', **extra: str) -> tuple[str, str, float]:
+    """In a child (scheduling and switch interval are the process's), SCHED_FIFO ``priority``
+    asked for with ``extra`` in its environment: what ``apply_realtime_priority`` said, the
+    profile it left selected and the GIL switch interval (skips the test where SCHED_FIFO is
+    refused)."""
     import subprocess
     import sys
 
-    code = ('import os\n'
+    code = ('import os, sys\n'
             'from hydraulic_common.core.realtime import apply_realtime_priority\n'
             'env = dict(os.environ)\n'
             'print(apply_realtime_priority(env))\n'
-            'print(env[\'FASTRTPS_DEFAULT_PROFILES_FILE\'])\n')
+            'print(env[\'FASTRTPS_DEFAULT_PROFILES_FILE\'])\n'
+            'print(repr(sys.getswitchinterval()))\n')
     env = dds_transport.loopback_environment()
-    env.pop('HYDRAULIC_DDS_SERVICE_THREADS', None)
-    env.update(HYDRAULIC_REALTIME_PRIORITY='30', **extra)
+    for name in ('HYDRAULIC_DDS_SERVICE_THREADS', 'HYDRAULIC_GIL_SWITCH_INTERVAL_S'):
+        env.pop(name, None)
+    env.update(HYDRAULIC_REALTIME_PRIORITY=priority, **extra)
     result = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
                             text=True, timeout=60)
     assert result.returncode == 0, result.stderr
-    said, profile = result.stdout.splitlines()
+    said, profile, interval = result.stdout.splitlines()
     if 'refused' in said:
         pytest.skip(f'SCHED_FIFO not allowed here: {said}')
-    return said, profile
+    return said, profile, float(interval)
 
 
-def test_a_realtime_process_selects_the_realtime_profile_on_request(tmp_path):
-    """SCHED_FIFO 30 granted and HYDRAULIC_DDS_SERVICE_THREADS=below_loop: the environment's
-    profile becomes the copy with the service threads at 20."""
-    said, profile = _realtime_child(HYDRAULIC_DDS_SERVICE_THREADS='below_loop')
-    assert said == 'SCHED_FIFO priority 30, Fast DDS service threads 20'
+def test_a_realtime_process_puts_the_service_threads_below_the_loop_and_shortens_the_gil():
+    """SCHED_FIFO 30 granted: the environment's profile becomes the copy with the service
+    threads at 20, and the GIL switch interval drops to 0.5 ms."""
+    said, profile, interval = _realtime_child()
+    assert said == ('SCHED_FIFO priority 30, Fast DDS service threads 20; '
+                    'GIL switch interval 0.0005 s')
     assert profile != str(dds_transport.loopback_profile())
     assert '<priority>20</priority>' in Path(profile).read_text()
+    assert interval == 0.0005
 
 
-def test_a_normal_process_keeps_the_shipped_profile():
+def test_a_normal_process_keeps_the_shipped_profile_and_the_gil():
+    import sys
+
     from hydraulic_common.core.realtime import apply_realtime_priority
 
-    env = dds_transport.loopback_environment({'HYDRAULIC_REALTIME_PRIORITY': '0',
-                                              'HYDRAULIC_DDS_SERVICE_THREADS': 'below_loop'})
+    env = dds_transport.loopback_environment({'HYDRAULIC_REALTIME_PRIORITY': '0'})
+    env.pop('HYDRAULIC_GIL_SWITCH_INTERVAL_S', None)
+    before = sys.getswitchinterval()
     assert apply_realtime_priority(env) == ''
     assert env[dds_transport.PROFILE_VARIABLE] == str(dds_transport.loopback_profile())
+    assert sys.getswitchinterval() == before
 
 
-def test_by_default_a_realtime_process_keeps_the_shipped_profile():
-    said, profile = _realtime_child()
-    assert said == 'SCHED_FIFO priority 30'
+def test_normal_service_threads_and_a_chosen_switch_interval_on_request():
+    said, profile, interval = _realtime_child(HYDRAULIC_DDS_SERVICE_THREADS='normal',
+                                              HYDRAULIC_GIL_SWITCH_INTERVAL_S='0.002')
+    assert said == 'SCHED_FIFO priority 30; GIL switch interval 0.002 s'
     assert profile == str(dds_transport.loopback_profile())
+    assert interval == 0.002
+
+
+@pytest.mark.parametrize('text', ['nan', 'inf', '0', '-1', '2', 'fast'])
+def test_a_bad_switch_interval_is_refused_and_left_alone(text):
+    said, _profile, interval = _realtime_child(priority='0',
+                                               HYDRAULIC_GIL_SWITCH_INTERVAL_S=text)
+    assert said == (f"HYDRAULIC_GIL_SWITCH_INTERVAL_S={text!r} is not a number of seconds in "
+                    "(0, 1]: left at 0.005 s")
+    assert interval == 0.005
 
 
 def test_mapped_shared_memory_of_this_process_is_a_list_of_fast_dds_files():

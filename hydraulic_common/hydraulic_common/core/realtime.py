@@ -3,40 +3,78 @@
 ``HYDRAULIC_REALTIME_PRIORITY=<1..99>`` in a node's environment puts the process under
 ``SCHED_FIFO`` at that priority, the way ros2_control runs its control loop: the Python threads
 and the DDS threads it starts later inherit it, except Fast DDS's two service threads - the
-sender of resends and late joiners' history, and the timed events - which the project's
-profile keeps at normal priority: at the loop's own priority a resend storm to a reader that
-fell behind took the CPU for minutes (docs/safety.md).
+sender of resends and late joiners' history, and the timed events - which run at SCHED_FIFO
+``P - 10``, through a copy of the profile
+(:func:`hydraulic_common.core.dds_transport.realtime_profile`). Under SCHED_FIFO the process's
+GIL switch interval also drops from CPython's 5 ms to :data:`LOOP_SWITCH_INTERVAL_S`.
 
-``HYDRAULIC_DDS_SERVICE_THREADS=below_loop`` runs them at SCHED_FIFO ``P - 10`` instead, through
-a copy of the profile (:func:`hydraulic_common.core.dds_transport.realtime_profile`): in kill
-storms the loop's ``publish()`` then no longer waits for one of them preempted while holding a
-writer's lock (13 calls over 5 ms in 100 kills against 202), but in a 30-min soak the resends
-at real-time priority starved the recorder (853443 of 1.8 million samples lost), the load
-climbed and the plant's watchdog tripped 53 times for 5 kills (docs/safety.md): a trade, not
-the default. Call this before
-``rclpy.init``, which reads the profile. Unset, empty or 0: normal scheduling (the default: a
-lockstep test suite has no use for it, and a 2-core machine shared with other work should not
-be taken over by it). Without the right (root or ``CAP_SYS_NICE`` / ``ulimit -r``) the request
-is refused by the kernel and the node runs on, normally, saying why.
+Why both, measured in kill storms (``bench.kill_storm``, 30 kills, side by side, docs/safety.md):
+at normal priority a service thread preempted while it held a writer's lock made the loop's
+``publish()`` wait (plant max 8.08 ms, 19 calls over 2 ms); below the loop that went (3.59 ms,
+3 calls), and what was left were waits for the GIL, which a thread that wants it gets only once
+the holder drops it, after up to one switch interval (the controller's status hand-over took
+5.68 ms); with the shorter interval the plant's slowest ``publish()`` was 1.77 ms and the
+controller's 1.44 ms. The service threads once had to stay at normal priority: while the 1 kHz
+streams were reliable, their resends at real-time priority starved the recorder in a 30-min
+soak (853443 of 1.8 million samples lost). Best-effort streams have no resends.
+
+``HYDRAULIC_DDS_SERVICE_THREADS=normal`` keeps the service threads at normal priority,
+``HYDRAULIC_GIL_SWITCH_INTERVAL_S=<s>`` sets the switch interval (in any process). Call this
+before ``rclpy.init``, which reads the profile. Unset, empty or 0: normal scheduling (the
+default: a lockstep test suite has no use for it, and a 2-core machine shared with other work
+should not be taken over by it). Without the right (root or ``CAP_SYS_NICE`` / ``ulimit -r``)
+the request is refused by the kernel and the node runs on, normally, saying why.
 """
 
 from __future__ import annotations
 
+import math
 import os
+import sys
 from pathlib import Path
 
 from hydraulic_common.core.dds_transport import (PROFILE_VARIABLE, loopback_configured,
                                                  realtime_profile, service_thread_priority)
 
-__all__ = ['PRIORITY_VARIABLE', 'SERVICE_THREADS_VARIABLE', 'apply_realtime_priority']
+__all__ = ['LOOP_SWITCH_INTERVAL_S', 'PRIORITY_VARIABLE', 'SERVICE_THREADS_VARIABLE',
+           'SWITCH_INTERVAL_VARIABLE', 'apply_realtime_priority']
 
 PRIORITY_VARIABLE = 'HYDRAULIC_REALTIME_PRIORITY'
-#: ``below_loop``: Fast DDS's service threads at SCHED_FIFO P - 10 (see the module docstring).
+#: ``normal``: Fast DDS's service threads at normal priority (default under SCHED_FIFO: P - 10).
 SERVICE_THREADS_VARIABLE = 'HYDRAULIC_DDS_SERVICE_THREADS'
+#: [s] CPython's GIL switch interval for the process (``sys.setswitchinterval``; 0.005 by
+#: default): how long a thread that wants the GIL waits before it asks the holder to drop it.
+SWITCH_INTERVAL_VARIABLE = 'HYDRAULIC_GIL_SWITCH_INTERVAL_S'
+#: [s] The switch interval of a process under SCHED_FIFO unless the variable says otherwise.
+LOOP_SWITCH_INTERVAL_S = 0.0005
+
+
+def _apply_switch_interval(environ, realtime: bool) -> str:
+    text = environ.get(SWITCH_INTERVAL_VARIABLE, '').strip()
+    if not text:
+        if not realtime:
+            return ''
+        text = repr(LOOP_SWITCH_INTERVAL_S)
+    try:
+        interval_s = float(text)
+    except ValueError:
+        interval_s = math.nan
+    if not (math.isfinite(interval_s) and 0.0 < interval_s <= 1.0):
+        return (f'{SWITCH_INTERVAL_VARIABLE}={text!r} is not a number of seconds in (0, 1]: '
+                f'left at {sys.getswitchinterval():g} s')
+    sys.setswitchinterval(interval_s)
+    return f'GIL switch interval {interval_s:g} s'
 
 
 def apply_realtime_priority(environ=os.environ) -> str:
-    """Apply the priority ``environ`` asks for; return what was done ('' if nothing asked)."""
+    """Apply the priority (and GIL switch interval) ``environ`` asks for; return what was
+    done ('' if nothing asked)."""
+    done = _apply_priority(environ)
+    switch = _apply_switch_interval(environ, done.startswith('SCHED_FIFO priority'))
+    return '; '.join(part for part in (done, switch) if part)
+
+
+def _apply_priority(environ) -> str:
     text = environ.get(PRIORITY_VARIABLE, '').strip()
     if text in ('', '0'):
         return ''
@@ -52,8 +90,7 @@ def apply_realtime_priority(environ=os.environ) -> str:
     except OSError as error:
         return f'SCHED_FIFO {priority} refused ({error.strerror}): normal scheduling'
     done = f'SCHED_FIFO priority {priority}'
-    if environ.get(SERVICE_THREADS_VARIABLE, '') != 'below_loop' or not loopback_configured(
-            environ):
+    if environ.get(SERVICE_THREADS_VARIABLE, '') == 'normal' or not loopback_configured(environ):
         return done
     try:
         environ[PROFILE_VARIABLE] = str(realtime_profile(
