@@ -4,8 +4,9 @@ dead peer"; hydraulic_common/dds/loopback_udp.xml).
 * The realtime graph (plant_sim, force_controller, bag_recorder) under the project's
   configuration: it runs, no Fast DDS shared-memory file appears in /dev/shm, no process of it
   maps one or has a UDP socket off loopback, and no node warns about its transport. The plant
-  runs under SCHED_FIFO (the rig layout) and Fast DDS's sender and timed-events threads stay
-  at SCHED_OTHER (without the right to SCHED_FIFO, that part is skipped).
+  runs under SCHED_FIFO 50 (the rig layout) and Fast DDS's sender and timed-events threads
+  run 10 priorities below it (hydraulic_common.core.realtime; without the right to
+  SCHED_FIFO, that part is skipped).
 * A node under the old configuration (``LOCALHOST``: shared memory + UDP) still works and
   warns exactly once per process.
 * Nothing leaves loopback: in a network namespace of its own whose veth has an address and a
@@ -28,7 +29,8 @@ import pytest
 
 from hydraulic_common.core.dds_transport import (
     SERVICE_THREADS, PROFILE_VARIABLE, RANGE_VARIABLE, mapped_shared_memory,
-    shared_memory_environment, thread_scheduling, udp_sockets_off_loopback)
+    service_thread_priority, shared_memory_environment, thread_scheduling,
+    udp_sockets_off_loopback)
 from hydraulic_common.core.topics import ACTUATOR_STATE, VALVE_COMMAND, recorded
 from hydraulic_scenarios.launch_free import (GraphProbe, ProcessGroup, child_environment,
                                              process_group_members, ros_args)
@@ -79,17 +81,16 @@ PLANT_PRIORITY = 50
 
 
 def _dds_thread_problems(pids: list[int]) -> list[str]:
-    """Under a SCHED_FIFO process: the Fast DDS service threads the profile keeps at
-    SCHED_OTHER that are not, and 'no SCHED_FIFO thread' / 'no dds.ev thread' if the premise
-    fails."""
+    """Under a SCHED_FIFO process: the Fast DDS service threads not at SCHED_FIFO 10 below
+    the loop, and 'no SCHED_FIFO thread' / 'no dds.ev thread' if the premise fails."""
     problems, fifo, timed_events = [], False, False
     for pid in pids:
         for name, scheduling in thread_scheduling(pid).items():
             fifo |= (os.SCHED_FIFO, PLANT_PRIORITY) in scheduling
             timed_events |= name.startswith('dds.ev.')
-            if name.startswith(SERVICE_THREADS) and {p for p, _ in scheduling} != {
-                    os.SCHED_OTHER}:
-                problems.append(f'{name} (pid {pid}): {sorted(scheduling)}, not SCHED_OTHER')
+            below = (os.SCHED_FIFO, service_thread_priority(PLANT_PRIORITY))
+            if name.startswith(SERVICE_THREADS) and set(scheduling) != {below}:
+                problems.append(f'{name} (pid {pid}): {sorted(scheduling)}, not {below}')
     if not fifo:
         problems.append('no SCHED_FIFO thread')
     if not timed_events:
