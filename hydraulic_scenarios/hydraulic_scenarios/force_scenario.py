@@ -41,8 +41,9 @@ from hydraulic_scenarios.core.force_run_analysis import (COMMAND_TOPIC, PAPER_DI
                                                          PAPER_SETTLING_S, STATE_TOPIC,
                                                          analyse_force_run, load_force_run, report)
 
-__all__ = ['ForceScenario', 'ForceRun', 'run_force_scenario', 'load_force_run',
-           'analyse_force_run', 'plot_force_run', 'main']
+__all__ = ['ForceScenario', 'ForceRun', 'node_parameters', 'run_force_scenario',
+           'load_force_run', 'analyse_force_run', 'plot_force_run', 'static_offset_scenario',
+           'static_offset_error_n', 'static_offset_error', 'main']
 
 STATUS_TOPIC = node_topic('force_controller', 'status')
 PLANT_STATUS_TOPIC = recorded(PLANT_STATUS)
@@ -85,6 +86,26 @@ class ForceScenario:
 ForceRun = ScenarioRun
 
 
+def node_parameters(scenario: ForceScenario) -> tuple[dict, dict]:
+    """The parameters ``plant_sim`` and ``force_controller`` start with for ``scenario``
+    (tests/conrad_jensen_reference_runs.py runs the same loop in-process from them)."""
+    controller = {
+        'reference_force_n': scenario.reference_force_n,
+        'command_delay_s': scenario.lockstep_command_delay_s,
+        'sample_rate_hz': scenario.sample_rate_hz, **scenario.controller_parameters}
+    plant = {
+        'model': 'force_actuator',
+        'lockstep_command_delay_s': scenario.lockstep_command_delay_s,
+        'sample_rate_hz': scenario.sample_rate_hz,
+        'lockstep_wait_for_subscribers': 2,          # the recorder and the controller
+        'disturbance_enabled': scenario.disturbance_periods > 0,
+        'disturbance_amplitude_m': scenario.disturbance_amplitude_m,
+        'disturbance_frequency_hz': scenario.disturbance_frequency_hz or 1.0,
+        'disturbance_start_s': scenario.step_duration_s,
+        **scenario.plant_parameters}
+    return plant, controller
+
+
 def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = True,
                        during_run: Callable[[GraphProbe, float], None] | None = None,
                        connect_timeout_s: float = 60.0,
@@ -100,20 +121,10 @@ def run_force_scenario(scenario: ForceScenario, out_dir: Path, progress: bool = 
     lockstep loop would simulate on); ``during_run(probe, sim_time_s)`` is polled while it runs.
     ``extra_nodes`` start after the controller (e.g. an ``identifier`` that pushes into it).
     """
-    controller = NodeSpec('force_controller', 'hydraulic_controllers', 'force_controller', {
-        'reference_force_n': scenario.reference_force_n,
-        'command_delay_s': scenario.lockstep_command_delay_s,
-        'sample_rate_hz': scenario.sample_rate_hz, **scenario.controller_parameters})
-    plant = NodeSpec('plant_sim', 'hydraulic_plant_sim', 'plant_sim', {
-        'model': 'force_actuator',
-        'lockstep_command_delay_s': scenario.lockstep_command_delay_s,
-        'sample_rate_hz': scenario.sample_rate_hz,
-        'lockstep_wait_for_subscribers': 2,          # the recorder and the controller
-        'disturbance_enabled': scenario.disturbance_periods > 0,
-        'disturbance_amplitude_m': scenario.disturbance_amplitude_m,
-        'disturbance_frequency_hz': scenario.disturbance_frequency_hz or 1.0,
-        'disturbance_start_s': scenario.step_duration_s,
-        **scenario.plant_parameters})
+    plant_parameters, controller_parameters = node_parameters(scenario)
+    controller = NodeSpec('force_controller', 'hydraulic_controllers', 'force_controller',
+                          controller_parameters)
+    plant = NodeSpec('plant_sim', 'hydraulic_plant_sim', 'plant_sim', plant_parameters)
     spec = ScenarioSpec(plant, scenario.duration_s,
                         [STATE_TOPIC, COMMAND_TOPIC, STATUS_TOPIC, PLANT_STATUS_TOPIC],
                         [controller, *extra_nodes], mode=mode, composed=composed,
@@ -153,23 +164,32 @@ def plot_force_run(run: dict[str, np.ndarray], metrics: dict, scenario: ForceSce
     plt.close(figure)
 
 
+def static_offset_scenario(scenario: ForceScenario,
+                           ramp_velocity_m_s: float = 0.01) -> ForceScenario:
+    """The run of :func:`static_offset_error`: the step settles for 0.3 s, then the rod moves
+    at ``ramp_velocity_m_s`` for 0.5 s."""
+    return replace(scenario, step_duration_s=0.8, disturbance_periods=0,
+                   plant_parameters={**scenario.plant_parameters,
+                                     'disturbance_enabled': True,
+                                     'disturbance_amplitude_m': 0.0,
+                                     'disturbance_ramp_velocity_m_s': ramp_velocity_m_s,
+                                     'disturbance_start_s': 0.3})
+
+
+def static_offset_error_n(run: dict[str, np.ndarray], scenario: ForceScenario) -> float:
+    """The reference minus the mean force over the last 0.1 s of a
+    :func:`static_offset_scenario` run."""
+    tail = run['time_s'] >= 0.7
+    return float(scenario.reference_force_n - np.mean(run['force_n'][tail]))
+
+
 def static_offset_error(scenario: ForceScenario, out_dir: Path,
                         ramp_velocity_m_s: float = 0.01) -> float:
-    """Static error [N] while the rod is pushed in at constant speed (a constant load offset).
-
-    The step settles for 0.3 s, then the rod moves at ``ramp_velocity_m_s`` for 0.5 s; the
-    error is the reference minus the mean force over the last 0.1 s.
-    """
-    run_scenario = replace(scenario, step_duration_s=0.8, disturbance_periods=0,
-                           plant_parameters={**scenario.plant_parameters,
-                                             'disturbance_enabled': True,
-                                             'disturbance_amplitude_m': 0.0,
-                                             'disturbance_ramp_velocity_m_s': ramp_velocity_m_s,
-                                             'disturbance_start_s': 0.3})
-    run = run_force_scenario(run_scenario, out_dir, progress=False)
-    data = load_force_run(run.bag_path)
-    tail = data['time_s'] >= 0.7
-    return float(scenario.reference_force_n - np.mean(data['force_n'][tail]))
+    """Static error [N] while the rod is pushed in at constant speed (a constant load offset):
+    :func:`static_offset_scenario` through the graph, :func:`static_offset_error_n`."""
+    offset = static_offset_scenario(scenario, ramp_velocity_m_s)
+    run = run_force_scenario(offset, out_dir, progress=False)
+    return static_offset_error_n(load_force_run(run.bag_path), offset)
 
 
 def summary_table(results: dict, delay_s: float) -> str:
