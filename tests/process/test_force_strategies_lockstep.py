@@ -1,19 +1,29 @@
-"""The five Conrad & Jensen strategies through the ROS graph, in lockstep."""
+"""The five Conrad & Jensen strategies through the ROS graph, in lockstep.
+
+Each strategy's figures - those of docs/reproduction/conrad_jensen.md's networked table - must
+be what the in-process loop of ``tests/conrad_jensen_reference_runs.py`` gave, within the
+tolerances of its file (what rounding can do): the graph adds no numerics of its own. How
+they compare with the paper is tests/core/test_conrad_jensen_paper.py, on the same figures.
+"""
 
 from __future__ import annotations
+
+import json
 
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 
+import conrad_jensen_reference_runs as reference_runs
 from hydraulic_controllers.core.conrad_jensen_force import STRATEGIES
 from hydraulic_recording.bag import read_messages
 from hydraulic_scenarios.core.force_run_analysis import analyse_force_run, load_force_run
 from hydraulic_scenarios.core.response_metrics import fit_sinusoid
 from hydraulic_scenarios.force_scenario import ForceScenario, run_force_scenario
 
-SHORT = ForceScenario(step_duration_s=0.2, disturbance_periods=2)
+SHORT = reference_runs.scenario_of('networked/force_feedback')   # 0.2 s step, two periods
+REFERENCE = json.loads(reference_runs.PATH.read_text())
 
 
 @pytest.fixture(scope='module')
@@ -37,7 +47,7 @@ def pct(amplitudes, strategy):
 def test_feedforward_and_costate_order_the_strategies_as_the_paper(amplitudes):
     # Paper: 1 > 3 > 2 > 4 >= 5. With the 1 ms command delay 1 and 3 swap (109 % vs 127 %):
     # the delay-compensated state feedback loses low-frequency gain; without the delay the
-    # full order holds (tests/core/test_conrad_jensen_loop.py). The rest of the order holds.
+    # full order holds (tests/core/test_conrad_jensen_paper.py). The rest of the order holds.
     assert pct(amplitudes, 'force_feedback_velocity_ff') < min(
         pct(amplitudes, 'force_feedback'), pct(amplitudes, 'state_feedback'))
     assert pct(amplitudes, 'state_feedback_integral') < pct(amplitudes,
@@ -46,31 +56,12 @@ def test_feedforward_and_costate_order_the_strategies_as_the_paper(amplitudes):
         amplitudes, 'state_feedback_integral')
 
 
-@pytest.mark.parametrize('strategy, paper_pct, relative', [
-    ('force_feedback', 130.0, 0.25),
-    ('state_feedback', 110.0, 0.25),
-])
-def test_large_amplitudes_are_within_25_percent_of_the_paper(amplitudes, strategy, paper_pct,
-                                                             relative):
-    assert pct(amplitudes, strategy) == pytest.approx(paper_pct, rel=relative)
-
-
-def test_costate_strategies_are_within_two_points_of_the_paper(amplitudes):
-    # Paper: about 2 % and "nearly insignificant". The 1 kHz loop with its 1 ms command delay
-    # gives 3.8 % and 0.5 % (continuous theory: 2.9 % and 0.1 %).
-    assert pct(amplitudes, 'state_feedback_integral') == pytest.approx(2.0, abs=2.0)
-    assert pct(amplitudes, 'state_feedback_integral_velocity_ff') <= 2.0
-
-
-@pytest.mark.parametrize('strategy, paper_settling_s', [
-    ('state_feedback', 0.015), ('state_feedback_integral', 0.020),
-    ('state_feedback_integral_velocity_ff', 0.020)])
-def test_settling_times_are_within_50_percent_of_the_paper(amplitudes, strategy,
-                                                           paper_settling_s):
-    step = amplitudes[strategy]['step']
-    assert step['settling_time_s'] == pytest.approx(paper_settling_s, rel=0.5)
-    if 'integral' in strategy:
-        assert abs(step['static_error_pct']) < 0.1  # no static error with the co-state
+@pytest.mark.parametrize('strategy', STRATEGIES)
+def test_graph_run_gives_the_reference_figures(amplitudes, strategy):
+    # 109.02 / 19.35 / 126.91 / 3.81 / 0.54 % and 67 / 67 / 15 / 23 / 23 ms on the page.
+    assert SHORT.with_strategy(strategy) == reference_runs.scenario_of(f'networked/{strategy}')
+    got = reference_runs.metrics_figures(amplitudes[strategy])
+    assert reference_runs.deviations(got, REFERENCE['runs'][f'networked/{strategy}']) == []
 
 
 def test_switching_strategy_through_set_parameters_changes_the_amplitude_mid_run(tmp_path):
