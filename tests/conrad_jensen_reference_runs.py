@@ -46,7 +46,6 @@ import argparse
 import dataclasses
 import functools
 import json
-import re
 from pathlib import Path
 
 import numpy as np
@@ -65,7 +64,6 @@ from hydraulic_scenarios.force_scenario import (ForceScenario, node_parameters,
                                                 static_offset_error_n, static_offset_scenario)
 
 PATH = Path(__file__).with_name('conrad_jensen_reference_runs.json')
-PAGE_PATH = Path(__file__).resolve().parents[1] / 'docs' / 'reproduction' / 'conrad_jensen.md'
 ULP = 2.0 ** -52     # one unit in the last place, relative to 1
 PERTURBATIONS = 4    # seeded last-bit-perturbed runs that set the tolerances
 MARGIN = 16.0        # tolerance / largest deviation of the perturbed runs
@@ -249,32 +247,6 @@ def tolerances(name: str, reference: dict[str, float]) -> dict:
             out['settling_time_s'] = max(out['settling_time_s'], 1.0 / scenario.sample_rate_hz)
         extra = {'settling_band_margin': margin, 'normalised_spread': normalised_spread}
     return {'tolerance': out, **extra}
-
-
-# --- what the page prints -------------------------------------------------------------------
-
-def page_block(name: str) -> str:
-    """The text between the page's ``reproduce:<name>`` markers."""
-    match = re.search(rf'<!-- reproduce:{name} begin -->(.*?)<!-- reproduce:{name} end -->',
-                      PAGE_PATH.read_text(), re.S)
-    assert match, name
-    return match.group(1)
-
-
-def table_rows(block: str) -> list[list[str]]:
-    """The cells of a block's table rows (the header and its rule left out)."""
-    return [[cell.strip() for cell in line.strip().strip('|').split('|')]
-            for line in block.splitlines()
-            if line.startswith('| ') and not line.startswith('| strategy')
-            and not line.startswith('| reading')]
-
-
-def states(printed: str, value: float, tolerance: float = 0.0, scale: float = 1.0) -> bool:
-    """Whether the page's ``printed`` is ``value`` x ``scale`` rounded to its last printed
-    digit, with ``tolerance`` (the value's) of room at a rounding boundary."""
-    digits = len(printed.split('.')[1]) if '.' in printed else 0
-    return abs(float(printed) - value * scale) <= 0.5 * 10.0 ** -digits + (tolerance + 1e-12) \
-        * scale
 
 
 def main() -> None:

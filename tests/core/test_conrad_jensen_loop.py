@@ -18,11 +18,16 @@ import pytest
 
 import conrad_jensen_reference_runs as reference_runs
 from conrad_jensen_reference_runs import (PATH, RUNS, SCENARIO, STRATEGIES, deviations, figures,
-                                          page_block, reference_run, run, scenario_of, states,
-                                          table_rows)
+                                          reference_run, run, scenario_of)
 from hydraulic_controllers.core.conrad_jensen_force import continuous_disturbance_amplitude_pct
+from page_figures import page_block as _page_block
+from page_figures import states, table_rows
 
 REFERENCE = json.loads(PATH.read_text())
+
+
+def page_block(name: str) -> str:
+    return _page_block('reproduction/conrad_jensen.md', name)
 
 
 def pct(name: str) -> float:

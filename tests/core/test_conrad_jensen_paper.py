@@ -13,8 +13,9 @@ from __future__ import annotations
 
 import pytest
 
-from conrad_jensen_reference_runs import STRATEGIES, page_block, reference_run, table_rows
+from conrad_jensen_reference_runs import STRATEGIES, reference_run
 from hydraulic_scenarios.reproduction.conrad_jensen import PAPER_PCT, PAPER_SETTLING_S
+from page_figures import page_block, table_rows
 
 FEEDFORWARD_MISS = ('kq taken at the working point cannot give 5 % on a four-way valve: the '
                     'current reverses every half period and the flow gain differs by 42 % '
@@ -91,11 +92,20 @@ def test_paper_feedforward_reading_gives_strategy_2_within_two_points_of_5_perce
 @pytest.mark.parametrize('block, run', [('paper_conditions', 'paper'),
                                         ('networked', 'networked')])
 def test_the_pages_met_column_is_what_these_comparisons_find(block, run):
+    rows = {row[0]: row for row in table_rows(page_block('reproduction/conrad_jensen.md',
+                                                         block))}
     for number, strategy in enumerate(STRATEGIES, 1):
-        row = {r[0]: r for r in table_rows(page_block(block))}[f'{number} {strategy}']
+        row = rows[f'{number} {strategy}']
         paper, met = row[4], row[7]
         assert paper == (f'<= {PAPER_PCT[strategy]:g}' if strategy.endswith('velocity_ff')
                          and 'integral' in strategy else f'{PAPER_PCT[strategy]:g}')
         name = f'{run}/{strategy}'
         assert met == ('yes' if meets_the_paper(strategy, figure(name)) else '**no**'), name
         assert (name in MISSES) == (met == '**no**'), name
+
+
+def test_the_pages_within_two_points_column_is_what_the_comparison_finds():
+    rows = table_rows(page_block('reproduction/conrad_jensen.md', 'feedforward'))
+    for row, run in zip(rows, ('paper', 'ff_no_load', 'ff_orifice')):
+        within = abs(figure(f'{run}/force_feedback_velocity_ff') - 5.0) <= 2.0
+        assert row[4] == ('yes' if within else 'no'), run
