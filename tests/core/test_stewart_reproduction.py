@@ -131,3 +131,43 @@ def test_render_names_a_missing_run(out_dir):
     (out_dir / 'matched_pitch' / 'metrics.json').unlink()
     with pytest.raises(FileNotFoundError, match='matched_pitch'):
         stewart.render(out_dir)
+
+
+def test_the_page_states_the_gain_rule_and_the_predicted_heave_errors():
+    # docs/reproduction/stewart.md: the gains and the two predicted steady z errors are
+    # computed (no run); they must be what the rule and steady_heave_error give today, to the
+    # printed digit. (The figures of the lockstep runs beside them are not pinned: seven
+    # four-process runs of 4-6 s simulated, too slow for the suite.)
+    import re
+
+    from hydraulic_controllers.core.stewart_backstepping import steady_heave_error
+    from hydraulic_scenarios.stewart_scenario import _MODEL, rule_gains
+    from page_figures import page_block, states
+    from stewart_observer.core.observer import ObserverConfig
+
+    text = ' '.join(page_block('reproduction/stewart.md', 'conditions').split())
+    gains, rule = rule_gains(integral=True)
+    stated = re.search(
+        r'omega_h = ([\d.]+) rad/s, so K_tau = ([\d.]+) 1/s and every axis at a triple pole '
+        r'-omega_h / 3 = -([\d.]+) rad/s: Kp = (\d+) N/m \(x y z\), (\d+) / (\d+) N m/rad '
+        r'\(roll pitch / yaw\), Kd = (\d+) N s/m, lam = ([\d.]+) 1/s, Ki = (\d+) N/\(m s\)',
+        text)
+    assert stated, 'the gain rule sentence'
+    for printed, value in zip(stated.groups(), (
+            rule['oil_column_rad_s'], gains['k_tau'], rule['omega_rad_s'], gains['kp'][0],
+            gains['kp'][3], gains['kp'][5], gains['kd'][0], gains['lam'][0], gains['ki'][0]),
+            strict=True):
+        assert states(printed, value), (printed, value)
+    rows = [line for line in page_block('reproduction/stewart.md', 'gravity').splitlines()
+            if line.startswith("| thesis' law") or line.startswith('| with integral')]
+    for row, integral in zip(rows, (False, True), strict=True):
+        law, _rule = rule_gains(integral=integral)
+        predicted = steady_heave_error(
+            200.0, _MODEL.mass_kg, law['kp'][2], law['kd'][2], law['lam'][2],
+            ObserverConfig().eigenvalues_per_s, integral=integral,
+            gravity_m_s2=_MODEL.gravity_m_s2, integral_limit_n=law['integral_limit'][2])
+        kp_z = re.search(r'Kp_z = (\d+) N/m', row)[1]
+        assert states(kp_z, law['kp'][2]), row
+        assert states(row.split('|')[2].strip().removesuffix(' mm'), predicted, scale=1e3), row
+        if integral:
+            assert states(re.search(r'clamped at (\d+) N', row)[1], law['integral_limit'][2])
