@@ -50,8 +50,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hydraulic_common.controller_guard import safe_command
-from hydraulic_common.valve_command import UNIT_AMPERE, sanitize_valve_command
+from hydraulic_common.core.controller_guard import safe_command
+from hydraulic_common.core.valve_command import UNIT_AMPERE, sanitize_valve_command
 from hydraulic_controllers.core.conrad_jensen_force import STRATEGIES, ConradJensenForceController
 from hydraulic_controllers.force_controller_node import (FORCE_CONTROLLER_PARAMETERS,
                                                          ForceControllerNode)
