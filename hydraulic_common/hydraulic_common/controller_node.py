@@ -142,8 +142,7 @@ class ControllerNode(StoppableNode):
         # best-effort volatile streams would never deliver what went out before.
         self._reader_wait = ReaderWait(ReaderWaitConfig(
             command_readers_min=self.get_parameter('command_readers_min').value,
-            timeout_s=self.get_parameter('reader_wait_timeout_s').value,
-            settle_s=self.get_parameter('reader_settle_s').value), enabled=realtime)
+            timeout_s=self.get_parameter('reader_wait_timeout_s').value), enabled=realtime)
         self._outputs = ((self._output.publisher, self.get_parameter('command_readers_min').value),
                          (self._status_pub.publisher, 0))
         # The law exists before the first sample can arrive.

@@ -31,11 +31,6 @@ def reader_wait_parameter_rows() -> list[ParameterSpec]:
                       'then the controller starts anyway and warns what is missing. 0: never '
                       'wait. Lockstep (use_sim_time) never waits: its streams are reliable and '
                       'transient-local.', 's', 0.0, 60.0, read_only=True),
-        ParameterSpec('reader_settle_s', 0.05,
-                      'Realtime: once every reader is matched, wait this much longer before '
-                      'the first answer (wall time): each reader\'s participant matches the '
-                      'controller\'s writer on its own, and drops what arrives before.',
-                      's', 0.0, 10.0, read_only=True),
     ]
 
 

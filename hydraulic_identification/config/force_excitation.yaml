@@ -43,5 +43,3 @@
     command_readers_min: 0
     # Realtime: the longest that wait lasts (wall time from the first sample); then the controller starts anyway and warns what is missing. 0: never wait. Lockstep (use_sim_time) never waits: its streams are reliable and transient-local. [s] (read-only)
     reader_wait_timeout_s: 2.0
-    # Realtime: once every reader is matched, wait this much longer before the first answer (wall time): each reader's participant matches the controller's writer on its own, and drops what arrives before. [s] (read-only)
-    reader_settle_s: 0.05

@@ -9,7 +9,7 @@ from hydraulic_common.core.reader_wait import ReaderWait, ReaderWaitConfig
 
 
 def test_holds_while_a_reader_is_missing_and_opens_for_good_once_none_is():
-    wait = ReaderWait(ReaderWaitConfig(command_readers_min=2, timeout_s=5.0, settle_s=0.0))
+    wait = ReaderWait(ReaderWaitConfig(command_readers_min=2, timeout_s=5.0))
     missing = [['valve_command: 1 of 2 readers matched']]
     assert not wait.admit(10.0, lambda: missing[0])
     assert not wait.admit(10.4, lambda: missing[0])
@@ -41,24 +41,7 @@ def test_disabled_or_zero_timeout_never_holds(enabled, timeout_s):
 
 @pytest.mark.parametrize('values', [dict(command_readers_min=-1), dict(command_readers_min=1.5),
                                     dict(command_readers_min=True), dict(timeout_s=-0.1),
-                                    dict(timeout_s=float('nan')), dict(timeout_s=float('inf')),
-                                    dict(settle_s=-1.0), dict(settle_s=float('nan'))])
+                                    dict(timeout_s=float('nan')), dict(timeout_s=float('inf'))])
 def test_bad_configuration_is_refused_by_name(values):
-    name = next(iter(values))
-    words = {'timeout_s': 'timeout', 'settle_s': 'settle'}
-    with pytest.raises(ValueError, match=words.get(name, name)):
+    with pytest.raises(ValueError, match=next(iter(values)).replace('timeout_s', 'timeout')):
         ReaderWaitConfig(**values)
-
-
-def test_once_nothing_is_missing_it_settles_and_starts_over_if_a_reader_goes():
-    wait = ReaderWait(ReaderWaitConfig(timeout_s=5.0, settle_s=0.05))
-    missing = [[]]
-    assert not wait.admit(1.00, lambda: missing[0])      # matched from here
-    assert not wait.admit(1.04, lambda: missing[0])
-    missing[0] = ['valve_command: 1 of 2 readers matched']
-    assert not wait.admit(1.045, lambda: missing[0])     # gone again: settle anew
-    missing[0] = []
-    assert not wait.admit(1.06, lambda: missing[0])
-    assert not wait.admit(1.105, lambda: missing[0])
-    assert wait.admit(1.11, lambda: missing[0])
-    assert wait.held == 5 and wait.missing_at_timeout == ()

@@ -67,8 +67,6 @@ def test_the_first_command_waits_for_the_minimum_and_the_recorder_gets_it(
     recorder.create_subscription(ControllerStatus, '/force_controller/status', statuses.append,
                                  BEST_EFFORT)
     node_graph([recorder])
-    while not controller._reader_wait.is_open:    # matched, then reader_settle_s (wall time)
-        rig.offer(1)
     rig.offer(3)
     sent = controller._output.sent
     assert spin_until(lambda: len(recorded) >= sent and len(rig.commands) >= sent and statuses)
@@ -83,7 +81,7 @@ def test_the_first_command_waits_for_the_minimum_and_the_recorder_gets_it(
 
 def test_a_listed_reader_is_waited_for_but_an_incompatible_one_is_not(
         ros_context, node_graph, spin_until):
-    controller = _controller(ros_context, reader_wait_timeout_s=60.0, reader_settle_s=0.0)
+    controller = _controller(ros_context, reader_wait_timeout_s=60.0)
     viewer = rclpy.create_node('viewer', context=ros_context)
     # Reliable cannot match a best-effort writer: it would never be matched, so not counted.
     viewer.create_subscription(ValveCommand, VALVE_COMMAND, lambda _: None, RELIABLE)
