@@ -69,13 +69,18 @@ def test_the_first_command_waits_for_the_minimum_and_the_recorder_gets_it(
     node_graph([recorder])
     rig.offer(3)
     sent = controller._output.sent
-    assert spin_until(lambda: len(recorded) >= sent and len(rig.commands) >= sent and statuses)
+    assert spin_until(lambda: len(recorded) >= sent and len(rig.commands) >= sent)
     first_answered = recorded[0].sensor_sequence
     assert first_answered > 5, 'a held sample was answered'
     # The recorder has every command from the first on, the plant the same ones.
     assert [c.sensor_sequence for c in recorded] == list(range(first_answered, rig.sequence + 1))
     assert [c.sensor_sequence for c in rig.commands] == [c.sensor_sequence for c in recorded]
-    assert statuses[0].sensor_sequence == first_answered
+    # Before the first answer the guard may publish its idle status (no sample admitted:
+    # sequence 0, a zero command); the first status of a cycle is the first answered sample's.
+    assert spin_until(lambda: any(s.sensor_sequence for s in statuses))
+    idle = [s for s in statuses if s.sensor_sequence == 0]
+    assert all(s.state != 'running' and list(s.command) == [0.0] for s in idle)
+    assert [s.sensor_sequence for s in statuses if s.sensor_sequence][0] == first_answered
     assert controller._reader_wait.is_open and controller._reader_wait.missing_at_timeout == ()
 
 
