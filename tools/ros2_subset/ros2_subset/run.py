@@ -65,21 +65,22 @@ def executable_paths(package: str) -> list[str]:
     return paths
 
 
-def _wait_on_sigterm(signum, frame) -> None:
-    raise KeyboardInterrupt
+def _wait_out_the_signal(signum, frame) -> None:
+    """The child has the signal too (one process group): ``ros2 run`` only waits for its end."""
 
 
 def run_executable(path: str, argv: list[str], prefix: list[str] | None = None) -> int:
-    # ros2run dies of a SIGTERM to its process group and leaves the node, which got it too,
-    # orphaned with its exit code lost; here SIGTERM is waited out as SIGINT is, so a
-    # supervisor that stops the group (as ProcessGroup does) gets the node's own exit code.
-    signal.signal(signal.SIGTERM, _wait_on_sigterm)
+    # ros2run waits out SIGINT by catching KeyboardInterrupt around communicate(), and dies of
+    # SIGTERM, leaving the node (which got it too) orphaned with its exit code lost. Here both
+    # are waited out, by a handler that raises nothing: waitpid resumes after it (PEP 475).
+    # A KeyboardInterrupt could land before that try (ros2 ends, the child is orphaned) or
+    # inside Popen.wait while it holds its lock (the next wait blocks on it for good); both
+    # happen to a signal sent as soon as the child has started.
+    # Handlers are reset to the default in the child by exec, so the node keeps its own.
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, _wait_out_the_signal)
     process = subprocess.Popen((prefix or []) + [path] + argv)
-    while process.returncode is None:
-        try:
-            process.communicate()
-        except KeyboardInterrupt:
-            pass      # the child has the signal too (same process group): wait for its end
+    process.wait()
     if process.returncode != 0:
         if process.returncode < 0 and -process.returncode in signal.valid_signals():
             print(MESSAGE_PREFIX, signal.strsignal(-process.returncode))
