@@ -54,6 +54,7 @@ import time
 from typing import Any, Mapping, NamedTuple, Sequence
 
 from hydraulic_interfaces.msg import ControllerStatus, Reference, ValveCommand
+from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
@@ -72,6 +73,7 @@ from hydraulic_common.valve_output import ValveCommandOutput
 __all__ = ['ControllerNode', 'Cycle', 'INVALID_SENSOR', 'sample_key']
 
 INVALID_SENSOR = 'invalid_sensor'
+_READER_POLL_PERIOD_S = 0.005   # [s, wall] how often a closed reader wait looks at the graph
 _SHARED_ROWS = tuple(spec.name for spec in diagnostics_parameter_rows()
                      + reader_wait_parameter_rows())
 
@@ -142,9 +144,16 @@ class ControllerNode(StoppableNode):
         # best-effort volatile streams would never deliver what went out before.
         self._reader_wait = ReaderWait(ReaderWaitConfig(
             command_readers_min=self.get_parameter('command_readers_min').value,
-            timeout_s=self.get_parameter('reader_wait_timeout_s').value), enabled=realtime)
+            timeout_s=self.get_parameter('reader_wait_timeout_s').value,
+            settle_s=self.get_parameter('reader_settle_s').value), enabled=realtime)
         self._outputs = ((self._output.publisher, self.get_parameter('command_readers_min').value),
                          (self._status_pub.publisher, 0))
+        # Between samples too, so that the settle counts from the match (a steady clock: the
+        # wait is in wall time); gone once the latch is open.
+        self._reader_poll = None if self._reader_wait.is_open else self.create_timer(
+            _READER_POLL_PERIOD_S, self._observe_readers,
+            clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._observe_readers()
         # The law exists before the first sample can arrive.
         self.on_configure(self._config)
         # Real drivers often publish best effort: qos_overrides.<topic>.subscription.* (the
@@ -257,10 +266,22 @@ class ControllerNode(StoppableNode):
         if self.commanding() and self._output.sent:
             self._output.send_zero()
 
+    def _observe_readers(self) -> None:
+        wait = self._reader_wait
+        wait.observe(time.monotonic(), lambda: unmatched_outputs(self, self._outputs))
+        if wait.is_open:
+            self._cancel_reader_poll()
+
+    def _cancel_reader_poll(self) -> None:
+        if self._reader_poll is not None:
+            self.destroy_timer(self._reader_poll)
+            self._reader_poll = None
+
     def _readers_ready(self) -> bool:
         wait = self._reader_wait
         if not wait.admit(time.monotonic(), lambda: unmatched_outputs(self, self._outputs)):
             return False
+        self._cancel_reader_poll()
         if wait.missing_at_timeout:
             self.get_logger().warn(
                 f'started after waiting {wait.waited_s:.3f} s for readers, without: '

@@ -31,6 +31,12 @@ def reader_wait_parameter_rows() -> list[ParameterSpec]:
                       'then the controller starts anyway and warns what is missing. 0: never '
                       'wait. Lockstep (use_sim_time) never waits: its streams are reliable and '
                       'transient-local.', 's', 0.0, 60.0, read_only=True),
+        ParameterSpec('reader_settle_s', 0.1,
+                      'Realtime: once every reader is matched, wait until that has held this '
+                      'long (wall time from the match) before the first answer: each reader\'s '
+                      'own participant matches the controller\'s writer later, and drops what '
+                      'arrives before. A match older than this at the first sample holds nothing.',
+                      's', 0.0, 10.0, read_only=True),
     ]
 
 

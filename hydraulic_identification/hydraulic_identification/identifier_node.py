@@ -12,7 +12,7 @@ naming the bag - the node keeps running.
 
 Every answer carries the fit's quality (noise floor, residual ratio, whiteness, parameter
 correlations) and its verdict, ``adequate`` or ``inadequate`` with the reason
-(:func:`~hydraulic_identification.core.minimal_model.assess_fit`). An inadequate model is
+(:func:`~hydraulic_identification.core.fit_quality.assess_fit`). An inadequate model is
 neither published nor pushed, even with ``apply``, unless the request sets
 ``apply_inadequate``: a converged fit of a model that does not explain the data would tune
 the controller on wrong numbers; the answer then has ``success = false`` and says why.

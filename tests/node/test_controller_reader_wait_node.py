@@ -67,7 +67,10 @@ def test_the_first_command_waits_for_the_minimum_and_the_recorder_gets_it(
     recorder.create_subscription(ControllerStatus, '/force_controller/status', statuses.append,
                                  BEST_EFFORT)
     node_graph([recorder])
-    rig.offer(3)
+    wait = controller._reader_wait
+    while not wait.is_open:      # matched, then held for reader_settle_s (wall time) more
+        rig.offer(1)
+    rig.offer(2)
     sent = controller._output.sent
     assert spin_until(lambda: len(recorded) >= sent and len(rig.commands) >= sent)
     first_answered = recorded[0].sensor_sequence
@@ -81,7 +84,10 @@ def test_the_first_command_waits_for_the_minimum_and_the_recorder_gets_it(
     idle = [s for s in statuses if s.sensor_sequence == 0]
     assert all(s.state != 'running' and list(s.command) == [0.0] for s in idle)
     assert [s.sensor_sequence for s in statuses if s.sensor_sequence][0] == first_answered
-    assert controller._reader_wait.is_open and controller._reader_wait.missing_at_timeout == ()
+    assert wait.missing_at_timeout == () and wait.matched_s is not None
+    # Held for the settle: from the match the controller saw, not from its next sample.
+    assert controller.get_parameter('reader_settle_s').value == 0.1
+    assert wait.first_sample_s + wait.waited_s - wait.matched_s >= 0.1
 
 
 def test_a_listed_reader_is_waited_for_but_an_incompatible_one_is_not(
@@ -92,9 +98,14 @@ def test_a_listed_reader_is_waited_for_but_an_incompatible_one_is_not(
     viewer.create_subscription(ValveCommand, VALVE_COMMAND, lambda _: None, RELIABLE)
     node_graph([viewer])
     rig = _Rig(ros_context, node_graph, spin_until, controller)
-    rig.offer(3)
-    assert spin_until(lambda: len(rig.commands) == 3)
-    assert controller._reader_wait.held == 0
+    wait = controller._reader_wait
+    while not wait.is_open:      # the settle after the plant's match (60 s if the viewer held)
+        rig.offer(1)
+    assert wait.missing_at_timeout == () and wait.waited_s < 60.0
+    answered = rig.sequence
+    rig.offer(2)
+    assert spin_until(lambda: [c.sensor_sequence for c in rig.commands]
+                      == list(range(answered, answered + 3)))
 
 
 def test_the_timeout_starts_the_controller_without_the_missing_reader(

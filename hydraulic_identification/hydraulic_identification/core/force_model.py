@@ -41,7 +41,7 @@ Jacobian of all seven parameters at the solution, ``cov = s^2 (J^T J)^-1``, and 
 derived ``kq, ct, C`` by the delta method; they assume independent residuals, which the
 unmodelled nonlinearity (the orifice, kq ~ sqrt(ps - pm)) makes too optimistic.
 
-The verdict reuses the crane's :func:`~hydraulic_identification.core.minimal_model.assess_fit`
+The verdict is the shared :func:`~hydraulic_identification.core.fit_quality.assess_fit`
 (residual vs noise floor, whiteness of block means) with the force's own resolution floor
 (:data:`FORCE_RESOLUTION_N`), plus a share of the force variance the model must explain
 (:data:`MIN_EXPLAINED_VARIANCE`); whiteness is reported but not judged
