@@ -3,8 +3,8 @@
 Subscribes to each topic of ``topics`` as soon as it appears in the graph (its type is taken
 from the graph, as ``ros2 bag record`` does) and writes the serialised messages unchanged, with
 the receive time of the node's clock (simulated time under ``use_sim_time``). On SIGINT or
-SIGTERM the recorder first writes what is still arriving (until its topics have been quiet for
-0.2 s, 2 s at most), then closes the bag properly - index and ``metadata.yaml`` written - and
+SIGTERM the recorder first writes what was sent before the stop and is still arriving or
+waiting in its readers, then closes the bag properly - index and ``metadata.yaml`` written - and
 prints, per topic, how many messages it received and wrote (also in ``metadata.yaml``,
 ``custom_data.recorder_counts``, and in the sidecar ``recorder_counts.json``).
 
@@ -21,6 +21,12 @@ publisher is, and transient-local if every publisher is, so that the message a l
 before the recorder started is in the bag. The offers themselves are recorded per topic
 (``offered_qos_profiles`` in ``metadata.yaml`` and in the MCAP channel), as rosbag2 does.
 
+That drain ends when no topic still owes anything: a topic whose messages begin with a
+``std_msgs/Header`` is done at its first message stamped after the stop (in the node's clock;
+each writer's messages come in order, and a stamp is never later than its publication), any
+other once it has been quiet for 0.2 s; at most ``drain_limit_s`` (5 s). So a recorder stopped
+beside a running plant stops within a fraction of a second, not after its limit.
+
 ``~/ready`` (std_msgs/Bool, latched) turns true once every topic is subscribed *and* matched
 with at least one publisher: a scenario waits for it before it lets data flow, so that nothing
 from the start of a run is missed.
@@ -29,6 +35,7 @@ from the start of a run is missed.
 from __future__ import annotations
 
 import importlib
+import struct
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -119,6 +126,21 @@ def request_qos(offers: list[QoSProfile]) -> QoSProfile:
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
+def _header_stamp_ns(rawdata: bytes) -> int | None:
+    """``header.stamp`` [ns] of a serialised message whose first field is a std_msgs/Header:
+    after the 4-byte CDR encapsulation (its second byte 1: little endian), int32 sec and uint32
+    nanosec. None if the buffer is too short."""
+    if len(rawdata) < 12:
+        return None
+    sec, nanosec = struct.unpack_from('<iI' if rawdata[1] == 1 else '>iI', rawdata, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def _starts_with_header(message_class) -> bool:
+    fields = iter(message_class.get_fields_and_field_types().items())
+    return next(fields, None) == ('header', 'std_msgs/Header')
+
+
 def _message_class(msgtype: str):
     package, kind, name = msgtype.split('/')
     return getattr(importlib.import_module(f'{package}.{kind}'), name)
@@ -147,10 +169,12 @@ class BagRecorderNode(StoppableNode):
         self._recordings = []
         self._last_report_s = time.monotonic()
         self._ready = False
-        self._last_receive_s = 0.0
-        self._received = 0          # messages taken, all topics (drain progress)
-        self._drain_seen = 0        # self._received at the previous drain poll
+        self._drain_seen = 0        # self._owed at the previous drain poll
         self._drain_started_s = None  # monotonic time of the first drain poll
+        self._stop_clock_ns: int | None = None   # node clock at the first drain poll
+        self._drained: set[str] = set()   # stamped topics with a message stamped after it
+        self._owed = 0                 # messages taken on topics not yet drained (progress)
+        self._last_owed_s = 0.0        # monotonic time of the latest of them
         self._ready_pub = self.create_publisher(Bool, '~/ready', LATCHED_QOS)
         self._ready_pub.publish(Bool(data=False))
         # Graph discovery runs on the steady clock: under use_sim_time, a ROS-time timer would
@@ -201,10 +225,17 @@ class BagRecorderNode(StoppableNode):
         handle = self._sink.add_topic(topic, msgtype, [offered_qos(o) for o in offers])
         self._handles[topic] = handle
         clock = self.get_clock()
+        stamped = _starts_with_header(message_class)
+        drained = self._drained
 
         def write(rawdata: bytes) -> None:
-            self._last_receive_s = time.monotonic()
-            self._received += 1
+            if self._stop_clock_ns is not None and topic not in drained:
+                stamp_ns = _header_stamp_ns(rawdata) if stamped else None
+                if stamp_ns is not None and stamp_ns > self._stop_clock_ns:
+                    drained.add(topic)        # sent after the stop: all before it is in
+                else:
+                    self._owed += 1
+                    self._last_owed_s = time.monotonic()
             try:
                 self._sink.write(handle, clock.now().nanoseconds, rawdata)
             except BagError as error:
@@ -231,13 +262,16 @@ class BagRecorderNode(StoppableNode):
         # Drain: messages sent before the stop may still be on their way (a controller's answer
         # to the plant's last sample) or wait in the readers' caches (a recorder behind the
         # graph, whose last take may be long ago). Keep spinning while the previous poll took
-        # anything, and until nothing has come for 0.2 s counted from the stop at the earliest.
+        # anything a topic still owes, and until nothing owed has come for 0.2 s counted from
+        # the stop at the earliest (module docstring).
         now = time.monotonic()
         if self._drain_started_s is None:
             self._drain_started_s = now
-        progressed = self._received != self._drain_seen
-        self._drain_seen = self._received
-        quiet_since_s = max(self._last_receive_s, self._drain_started_s)
+            self._stop_clock_ns = self.get_clock().now().nanoseconds
+            self._drain_seen = self._owed = 0
+        progressed = self._owed != self._drain_seen
+        self._drain_seen = self._owed
+        quiet_since_s = max(self._last_owed_s, self._drain_started_s)
         return progressed or now - quiet_since_s < 0.2
 
     def on_shutdown(self) -> None:

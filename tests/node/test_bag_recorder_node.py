@@ -121,6 +121,59 @@ def test_a_stop_drains_what_waits_in_the_readers_after_a_quiet_spell(
     assert [m.data for m in messages[STREAM]] == [f'sample {n}' for n in range(50)]
 
 
+def test_a_stop_beside_a_live_stamped_stream_takes_the_backlog_and_ends(
+        ros_context, ros_executor, spin_until, tmp_path):
+    """A plant that runs on after the recorder's stop: its samples never go quiet, so the quiet
+    rule alone would drain until ``drain_limit_s``. The first one stamped after the stop ends
+    the topic's drain; everything published before it is in the bag."""
+    import rclpy
+
+    from hydraulic_interfaces.msg import ActuatorState
+
+    live = '/recorder_test/live'
+    publisher_node = rclpy.create_node('recorder_live_publisher', context=ros_context)
+    stream = publisher_node.create_publisher(ActuatorState, live, STREAM_PUBLISHER_QOS)
+    clock = publisher_node.get_clock()
+    bag = tmp_path / 'bag'
+    recorder = BagRecorderNode(context=ros_context, parameter_overrides=[
+        Parameter('output_path', value=str(bag)), Parameter('topics', value=[live])])
+    ros_executor.add_node(publisher_node)
+    ros_executor.add_node(recorder)
+    sequence = 0
+
+    def publish() -> None:
+        nonlocal sequence
+        sample = ActuatorState(sequence=sequence)
+        sample.header.stamp = clock.now().to_msg()
+        stream.publish(sample)
+        sequence += 1
+
+    try:
+        assert spin_until(lambda: recorder._ready), 'recorder not ready'
+        for _ in range(50):             # the backlog: published, none taken yet
+            publish()
+        assert stream.wait_for_all_acked(rclpy.duration.Duration(seconds=5.0))
+        before_stop = sequence
+        polls, drained_by_rule = 0, False
+        while polls < 10_000:           # the stop; the stream runs on, one sample per poll
+            if not recorder.still_receiving():
+                drained_by_rule = True
+                break
+            publish()
+            ros_executor.spin_once(timeout_sec=0.001)
+            polls += 1
+        recorder.on_shutdown()
+    finally:
+        ros_executor.remove_node(recorder)
+        ros_executor.remove_node(publisher_node)
+        recorder.destroy_node()
+        publisher_node.destroy_node()
+    assert drained_by_rule and live in recorder._drained
+    sequences = [m.sequence for m in read_bag(bag, [live]).messages[live]]
+    assert sequences[:before_stop] == list(range(before_stop))
+    assert sequences == list(range(len(sequences)))      # in order, none twice
+
+
 def test_the_recorder_starts_without_the_reading_side():
     # rosbags.highlevel (the reader) and mcap's readers cost every recorder start about a second
     # on a loaded machine: importing the node must not load them.

@@ -109,6 +109,45 @@ def _metadata_counts(bag: Path) -> dict:
     return json.loads(metadata['rosbag2_bagfile_information']['custom_data']['recorder_counts'])
 
 
+TRIALS_AT_ONCE = 4    # recorders started together: one start-up's wait instead of four
+
+
+def _stop_each_at_its_moment(probe: GraphProbe, group: ProcessGroup, trials: dict) -> dict:
+    """Signal each of ``trials`` (``number: (signal, storage, when, recorder)``) at its moment
+    (as soon as it is in the graph, or ``when`` s after it is ready), without waiting for one
+    to exit before the next is due; then the exit code of each."""
+    ready = {number: probe.latched_flag(f'/{recorder.name}/ready')
+             for number, (_, _, _, recorder) in trials.items()}
+    due: dict[int, float] = {}
+    pending = set(trials)
+    deadline = time.monotonic() + 60.0
+    while pending:
+        if time.monotonic() > deadline:
+            raise AssertionError(f'trials {sorted(pending)} never got to their moment')
+        group.check_alive()
+        probe.spin_for(0.005)
+        names = probe.node.get_node_names()
+        now = time.monotonic()
+        for number in sorted(pending):
+            stop_signal, _storage, when, recorder = trials[number]
+            if number not in due:
+                if when == 'started' and recorder.name in names:
+                    due[number] = now
+                elif when != 'started' and ready[number]():
+                    due[number] = now + when
+            if number in due and now >= due[number]:
+                recorder.signal(stop_signal)      # its group: ros2 run and the node
+                pending.discard(number)
+    codes = {}
+    for number, (_, _, _, recorder) in trials.items():
+        try:
+            codes[number] = recorder.process.wait(group.stop_timeout_s)
+        except subprocess.TimeoutExpired:
+            codes[number] = None      # reported below with its log; the group kills it
+        group.stop(recorder)
+    return codes
+
+
 def test_sigint_and_sigterm_at_any_moment_leave_a_complete_bag(tmp_path):
     rng = random.Random(8)
     # (signal, storage, when): 'started' = as soon as the node is in the graph (before it is
@@ -122,20 +161,17 @@ def test_sigint_and_sigterm_at_any_moment_leave_a_complete_bag(tmp_path):
         with ProcessGroup(tmp_path / 'logs') as group:
             plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
                                 ros_args(EVERY_SAMPLE))
-            for number, (stop_signal, storage, when) in enumerate(trials):
-                name = f'recorder_{number}'
-                bag = tmp_path / f'bag_{number}'
-                recorder = _recorder(group, name, bag, storage)
-                if when == 'started':
-                    probe.wait_until(lambda n=name: n in probe.node.get_node_names(), 60.0,
-                                     f'{name} to appear', group)
-                else:
-                    probe.wait_until(probe.latched_flag(f'/{name}/ready'), 60.0,
-                                     f'{name} to be ready', group)
-                    probe.spin_for(when)
-                code = group.stop(recorder, stop_signal)
-                outcomes.append((number, stop_signal, storage, when, code, bag,
-                                 recorder.log_path.read_text()))
+            for first in range(0, len(trials), TRIALS_AT_ONCE):
+                batch = {}
+                for number in range(first, min(first + TRIALS_AT_ONCE, len(trials))):
+                    stop_signal, storage, when = trials[number]
+                    recorder = _recorder(group, f'recorder_{number}', tmp_path / f'bag_{number}',
+                                         storage)
+                    batch[number] = (stop_signal, storage, when, recorder)
+                codes = _stop_each_at_its_moment(probe, group, batch)
+                for number, (stop_signal, storage, when, recorder) in batch.items():
+                    outcomes.append((number, stop_signal, storage, when, codes[number],
+                                     tmp_path / f'bag_{number}', recorder.log_path.read_text()))
             assert group.stop(plant, signal.SIGINT) == 0
     finally:
         probe.close()
