@@ -105,7 +105,25 @@ def expected_files() -> dict[Path, str]:
         _old, tail = rest.split(end, 1)
         docs[home] = f'{head}{begin}\n{markdown_table(rows)}\n{end}{tail}'
         files[home] = docs[home]
+    files.update(_verb_table(docs))
     return files
+
+
+def _verb_table(docs: dict[Path, str]) -> dict[Path, str]:
+    """docs/ros2_cli_subset.md's table of every ros2 verb, from tools/ros2_subset's own lists
+    (skipped where the subset is not installed: a ROS 2 install from apt has the real ros2)."""
+    try:
+        from ros2_subset.cli import verb_table
+    except ImportError:
+        return {}
+    home = REPO / 'docs' / 'ros2_cli_subset.md'
+    begin, end = '<!-- ros2-verbs -->', '<!-- /ros2-verbs -->'
+    text = docs[home]
+    if text.count(begin) != 1 or text.count(end) != 1:
+        raise MarkerError(f'{home.relative_to(REPO)} must hold {begin} ... {end} once')
+    head, rest = text.split(begin, 1)
+    _old, tail = rest.split(end, 1)
+    return {home: f'{head}{begin}\n{verb_table()}\n{end}{tail}'}
 
 
 def main() -> int:

@@ -6,7 +6,7 @@ import os
 import signal
 import sys
 
-__all__ = ['COMMANDS', 'main']
+__all__ = ['COMMANDS', 'main', 'verb_table']
 
 PROVIDED_BY = ('This is the subset of the ros2 command line that the hydraulic control project '
                'provides for pip-only installs (ROS 2 Jazzy from PyPI wheels, which carry no '
@@ -60,10 +60,39 @@ WHY = {
     'multicast': 'the project keeps DDS on loopback UDP and finds peers by unicast, see '
                  'hydraulic_common/dds/loopback_udp.xml',
     'security': 'sros2 is not among the ROS 2 wheels of requirements-ros-wheels.txt',
+    'bag record': 'record with ros2 run hydraulic_recording bag_recorder --ros-args -p '
+                  'topics:="[...]" (the same rosbag2 bags, MCAP or sqlite3)',
+    'bag play': 'no player in the subset yet; read a bag offline with '
+                'hydraulic_recording.bag.read_bag or the rosbags library',
+    'doctor': "ros2doctor checks a ROS 2 install's setup and network; the subset has no checks",
+    'wtf': "ros2doctor checks a ROS 2 install's setup and network; the subset has no checks",
     'pkg create': 'its package templates come with ros2pkg; a new package of this project is '
                   'a copy of an existing one, see CONTRIBUTING.md',
 }
 DEFAULT_WHY = 'this subset has only what the documentation of the project uses'
+
+
+def verb_table() -> str:
+    """Every command and verb of the real ``ros2`` (ros2cli and rosbag2, Jazzy) and of this
+    subset, as a Markdown table: provided here, or refused with the reason and the real
+    command to use (docs/ros2_cli_subset.md holds it, written by scripts/generate_docs.py)."""
+    rows = ['| Command | In the subset | Why not (the real ros2 has it) |', '|---|---|---|']
+    for command in sorted(set(COMMANDS) | REAL_COMMANDS):
+        if command in REAL_COMMANDS:
+            rows.append(f'| `ros2 {command}` | refused | {WHY.get(command, DEFAULT_WHY)} |')
+            continue
+        module = importlib.import_module(f'ros2_subset.{COMMANDS[command][0]}')
+        verbs = getattr(module, 'VERBS', None)
+        if verbs is None:
+            rows.append(f'| `ros2 {command}` | provided | |')
+            continue
+        for verb in sorted(set(verbs) | REAL_VERBS.get(command, set())):
+            if verb in verbs:
+                rows.append(f'| `ros2 {command} {verb}` | provided | |')
+            else:
+                why = WHY.get(f'{command} {verb}', DEFAULT_WHY)
+                rows.append(f'| `ros2 {command} {verb}` | refused | {why} |')
+    return '\n'.join(rows)
 
 
 def refusal(words: str, provided: list[str] | None = None) -> str:
