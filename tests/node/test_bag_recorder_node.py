@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 from rclpy.parameter import Parameter
@@ -21,6 +22,23 @@ from hydraulic_recording.bag import read_bag
 LATCHED = '/recorder_test/design'
 STREAM = '/recorder_test/stream'
 EARLY_SAMPLES = 300
+
+
+@contextmanager
+def _recording(ros_executor, ros_context, publisher_node, bag: Path, topics: list[str]):
+    """A BagRecorderNode of ``topics`` into ``bag`` beside ``publisher_node``, both on
+    ``ros_executor``; both gone afterwards (the test calls ``on_shutdown`` itself)."""
+    recorder = BagRecorderNode(context=ros_context, parameter_overrides=[
+        Parameter('output_path', value=str(bag)), Parameter('topics', value=topics)])
+    ros_executor.add_node(publisher_node)
+    ros_executor.add_node(recorder)
+    try:
+        yield recorder
+    finally:
+        ros_executor.remove_node(recorder)
+        ros_executor.remove_node(publisher_node)
+        recorder.destroy_node()
+        publisher_node.destroy_node()
 
 
 def _offered(bag: Path) -> dict[str, list[dict]]:
@@ -43,11 +61,7 @@ def test_messages_from_before_the_start_are_recorded_once_with_their_qos(
     for text in early:
         stream.publish(String(data=text))
     bag = tmp_path / 'bag'
-    recorder = BagRecorderNode(context=ros_context, parameter_overrides=[
-        Parameter('output_path', value=str(bag)), Parameter('topics', value=[LATCHED, STREAM])])
-    ros_executor.add_node(publisher_node)
-    ros_executor.add_node(recorder)
-    try:
+    with _recording(ros_executor, ros_context, publisher_node, bag, [LATCHED, STREAM]) as recorder:
         assert spin_until(lambda: recorder._ready), 'recorder not ready'
         durability = {sub.topic_name: sub.qos_profile.durability
                       for sub in recorder._recordings}
@@ -58,11 +72,6 @@ def test_messages_from_before_the_start_are_recorded_once_with_their_qos(
                           == [1, EARLY_SAMPLES + 1]), \
             [(c.topic, c.written) for c in recorder._sink.counts]
         recorder.on_shutdown()
-    finally:
-        ros_executor.remove_node(recorder)
-        ros_executor.remove_node(publisher_node)
-        recorder.destroy_node()
-        publisher_node.destroy_node()
     messages = read_bag(bag, [LATCHED, STREAM]).messages
     assert [m.data for m in messages[LATCHED]] == ['design 1']
     assert [m.data for m in messages[STREAM]] == [*early, 'sample last']
@@ -98,11 +107,7 @@ def test_a_stop_drains_what_waits_in_the_readers_after_a_quiet_spell(
     publisher_node = rclpy.create_node('recorder_drain_publisher', context=ros_context)
     stream = publisher_node.create_publisher(String, STREAM, STREAM_PUBLISHER_QOS)
     bag = tmp_path / 'bag'
-    recorder = BagRecorderNode(context=ros_context, parameter_overrides=[
-        Parameter('output_path', value=str(bag)), Parameter('topics', value=[STREAM])])
-    ros_executor.add_node(publisher_node)
-    ros_executor.add_node(recorder)
-    try:
+    with _recording(ros_executor, ros_context, publisher_node, bag, [STREAM]) as recorder:
         assert spin_until(lambda: recorder._ready), 'recorder not ready'
         for number in range(50):
             stream.publish(String(data=f'sample {number}'))
@@ -112,11 +117,6 @@ def test_a_stop_drains_what_waits_in_the_readers_after_a_quiet_spell(
         while recorder.still_receiving() and time.monotonic() < deadline:
             ros_executor.spin_once(timeout_sec=0.01)      # as run_node drains after a stop
         recorder.on_shutdown()
-    finally:
-        ros_executor.remove_node(recorder)
-        ros_executor.remove_node(publisher_node)
-        recorder.destroy_node()
-        publisher_node.destroy_node()
     messages = read_bag(bag, [STREAM]).messages
     assert [m.data for m in messages[STREAM]] == [f'sample {n}' for n in range(50)]
 
@@ -135,10 +135,6 @@ def test_a_stop_beside_a_live_stamped_stream_takes_the_backlog_and_ends(
     stream = publisher_node.create_publisher(ActuatorState, live, STREAM_PUBLISHER_QOS)
     clock = publisher_node.get_clock()
     bag = tmp_path / 'bag'
-    recorder = BagRecorderNode(context=ros_context, parameter_overrides=[
-        Parameter('output_path', value=str(bag)), Parameter('topics', value=[live])])
-    ros_executor.add_node(publisher_node)
-    ros_executor.add_node(recorder)
     sequence = 0
 
     def publish() -> None:
@@ -148,7 +144,7 @@ def test_a_stop_beside_a_live_stamped_stream_takes_the_backlog_and_ends(
         stream.publish(sample)
         sequence += 1
 
-    try:
+    with _recording(ros_executor, ros_context, publisher_node, bag, [live]) as recorder:
         assert spin_until(lambda: recorder._ready), 'recorder not ready'
         for _ in range(50):             # the backlog: published, none taken yet
             publish()
@@ -163,11 +159,6 @@ def test_a_stop_beside_a_live_stamped_stream_takes_the_backlog_and_ends(
             ros_executor.spin_once(timeout_sec=0.001)
             polls += 1
         recorder.on_shutdown()
-    finally:
-        ros_executor.remove_node(recorder)
-        ros_executor.remove_node(publisher_node)
-        recorder.destroy_node()
-        publisher_node.destroy_node()
     assert drained_by_rule and live in recorder._drained
     sequences = [m.sequence for m in read_bag(bag, [live]).messages[live]]
     assert sequences[:before_stop] == list(range(before_stop))
