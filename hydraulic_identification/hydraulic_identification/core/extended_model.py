@@ -41,6 +41,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
+from hydraulic_identification.core.model_fit import (last_evaluation, parameter_covariance,
+                                                     start_inside_bounds)
 from hydraulic_identification.core.fit_quality import (FitQuality, IdentificationError,
                                                        InsufficientExcitationError,
                                                        assess_fit)
@@ -59,7 +61,6 @@ EXTENDED_PARAMETER_NAMES = ('gain_extending', 'gain_retracting', 'dead_time_s',
 EXTENDED_MODES = ('always', 'auto', 'never')
 CRITERION = 'BIC'
 _MIN_GAIN = 1e-9
-_BOUND_MARGIN = 1e-6
 
 
 class _BranchIntegrals:
@@ -236,19 +237,11 @@ def identify_extended_model(data: IdentificationData, start: MinimalModelFit | N
                             np.full(data.segment_count, -np.inf)])
     upper = np.concatenate([[np.inf, np.inf, MAX_DEAD_TIME_S, limits[0], limits[1]],
                             np.full(data.segment_count, np.inf)])
-    span = np.minimum(upper[:5] - lower[:5], 1.0)
-    guess5 = np.clip(guess5, lower[:5] + _BOUND_MARGIN * span, upper[:5] - _BOUND_MARGIN * span)
+    guess5 = start_inside_bounds(guess5, lower[:5], upper[:5])
     guess = np.concatenate([guess5, _segment_offsets(data, guess5)])
     stroke = data.stroke_m
     history: list[np.ndarray] = []
-    cache: dict = {}
-
-    def evaluate(theta: np.ndarray):
-        key = theta.tobytes()
-        if key not in cache:
-            cache.clear()
-            cache[key] = _extended_model(data, theta)
-        return cache[key]
+    evaluate = last_evaluation(lambda theta: _extended_model(data, theta))
 
     def residual(theta):
         return evaluate(theta)[0] - stroke
@@ -264,12 +257,8 @@ def identify_extended_model(data: IdentificationData, start: MinimalModelFit | N
     residuals = stroke - fitted
     parameter_count = 5 + data.segment_count
     ssr = float(residuals @ residuals)
-    try:
-        covariance = np.linalg.inv(jac.T @ jac) * ssr / max(1, len(stroke) - parameter_count)
-        stderr = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
-    except np.linalg.LinAlgError:
-        covariance = None
-        stderr = np.full(parameter_count, np.nan)
+    covariance, stderr = parameter_covariance(jac, residuals,
+                                              max(1, len(stroke) - parameter_count))
     for width, peak, name in ((theta[3], peak_up, 'W+/2'), (theta[4], peak_down, 'W-/2')):
         if width / 2.0 >= 0.99 * peak:
             raise InsufficientExcitationError(

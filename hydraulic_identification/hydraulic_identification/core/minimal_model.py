@@ -62,6 +62,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
+from hydraulic_identification.core.model_fit import (last_evaluation, parameter_covariance,
+                                                     start_inside_bounds)
 from hydraulic_identification.core.fit_quality import (FitQuality, IdentificationError,
                                                         InsufficientExcitationError, JudgedFit,
                                                         assess_fit)
@@ -74,7 +76,6 @@ MAX_DEAD_TIME_S = 1.0          # upper bound of Td [s] (the issue's 0 <= Td < 1 
 MAX_DEAD_ZONE_WIDTH = 2.0      # W < 2: a wider band would swallow the whole input range
 PARAMETER_NAMES = ('gain', 'dead_time_s', 'dead_zone_width', 'initial_stroke_m')
 _MIN_GAIN = 1e-9               # K > 0 as a closed bound [m/s]
-_BOUND_MARGIN = 1e-6           # keeps the start strictly inside the bounds
 _MIN_EXPLAINED_VARIANCE = 0.5  # below: the stroke does not follow the input at all
 
 
@@ -410,19 +411,10 @@ def identify_minimal_model(data: IdentificationData, method: str = 'trf',
     lower = np.concatenate([[_MIN_GAIN, 0.0, 0.0], np.full(data.segment_count, -np.inf)])
     upper = np.concatenate([[np.inf, MAX_DEAD_TIME_S, width_limit],
                             np.full(data.segment_count, np.inf)])
-    span = upper[:3] - lower[:3]
-    guess[:3] = np.clip(guess[:3], lower[:3] + _BOUND_MARGIN * np.minimum(span, 1.0),
-                        upper[:3] - _BOUND_MARGIN * np.minimum(span, 1.0))
+    guess[:3] = start_inside_bounds(guess[:3], lower[:3], upper[:3])
     stroke = data.stroke_m
     history: list[np.ndarray] = []
-    cache: dict = {}
-
-    def evaluate(theta: np.ndarray):
-        key = theta.tobytes()
-        if key not in cache:
-            cache.clear()
-            cache[key] = _model(data, theta)
-        return cache[key]
+    evaluate = last_evaluation(lambda theta: _model(data, theta))
 
     if method == 'trf':
         def residual(theta):
@@ -466,12 +458,7 @@ def identify_minimal_model(data: IdentificationData, method: str = 'trf',
     residuals = stroke - fitted
     dof = max(1, len(stroke) - parameter_count)
     ssr = float(residuals @ residuals)
-    try:
-        covariance = np.linalg.inv(jac.T @ jac) * ssr / dof
-        stderr = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
-    except np.linalg.LinAlgError:
-        covariance = None
-        stderr = np.full(parameter_count, np.nan)
+    covariance, stderr = parameter_covariance(jac, residuals, dof)
     if theta[2] / 2.0 >= 0.99 * peak_input:
         raise InsufficientExcitationError(
             f'the fit puts the whole input inside the dead zone (W/2 = {theta[2] / 2:.3g} '
