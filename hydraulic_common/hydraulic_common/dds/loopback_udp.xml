@@ -20,15 +20,15 @@
   127.0.0.1 at the ports of participant ids 0..maxInitialPeersRange-1.
 
   Threads: a process that runs the loop under SCHED_FIFO (HYDRAULIC_REALTIME_PRIORITY) would
-  pass that policy on to every thread Fast DDS starts. The sender thread of the built-in flow
-  controllers (dds.asyn: resends to readers that lost samples, history for late joiners) and
-  the timed-events thread (dds.ev: heartbeats) run at normal priority instead: at the loop's
-  priority, resends to a reader that fell behind took the CPU for minutes. The price: the
-  loop's publish() can wait for one of them that holds a writer's lock while the load has
-  preempted it. HYDRAULIC_DDS_SERVICE_THREADS=below_loop makes the node runtime load a copy
-  with both at SCHED_FIFO P - 10 (hydraulic_common.core.dds_transport.realtime_profile),
-  which removes most of those waits in kill storms but starved the recorder in a 30-min soak
-  (docs/safety.md). The reception threads (dds.udp) keep the process's policy: they deliver
+  pass that policy on to every thread Fast DDS starts. Here the sender thread of the built-in
+  flow controllers (dds.asyn: resends to readers that lost samples, history for late joiners)
+  and the timed-events thread (dds.ev: heartbeats) are at normal priority: at the loop's
+  priority, resends to a reader that fell behind took the CPU for minutes. Under SCHED_FIFO P
+  the node runtime loads a copy with both at P - 10 instead
+  (hydraulic_common.core.dds_transport.realtime_profile): at normal priority the loop's
+  publish() waited for one of them preempted while it held a writer's lock (docs/safety.md);
+  HYDRAULIC_DDS_SERVICE_THREADS=normal keeps this file's normal priority.
+  The reception threads (dds.udp) keep the process's policy: they deliver
   the loop's commands.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
