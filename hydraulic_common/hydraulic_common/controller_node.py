@@ -65,7 +65,8 @@ from hydraulic_common.diagnostics import DiagnosticsPublisher, diagnostics_param
 from hydraulic_common.core.log_throttle import LogThrottle
 from hydraulic_common.guarded_controller import InputGuard
 from hydraulic_common.node_runtime import StoppableNode
-from hydraulic_common.output_readers import reader_wait_parameter_rows, unmatched_outputs
+from hydraulic_common.output_readers import (matched_readers, reader_wait_parameter_rows,
+                                             unmatched_outputs)
 from hydraulic_common.parameters import ParameterTable, declare_table
 from hydraulic_common.qos import control_subscriber_qos, stream_qos, stream_subscriber_qos
 from hydraulic_common.valve_output import ValveCommandOutput
@@ -279,7 +280,8 @@ class ControllerNode(StoppableNode):
 
     def _readers_ready(self) -> bool:
         wait = self._reader_wait
-        if not wait.admit(time.monotonic(), lambda: unmatched_outputs(self, self._outputs)):
+        if not wait.admit(time.monotonic(), lambda: unmatched_outputs(self, self._outputs),
+                          lambda: matched_readers(self._outputs)):
             return False
         self._cancel_reader_poll()
         if wait.missing_at_timeout:

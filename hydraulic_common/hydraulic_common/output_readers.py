@@ -14,7 +14,7 @@ from rclpy.qos import QoSCompatibility, qos_check_compatible
 
 from hydraulic_common.parameters import ParameterSpec
 
-__all__ = ['reader_wait_parameter_rows', 'unmatched_outputs']
+__all__ = ['matched_readers', 'reader_wait_parameter_rows', 'unmatched_outputs']
 
 
 def reader_wait_parameter_rows() -> list[ParameterSpec]:
@@ -35,7 +35,8 @@ def reader_wait_parameter_rows() -> list[ParameterSpec]:
                       'Realtime: once every reader is matched, wait until that has held this '
                       'long (wall time from the match) before the first answer: each reader\'s '
                       'own participant matches the controller\'s writer later, and drops what '
-                      'arrives before. A match older than this at the first sample holds nothing.',
+                      'arrives before. A match older than this at the first sample holds nothing, '
+                      'nor does a controller no reader listens to.',
                       's', 0.0, 10.0, read_only=True),
     ]
 
@@ -56,3 +57,9 @@ def unmatched_outputs(node: Node, outputs: Sequence[tuple[object, int]]) -> list
         if matched < wanted:
             missing.append(f'{topic}: {matched} of {wanted} readers matched')
     return missing
+
+
+def matched_readers(outputs: Sequence[tuple[object, int]]) -> int:
+    """How many readers the writers of ``outputs`` (``(publisher, minimum readers)``) have
+    matched, all together."""
+    return sum(publisher.get_subscription_count() for publisher, _minimum in outputs)

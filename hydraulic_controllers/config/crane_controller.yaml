@@ -55,5 +55,5 @@
     command_readers_min: 0
     # Realtime: the longest that wait lasts (wall time from the first sample); then the controller starts anyway and warns what is missing. 0: never wait. Lockstep (use_sim_time) never waits: its streams are reliable and transient-local. [s] (read-only)
     reader_wait_timeout_s: 2.0
-    # Realtime: once every reader is matched, wait until that has held this long (wall time from the match) before the first answer: each reader's own participant matches the controller's writer later, and drops what arrives before. A match older than this at the first sample holds nothing. [s] (read-only)
+    # Realtime: once every reader is matched, wait until that has held this long (wall time from the match) before the first answer: each reader's own participant matches the controller's writer later, and drops what arrives before. A match older than this at the first sample holds nothing, nor does a controller no reader listens to. [s] (read-only)
     reader_settle_s: 0.1

@@ -71,6 +71,16 @@ def test_a_match_older_than_the_settle_at_the_first_sample_holds_nothing():
     wait.observe(0.75, never_asked)
 
 
+def test_no_reader_at_all_leaves_nothing_to_settle():
+    """A controller nobody listens to (none listed, no minimum): no match, no hold."""
+    wait = ReaderWait(ReaderWaitConfig(timeout_s=5.0, settle_s=0.125))
+    wait.observe(0.0, lambda: [])
+    assert wait.admit(0.0625, lambda: [], lambda: 0) and wait.held == 0
+    held = ReaderWait(ReaderWaitConfig(timeout_s=5.0, settle_s=0.125))
+    held.observe(0.0, lambda: [])
+    assert not held.admit(0.0625, lambda: [], lambda: 1)      # one matched: it settles
+
+
 def test_the_timeout_opens_it_during_the_settle():
     wait = ReaderWait(ReaderWaitConfig(timeout_s=0.0625, settle_s=1.0))
     assert not wait.admit(2.0, lambda: [])

@@ -47,7 +47,9 @@ def _sample(controller, sequence: int) -> ActuatorState:
 
 
 def test_controller_diagnostics_follow_the_sensor(ros_context, node_graph, spin_until):
-    controller = _controller(ros_context, diagnostics_period_s=0.05, sensor_timeout_s=0.5)
+    # No settle after the fake plant's match: one sample at a time, each to be answered.
+    controller = _controller(ros_context, diagnostics_period_s=0.05, sensor_timeout_s=0.5,
+                             reader_settle_s=0.0)
     plant = rclpy.create_node('fake_plant', context=ros_context)
     publisher = plant.create_publisher(ActuatorState, ACTUATOR_STATE, QOS)
     commands: list[ValveCommand] = []

@@ -15,7 +15,8 @@ matched a reader whose participant has not yet matched the writer, and that read
 arrives meanwhile. So the latch also waits until nothing has been missing for
 ``settle_s``, counted from the moment the match was first seen - by :meth:`ReaderWait.observe`
 between samples, or at a sample: a loop whose readers matched before its first sample (a
-composed process, a controller started before the plant) is not held by it.
+composed process, a controller started before the plant) is not held by it, nor is a
+controller that no reader listens to (there is no match to settle).
 
 Until the latch opens the controller answers no sample: the plant, seeing no fresh command,
 holds its valves at 0, as it does while no controller runs. The wait happens once per process;
@@ -85,12 +86,15 @@ class ReaderWait:
             self.matched_s = wall_s
         return short
 
-    def admit(self, wall_s: float, missing: Callable[[], Sequence[str]]) -> bool:
+    def admit(self, wall_s: float, missing: Callable[[], Sequence[str]],
+              matched: Callable[[], int] | None = None) -> bool:
         """Whether the sample that arrived at ``wall_s`` may be answered.
 
         ``missing()`` lists the outputs whose readers are not all matched yet (empty: none);
-        it is called only while the latch is closed. The sample is held while something is
-        missing or the match is younger than ``settle_s``, unless ``timeout_s`` has run out.
+        it is called only while the latch is closed. ``matched()``, asked once nothing is
+        missing, counts the matched readers of all outputs (None: some). The sample is held
+        while something is missing or a match is younger than ``settle_s``, unless
+        ``timeout_s`` has run out.
         """
         if self.is_open:
             return True
@@ -98,7 +102,8 @@ class ReaderWait:
             self.first_sample_s = wall_s
         waited_s = wall_s - self.first_sample_s
         short = self._note(wall_s, tuple(missing()))
-        settled = not short and wall_s - self.matched_s >= self.config.settle_s
+        settled = not short and (wall_s - self.matched_s >= self.config.settle_s
+                                 or (matched is not None and matched() == 0))
         if not settled and waited_s < self.config.timeout_s:
             self.held += 1
             return False
