@@ -1,4 +1,5 @@
-"""``ros2 bag info BAG`` in rosbag2's layout, read with the rosbags library.
+"""``ros2 bag info BAG`` in rosbag2's layout, read with the rosbags library; ``ros2 bag play``
+is in :mod:`ros2_subset.bag_play`.
 
 Like rosbag2 the figures come from the bag's ``metadata.yaml`` (a bare ``.mcap``/``.db3``
 file is opened instead), and the size is that of the files in the bag directory.
@@ -12,7 +13,8 @@ from typing import NamedTuple
 
 __all__ = ['VERBS', 'BagInfo', 'add_arguments', 'read_info', 'format_info', 'format_size']
 
-VERBS = {'info': 'Print information about a bag to the screen'}
+VERBS = {'info': 'Print information about a bag to the screen',
+         'play': 'Play back ROS data from a bag'}
 
 INDENT = 19          # rosbag2: the longest label ("Topic information: ") plus one space
 
@@ -26,6 +28,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub.add_argument('-t', '--topic-name', action='store_true',
                      help='Only display topic names.')
     sub.set_defaults(main=info_main)
+    from ros2_subset.bag_play import add_play_arguments, play_main
+
+    play = verbs.add_parser('play', help=VERBS['play'], description=VERBS['play'])
+    add_play_arguments(play)
+    play.set_defaults(main=play_main)
 
 
 def format_size(size_bytes: int) -> str:

@@ -14,7 +14,7 @@ PROVIDED_BY = ('This is the subset of the ros2 command line that the hydraulic c
 
 #: command: (module, help). The help texts are ros2cli's, with what this subset covers.
 COMMANDS = {
-    'bag': ('bag', 'Various rosbag related sub-commands (info)'),
+    'bag': ('bag', 'Various rosbag related sub-commands (info, play)'),
     'interface': ('interface', 'Show information about ROS interfaces (show)'),
     'node': ('node', 'Various node related sub-commands (info, list)'),
     'param': ('param', 'Various param related sub-commands '
@@ -62,8 +62,6 @@ WHY = {
     'security': 'sros2 is not among the ROS 2 wheels of requirements-ros-wheels.txt',
     'bag record': 'record with ros2 run hydraulic_recording bag_recorder --ros-args -p '
                   'topics:="[...]" (the same rosbag2 bags, MCAP or sqlite3)',
-    'bag play': 'no player in the subset yet; read a bag offline with '
-                'hydraulic_recording.bag.read_bag or the rosbags library',
     'doctor': "ros2doctor checks a ROS 2 install's setup and network; the subset has no checks",
     'wtf': "ros2doctor checks a ROS 2 install's setup and network; the subset has no checks",
     'pkg create': 'its package templates come with ros2pkg; a new package of this project is '
