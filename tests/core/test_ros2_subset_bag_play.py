@@ -16,10 +16,11 @@ import pytest
 SUBSET = Path(__file__).resolve().parents[2] / 'tools' / 'ros2_subset'
 sys.path.insert(0, str(SUBSET))
 
-from ros2_subset import bag_play, cli  # noqa: E402
-from ros2_subset.bag_play import (DEFAULT_QOS, BagMessage, PlayError, PlayOptions,  # noqa: E402
-                                  QosSpec, Schedule, adapt_offer_to_recorded_offers, play,
-                                  play_options, qos_overrides_from_yaml, select_topics)
+from ros2_subset import bag_play, bag_qos, cli  # noqa: E402
+from ros2_subset.bag_play import (BagMessage, PlayError, PlayOptions, Schedule,  # noqa: E402
+                                  play, play_options, select_topics)
+from ros2_subset.bag_qos import (DEFAULT_QOS, QosOverrideError, QosSpec,  # noqa: E402
+                                 adapt_offer_to_recorded_offers, qos_overrides_from_yaml)
 
 REPO = Path(__file__).resolve().parents[2]
 FORCE_BAG = REPO / 'bags' / 'force_feedback_lockstep'
@@ -116,8 +117,8 @@ def test_topic_selection() -> None:
 # --- QoS -------------------------------------------------------------------------------------
 
 RELIABLE_VOLATILE = QosSpec(history=3, depth=0, reliability=1, durability=2,
-                            deadline_ns=bag_play.INFINITE_NS, lifespan_ns=bag_play.INFINITE_NS,
-                            liveliness=1, liveliness_lease_duration_ns=bag_play.INFINITE_NS)
+                            deadline_ns=bag_qos.INFINITE_NS, lifespan_ns=bag_qos.INFINITE_NS,
+                            liveliness=1, liveliness_lease_duration_ns=bag_qos.INFINITE_NS)
 
 
 def test_offers_that_agree_give_the_first_with_rosbag2_s_history() -> None:
@@ -179,7 +180,7 @@ def test_qos_overrides_file_as_rosbag2_reads_it() -> None:
      'reliable, best_effort).'),
 ])
 def test_bad_qos_overrides_are_one_line(document, line) -> None:
-    with pytest.raises(PlayError) as error:
+    with pytest.raises(QosOverrideError) as error:
         qos_overrides_from_yaml(document)
     assert str(error.value) == line
 

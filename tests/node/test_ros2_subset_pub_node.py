@@ -19,7 +19,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / 'tools' / 'ros2_sub
 
 from ros2_subset import cli, param  # noqa: E402
 from ros2_subset.messages import set_message_fields  # noqa: E402
-from ros2_subset.topic import message_from_values, qos_profile_from_arguments  # noqa: E402
+from ros2_subset.qos import qos_profile_from_arguments  # noqa: E402
+from ros2_subset.topic import message_from_values  # noqa: E402
 
 REFERENCE = 'hydraulic_interfaces/msg/Reference'
 
