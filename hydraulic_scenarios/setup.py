@@ -11,6 +11,8 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     install_requires=['setuptools'],
+    # colcon test runs pytest here only with a test dependency on it: the whole suite (setup.cfg)
+    extras_require={'test': ['pytest']},
     zip_safe=True,
     maintainer='Hydraulic control maintainers',
     maintainer_email='maintainers@users.noreply.hydraulicforce.example',

@@ -9,12 +9,20 @@ condition holds. rclpy is imported inside the fixtures so the core tier never lo
 from __future__ import annotations
 
 import os
+import sys
 import time
+from pathlib import Path
 from typing import Callable
 
 import pytest
 
 from hydraulic_common.core.dds_transport import loopback_configured
+
+# The benchmarks (bench/) are imported from the repository's root, which `python -m pytest`
+# puts on the path only when run from there; colcon test runs it in hydraulic_scenarios/.
+_REPO = str(Path(__file__).resolve().parents[1])
+if _REPO not in sys.path:
+    sys.path.insert(0, _REPO)
 
 _SPIN_TIMEOUT_S = 10.0  # generous: a slow machine must not fail a test, only a wrong answer
 
