@@ -97,7 +97,7 @@ def test_play_is_provided_and_no_longer_refused() -> None:
     assert 'play' in __import__('ros2_subset.bag', fromlist=['VERBS']).VERBS
     assert 'bag play' not in cli.WHY
     assert '| `ros2 bag play` | provided | |' in cli.verb_table()
-    assert '(info, play)' in cli.COMMANDS['bag'][1]
+    assert '(info, play, record)' in cli.COMMANDS['bag'][1]
 
 
 # --- topics ----------------------------------------------------------------------------------

@@ -82,7 +82,7 @@ def test_help_says_it_is_the_pip_only_subset_and_lists_the_commands() -> None:
 
 
 @pytest.mark.parametrize('command', [['launch', 'pkg', 'file.launch.py'], ['topic', 'bw', '/x'],
-                                     ['pkg', 'create', 'x'], ['bag', 'record', '-a'],
+                                     ['pkg', 'create', 'x'], ['bag', 'reindex', 'x'],
                                      ['no_such_command']])
 def test_what_the_subset_lacks_is_refused_in_one_line_with_exit_code_1(command) -> None:
     result = ros2(*command)

@@ -14,7 +14,8 @@ from typing import NamedTuple
 __all__ = ['VERBS', 'BagInfo', 'add_arguments', 'read_info', 'format_info', 'format_size']
 
 VERBS = {'info': 'Print information about a bag to the screen',
-         'play': 'Play back ROS data from a bag'}
+         'play': 'Play back ROS data from a bag',
+         'record': 'Record ROS data to a bag'}
 
 INDENT = 19          # rosbag2: the longest label ("Topic information: ") plus one space
 
@@ -33,6 +34,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     play = verbs.add_parser('play', help=VERBS['play'], description=VERBS['play'])
     add_play_arguments(play)
     play.set_defaults(main=play_main)
+    from ros2_subset.bag_record import add_record_arguments, record_main
+
+    record = verbs.add_parser('record', help=VERBS['record'], description=VERBS['record'])
+    add_record_arguments(record)
+    record.set_defaults(main=record_main)
 
 
 def format_size(size_bytes: int) -> str:

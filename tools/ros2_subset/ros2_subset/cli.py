@@ -14,7 +14,7 @@ PROVIDED_BY = ('This is the subset of the ros2 command line that the hydraulic c
 
 #: command: (module, help). The help texts are ros2cli's, with what this subset covers.
 COMMANDS = {
-    'bag': ('bag', 'Various rosbag related sub-commands (info, play)'),
+    'bag': ('bag', 'Various rosbag related sub-commands (info, play, record)'),
     'interface': ('interface', 'Show information about ROS interfaces (show)'),
     'node': ('node', 'Various node related sub-commands (info, list)'),
     'param': ('param', 'Various param related sub-commands '
@@ -60,8 +60,7 @@ WHY = {
     'multicast': 'the project keeps DDS on loopback UDP and finds peers by unicast, see '
                  'hydraulic_common/dds/loopback_udp.xml',
     'security': 'sros2 is not among the ROS 2 wheels of requirements-ros-wheels.txt',
-    'bag record': 'record with ros2 run hydraulic_recording bag_recorder --ros-args -p '
-                  'topics:="[...]" (the same rosbag2 bags, MCAP or sqlite3)',
+    'bag record -a': 'bag_recorder records the topics it is given: name them',
     'doctor': "ros2doctor checks a ROS 2 install's setup and network; the subset has no checks",
     'wtf': "ros2doctor checks a ROS 2 install's setup and network; the subset has no checks",
     'pkg create': 'its package templates come with ros2pkg; a new package of this project is '
