@@ -57,11 +57,10 @@ from hydraulic_controllers.force_controller_node import (FORCE_CONTROLLER_PARAME
                                                          ForceControllerNode)
 from hydraulic_plant_sim.core.command_schedule import CommandSchedule
 from hydraulic_plant_sim.core.lockstep import command_effect_s
-from hydraulic_plant_sim.plant_sim_node import SIM_PARAMETERS
-from hydraulic_plant_sim.plants import PLANTS
 from hydraulic_scenarios.core.force_run_analysis import analyse_force_run
 from hydraulic_scenarios.force_scenario import (ForceScenario, node_parameters,
                                                 static_offset_error_n, static_offset_scenario)
+from plant_parameters import plant_sim_setup
 
 PATH = Path(__file__).with_name('conrad_jensen_reference_runs.json')
 ULP = 2.0 ** -52     # one unit in the last place, relative to 1
@@ -129,13 +128,7 @@ def run(scenario: ForceScenario, perturbation_seed: int | None = None,
 
     plant_values, controller_values = node_parameters(scenario)
     plant_values = {**plant_values, **(plant_overrides or {})}
-    plant = PLANTS[plant_values.pop('model')]
-    model_names = {spec.name for spec in plant.parameters}
-    model_values = {spec.name: spec.default for spec in plant.parameters}
-    model_values.update({k: v for k, v in plant_values.items() if k in model_names})
-    sim = SIM_PARAMETERS.defaults()
-    sim.update({k: v for k, v in plant_values.items() if k not in model_names})
-    config = plant.build_config(model_values)
+    plant, config, sim = plant_sim_setup(plant_values)
     model = plant.make_model(config)
     rated_a = plant.rated_current_a(config)
     period_s = 1.0 / float(sim['sample_rate_hz'])

@@ -78,11 +78,11 @@ from hydraulic_identification.crane_excitation_node import (CRANE_EXCITATION_PAR
 from hydraulic_plant_sim.core.command_schedule import CommandSchedule
 from hydraulic_plant_sim.core.lockstep import command_effect_s
 from hydraulic_plant_sim.plant_sim_node import SIM_PARAMETERS
-from hydraulic_plant_sim.plants import PLANTS
 from hydraulic_scenarios import crane_runs
 from hydraulic_scenarios.crane_runs import (CONTROLLER_STATUS_TOPIC, IdentificationRun,
                                             RampRun, TrackingRun, TRUTH_TOPIC, analyse_ramp,
                                             analyse_tracking, load_ramp, load_tracking)
+from plant_parameters import plant_sim_setup
 
 PATH = Path(__file__).with_name('crane_reference_runs.json')
 ULP = 2.0 ** -52     # one unit in the last place, relative to 1
@@ -139,14 +139,7 @@ def _plant(run) -> tuple:
     plant parameters on top of the parameter tables' defaults."""
     values = {'model': 'crane_joint', 'lockstep_command_delay_s': run.lockstep_command_delay_s,
               **run.plant_parameters}
-    plant = PLANTS[values.pop('model')]
-    names = {spec.name for spec in plant.parameters}
-    model_values = {spec.name: spec.default for spec in plant.parameters}
-    model_values.update({k: v for k, v in values.items() if k in names})
-    sim = SIM_PARAMETERS.defaults()
-    sim.update({k: v for k, v in values.items() if k not in names})
-    config = plant.build_config(model_values)
-    return plant, config, sim
+    return plant_sim_setup(values)
 
 
 def lockstep(run, steps: int, answer, perturbation_seed: int | None = None,
