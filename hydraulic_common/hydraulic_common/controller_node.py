@@ -69,6 +69,7 @@ from hydraulic_common.output_readers import (matched_readers, reader_wait_parame
                                              unmatched_outputs)
 from hydraulic_common.parameters import ParameterTable, declare_table
 from hydraulic_common.qos import control_subscriber_qos, stream_qos, stream_subscriber_qos
+from hydraulic_common.stream_codec import create_stream_subscription
 from hydraulic_common.valve_output import ValveCommandOutput
 
 __all__ = ['ControllerNode', 'Cycle', 'INVALID_SENSOR', 'sample_key']
@@ -161,8 +162,9 @@ class ControllerNode(StoppableNode):
         # standard parameters, declared read-only here) let a launch file match them. A copy:
         # rclpy writes the overrides into the profile it is given (the shared one would carry
         # them to every later subscription of the process).
-        self._sample_subscription = self.create_subscription(
-            self.sample_type, self.sample_topic, self._on_sample_received,
+        # Decoded by our CDR codec, not rclpy's conversion (hydraulic_common.stream_codec).
+        self._sample_subscription = create_stream_subscription(
+            self, self.sample_type, self.sample_topic, self._on_sample_received,
             copy.copy(control_subscriber_qos(realtime)),
             qos_overriding_options=QoSOverridingOptions.with_default_policies(),
             event_callbacks=SubscriptionEventCallbacks(

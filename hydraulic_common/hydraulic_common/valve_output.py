@@ -22,6 +22,7 @@ from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from hydraulic_common.qos import STREAM_PUBLISHER_QOS
+from hydraulic_common.stream_codec import stream_writer
 
 __all__ = ['PLANT_GONE_ACK_TIMEOUT_S', 'ValveCommandOutput', 'command_key']
 
@@ -48,6 +49,7 @@ class ValveCommandOutput:
             ValveCommand, topic, qos,
             qos_overriding_options=QoSOverridingOptions.with_default_policies())
         self._topic = self.publisher.topic_name
+        self._publish = stream_writer(self.publisher)    # as CDR bytes (the critical write)
         self.last_sequence = 0
         self.sent = 0
 
@@ -66,7 +68,7 @@ class ValveCommandOutput:
         # the DDS write reaches every other reader.
         if LOCAL.has_sinks(self._topic, ValveCommand):
             LOCAL.deliver(self._topic, ValveCommand, message)
-        self.publisher.publish(message)
+        self._publish(message)
         self.last_sequence = sequence
         self.sent += 1
 

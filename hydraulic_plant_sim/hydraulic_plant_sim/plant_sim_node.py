@@ -33,6 +33,7 @@ from hydraulic_common.core.log_throttle import LogThrottle
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
 from hydraulic_common.qos import control_subscriber_qos, stream_qos
+from hydraulic_common.stream_codec import create_stream_subscription, stream_writer
 from hydraulic_common.core.timing_log import StepTimingLog
 from hydraulic_common.core.valve_command import CommandGate, CommandRejected
 from hydraulic_interfaces.msg import PlantStatus, ValveCommand
@@ -239,10 +240,11 @@ class PlantSimNode(StoppableNode):
         self._published_wall_s = 0.0         # monotonic time of that publication
         self._driver = driver_type(self)
         self._wall_start_s = time.monotonic()
-        command_subscription = self.create_subscription(
-            ValveCommand, VALVE_COMMAND, self._driver.on_command,
+        command_subscription = create_stream_subscription(
+            self, ValveCommand, VALVE_COMMAND, self._driver.on_command,
             control_subscriber_qos(realtime))
         self._state_topic = self._state_pub.topic_name
+        self._publish_state = stream_writer(self._state_pub)   # as CDR bytes (stream_codec)
 
         self._started = threading.Event()
         if not self._sim.start_paused:
@@ -435,7 +437,7 @@ class PlantSimNode(StoppableNode):
             self._timing.publish_sequence.append(self._step)
         if local:                                  # composed: the controller, by a call
             LOCAL.deliver(self._state_topic, state_type, message)
-        self._state_pub.publish(message)           # the critical write first
+        self._publish_state(message)               # the critical write first
         for output, extra_message, publisher in self._extra:
             if output.when_subscribed and not publisher.get_subscription_count():
                 continue

@@ -28,6 +28,7 @@ from hydraulic_interfaces.msg import (ActuatorState, CraneJointMeasurement, Forc
 from hydraulic_plant_sim.plant_sim_node import PlantSimNode
 from stewart_observer.pose_observer_node import PoseObserverNode
 from volume import volume
+from wire import as_command as _as_command
 
 _SPECIALS = [math.nan, math.inf, -math.inf, 1e308, -1e308, 0.0, -0.0, 1e-300]
 
@@ -142,7 +143,9 @@ def test_controller_callbacks_never_send_an_unsafe_current(ros_context, node_cla
     sent: list[list[float]] = []
     output = getattr(node, '_output', None)
     publisher = output.publisher if output is not None else node._publisher
-    publisher.publish = lambda message: sent.append(list(message.current))
+    # What goes on the wire: the output publishes CDR bytes (hydraulic_common.stream_codec),
+    # read back here by rclpy's own deserialisation.
+    publisher.publish = lambda data: sent.append(list(_as_command(data).current))
     on_sample = getattr(node, callback)
     try:
         for k in range(count):

@@ -25,6 +25,7 @@ from hydraulic_common.guarded_controller import (REFERENCE_TIMEOUT_ROW, guard_co
 from hydraulic_common.parameters import ParameterSpec, ParameterTable
 from hydraulic_controllers.pwm_force_controller_node import PwmForceControllerNode
 from hydraulic_interfaces.msg import ActuatorState, ForceSensorState, Reference
+from wire import as_command as _as_command
 
 LIMIT_A = 0.02
 
@@ -106,8 +107,9 @@ class Captured:
     def __init__(self, node: ControllerNode) -> None:
         self.commands: list[tuple[int, list[float]]] = []
         self.statuses: list[tuple] = []
-        node._output.publisher.publish = lambda message: self.commands.append(
-            (message.sensor_sequence, list(message.current)))
+        node._output.publisher.publish = lambda data: self.commands.append(
+            (lambda message: (message.sensor_sequence, list(message.current)))(
+                _as_command(data)))
         # The node fills one status message again each cycle: copy what matters now.
         node._status_pub.publish = lambda s: self.statuses.append(
             (s.sensor_sequence, s.strategy, s.state, list(s.command), list(s.measured),
