@@ -98,6 +98,10 @@ def main(argv: list[str] | None = None) -> int:
                         default=env('BENCH_BASELINE_DURATION_S', 20.0, positive_float))
     parser.add_argument('--priority', type=non_negative_int,
                         default=env('BENCH_REALTIME_PRIORITY', 50, non_negative_int))
+    parser.add_argument('--pin', type=non_negative_int, choices=(0, 1),
+                        default=env('BENCH_PIN_CPUS', 1, non_negative_int),
+                        help='1: plant and controller (separate) on CPUs of their own '
+                             '(HYDRAULIC_CPU_AFFINITY); 0: where the kernel puts them')
     parser.add_argument('--watchdog-trials', type=positive_int,
                         default=env('BENCH_WATCHDOG_TRIALS', 5, positive_int))
     parser.add_argument('--storm-kills', type=positive_int,
@@ -115,11 +119,14 @@ def main(argv: list[str] | None = None) -> int:
         os.environ['HYDRAULIC_REALTIME_PRIORITY'] = str(args.priority)
     else:
         os.environ.pop('HYDRAULIC_REALTIME_PRIORITY', None)
+    graph.LOOP_CPUS = graph.machine_loop_cpus() if args.pin else None
+    pinned = graph.LOOP_CPUS is not None
     started_s = time.monotonic()
     result: dict = {
         'settings': {'duration_s': args.duration, 'repeats': args.repeats,
                      'baseline_duration_s': args.baseline_duration,
                      'realtime_priority': args.priority,
+                     'loop_cpus': ','.join(graph.LOOP_CPUS) if pinned else 'unpinned',
                      'watchdog_trials': args.watchdog_trials,
                      'storm_kills': args.storm_kills,
                      'storm_kill_period_s': args.storm_kill_period,

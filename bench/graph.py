@@ -154,6 +154,34 @@ def output_paths(out_dir: Path) -> tuple[Path, Path]:
     return out_dir / 'plant_timing.npz', bag_path
 
 
+#: CPUs of the loop's two processes - the plant and the controller - when the bench pins them
+#: (``HYDRAULIC_CPU_AFFINITY``; ``--pin 0`` / BENCH_PIN_CPUS=0 leaves them to the kernel).
+#: None: not pinned. The recorder, the composed process and the baselines are never pinned:
+#: pinned, the naive loop's busy executor at SCHED_FIFO starves its own DDS threads on their
+#: one CPU (in a short bench of 2026-12-24: round trip p50 1054 us, 44.5 % stale steps; it is
+#: measured as a user would run it). Set by ``python -m bench`` (the machine needs two CPUs).
+LOOP_CPUS: tuple[str, str] | None = None
+
+
+def machine_loop_cpus() -> tuple[str, str] | None:
+    """The first two CPUs this process may use, for the loop's two processes; None with one."""
+    cpus = sorted(os.sched_getaffinity(0))
+    return (str(cpus[0]), str(cpus[1])) if len(cpus) >= 2 else None
+
+
+def loop_cpu(role: int, cpus: tuple[str, str] | None = None) -> dict[str, str]:
+    """The environment that pins the loop's process ``role`` (0: the plant, 1: the controller)
+    to its CPU of ``cpus`` (default :data:`LOOP_CPUS`); empty when not pinned."""
+    cpus = LOOP_CPUS if cpus is None else cpus
+    return {} if cpus is None else {'HYDRAULIC_CPU_AFFINITY': cpus[role]}
+
+
+def pin_prefix(role: int, cpus: tuple[str, str] | None = None) -> tuple[str, ...]:
+    """The command prefix that pins process ``role`` (:func:`loop_cpu`); () if not pinned."""
+    pins = loop_cpu(role, cpus)
+    return ('env', *(f'{name}={value}' for name, value in pins.items())) if pins else ()
+
+
 #: Prefix of a process that must run at normal priority whatever the loop's: the recorder
 #: (docs/safety.md, "On a rig": the loop's processes under SCHED_FIFO, what records or watches
 #: them below, so that a slow disk or a backlog cannot take the loop's CPU).
@@ -170,11 +198,13 @@ def start_recorder(group: ProcessGroup, probe: GraphProbe, bag_path: Path):
 
 
 def start_realtime_plant(group: ProcessGroup, timing_path: Path, duration_s: float,
-                         parameters: dict[str, object] | None = None):
-    """plant_sim in realtime mode, paused until ``~/start``, recording its timing log."""
+                         parameters: dict[str, object] | None = None,
+                         prefix: tuple[str, ...] = ()):
+    """plant_sim in realtime mode, paused until ``~/start``, recording its timing log
+    (``prefix``: e.g. :func:`pin_prefix`)."""
     return group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim', ros_args({
         'mode': 'realtime', 'start_paused': True, 'duration_s': duration_s,
-        'timing_log_path': str(timing_path), **(parameters or {})}))
+        'timing_log_path': str(timing_path), **(parameters or {})}), prefix=prefix)
 
 
 def run_graph(out_dir: Path, duration_s: float, record: bool,
@@ -208,9 +238,10 @@ def run_graph(out_dir: Path, duration_s: float, record: bool,
                                            'bag_recorder', recorder_arguments,
                                            prefix=NORMAL_PRIORITY)
                 plant = group.start('plant_sim', 'hydraulic_plant_sim', 'plant_sim',
-                                    plant_arguments)
+                                    plant_arguments, prefix=pin_prefix(0))
                 controller = group.start('force_controller', 'hydraulic_controllers',
-                                         'force_controller', controller_arguments)
+                                         'force_controller', controller_arguments,
+                                         prefix=pin_prefix(1))
                 pids = {'plant_sim': plant.process.pid,
                         'force_controller': controller.process.pid}
                 if record:

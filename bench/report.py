@@ -183,7 +183,10 @@ def format_report(result: dict) -> str:
     lines = [f'make bench: {settings["repeats"]} x {settings["duration_s"]:g} s graph runs, '
              f'baselines {settings["baseline_duration_s"]:g} s, warm-up '
              f'{settings["warmup_s"]:g} s left out, SCHED_FIFO priority '
-             f'{settings["realtime_priority"] or "off"}; {machine["cpus"]} CPUs, load '
+             f'{settings["realtime_priority"] or "off"}'
+             + (f', loop pinned to CPUs {settings["loop_cpus"]}'
+                if settings.get('loop_cpus', 'unpinned') != 'unpinned' else '')
+             + f'; {machine["cpus"]} CPUs, load '
              f'{machine["load_before"][0]:.2f} before'
              + (f', {machine["load_during"]["median"]:.2f} median during'
                 if 'load_during' in machine else ''), '']

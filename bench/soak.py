@@ -45,8 +45,8 @@ from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, VALVE_COM
 from hydraulic_scenarios.launch_free import (GraphProbe, LaunchError, ProcessGroup,
                                              child_environment, ros_args)
 
-from bench.graph import (WARMUP_S, _controller_parameters, output_paths, start_realtime_plant,
-                         start_recorder)
+from bench.graph import (WARMUP_S, _controller_parameters, machine_loop_cpus, output_paths,
+                         pin_prefix, start_realtime_plant, start_recorder)
 from bench.writer_history import anonymous_kb
 from bench.soak_analysis import (  # noqa: F401 - the names tests and users import from here
     GAP_LIMIT_S, LATE_LIMIT, RAW_FILE, RSS_GROWTH_LIMIT, STALE_LIMIT, TIMING_LOG_BYTES_PER_MS,
@@ -121,8 +121,10 @@ def run_soak(out_dir: Path, settings: SoakSettings) -> dict:
                     if settings.realtime_priority else {})
         with ProcessGroup(out_dir / 'logs', env=child_environment(loop_env)) as group:
             recorder, ready = start_recorder(group, probe, bag_path)    # normal priority
+            cpus = machine_loop_cpus() if settings.pin_cpus else None
             plant = start_realtime_plant(group, timing_path, WARMUP_S + settings.duration_s,
-                                         {'command_timeout_s': settings.command_timeout_s})
+                                         {'command_timeout_s': settings.command_timeout_s},
+                                         prefix=pin_prefix(0, cpus))
 
             # As the README advises for a rig that records: no command before both readers
             # of valve_command (the plant, the recorder) have matched the new controller.
@@ -130,7 +132,8 @@ def run_soak(out_dir: Path, settings: SoakSettings) -> dict:
 
             def start_controller(index: int):
                 return group.start(f'force_controller_{index}', 'hydraulic_controllers',
-                                   'force_controller', ros_args(controller_parameters))
+                                   'force_controller', ros_args(controller_parameters),
+                                   prefix=pin_prefix(1, cpus))
 
             controller = start_controller(0)
             probe.wait_until(
@@ -227,6 +230,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--settle', type=positive_float, default=60.0, help='[s]')
     parser.add_argument('--priority', type=non_negative_int, default=50,
                         help='SCHED_FIFO priority of plant and controller (0: normal)')
+    parser.add_argument('--pin', type=non_negative_int, choices=(0, 1), default=1,
+                        help='1: plant and controller on CPUs of their own (0: unpinned)')
     parser.add_argument('--write-docs', action='store_true',
                         help='write the summary into docs/safety.md (its soak:latest block)')
     parser.add_argument('--analyse-only', action='store_true',
@@ -247,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
                                 sample_period_s=args.sample_period,
                                 progress_period_s=args.progress_period,
                                 window_s=args.window, settle_s=args.settle,
-                                realtime_priority=args.priority)
+                                realtime_priority=args.priority, pin_cpus=args.pin)
     except ValueError as error:
         parser.error(str(error))
     _progress(f'{settings.duration_s:g} s, a controller kill every {settings.kill_period_s:g} s,'

@@ -59,12 +59,19 @@ class SoakSettings:
     #: SCHED_FIFO priority of plant_sim and the controllers (0: normal scheduling); the
     #: recorder runs at normal priority: the rig layout of docs/safety.md.
     realtime_priority: int = 50
+    #: 1: plant_sim and the controllers on CPUs of their own (``HYDRAULIC_CPU_AFFINITY``, the
+    #: first two CPUs), as docs/safety.md advises for a rig; 0: where the kernel puts them.
+    pin_cpus: int = 1
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
             if name == 'realtime_priority':
                 if not (isinstance(value, int) and 0 <= value <= 99):
                     raise ValueError(f'realtime_priority must be 0..99, got {value!r}')
+                continue
+            if name == 'pin_cpus':
+                if value not in (0, 1):
+                    raise ValueError(f'pin_cpus must be 0 or 1, got {value!r}')
                 continue
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f'{name} must be a positive number, got {value!r}')

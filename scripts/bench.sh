@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # make bench: real-time performance against baselines in one run (not part of make test).
 # Settings (environment): BENCH_DURATION_S (60), BENCH_REPEATS (3), BENCH_BASELINE_DURATION_S
-# (20), BENCH_REALTIME_PRIORITY (0 = normal scheduling), BENCH_WATCHDOG_TRIALS (5);
+# (20), BENCH_REALTIME_PRIORITY (0 = normal scheduling), BENCH_PIN_CPUS (1: plant and
+# controller on CPUs of their own), BENCH_WATCHDOG_TRIALS (5);
 # options are passed on to `python -m bench` (--help lists them).
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -18,6 +18,12 @@ controller's 1.44 ms. The service threads once had to stay at normal priority: w
 streams were reliable, their resends at real-time priority starved the recorder in a 30-min
 soak (853443 of 1.8 million samples lost). Best-effort streams have no resends.
 
+``HYDRAULIC_CPU_AFFINITY=<cpus>`` (a list as ``taskset -c`` takes it: ``1``, ``0-1``, ``0,2``)
+pins the process, and every thread it starts later, to those CPUs. With the plant and the
+controller on CPUs of their own, a message's wake-up of the other process's threads no longer
+moves them between CPUs: in paired ``bench.hop_breakdown`` runs the round trip p50 was 463 / 461
+us pinned against 533 / 550 us not (docs/performance.md). It is independent of the priority.
+
 ``HYDRAULIC_DDS_SERVICE_THREADS=normal`` keeps the service threads at normal priority,
 ``HYDRAULIC_GIL_SWITCH_INTERVAL_S=<s>`` sets the switch interval (in any process). Call this
 before ``rclpy.init``, which reads the profile. Unset, empty or 0: normal scheduling (the
@@ -36,10 +42,13 @@ from pathlib import Path
 from hydraulic_common.core.dds_transport import (PROFILE_VARIABLE, loopback_configured,
                                                  realtime_profile, service_thread_priority)
 
-__all__ = ['LOOP_SWITCH_INTERVAL_S', 'PRIORITY_VARIABLE', 'SERVICE_THREADS_VARIABLE',
-           'SWITCH_INTERVAL_VARIABLE', 'apply_realtime_priority']
+__all__ = ['AFFINITY_VARIABLE', 'LOOP_SWITCH_INTERVAL_S', 'PRIORITY_VARIABLE',
+           'SERVICE_THREADS_VARIABLE', 'SWITCH_INTERVAL_VARIABLE', 'apply_realtime_priority',
+           'parse_cpu_list']
 
 PRIORITY_VARIABLE = 'HYDRAULIC_REALTIME_PRIORITY'
+#: CPUs the process is pinned to (``taskset -c`` syntax); unset or empty: wherever the kernel says.
+AFFINITY_VARIABLE = 'HYDRAULIC_CPU_AFFINITY'
 #: ``normal``: Fast DDS's service threads at normal priority (default under SCHED_FIFO: P - 10).
 SERVICE_THREADS_VARIABLE = 'HYDRAULIC_DDS_SERVICE_THREADS'
 #: [s] CPython's GIL switch interval for the process (``sys.setswitchinterval``; 0.005 by
@@ -66,12 +75,47 @@ def _apply_switch_interval(environ, realtime: bool) -> str:
     return f'GIL switch interval {interval_s:g} s'
 
 
+def parse_cpu_list(text: str) -> set[int]:
+    """The CPUs of a list as ``taskset -c`` takes it (``'1'``, ``'0-1'``, ``'0,2-3'``).
+
+    Raises
+    ------
+    ValueError
+        If ``text`` is not such a list (empty, a reversed range, a negative or non-integer
+        entry).
+    """
+    cpus: set[int] = set()
+    for part in text.split(','):
+        first, _dash, last = part.strip().partition('-')
+        if not first.isdigit() or (_dash and not last.isdigit()):
+            raise ValueError(f'{text!r} is not a CPU list such as 1, 0-1 or 0,2')
+        low, high = int(first), int(last) if _dash else int(first)
+        if high < low:
+            raise ValueError(f'{text!r}: the range {part.strip()} is reversed')
+        cpus.update(range(low, high + 1))
+    return cpus
+
+
+def _apply_affinity(environ) -> str:
+    text = environ.get(AFFINITY_VARIABLE, '').strip()
+    if not text:
+        return ''
+    try:
+        cpus = parse_cpu_list(text)
+        os.sched_setaffinity(0, cpus)
+    except ValueError as error:
+        return f'{AFFINITY_VARIABLE}: {error}: not pinned'
+    except OSError as error:
+        return f'{AFFINITY_VARIABLE}={text!r} refused ({error.strerror}): not pinned'
+    return 'CPU ' + ','.join(str(cpu) for cpu in sorted(os.sched_getaffinity(0)))
+
+
 def apply_realtime_priority(environ=os.environ) -> str:
-    """Apply the priority (and GIL switch interval) ``environ`` asks for; return what was
-    done ('' if nothing asked)."""
+    """Apply the priority, GIL switch interval and CPU affinity ``environ`` asks for; return
+    what was done ('' if nothing asked)."""
     done = _apply_priority(environ)
     switch = _apply_switch_interval(environ, done.startswith('SCHED_FIFO priority'))
-    return '; '.join(part for part in (done, switch) if part)
+    return '; '.join(part for part in (done, switch, _apply_affinity(environ)) if part)
 
 
 def _apply_priority(environ) -> str:
