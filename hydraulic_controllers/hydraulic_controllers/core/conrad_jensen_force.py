@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -288,11 +289,33 @@ class ConradJensenForceController:
     def current_limit_a(self) -> float:
         return self.force_feedback.config.current_limit_a
 
+    # The observer's state is three Python floats, and :meth:`update` works on the design's
+    # gains as floats (:class:`_StepGains`): with numpy arrays of three the step cost 56 us on
+    # this machine, most of it in numpy's per-call overhead, against 12 us (docs/performance.md).
+    @property
+    def x_bar(self) -> np.ndarray:
+        """The observer's prediction, a (3, 1) column in design units (a copy)."""
+        return np.array(self._x_bar).reshape(3, 1)
+
+    @x_bar.setter
+    def x_bar(self, value) -> None:
+        self._x_bar = [float(v) for v in np.asarray(value, dtype=float).ravel()]
+
+    @property
+    def x_hat(self) -> np.ndarray:
+        """The current estimate, a (3, 1) column in design units (a copy)."""
+        return np.array(self._x_hat).reshape(3, 1)
+
+    @x_hat.setter
+    def x_hat(self, value) -> None:
+        self._x_hat = [float(v) for v in np.asarray(value, dtype=float).ravel()]
+
     def reset(self) -> None:
-        self.x_bar = np.zeros((3, 1))        # observer prediction (design units)
-        self.x_hat = np.zeros((3, 1))        # current estimate (design units)
+        self._x_bar = [0.0, 0.0, 0.0]         # observer prediction (design units)
+        self._x_hat = [0.0, 0.0, 0.0]         # current estimate (design units)
         self.previous_feedback = 0.0          # u[k-1] without feed-forward [mA]
         self.costate = 0.0                    # z [N s]
+        self._gains: _StepGains | None = None  # of self.design, built at the first step
         self.force_feedback.reset()
         self.last_current_a = 0.0
         self.last_feedforward_a = 0.0
@@ -307,12 +330,12 @@ class ConradJensenForceController:
         pre-outage prediction. The law's memory of its own output (u[k-1], the co-state or
         integral that reproduces the last command) is set to what was really applied, 0 A.
         """
-        rest = np.zeros((3, 1))
+        rest = [0.0, 0.0, 0.0]
         gain = float(self.design.C[0, 2])
         if math.isfinite(force_n) and gain != 0.0:
-            rest[2, 0] = force_n / gain
-        self.x_bar = rest
-        self.x_hat = rest.copy()
+            rest[2] = force_n / gain
+        self._x_bar = rest
+        self._x_hat = list(rest)
         self.previous_feedback = 0.0
         self.last_current_a = 0.0
         self.last_feedforward_a = 0.0
@@ -357,7 +380,7 @@ class ConradJensenForceController:
                     feedback_a - config.proportional_gain_a_per_n * self._last_error_n
 
     def _x_hat_si(self) -> np.ndarray:
-        return self.x_hat.ravel() / _SCALING.state
+        return np.array(self._x_hat) / _SCALING.state
 
     def feedforward_current(self, rod_velocity_m_s: float, load_pressure_pa: float) -> float:
         """The current whose valve flow matches the rod's displacement flow a dv/dt [A]."""
@@ -376,20 +399,30 @@ class ConradJensenForceController:
                load_pressure_pa: float = 0.0) -> float:
         """Valve current [A] answering one sample (force [N], rod velocity [m/s], pm [Pa])."""
         design = self.design
+        gains = self._gains
+        if gains is None or gains.design is not design:
+            gains = self._gains = _StepGains.of(design)
         period_s = design.spec.sample_period_s
         # Current estimator: correct the prediction with the new measurement.
-        innovation = force_n - float((design.C @ self.x_bar)[0, 0])
-        self.x_hat = self.x_bar + _observer_column(design) * innovation
+        c0, c1, c2 = gains.C
+        b0, b1, b2 = self._x_bar
+        innovation = force_n - (c0 * b0 + c1 * b1 + c2 * b2)
+        m0, m1, m2 = gains.M
+        x0, x1, x2 = b0 + m0 * innovation, b1 + m1 * innovation, b2 + m2 * innovation
+        self._x_hat = [x0, x1, x2]
         error = reference_n - force_n
         strategy = self.strategy
         if strategy in _USES_STATE_FEEDBACK:
-            x_si = self._x_hat_si()
+            s0, s1, s2 = gains.scale
+            x0_si, x1_si, x2_si = x0 / s0, x1 / s1, x2 / s2
             previous_a = self.previous_feedback * self._unit
             if strategy in _USES_COSTATE:
-                feedback_a = -float(design.costate_state_gain @ x_si) - \
+                l0, l1, l2 = gains.costate_state_gain
+                feedback_a = -(l0 * x0_si + l1 * x1_si + l2 * x2_si) - \
                     design.costate_delay_gain * previous_a + design.costate_gain * self.costate
             else:
-                feedback_a = -float(design.state_gain @ x_si) - \
+                l0, l1, l2 = gains.state_gain
+                feedback_a = -(l0 * x0_si + l1 * x1_si + l2 * x2_si) - \
                     design.delay_gain * previous_a + design.reference_gain * reference_n
         else:
             feedback_a = self.force_feedback.update(reference_n, force_n, period_s)
@@ -397,7 +430,8 @@ class ConradJensenForceController:
             if strategy in _USES_FEEDFORWARD else 0.0
         limit = self.current_limit_a
         wanted_a = feedback_a + feedforward_a
-        if not (math.isfinite(wanted_a) and np.all(np.isfinite(self.x_hat))):
+        if not (math.isfinite(wanted_a) and math.isfinite(x0) and math.isfinite(x1)
+                and math.isfinite(x2)):
             # Finite but absurd inputs (1e300 N) can overflow the observer; a NaN would then
             # stay in its state for good and min/max below would turn it into +-limit. Start
             # over from rest instead and command 0 A.
@@ -409,13 +443,37 @@ class ConradJensenForceController:
             self.costate += period_s * error
         # The observer is driven by the command without its feed-forward part (paper, Fig. 4).
         applied_feedback_ma = (current_a - feedforward_a) / self._unit
-        self.x_bar = design.Ad @ self.x_hat + design.B0 * applied_feedback_ma + \
-            design.B1 * self.previous_feedback
+        previous_ma = self.previous_feedback
+        self._x_bar = [a0 * x0 + a1 * x1 + a2 * x2 + p * applied_feedback_ma + q * previous_ma
+                       for (a0, a1, a2), p, q in gains.rows]
         self.previous_feedback = applied_feedback_ma
         self.last_current_a = current_a
         self.last_feedforward_a = feedforward_a
         self._last_error_n = error
         return current_a
+
+
+class _StepGains(NamedTuple):
+    """What :meth:`ConradJensenForceController.update` needs of a design, as Python floats."""
+
+    design: ForceControlDesign
+    C: tuple[float, float, float]                  # output row, design units
+    M: tuple[float, float, float]                  # observer column, design units
+    scale: tuple[float, float, float]              # design unit per SI unit of each state
+    state_gain: tuple[float, float, float]         # L [SI]
+    costate_state_gain: tuple[float, float, float]
+    rows: tuple                                    # ((Ad row), B0, B1) per state
+
+    @classmethod
+    def of(cls, design: ForceControlDesign) -> '_StepGains':
+        def floats(values) -> tuple:
+            return tuple(float(v) for v in np.asarray(values, dtype=float).ravel())
+        Ad, B0, B1 = (np.asarray(m, dtype=float) for m in (design.Ad, design.B0, design.B1))
+        return cls(design, floats(design.C), floats(_observer_column(design)),
+                   floats(_SCALING.state), floats(design.state_gain),
+                   floats(design.costate_state_gain),
+                   tuple((floats(Ad[i]), float(B0.ravel()[i]), float(B1.ravel()[i]))
+                         for i in range(3)))
 
 
 def _observer_column(design: ForceControlDesign) -> np.ndarray:
