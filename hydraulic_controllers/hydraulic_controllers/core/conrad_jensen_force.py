@@ -116,6 +116,22 @@ class ForceControlSpec:
                               f'got {self.command_delay_s}')
 
 
+class _StateColumn:
+    """A (3, 1) column in design units (a copy) of three floats kept in attribute ``slot``."""
+
+    def __init__(self, slot: str, what: str) -> None:
+        self.slot = slot
+        self.__doc__ = f'{what.capitalize()}, a (3, 1) column in design units (a copy).'
+
+    def __get__(self, instance, owner=None):
+        if instance is None:
+            return self
+        return np.array(getattr(instance, self.slot)).reshape(3, 1)
+
+    def __set__(self, instance, value) -> None:
+        setattr(instance, self.slot, [float(v) for v in np.asarray(value, dtype=float).ravel()])
+
+
 @dataclass(frozen=True)
 class ForceControlDesign:
     """Gains in SI (current in A), and the closed-loop eigenvalues they achieve."""
@@ -292,23 +308,8 @@ class ConradJensenForceController:
     # The observer's state is three Python floats, and :meth:`update` works on the design's
     # gains as floats (:class:`_StepGains`): with numpy arrays of three the step cost 56 us on
     # this machine, most of it in numpy's per-call overhead, against 12 us (docs/performance.md).
-    @property
-    def x_bar(self) -> np.ndarray:
-        """The observer's prediction, a (3, 1) column in design units (a copy)."""
-        return np.array(self._x_bar).reshape(3, 1)
-
-    @x_bar.setter
-    def x_bar(self, value) -> None:
-        self._x_bar = [float(v) for v in np.asarray(value, dtype=float).ravel()]
-
-    @property
-    def x_hat(self) -> np.ndarray:
-        """The current estimate, a (3, 1) column in design units (a copy)."""
-        return np.array(self._x_hat).reshape(3, 1)
-
-    @x_hat.setter
-    def x_hat(self, value) -> None:
-        self._x_hat = [float(v) for v in np.asarray(value, dtype=float).ravel()]
+    x_bar = _StateColumn('_x_bar', "the observer's prediction")
+    x_hat = _StateColumn('_x_hat', 'the current estimate')
 
     def reset(self) -> None:
         self._x_bar = [0.0, 0.0, 0.0]         # observer prediction (design units)
