@@ -41,7 +41,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
-from ament_index_python.packages import get_package_share_directory
+from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, VALVE_COMMAND
 from hydraulic_common.node_runtime import StoppableNode, run_node
 from hydraulic_common.parameters import ParameterSpec, ParameterTable, declare_table
@@ -54,7 +54,7 @@ from std_msgs.msg import Bool
 
 # The writing side only (the package's lazy names would do too; these say so).
 from hydraulic_recording.bag.errors import BagError
-from hydraulic_recording.bag.message_types import register_type
+from hydraulic_recording.bag.message_types import full_definition, register_type
 from hydraulic_recording.bag.writer import STORAGES, BagSink
 
 __all__ = ['BagRecorderNode', 'RECORDER_PARAMETERS', 'offered_qos', 'request_qos', 'main']
@@ -92,10 +92,18 @@ def _build_config(values: Mapping[str, Any]) -> RecorderConfig:
                           float(values['flush_period_s']), float(values['missing_topic_report_s']))
 
 
+def _read_msg(package: str, name: str) -> str:
+    """``<share of package>/msg/<name>.msg`` (``LookupError`` for an unknown package)."""
+    try:
+        share = get_package_share_directory(package)
+    except PackageNotFoundError as error:
+        raise LookupError(str(error)) from None
+    return (Path(share) / 'msg' / f'{name}.msg').read_text()
+
+
 def _message_definition(msgtype: str) -> str:
-    package, kind, name = msgtype.split('/')
-    path = Path(get_package_share_directory(package)) / kind / f'{name}.msg'
-    return path.read_text()
+    package, _kind, name = msgtype.split('/')
+    return _read_msg(package, name)
 
 
 def _qos_time(duration) -> QosTime:
@@ -222,7 +230,13 @@ class BagRecorderNode(StoppableNode):
     def _subscribe(self, topic: str, msgtype: str, offers: list[QoSProfile]) -> None:
         message_class = _message_class(msgtype)
         register_type(self._sink.typestore, msgtype, _message_definition)
-        handle = self._sink.add_topic(topic, msgtype, [offered_qos(o) for o in offers])
+        # The .msg text with its comments (units), as rosbag2 stores it; a type without .msg
+        # files (an .idl-only package) gets the typestore's definition instead.
+        try:
+            msgdef = full_definition(msgtype, _read_msg)
+        except BagError:
+            msgdef = None
+        handle = self._sink.add_topic(topic, msgtype, [offered_qos(o) for o in offers], msgdef)
         self._handles[topic] = handle
         clock = self.get_clock()
         stamped = _starts_with_header(message_class)

@@ -31,7 +31,7 @@ def fitted(name: str):
 @pytest.mark.parametrize('name', sorted(FREQUENCY_HZ))
 def test_sample_bag_is_small_and_holds_the_identification_topics(name):
     bag = BAGS / name
-    assert sum(path.stat().st_size for path in bag.iterdir()) < 3_000_000
+    assert sum(path.stat().st_size for path in bag.iterdir()) < 3_500_000
     data = loaded(name)                  # both topics present, with the expected types
     duration_s = INDEX[name]['run']['duration_s']
     assert len(data.command) == round(duration_s * 1000) + 1     # complete: every answer

@@ -152,9 +152,11 @@ def test_the_shipped_bag_s_offers_are_read_and_adapted() -> None:
         start_ns = bag.start_ns
     finally:
         bag.close()
-    assert offers == [RELIABLE_VOLATILE] and start_ns == 0
+    # A lockstep run's stream: reliable, transient local (the live publishers' offer).
+    assert offers == [QosSpec(**{**RELIABLE_VOLATILE.__dict__, 'durability': 1})]
+    assert start_ns == 0
     qos, _ = adapt_offer_to_recorded_offers('/actuator_state', offers)
-    assert (qos.history, qos.depth, qos.reliability, qos.durability) == (1, 10, 1, 2)
+    assert (qos.history, qos.depth, qos.reliability, qos.durability) == (1, 10, 1, 1)
 
 
 def test_qos_overrides_file_as_rosbag2_reads_it() -> None:

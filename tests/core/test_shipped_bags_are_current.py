@@ -1,6 +1,8 @@
-"""Every bag shipped in bags/ matches the current interfaces: its recorded type hashes are
-those of today's message definitions, and every message decodes with them, to the end of its
-payload. Regenerate with scripts/make_sample_bags.sh when an interface changes."""
+"""Every bag shipped in bags/ matches the current interfaces and the live graph: its recorded
+type hashes are those of today's message definitions, every message decodes with them to the
+end of its payload, each schema is today's ``.msg`` text as rosbag2 stores it (comments
+included), and each topic's recorded QoS is what its lockstep publishers offer. Regenerate with
+scripts/make_sample_bags.sh when an interface or a QoS changes."""
 
 from __future__ import annotations
 
@@ -11,7 +13,11 @@ from bag_corpus import repo_definition
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
-from hydraulic_recording.bag import default_typestore, register_type, verify_mcap
+from ament_index_python.packages import get_package_share_directory
+from hydraulic_recording.bag import default_typestore, full_definition, register_type, verify_mcap
+from ruamel.yaml import YAML
+
+REPO = Path(__file__).resolve().parents[2]
 
 BAGS = sorted(path.parent for path in
               (Path(__file__).resolve().parents[2] / 'bags').glob('*/metadata.yaml'))
@@ -33,7 +39,7 @@ def test_there_are_shipped_bags():
 def test_shipped_bag_is_a_small_verified_chunk_compressed_mcap(bag):
     [storage] = [p for p in bag.iterdir() if p.name != 'metadata.yaml']
     assert storage.suffix == '.mcap'
-    assert storage.stat().st_size < 3_000_000
+    assert storage.stat().st_size < 3_500_000
     assert verify_mcap(storage).chunks >= 1
     with storage.open('rb') as stream:
         summary = make_reader(stream).get_summary()
@@ -67,3 +73,35 @@ def test_every_message_of_a_shipped_bag_decodes_with_the_current_types(bag):
             counts[connection.topic] = counts.get(connection.topic, 0) + 1
         assert counts == {c.topic: c.msgcount for c in reader.connections}
         assert all(counts.values())
+
+
+def _read_msg(package: str, name: str) -> str:
+    """Today's .msg text: ours from the source tree, the standard types' from the install."""
+    if package == 'hydraulic_interfaces':
+        return (REPO / package / 'msg' / f'{name}.msg').read_text()
+    return (Path(get_package_share_directory(package)) / 'msg' / f'{name}.msg').read_text()
+
+
+@pytest.mark.parametrize('bag', BAGS, ids=lambda bag: bag.name)
+def test_shipped_bag_schemas_are_today_s_msg_text_as_rosbag2_stores_it(bag):
+    [storage] = [p for p in bag.iterdir() if p.name != 'metadata.yaml']
+    with storage.open('rb') as stream:
+        schemas = make_reader(stream).get_summary().schemas.values()
+    assert schemas
+    for schema in schemas:
+        assert schema.encoding == 'ros2msg', schema.name
+        assert schema.data.decode() == full_definition(schema.name, _read_msg), schema.name
+
+
+@pytest.mark.parametrize('bag', BAGS, ids=lambda bag: bag.name)
+def test_shipped_bag_qos_is_what_the_lockstep_publishers_offer(bag):
+    """A lockstep run's streams and latched topics are all reliable and transient local
+    (``hydraulic_common.qos``: ``stream_qos(realtime=False)``, ``LATCHED_QOS``; what the
+    nodes offer by their clock is pinned in tests/node/test_stream_qos_by_clock.py)."""
+    live = {('reliable', 'transient_local')}
+    info = YAML(typ='safe').load((bag / 'metadata.yaml').read_text())
+    for entry in info['rosbag2_bagfile_information']['topics_with_message_count']:
+        topic = entry['topic_metadata']
+        offered = topic['offered_qos_profiles']
+        assert offered, topic['name']
+        assert {(q['reliability'], q['durability']) for q in offered} == live, topic['name']

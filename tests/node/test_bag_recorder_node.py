@@ -82,6 +82,39 @@ def test_messages_from_before_the_start_are_recorded_once_with_their_qos(
         ('reliable', 'transient_local')]
 
 
+def test_the_bag_stores_each_type_s_msg_text_with_its_comments_as_rosbag2(
+        ros_context, ros_executor, spin_until, tmp_path):
+    import rclpy
+    from ament_index_python.packages import get_package_share_directory
+    from mcap.reader import make_reader
+
+    from hydraulic_interfaces.msg import ValveCommand
+    from hydraulic_recording.bag import full_definition
+
+    def read_msg(package: str, name: str) -> str:
+        return (Path(get_package_share_directory(package)) / 'msg' / f'{name}.msg').read_text()
+
+    publisher_node = rclpy.create_node('recorder_test_publisher', context=ros_context)
+    commands = publisher_node.create_publisher(ValveCommand, STREAM, STREAM_PUBLISHER_QOS)
+    bag = tmp_path / 'bag'
+    with _recording(ros_executor, ros_context, publisher_node, bag, [STREAM]) as recorder:
+        assert spin_until(lambda: recorder._ready), 'recorder not ready'
+        commands.publish(ValveCommand(current=[0.5]))
+        assert spin_until(lambda: recorder._sink.counts[0].written == 1)
+        recorder.on_shutdown()
+    [storage] = bag.glob('*.mcap')
+    with storage.open('rb') as stream:
+        schemas = {s.name: s for s in make_reader(stream).get_summary().schemas.values()}
+    schema = schemas['hydraulic_interfaces/msg/ValveCommand']
+    assert schema.encoding == 'ros2msg'
+    text = schema.data.decode()
+    assert text == full_definition('hydraulic_interfaces/msg/ValveCommand', read_msg)
+    assert text.startswith(read_msg('hydraulic_interfaces', 'ValveCommand'))
+    assert '# per-valve drive current in `unit` ([A] or [1])' in text
+    assert '\nMSG: std_msgs/Header\n' in text and '\nMSG: builtin_interfaces/Time\n' in text
+    assert [m.current[0] for m in read_bag(bag, [STREAM]).messages[STREAM]] == [0.5]
+
+
 def test_the_request_matches_every_publisher_as_ros2_bag_record_does():
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)

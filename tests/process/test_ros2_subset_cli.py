@@ -242,7 +242,7 @@ def test_param_list_describe_and_a_missing_name_or_node(graph) -> None:
     assert '    Read only: true' in read_only.stdout.splitlines(), read_only
     missing = ros2('param', 'get', '/force_controller', 'no_such_parameter', *NODE_WAIT)
     assert (missing.returncode, missing.stderr.strip()) == (1, 'Parameter not set')
-    no_node = ros2('param', 'get', '/no_such_node', 'x')
+    no_node = ros2('param', 'get', '/no_such_node', 'x', '--timeout', '1')
     assert (no_node.returncode, no_node.stderr.strip()) == (1, 'Node not found')
 
 
@@ -282,6 +282,13 @@ def test_service_list_shows_the_plant_s_start_service_with_its_type(graph) -> No
     assert '/plant_sim/start [std_srvs/srv/Trigger]' in result.stdout.splitlines(), result
     plain = ros2_until(lambda r: '/plant_sim/start' in r.stdout, 'service', 'list')
     assert '/plant_sim/start' in plain.stdout.splitlines()
+
+
+def test_service_type_prints_the_type_or_exits_1(graph) -> None:
+    result = ros2_until(lambda r: r.returncode == 0, 'service', 'type', '/plant_sim/start')
+    assert (result.returncode, result.stdout) == (0, 'std_srvs/srv/Trigger\n'), result
+    missing = ros2('service', 'type', '/no/such/service')
+    assert (missing.returncode, missing.stdout, missing.stderr) == (1, '', '')
 
 
 def test_service_call_trigger_starts_the_paused_plant(graph) -> None:
@@ -344,6 +351,13 @@ def test_topic_echo_once_prints_one_message_as_yaml(graph) -> None:
                        '--once', '--field', 'current')
     # A field that is no message is printed as Python prints it, as ros2topic does.
     assert field.stdout.startswith("array('d', [") and field.stdout.endswith('])\n---\n'), field
+    csv = ros2_until(lambda r: r.returncode == 0, 'topic', 'echo', '/actuator_state', '--once',
+                     '--csv')
+    cells = csv.stdout.rstrip('\n').split(',')
+    # stamp sec, nanosec, frame_id, sequence, six floats, command_timed_out, limits_active
+    assert csv.stdout.count('\n') == 1 and len(cells) == 12, csv
+    assert int(cells[3]) >= 0 and all(float(cell) == float(cell) for cell in cells[4:10])
+    assert cells[10] in ('True', 'False') and int(cells[11]) >= 0
 
 
 def test_topic_hz_prints_the_rate_statistics(graph) -> None:
@@ -429,6 +443,25 @@ def test_interface_show_prints_the_msg_file_with_nested_types_expanded() -> None
     assert '---' in service.stdout.splitlines() and '\tfloat64 gain' in service.stdout
     unknown = ros2('interface', 'show', 'hydraulic_interfaces/msg/NoSuchMessage')
     assert unknown.returncode == 1 and 'Could not find the interface' in unknown.stderr
+
+
+def test_interface_list_package_and_packages_read_the_ament_index() -> None:
+    ours = sorted(f'hydraulic_interfaces/msg/{path.stem}'
+                  for path in (REPO / 'hydraulic_interfaces' / 'msg').glob('*.msg'))
+    package = ros2('interface', 'package', 'hydraulic_interfaces', '-m')
+    assert package.returncode == 0, package
+    assert package.stdout.splitlines() == ours
+    listing = ros2('interface', 'list').stdout.splitlines()
+    assert listing.index('Messages:') < listing.index('Services:') < listing.index('Actions:')
+    assert '    std_msgs/msg/Header' in listing and '    std_srvs/srv/Trigger' in listing
+    assert all(f'    {name}' in listing for name in ours)
+    services = ros2('interface', 'list', '--only-srvs').stdout.splitlines()
+    assert services[0] == 'Services:' and '    std_srvs/srv/Trigger' in services
+    assert not any('/msg/' in line for line in services)
+    packages = ros2('interface', 'packages').stdout.splitlines()
+    assert packages == sorted(packages) and {'hydraulic_interfaces', 'std_msgs'} <= set(packages)
+    unknown = ros2('interface', 'package', 'no_such_package')
+    assert (unknown.returncode, unknown.stderr) == (1, "Unknown package 'no_such_package'\n")
 
 
 def test_bag_info_prints_rosbag2_s_layout() -> None:

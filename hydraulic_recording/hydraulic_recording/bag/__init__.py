@@ -29,6 +29,7 @@ _HOMES = {
     'BagError': 'errors', 'reports_bag_errors': 'errors',
     'COUNTS_FILE': 'layout',
     'default_typestore': 'message_types', 'register_type': 'message_types',
+    'full_definition': 'message_types',
     'STORAGES': 'writer', 'BagSink': 'writer', 'TopicCount': 'writer', 'McapBagWriter': 'writer',
     'DamagedChunk': 'verify', 'McapCheck': 'verify', 'verify_mcap': 'verify',
     'BagContents': 'reader', 'read_bag': 'reader', 'read_messages': 'reader',

@@ -297,19 +297,24 @@ class BagSink:
         self._write_counts(complete=False)
 
     def add_topic(self, topic: str, msgtype: str,
-                  offered_qos_profiles: Sequence[Qos] = ()) -> int:
+                  offered_qos_profiles: Sequence[Qos] = (), msgdef: str | None = None) -> int:
         """Register a topic; returns the handle for :meth:`write`.
 
         ``offered_qos_profiles``: the QoS of the topic's publishers (``metadata.yaml`` and the
         MCAP channel carry them, as rosbag2 does, so that a player can offer the same).
+        ``msgdef``: the definition to store (the recorder gives rosbag2's, ``.msg`` comments
+        included: :func:`~hydraulic_recording.bag.message_types.full_definition`); None: the
+        one the typestore generates, without comments.
         """
-        if self._mcap is not None:
+        if msgdef is None:
             msgdef, _ = self.typestore.generate_msgdef(msgtype, ros_version=2)
-            connection = self._mcap.add_connection(topic, msgtype, msgdef,
-                                                   self.typestore.hash_rihs01(msgtype),
+        rihs01 = self.typestore.hash_rihs01(msgtype)
+        if self._mcap is not None:
+            connection = self._mcap.add_connection(topic, msgtype, msgdef, rihs01,
                                                    offered_qos_profiles)
         else:
-            connection = self._writer.add_connection(topic, msgtype, typestore=self.typestore,
+            connection = self._writer.add_connection(topic, msgtype, msgdef=msgdef,
+                                                     rihs01=rihs01,
                                                      offered_qos_profiles=offered_qos_profiles)
         self._connections.append(connection)
         self.counts.append(TopicCount(topic, msgtype))

@@ -1,6 +1,7 @@
-"""``ros2 interface show TYPE``: the ``.msg``/``.srv`` text, nested types expanded below
-their field with one tab more, as ros2interface prints it (comments of nested types left out
-unless ``--all-comments``)."""
+"""``ros2 interface``: ``show TYPE`` (the ``.msg``/``.srv`` text, nested types expanded below
+their field with one tab more, as ros2interface prints it; comments of nested types left out
+unless ``--all-comments``), and ``list``, ``package PKG``, ``packages`` (the interfaces the
+ament index's ``rosidl_interfaces`` resource names, as rosidl_runtime_py reads it)."""
 
 import argparse
 import os
@@ -8,7 +9,13 @@ import sys
 
 __all__ = ['VERBS', 'add_arguments', 'interface_path']
 
-VERBS = {'show': 'Output the interface definition'}
+VERBS = {'list': 'List all interface types available',
+         'package': 'Output a list of available interface types within one package',
+         'packages': 'Output a list of packages which contain msgs and srvs',
+         'show': 'Output the interface definition'}
+KINDS = (('msg', 'Messages', '-m', '--only-msgs', 'message'),
+         ('srv', 'Services', '-s', '--only-srvs', 'service'),
+         ('action', 'Actions', '-a', '--only-actions', 'action'))
 
 SEPARATORS = ('---',)
 
@@ -25,6 +32,80 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      "'example_interfaces/msg/String'). Passing '-' reads the argument from "
                      'stdin.')
     sub.set_defaults(main=show_main)
+
+    sub = verbs.add_parser('list', help=VERBS['list'], description=VERBS['list'])
+    _add_only_flags(sub)
+    sub.set_defaults(main=list_main)
+    sub = verbs.add_parser('package', help=VERBS['package'], description=VERBS['package'])
+    _add_only_flags(sub)
+    sub.add_argument('package_name', help="Name of the ROS package (e.g. 'example_interfaces')")
+    sub.set_defaults(main=package_main)
+    sub = verbs.add_parser('packages', help=VERBS['packages'], description=VERBS['packages'])
+    _add_only_flags(sub, packages=True)
+    sub.set_defaults(main=packages_main)
+
+
+def _add_only_flags(parser: argparse.ArgumentParser, packages: bool = False) -> None:
+    """ros2interface's -m/-s/-a (``packages``: -m/-s, which filter packages, not types)."""
+    for kind, _title, short, long, word in (KINDS[:2] if packages else KINDS):
+        text = (f'Only list packages that generate {word}s' if packages
+                else f'Print out only the {word} types')
+        parser.add_argument(short, long, dest=f'only_{kind}', action='store_true', help=text)
+
+
+def interfaces(packages=None) -> dict[str, list[str]]:
+    """``{package: ['msg/Name', 'srv/Name', ...]}`` (sorted) of ``packages`` (default: every
+    package the ament index lists with interfaces); ``LookupError`` for an unknown package."""
+    from ament_index_python import get_resource, get_resources, has_resource
+
+    out = {}
+    for package in sorted(get_resources('rosidl_interfaces') if packages is None else packages):
+        if not has_resource('packages', package):
+            raise LookupError(f"Unknown package '{package}'")
+        try:
+            content, _path = get_resource('rosidl_interfaces', package)
+        except LookupError:
+            out[package] = []
+            continue
+        out[package] = sorted({line.rsplit('.', 1)[0] for line in content.splitlines()
+                               if '/' in line and '_' not in line.rsplit('/', 1)[-1]})
+    return out
+
+
+def _wanted(args: argparse.Namespace, kinds=KINDS) -> list[str]:
+    chosen = [kind for kind, *_rest in kinds if getattr(args, f'only_{kind}', False)]
+    return chosen or [kind for kind, *_rest in kinds]
+
+
+def list_main(args: argparse.Namespace) -> None:
+    found = interfaces()
+    for kind, title, *_rest in KINDS:
+        if kind in _wanted(args):
+            print(f'{title}:')
+            for package, names in found.items():
+                for name in names:
+                    if name.startswith(kind + '/'):
+                        print(f'    {package}/{name}')
+
+
+def package_main(args: argparse.Namespace) -> str | None:
+    try:
+        found = interfaces([args.package_name])
+    except LookupError as error:
+        return str(error)
+    wanted = _wanted(args)
+    for package, names in found.items():
+        for name in names:
+            if name.split('/', 1)[0] in wanted:
+                print(f'{package}/{name}')
+    return None
+
+
+def packages_main(args: argparse.Namespace) -> None:
+    wanted = _wanted(args, KINDS[:2]) if (args.only_msg or args.only_srv) else None
+    for package, names in interfaces().items():
+        if wanted is None or any(name.split('/', 1)[0] in wanted for name in names):
+            print(package)
 
 
 def interface_path(name: str) -> str:

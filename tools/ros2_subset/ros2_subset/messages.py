@@ -1,7 +1,8 @@
 """Messages <-> YAML as rosidl_runtime_py does it (not on PyPI): what echo, pub and call need.
 
 ``message_to_yaml`` gives ``ros2 topic echo``'s layout: fields in ``.msg`` order, block style,
-sequences and strings longer than ``truncate_length`` cut with a ``'...'`` entry.
+sequences and strings longer than ``truncate_length`` cut with a ``'...'`` entry;
+``message_to_csv`` its ``--csv`` line (every field, nested ones flattened, comma-separated).
 ``set_message_fields`` fills a message or request from the YAML dict that ``ros2 topic pub`` and
 ``ros2 service call`` take.
 """
@@ -12,7 +13,7 @@ import sys
 from collections import OrderedDict
 from functools import partial
 
-__all__ = ['message_to_ordereddict', 'message_to_yaml', 'set_message_fields',
+__all__ = ['message_to_csv', 'message_to_ordereddict', 'message_to_yaml', 'set_message_fields',
            'check_message_fields']
 
 DEFAULT_TRUNCATE_LENGTH = 128
@@ -77,6 +78,38 @@ def message_to_ordereddict(message, truncate_length=None, no_arr=False, no_str=F
         (name, _convert(getattr(message, name, None), field_type, truncate_length, no_arr,
                         no_str))
         for name, field_type in zip(fields, message.SLOT_TYPES))
+
+
+def _csv_value(value, field_type=None, truncate_length=None, no_arr=False, no_str=False) -> str:
+    import numpy
+
+    options = {'truncate_length': truncate_length, 'no_arr': no_arr, 'no_str': no_str}
+    if isinstance(value, (list, tuple, array.array, numpy.ndarray)):
+        if no_arr and field_type is not None:
+            return _abbreviated_array(value, field_type)
+        cells = []
+        for index, item in enumerate(value):
+            if truncate_length is not None and index >= truncate_length:
+                cells.append('...')
+                break
+            cells.append(_csv_value(item, **options))
+        return ','.join(cells)
+    if isinstance(value, (bool, bytes, float, int, str, numpy.number)):
+        if no_str and isinstance(value, str):
+            value = f'<string length: <{len(value)}>>'
+        elif isinstance(value, (bytes, str)) and truncate_length is not None \
+                and len(value) > truncate_length:
+            value = value[:truncate_length] + (b'...' if isinstance(value, bytes) else '...')
+        return str(value)
+    return message_to_csv(value, **options)
+
+
+def message_to_csv(message, truncate_length=None, no_arr=False, no_str=False) -> str:
+    """``ros2 topic echo --csv``'s line for ``message``: every field in ``.msg`` order, nested
+    messages and arrays flattened, as rosidl_runtime_py's ``message_to_csv`` writes it."""
+    return ','.join(
+        _csv_value(getattr(message, name), field_type, truncate_length, no_arr, no_str)
+        for name, field_type in zip(message.get_fields_and_field_types(), message.SLOT_TYPES))
 
 
 def _represent_ordereddict(dumper, data):

@@ -1,4 +1,4 @@
-"""``ros2 service list`` and ``ros2 service call`` in ros2service's output format."""
+"""``ros2 service list``, ``type`` and ``call`` in ros2service's output format."""
 
 import argparse
 import time
@@ -8,7 +8,8 @@ from ros2_subset.messages import set_message_fields
 
 __all__ = ['VERBS', 'add_arguments']
 
-VERBS = {'call': 'Call a service', 'list': 'Output a list of available services'}
+VERBS = {'call': 'Call a service', 'list': 'Output a list of available services',
+         'type': "Output a service's type"}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -22,6 +23,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub.add_argument('--include-hidden-services', action='store_true',
                      help='Consider hidden services as well')
     sub.set_defaults(main=list_main)
+
+    sub = verbs.add_parser('type', help=VERBS['type'], description=VERBS['type'])
+    add_node_arguments(sub)
+    sub.add_argument('--include-hidden-services', action='store_true',
+                     help='Consider hidden services as well')
+    sub.add_argument('service_name', help="Name of the ROS service to get type (e.g. "
+                                          "'/talker/list_parameters')")
+    sub.set_defaults(main=type_main)
 
     sub = verbs.add_parser('call', help=VERBS['call'], description=VERBS['call'])
     sub.add_argument('service_name',
@@ -37,16 +46,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def list_main(args: argparse.Namespace) -> None:
-    from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
-
-    with CliNode(args) as cli:
-        services = [(n, t) for n, t in cli.node.get_service_names_and_types()
-                    if args.include_hidden_services or not topic_or_service_is_hidden(n)]
+    services = _services(args)
     if args.count_services:
         print(len(services))
     else:
         for name, types in services:
             print(f'{name} [{", ".join(types)}]' if args.show_types else name)
+
+
+def _services(args: argparse.Namespace) -> list[tuple[str, list[str]]]:
+    from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
+
+    with CliNode(args) as cli:
+        return [(n, t) for n, t in cli.node.get_service_names_and_types()
+                if args.include_hidden_services or not topic_or_service_is_hidden(n)]
+
+
+def type_main(args: argparse.Namespace) -> int:
+    """Print the type of ``service_name`` (exit 0), or nothing (exit 1), as ros2service."""
+    for name, types in _services(args):
+        if name == args.service_name:
+            print(types[0])
+            return 0
+    return 1
 
 
 def call_main(args: argparse.Namespace) -> str | None:

@@ -7,8 +7,8 @@ import threading
 
 from ros2_subset.qos import add_qos_arguments, qos_profile_from_arguments
 from ros2_subset.graph import CliNode, add_node_arguments, interface_class
-from ros2_subset.messages import DEFAULT_TRUNCATE_LENGTH, check_message_fields, message_to_yaml, \
-    set_message_fields
+from ros2_subset.messages import DEFAULT_TRUNCATE_LENGTH, check_message_fields, message_to_csv, \
+    message_to_yaml, set_message_fields
 
 __all__ = ['VERBS', 'add_arguments', 'RateMeter', 'message_from_values']
 
@@ -77,6 +77,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub.add_argument('topic_name', help="Name of the ROS topic to listen to (e.g. '/chatter')")
     sub.add_argument('message_type', nargs='?',
                      help="Type of the ROS message (e.g. 'std_msgs/msg/String')")
+    sub.add_argument('--csv', action='store_true',
+                     help='Output all recursive fields separated by commas (e.g. for plotting)')
     sub.add_argument('--field', help="Echo a selected field of a message. Use '.' to select "
                      'sub-fields.')
     sub.add_argument('--full-length', '-f', action='store_true',
@@ -273,6 +275,9 @@ def echo_main(args: argparse.Namespace) -> str | None:
                 done.set_result(True)
             if not hasattr(message, 'get_fields_and_field_types'):
                 print(message, end='\n---\n')      # a field that is no message: as ros2topic
+                return
+            if args.csv:
+                print(message_to_csv(message, truncate_length, args.no_arr, args.no_str))
                 return
             print(message_to_yaml(message, truncate_length, args.no_arr, args.no_str,
                                   args.flow_style), end='---\n')
