@@ -230,8 +230,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--settle', type=positive_float, default=60.0, help='[s]')
     parser.add_argument('--priority', type=non_negative_int, default=50,
                         help='SCHED_FIFO priority of plant and controller (0: normal)')
-    parser.add_argument('--pin', type=non_negative_int, choices=(0, 1), default=1,
-                        help='1: plant and controller on CPUs of their own (0: unpinned)')
+    parser.add_argument('--pin', type=non_negative_int, choices=(0, 1), default=0,
+                        help='1: plant and controller on CPUs of their own (0, the default: '
+                             'unpinned, the rig layout)')
     parser.add_argument('--write-docs', action='store_true',
                         help='write the summary into docs/safety.md (its soak:latest block)')
     parser.add_argument('--analyse-only', action='store_true',

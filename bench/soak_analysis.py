@@ -60,8 +60,8 @@ class SoakSettings:
     #: recorder runs at normal priority: the rig layout of docs/safety.md.
     realtime_priority: int = 50
     #: 1: plant_sim and the controllers on CPUs of their own (``HYDRAULIC_CPU_AFFINITY``, the
-    #: first two CPUs), as docs/safety.md advises for a rig; 0: where the kernel puts them.
-    pin_cpus: int = 1
+    #: first two CPUs); 0 (the rig layout of docs/safety.md): where the kernel puts them.
+    pin_cpus: int = 0
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():

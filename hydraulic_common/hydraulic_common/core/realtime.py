@@ -22,7 +22,9 @@ soak (853443 of 1.8 million samples lost). Best-effort streams have no resends.
 pins the process, and every thread it starts later, to those CPUs. With the plant and the
 controller on CPUs of their own, a message's wake-up of the other process's threads no longer
 moves them between CPUs: in paired ``bench.hop_breakdown`` runs the round trip p50 was 463 / 461
-us pinned against 533 / 550 us not (docs/performance.md). It is independent of the priority.
+us pinned against 533 / 550 us not; but a 30-min soak pinned had 33 watchdog trips against 5
+unpinned (docs/performance.md), so nothing is pinned unless asked. It is independent of the
+priority.
 
 ``HYDRAULIC_DDS_SERVICE_THREADS=normal`` keeps the service threads at normal priority,
 ``HYDRAULIC_GIL_SWITCH_INTERVAL_S=<s>`` sets the switch interval (in any process). Call this
