@@ -6,7 +6,9 @@ force_controller + bag_recorder of :data:`bench.graph.RECORDED_TOPICS`), each no
 a user starts it. Every ``kill_period_s`` the controller's process group gets SIGKILL and a new
 controller is started at once. Measured:
 
-* every ``sample_period_s``: RSS and open file descriptors of each process (``/proc``);
+* every ``sample_period_s``: RSS, open file descriptors and CPU time of each process, and the
+  machine's CPU time (busy, idle, stolen by the hypervisor; ``/proc``): per window, what
+  else used the machine and what the hypervisor took while the loop ran;
 * from the plant's timing log (the bench's instrument, written when the plant ends): rate and
   stale-command share per ``window_s`` (:func:`bench.stats.loop_figures`) and, per kill, the
   time to the plant's first step at 0 A (:func:`bench.graph.watchdog_times`);
@@ -45,8 +47,8 @@ from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, VALVE_COM
 from hydraulic_scenarios.launch_free import (GraphProbe, LaunchError, ProcessGroup,
                                              child_environment, ros_args)
 
-from bench.graph import (WARMUP_S, _controller_parameters, machine_loop_cpus, output_paths,
-                         pin_prefix, start_realtime_plant, start_recorder)
+from bench.graph import (WARMUP_S, _controller_parameters, machine_loop_cpus, machine_ticks,
+                         output_paths, pin_prefix, start_realtime_plant, start_recorder)
 from bench.writer_history import anonymous_kb
 from bench.soak_analysis import (  # noqa: F401 - the names tests and users import from here
     GAP_LIMIT_S, LATE_LIMIT, RAW_FILE, RSS_GROWTH_LIMIT, STALE_LIMIT, TIMING_LOG_BYTES_PER_MS,
@@ -59,28 +61,32 @@ __all__ = ['SoakSettings', 'run_soak', 'judge', 'format_summary', 'plot_report',
            'restart_intervals', 'stale_windows', 'late_steps', 'publication_gaps']
 
 _PAGE_BYTES = os.sysconf('SC_PAGE_SIZE')
+_CLOCK_TICKS_S = os.sysconf('SC_CLK_TCK')
 
 
-def proc_sample(pgid: int) -> tuple[float, int, float] | None:
-    """RSS [MB], open file descriptors and anonymous memory [MB] of the process group ``pgid``
-    (a node and, under ``ros2 run``, its wrapper), summed; None once all of it has gone. The
-    anonymous part tells a growing heap or DDS pool from pages of libraries read in late."""
-    rss_pages = fds = members = anonymous_total_kb = 0
+def proc_sample(pgid: int) -> tuple[float, int, float, float] | None:
+    """RSS [MB], open file descriptors, anonymous memory [MB] and CPU time so far [s] of the
+    process group ``pgid`` (a node and, under ``ros2 run``, its wrapper), summed; None once all
+    of it has gone. The anonymous part tells a growing heap or DDS pool from pages of libraries
+    read in late; the CPU time, what the graph itself used of the machine in a window."""
+    rss_pages = fds = members = anonymous_total_kb = cpu_ticks = 0
     for entry in Path('/proc').iterdir():
         if not entry.name.isdigit():
             continue
         try:
             stat = (entry / 'stat').read_text()
-            if int(stat[stat.rindex(')') + 2:].split()[2]) != pgid:
+            fields = stat[stat.rindex(')') + 2:].split()
+            if int(fields[2]) != pgid:
                 continue
             rss_pages += int((entry / 'statm').read_text().split()[1])
             fds += len(os.listdir(entry / 'fd'))
             anonymous_total_kb += anonymous_kb(int(entry.name))
+            cpu_ticks += int(fields[11]) + int(fields[12])       # utime + stime
             members += 1
         except (OSError, ValueError):        # gone meanwhile
             continue
-    return ((rss_pages * _PAGE_BYTES / 1e6, fds, anonymous_total_kb * 1024 / 1e6) if members
-            else None)
+    return ((rss_pages * _PAGE_BYTES / 1e6, fds, anonymous_total_kb * 1024 / 1e6,
+             cpu_ticks / _CLOCK_TICKS_S) if members else None)
 
 
 def _loadavg() -> float:
@@ -111,7 +117,9 @@ def run_soak(out_dir: Path, settings: SoakSettings) -> dict:
     node dies on its own or the graph does not come up."""
     timing_path, bag_path = output_paths(out_dir)
     timing_path.unlink(missing_ok=True)
-    samples: dict[str, list[list[float]]] = {}     # process -> [[t_s, rss_mb, fds], ...]
+    # process -> [[t_s, rss_mb, fds, anonymous_mb, cpu_s], ...]
+    samples: dict[str, list[list[float]]] = {}
+    machine: list[list[float]] = []     # [[t_s, total, idle, steal ticks of all CPUs], ...]
     kills: list[dict[str, float]] = []
     progress: list[dict[str, float]] = []
     probe = GraphProbe('soak_probe', sim_time_topic=None)
@@ -156,6 +164,7 @@ def run_soak(out_dir: Path, settings: SoakSettings) -> dict:
             while plant.running() and time.monotonic() < end_s:
                 now_s = time.monotonic()
                 if now_s >= next_sample_s:
+                    machine.append([now_s - started_s, *machine_ticks()])
                     for name, node in processes.items():
                         sample = proc_sample(node.process.pid) if node.running() else None
                         if sample is not None:
@@ -208,7 +217,7 @@ def run_soak(out_dir: Path, settings: SoakSettings) -> dict:
         probe.close()
     raw = {'settings': asdict(settings), 'started_s': started_s, 'kills': kills,
            'wall_minus_monotonic_s': wall_minus_monotonic_s,
-           'progress': progress, 'samples': samples,
+           'progress': progress, 'samples': samples, 'machine_samples': machine,
            'machine': {'cpus': os.cpu_count(), 'load_after': _loadavg(),
                        'ros_domain_id': os.environ.get('ROS_DOMAIN_ID', '0'),
                        'started': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime(

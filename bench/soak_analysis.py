@@ -15,6 +15,7 @@ several modules. The jobs that did stand apart, the run and the output, left whe
 from __future__ import annotations
 
 import json
+import os
 import statistics
 import sys
 import time
@@ -31,11 +32,13 @@ from bench.stats import loop_figures
 __all__ = ['SoakSettings', 'analyse', 'judge',
            'RSS_GROWTH_LIMIT', 'WATCHDOG_MARGIN_S', 'STALE_LIMIT', 'LATE_LIMIT', 'GAP_LIMIT_S',
            'RAW_FILE', 'TIMING_LOG_BYTES_PER_MS', 'restart_intervals', 'stale_windows',
+           'machine_windows',
            'late_steps', 'publication_gaps']
 
 
 RSS_GROWTH_LIMIT = 0.05        # [-] RSS growth after the settling time that fails the soak
 WATCHDOG_MARGIN_S = 0.005      # [s] median kill -> 0 A may exceed command_timeout_s by this
+_CLOCK_TICKS_S = os.sysconf('SC_CLK_TCK')   # /proc/stat's unit
 STALE_LIMIT = 0.02             # [-] stale-command steps per window (restarts left out)
 LATE_LIMIT = 0.01              # [-] steps taken more than one period after their due time
 #: [s] The longest gap between two successive sample publications the soak accepts: well above
@@ -99,7 +102,7 @@ def analyse(out_dir: Path, raw: dict) -> dict:
         'kills': kills,
         'progress': raw['progress'],
         'processes': _process_figures(raw['samples'], log, raw['started_s'], settings.settle_s),
-        'windows': _window_figures(log, settings, restarts),
+        'windows': _window_figures(log, settings, restarts, raw),
         'watchdog': {'command_timeout_s': settings.command_timeout_s,
                      **watchdog_times(log, kills_s),
                      'loop_stall_ms': _stalls_after(log, kills),
@@ -211,7 +214,8 @@ def stale_windows(log: dict[str, np.ndarray], begins_s: list[float], window_s: f
     return figures
 
 
-def late_steps(log: dict[str, np.ndarray], from_s: float = WARMUP_S) -> dict:
+def late_steps(log: dict[str, np.ndarray], from_s: float = WARMUP_S,
+               until_s: float = float('inf')) -> dict:
     """Steps the plant took more than one period late, from ``from_s`` after its ``start_s``.
 
     Step k -> k+1 is due at ``start_s + (k + 1) * period_s`` (the absolute schedule of
@@ -219,12 +223,14 @@ def late_steps(log: dict[str, np.ndarray], from_s: float = WARMUP_S) -> dict:
     step); it is *late* when it took its commands (``step_s``) more than ``period_s`` after
     that. Every step counts, those of samples simulated without being published as well; the
     samples a catch-up publishes back to back after a stall are each late - that is intended.
-    Counted: the steps due at or after ``start_s + from_s``. Returns the steps, the late ones,
+    Counted: the steps due at or after ``start_s + from_s`` and before ``start_s + until_s``
+    (a window). Returns the steps, the late ones,
     their share (nan without steps) and the largest lateness [ms]."""
     period_s, start_s = float(log['period_s']), float(log['start_s'])
     step_index = np.asarray(log['step_index'], np.int64)
     lateness_s = np.asarray(log['step_s'], float) - (start_s + (step_index + 1) * period_s)
-    lateness_s = lateness_s[(step_index + 1) * period_s >= from_s - 1e-12]
+    due_s = (step_index + 1) * period_s
+    lateness_s = lateness_s[(due_s >= from_s - 1e-12) & (due_s < until_s - 1e-12)]
     late = int(np.count_nonzero(lateness_s > period_s))
     return {'steps': int(lateness_s.size), 'late': late,
             'late_share': late / lateness_s.size if lateness_s.size else float('nan'),
@@ -326,10 +332,11 @@ def _process_figures(samples: dict[str, list[list[float]]], log: dict[str, np.nd
 
 
 def _window_figures(log: dict[str, np.ndarray], settings: SoakSettings,
-                    restarts: list[dict] = ()) -> list[dict]:
+                    restarts: list[dict] = (), raw: dict | None = None) -> list[dict]:
     """Per ``window_s`` after the warm-up: :func:`bench.stats.loop_figures`' rate, stale,
-    skipped and round-trip figures, and :func:`stale_windows`' counts with the restarts
-    left out."""
+    skipped and round-trip figures, :func:`stale_windows`' counts with the restarts left
+    out, the plant's late steps (:func:`late_steps`) and, from ``raw``'s samples of the
+    machine, :func:`machine_windows`' shares."""
     windows = []
     begin_s = WARMUP_S
     while begin_s + settings.window_s <= WARMUP_S + settings.duration_s + 1e-9:
@@ -346,7 +353,53 @@ def _window_figures(log: dict[str, np.ndarray], settings: SoakSettings,
     for window, counts in zip(windows, stale):
         window.update({key: value for key, value in counts.items()
                        if key not in ('t_s', 'stale_share')})
+        window['late_share'] = late_steps(log, window['t_s'],
+                                          window['t_s'] + settings.window_s)['late_share']
+    if raw is not None and raw.get('machine_samples'):
+        offset_s = float(log['start_s']) - raw['started_s']    # plant's t = 0 in soak time
+        shares = machine_windows(raw['machine_samples'], raw['samples'],
+                                 [w['t_s'] + offset_s for w in windows], settings.window_s)
+        for window, share in zip(windows, shares):
+            window.update(share)
     return windows
+
+
+def machine_windows(machine: list[list[float]], samples: dict[str, list[list[float]]],
+                    begins_s: list[float], window_s: float) -> list[dict]:
+    """What the machine did in each window (``begins_s`` on the soak's clock, ``window_s``
+    long), from the soak's samples of ``/proc``: the share of all CPUs that was busy
+    (``machine_busy_share``), stolen by the hypervisor (``machine_steal_share``: the virtual
+    CPUs were not running at all), used by the graph's processes (``graph_share``) and by
+    everything else (``others_share`` = busy - graph). Cumulative counters are interpolated
+    linearly between samples (``sample_period_s`` apart), so a window's figures are exact
+    to about one sample period at each end; a process killed in a window counts only up to
+    its last sample. nan where the samples do not cover a window."""
+    rows = np.asarray(machine, float)
+    t_s, total, idle, steal = rows.T
+    cpu_series = [np.asarray(values, float) for values in samples.values()
+                  if values and len(values[0]) > 4]
+    unknown = dict.fromkeys(('machine_busy_share', 'machine_steal_share', 'graph_share',
+                             'others_share'), float('nan'))
+    figures = []
+    for begin_s in begins_s:
+        end_s = begin_s + window_s
+        if begin_s < t_s[0] or end_s > t_s[-1]:
+            figures.append(dict(unknown))
+            continue
+        ticks = float(np.diff(np.interp([begin_s, end_s], t_s, total))[0])
+        idle_ticks = float(np.diff(np.interp([begin_s, end_s], t_s, idle))[0])
+        steal_ticks = float(np.diff(np.interp([begin_s, end_s], t_s, steal))[0])
+        graph_s = sum(float(np.diff(np.interp([begin_s, end_s], series[:, 0], series[:, 4]))[0])
+                      for series in cpu_series
+                      if series[0, 0] <= end_s and series[-1, 0] >= begin_s)
+        if ticks <= 0:
+            figures.append(dict(unknown))
+            continue
+        busy = (ticks - idle_ticks) / ticks
+        graph = graph_s * _CLOCK_TICKS_S / ticks       # CPU seconds -> share of all CPUs
+        figures.append({'machine_busy_share': busy, 'machine_steal_share': steal_ticks / ticks,
+                        'graph_share': graph, 'others_share': busy - graph})
+    return figures
 
 
 def _sequences(bag_path: Path, topic: str) -> tuple[np.ndarray, int]:

@@ -19,6 +19,26 @@ from bench.soak_analysis import (OUTAGE_SAMPLES, STALE_LIMIT, STALL_WINDOW_S,
 __all__ = ['format_summary', 'plot_report', 'write_outputs']
 
 
+# The per-window columns of the plant's late steps and of the machine (bench.soak_analysis.
+# machine_windows); shares of all CPUs.
+_WINDOW_EXTRA_HEAD = '   late %   busy %   graph %   others %   steal %'
+_WINDOW_EXTRA_NOTE = ('late: plant steps more than one period late; busy / graph / others / '
+                      'steal: share of all CPUs busy, used by the graph\'s processes, by '
+                      'anything else, taken by the hypervisor')
+
+
+def _window_extra(window: dict) -> str:
+    def percent(key: str, width: int) -> str:
+        value = window.get(key, float('nan'))
+        return f'{100 * value:{width}.2f}' if np.isfinite(value) else f'{"-":>{width}s}'
+
+    if 'late_share' not in window:
+        return ''
+    return (f'   {percent("late_share", 6)}   {percent("machine_busy_share", 6)}   '
+            f'{percent("graph_share", 7)}   {percent("others_share", 8)}   '
+            f'{percent("machine_steal_share", 7)}')
+
+
 def format_summary(report: dict, verdicts: list[tuple[str, bool, str]]) -> str:
     settings = report['settings']
     lines = [f'soak: {settings["duration_s"]:g} s, {len(report["kills"])} controller kills '
@@ -43,10 +63,12 @@ def format_summary(report: dict, verdicts: list[tuple[str, bool, str]]) -> str:
                   f'median {100 * statistics.median(stale):.2f} % max {100 * max(stale):.2f} %']
         if all('stale_share_counted' in w for w in windows):
             lines += ['', 'window from [s]   rate   stale %   stale % restarts left out   '
-                      'restart steps']
+                      'restart steps' + _WINDOW_EXTRA_HEAD]
             lines += [f'{w["t_s"]:14.0f}  {w["rate_ratio"]:6.4f}  {100 * w["stale_share"]:7.2f}'
                       f'   {100 * w["stale_share_counted"]:25.2f}   {w["excluded_steps"]:13d}'
-                      for w in windows]
+                      + _window_extra(w) for w in windows]
+            if any('machine_busy_share' in w for w in windows):
+                lines.append(_WINDOW_EXTRA_NOTE)
             lines.append('')
     late = report.get('late_steps')
     if late:

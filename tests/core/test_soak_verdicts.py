@@ -8,6 +8,7 @@ import pytest
 
 from bench.soak import (GAP_LIMIT_S, LATE_LIMIT, STALE_LIMIT, judge, late_steps,
                         publication_gaps, restart_intervals, stale_windows)
+from bench import soak_analysis
 from bench.stats import loop_figures
 
 PERIOD_S = 1e-3
@@ -168,3 +169,30 @@ def test_judge_fails_the_timing_verdicts_without_timing_figures():
         del report[key]
     verdicts = _timing_verdicts(report)
     assert not any(passed for passed, _detail in verdicts.values())
+
+
+def test_late_steps_of_a_window_count_only_the_steps_due_in_it():
+    two = _synthetic_log(stalls_s=(3.0, 8.0))
+    assert late_steps(two, 1.0, 5.0)['late'] == 97 and late_steps(two, 1.0, 5.0)['steps'] == 4000
+    assert late_steps(two, 5.0, 7.0)['late'] == 0
+    assert late_steps(two, 7.0, 12.0)['late'] == 97
+
+
+def test_machine_windows_split_the_busy_cpus_into_graph_others_and_steal():
+    # Two CPUs at 100 ticks/s each: 200 ticks/s in all. Samples every 5 s: 120 ticks/s busy,
+    # of which the graph's one process 0.8 CPU-s/s (80 ticks), 10 ticks/s stolen.
+    tick_s = soak_analysis._CLOCK_TICKS_S
+    t_s = np.arange(0.0, 61.0, 5.0)
+    machine = [[t, 2 * tick_s * t, 0.8 * tick_s * t, 0.1 * tick_s * t] for t in t_s]
+    samples = {'plant_sim': [[t, 90.0, 17, 1.0, 0.5 * t] for t in t_s],
+               'force_controller_0': [[t, 90.0, 17, 1.0, 0.3 * t] for t in t_s[t_s <= 30.0]],
+               'old_sample_rows': [[t, 90.0, 17] for t in t_s]}      # no CPU column: left out
+    first, killed, outside = soak_analysis.machine_windows(machine, samples, [0.0, 25.0, 45.0],
+                                                           20.0)
+    assert first['machine_busy_share'] == pytest.approx(0.6)
+    assert first['machine_steal_share'] == pytest.approx(0.05)
+    assert first['graph_share'] == pytest.approx(0.4)            # 0.8 of 2 CPUs
+    assert first['others_share'] == pytest.approx(0.2)
+    # The controller's samples end at 30 s: it counts up to its last sample only.
+    assert killed['graph_share'] == pytest.approx((0.5 * 20 + 0.3 * 5) / 40)
+    assert all(np.isnan(value) for value in outside.values())    # past the last sample
