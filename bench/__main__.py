@@ -29,6 +29,8 @@ from pathlib import Path
 from hydraulic_common.core.atomic_file import write_atomically
 from hydraulic_common.core.cli import (ArgumentParser, env_default, non_negative_int,
                                        output_directory, positive_float, positive_int)
+from hydraulic_scenarios.processes import interruptible
+
 from bench import graph, offline
 from bench import kill_storm, volume
 from bench.cores import core_step_costs
@@ -83,6 +85,7 @@ def _disturbance(out_dir: Path, repeats: int) -> dict:
     return result
 
 
+@interruptible('bench', 'its processes were stopped; nothing was written')
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(prog='bench', description=__doc__.split('\n\n')[0])
 

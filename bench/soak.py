@@ -46,6 +46,7 @@ from hydraulic_common.core.cli import (ArgumentParser, env_default, non_negative
 from hydraulic_common.core.topics import ACTUATOR_STATE, PLANT_STATUS, VALVE_COMMAND, recorded
 from hydraulic_scenarios.launch_free import (GraphProbe, LaunchError, ProcessGroup,
                                              child_environment, ros_args)
+from hydraulic_scenarios.processes import interruptible
 
 from bench.graph import (WARMUP_S, _controller_parameters, machine_loop_cpus, machine_ticks,
                          output_paths, pin_prefix, start_realtime_plant, start_recorder)
@@ -227,6 +228,7 @@ def run_soak(out_dir: Path, settings: SoakSettings) -> dict:
     return analyse(out_dir, raw)
 
 
+@interruptible('soak', 'the graph was stopped; nothing was analysed')
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(prog='soak', description=__doc__.split('\n\n')[0])
     parser.add_argument('--out', type=output_directory, default=Path('out/soak'))

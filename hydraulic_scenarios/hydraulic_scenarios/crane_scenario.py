@@ -42,6 +42,7 @@ from hydraulic_scenarios.crane_runs import (IdentificationRun, RampRun, Tracking
                                             run_tracking)
 from hydraulic_identification.crane_identify_bag import table_row
 from hydraulic_scenarios.launch_free import LaunchError, add_layout_option, apply_layout_option
+from hydraulic_scenarios.processes import interruptible
 
 __all__ = ['format_table_one', 'main']
 
@@ -59,6 +60,7 @@ def _plant_parameters(pairs: list[str]) -> dict:
     return out
 
 
+@interruptible('crane_scenario')
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(prog='crane_scenario', description=__doc__.split('\n\n')[0])
     sub = parser.add_subparsers(dest='command', required=True)

@@ -31,6 +31,7 @@ from hydraulic_scenarios.core.crane_study import (PLANT_RANGES, compare, draw_pl
                                                   plant_parameters, plot_study, summarise, truth)
 from hydraulic_scenarios.crane_runs import IdentificationRun, identify_recording
 from hydraulic_scenarios.launch_free import LaunchError
+from hydraulic_scenarios.processes import interruptible
 
 __all__ = ['main', 'run_study']
 
@@ -92,6 +93,7 @@ def _remove_bag(path: Path) -> None:
     shutil.rmtree(path, ignore_errors=True)
 
 
+@interruptible('crane_study')
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(prog='crane_study', description=__doc__.split('\n\n')[0])
     parser.add_argument('--plants', type=positive_int, default=20)

@@ -54,7 +54,7 @@ from hydraulic_scenarios.force_scenario import ForceScenario, run_force_scenario
 from hydraulic_scenarios.core.force_run_analysis import analyse_force_run, load_force_run
 from hydraulic_scenarios.graph_probe import GraphProbe
 from hydraulic_scenarios.node_spec import NodeSpec
-from hydraulic_scenarios.processes import LaunchError
+from hydraulic_scenarios.processes import LaunchError, interruptible
 from hydraulic_scenarios.scenario_runner import ScenarioSpec, run_scenario
 
 __all__ = ['VARIED_PARAMETERS', 'draw_plant', 'record_excitation', 'run_plant', 'main']
@@ -344,6 +344,7 @@ def write_docs(summary: dict, out_dir: Path, page: Path = DOCS_PAGE) -> None:
         shutil.copyfile(out_dir / name, target)
 
 
+@interruptible('force_identification')
 @reports_bag_errors('force_identification', IdentificationError, LaunchError)
 def main(argv: list[str] | None = None) -> int:
     from hydraulic_controllers.core.conrad_jensen_force import STRATEGIES

@@ -40,6 +40,7 @@ from hydraulic_recording.bag import reports_bag_errors
 from hydraulic_scenarios.core.force_run_analysis import (COMMAND_TOPIC, PAPER_DISTURBANCE_PCT,
                                                          PAPER_SETTLING_S, STATE_TOPIC,
                                                          analyse_force_run, load_force_run, report)
+from hydraulic_scenarios.processes import interruptible
 
 __all__ = ['ForceScenario', 'ForceRun', 'node_parameters', 'run_force_scenario',
            'load_force_run', 'analyse_force_run', 'plot_force_run', 'static_offset_scenario',
@@ -254,6 +255,7 @@ def plot_comparison(results: dict, path: Path) -> None:
     plt.close(figure)
 
 
+@interruptible('force_scenario')
 @reports_bag_errors('force_scenario')
 def main(argv: list[str] | None = None) -> int:
     from hydraulic_controllers.core.conrad_jensen_force import (STRATEGIES,

@@ -25,11 +25,15 @@ class GraphProbe:
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
+        from rclpy.signals import SignalHandlerOptions
         from rosgraph_msgs.msg import Clock
 
         self._rclpy = rclpy
         self.context = Context()
-        rclpy.init(context=self.context)
+        # No rclpy signal handlers: theirs would take Ctrl-C to shut this context down, and
+        # the scenario waiting on it would never hear of it. Python's own raises
+        # KeyboardInterrupt, and the ProcessGroup around the probe stops the nodes.
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)

@@ -12,6 +12,11 @@
   process group; a signal sent to the ``ros2`` process alone never reaches the node.
 
 Every child gets DDS on loopback UDP (no shared memory) from :func:`child_environment`.
+
+Since each node has a session of its own, a terminal's Ctrl-C reaches only the process that
+started them: :func:`interruptible` makes a command's ``main`` end on Ctrl-C or SIGTERM with
+its nodes stopped (the :class:`ProcessGroup` context stops them as the interrupt unwinds) and
+exit code 130, saying so in one line.
 """
 
 from __future__ import annotations
@@ -19,7 +24,9 @@ from __future__ import annotations
 import os
 import shutil
 import signal
+import functools
 import subprocess
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,7 +35,34 @@ from typing import Callable, Sequence
 from hydraulic_common.core.dds_transport import loopback_environment
 
 __all__ = ['LaunchError', 'WaitTimeout', 'NodeProcess', 'ProcessGroup', 'executable_command',
-           'child_environment', 'ros_args', 'process_group_members', 'exit_text']
+           'child_environment', 'ros_args', 'process_group_members', 'exit_text',
+           'interruptible', 'INTERRUPTED_EXIT_CODE']
+
+INTERRUPTED_EXIT_CODE = 130     # what a shell reports for a command ended by Ctrl-C (128 + 2)
+
+
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def interruptible(name: str, after: str = 'its nodes were stopped') -> Callable:
+    """Decorate a command's ``main``: SIGTERM is turned into Ctrl-C's KeyboardInterrupt for
+    the call, and either ends it with ``<name>: interrupted; <after>`` on stderr and
+    :data:`INTERRUPTED_EXIT_CODE` instead of a traceback. Whatever the call had started in a
+    :class:`ProcessGroup` is stopped by the group's context on the way out."""
+    def decorate(main: Callable[..., int]) -> Callable[..., int]:
+        @functools.wraps(main)
+        def wrapper(*args, **kwargs) -> int:
+            previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+            try:
+                return main(*args, **kwargs)
+            except KeyboardInterrupt:
+                print(f'{name}: interrupted; {after}', file=sys.stderr, flush=True)
+                return INTERRUPTED_EXIT_CODE
+            finally:
+                signal.signal(signal.SIGTERM, previous)
+        return wrapper
+    return decorate
 
 
 class LaunchError(RuntimeError):

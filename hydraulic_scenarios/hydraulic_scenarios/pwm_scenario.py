@@ -48,6 +48,7 @@ from hydraulic_scenarios.core.pwm_run_analysis import (COMMAND_TOPIC, PAPER_BAND
                                                        answered_fraction, breakdown_frequency,
                                                        load_pwm_run, rejection_ratio, settled_band,
                                                        time_constant)
+from hydraulic_scenarios.processes import interruptible
 
 __all__ = ['PwmRunSpec', 'VARIANTS', 'run_pwm_graph', 'load_run', 'pulse_study',
            'disturbance_study',
@@ -359,6 +360,7 @@ def report(study: str, results: dict) -> str:
     return '\n'.join(lines)
 
 
+@interruptible('pwm_scenario')
 @reports_bag_errors('pwm_scenario')
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(prog='pwm_scenario', description=__doc__.split('\n\n')[0])

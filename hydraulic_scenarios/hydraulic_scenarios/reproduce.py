@@ -39,6 +39,7 @@ from typing import Callable, Sequence
 
 from hydraulic_common.core.atomic_file import write_atomically
 from hydraulic_common.core.cli import ArgumentParser, fail
+from hydraulic_scenarios.processes import interruptible
 
 __all__ = ['ReproduceError', 'known_sources', 'load_source', 'command_line', 'run_all',
            'rewrite_blocks', 'find_docs_dir', 'main']
@@ -202,10 +203,7 @@ def reproduce(source: str, out_dir: Path, docs_dir: Path, render_only: bool = Fa
     return page
 
 
-def _raise_interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
-
-
+@interruptible('reproduce', 'the page was left as it was')
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(prog='reproduce', description=__doc__.split('\n\n')[0])
     parser.add_argument('source', help='source to reproduce (the name of its page in '
@@ -225,16 +223,11 @@ def main(argv: list[str] | None = None) -> int:
     if not docs.is_dir():
         fail('reproduce', f'--docs {docs} is not a directory')
     out = args.out or Path('out/reproduction') / args.source
-    # SIGTERM ends the runs like Ctrl-C does: their process groups are stopped, not orphaned.
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    # Ctrl-C and SIGTERM end the runs alike: their process groups are stopped, not orphaned.
     try:
         page = reproduce(args.source, out, docs, args.render_only)
     except ReproduceError as error:
         fail('reproduce', str(error))
-    except KeyboardInterrupt:
-        fail('reproduce', 'interrupted; the page was left as it was')
-    finally:
-        signal.signal(signal.SIGTERM, previous)
     print(f'reproduce: rewrote the blocks of {page} from {out}', file=sys.stderr)
     return 0
 

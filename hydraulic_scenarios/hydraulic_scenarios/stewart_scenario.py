@@ -45,7 +45,7 @@ from hydraulic_models.stewart.hydraulics import StewartActuatorParameters
 from stewart_observer.core.observer import ObserverConfig
 from hydraulic_scenarios.graph_probe import GraphProbe
 from hydraulic_scenarios.node_spec import NodeSpec, add_layout_option, apply_layout_option
-from hydraulic_scenarios.processes import ProcessGroup, WaitTimeout
+from hydraulic_scenarios.processes import ProcessGroup, WaitTimeout, interruptible
 from hydraulic_scenarios.scenario_runner import RunHooks, ScenarioRun, ScenarioSpec, run_scenario
 from hydraulic_recording.bag import reports_bag_errors
 from hydraulic_scenarios.core.stewart_run_analysis import (AXES, TOPICS, analyse_stewart_run,
@@ -275,6 +275,7 @@ def plot_stewart_run(run: dict, metrics: dict, out_dir: Path) -> list[Path]:
     return paths
 
 
+@interruptible('stewart_scenario')
 @reports_bag_errors('stewart_scenario')
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(prog='stewart_scenario', description=__doc__.split('\n\n')[0])
