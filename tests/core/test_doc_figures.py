@@ -7,8 +7,11 @@ fails here with file:line and the figure.
 
 from __future__ import annotations
 
-from doc_figures import (NOT_MEASURED_PAGES, REPO, check, given_figures, labels, markers,
-                         significant_digits, unlabelled_figures)
+import re
+
+import pytest
+from doc_figures import (NOT_MEASURED_PAGES, REPO, check, check_repository, given_figures, labels,
+                         markers, significant_digits, unlabelled_figures)
 
 PAGE = """# A page
 
@@ -201,3 +204,17 @@ def test_marker_pairs_are_checked():
 def test_the_pages_of_the_sources_values_are_not_read():
     assert unlabelled_figures('ct = 3.5e-12 (m^3/s)/Pa\n', 'docs/references.md') == []
     assert set(NOT_MEASURED_PAGES) <= {str(p.relative_to(REPO)) for p in (REPO / 'docs').glob('*')}
+
+
+@pytest.mark.parametrize('page', ['README.md', 'docs/performance.md', 'docs/safety.md'])
+def test_the_real_pages_fail_without_their_labels(page):
+    text = (REPO / page).read_text()
+    unlabelled = re.sub(r'measured (\d{4}-\d{2}-\d{2})', r'\1', text)
+    assert unlabelled != text and unlabelled_figures(unlabelled, page)
+
+
+def test_every_figure_in_readme_and_docs_is_generated_or_labelled():
+    found = check_repository()
+    assert not found, ('figures without their label (write "(measured YYYY-MM-DD, `command`)", '
+                       'or generate them; CONTRIBUTING.md, "Figures in the docs"):\n'
+                       + '\n'.join(map(str, found)))
