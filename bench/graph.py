@@ -66,6 +66,21 @@ def cpu_seconds(pid: int) -> float:
     return total
 
 
+def all_processes_cpu_seconds() -> float:
+    """User + system CPU time so far of every process alive now, kernel threads included [s].
+    Precise per process (the scheduler's run time), where ``/proc/stat``'s busy ticks are
+    sampled at the timer tick and miss much of a loop that sleeps in phase with it."""
+    total = 0
+    for entry in Path('/proc').iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = _stat_fields(int(entry.name))
+                total += int(fields[11]) + int(fields[12])
+            except (OSError, IndexError, ValueError):
+                continue
+    return total / _CLOCK_TICKS_S
+
+
 def machine_ticks() -> tuple[int, int, int]:
     """The machine's CPU time so far, all CPUs, in clock ticks (``/proc/stat``): (total,
     idle + iowait, steal: time the hypervisor gave the virtual CPUs to someone else)."""

@@ -6,9 +6,9 @@ force_controller + bag_recorder of :data:`bench.graph.RECORDED_TOPICS`), each no
 a user starts it. Every ``kill_period_s`` the controller's process group gets SIGKILL and a new
 controller is started at once. Measured:
 
-* every ``sample_period_s``: RSS, open file descriptors and CPU time of each process, and the
-  machine's CPU time (busy, idle, stolen by the hypervisor; ``/proc``): per window, what
-  else used the machine and what the hypervisor took while the loop ran;
+* every ``sample_period_s``: RSS, open file descriptors and CPU time of each process, the CPU
+  time of every process of the machine and the time the hypervisor took (``/proc``): per
+  window, what else used the machine and what was stolen from it while the loop ran;
 * from the plant's timing log (the bench's instrument, written when the plant ends): rate and
   stale-command share per ``window_s`` (:func:`bench.stats.loop_figures`) and, per kill, the
   time to the plant's first step at 0 A (:func:`bench.graph.watchdog_times`);
@@ -48,8 +48,9 @@ from hydraulic_scenarios.launch_free import (GraphProbe, LaunchError, ProcessGro
                                              child_environment, ros_args)
 from hydraulic_scenarios.processes import interruptible
 
-from bench.graph import (WARMUP_S, _controller_parameters, machine_loop_cpus, machine_ticks,
-                         output_paths, pin_prefix, start_realtime_plant, start_recorder)
+from bench.graph import (WARMUP_S, _controller_parameters, all_processes_cpu_seconds,
+                         machine_loop_cpus, machine_ticks, output_paths, pin_prefix,
+                         start_realtime_plant, start_recorder)
 from bench.writer_history import anonymous_kb
 from bench.soak_analysis import (  # noqa: F401 - the names tests and users import from here
     GAP_LIMIT_S, LATE_LIMIT, RAW_FILE, RSS_GROWTH_LIMIT, STALE_LIMIT, TIMING_LOG_BYTES_PER_MS,
@@ -120,7 +121,8 @@ def run_soak(out_dir: Path, settings: SoakSettings) -> dict:
     timing_path.unlink(missing_ok=True)
     # process -> [[t_s, rss_mb, fds, anonymous_mb, cpu_s], ...]
     samples: dict[str, list[list[float]]] = {}
-    machine: list[list[float]] = []     # [[t_s, total, idle, steal ticks of all CPUs], ...]
+    # [[t_s, total, idle, steal ticks of all CPUs, CPU seconds of all processes], ...]
+    machine: list[list[float]] = []
     kills: list[dict[str, float]] = []
     progress: list[dict[str, float]] = []
     probe = GraphProbe('soak_probe', sim_time_topic=None)
@@ -165,7 +167,8 @@ def run_soak(out_dir: Path, settings: SoakSettings) -> dict:
             while plant.running() and time.monotonic() < end_s:
                 now_s = time.monotonic()
                 if now_s >= next_sample_s:
-                    machine.append([now_s - started_s, *machine_ticks()])
+                    machine.append([now_s - started_s, *machine_ticks(),
+                                    all_processes_cpu_seconds()])
                     for name, node in processes.items():
                         sample = proc_sample(node.process.pid) if node.running() else None
                         if sample is not None:

@@ -15,7 +15,6 @@ several modules. The jobs that did stand apart, the run and the output, left whe
 from __future__ import annotations
 
 import json
-import os
 import statistics
 import sys
 import time
@@ -32,13 +31,12 @@ from bench.stats import loop_figures
 __all__ = ['SoakSettings', 'analyse', 'judge',
            'RSS_GROWTH_LIMIT', 'WATCHDOG_MARGIN_S', 'STALE_LIMIT', 'LATE_LIMIT', 'GAP_LIMIT_S',
            'RAW_FILE', 'TIMING_LOG_BYTES_PER_MS', 'restart_intervals', 'stale_windows',
-           'machine_windows',
+           'machine_windows', 'steal_vs_stale',
            'late_steps', 'publication_gaps']
 
 
 RSS_GROWTH_LIMIT = 0.05        # [-] RSS growth after the settling time that fails the soak
 WATCHDOG_MARGIN_S = 0.005      # [s] median kill -> 0 A may exceed command_timeout_s by this
-_CLOCK_TICKS_S = os.sysconf('SC_CLK_TCK')   # /proc/stat's unit
 STALE_LIMIT = 0.02             # [-] stale-command steps per window (restarts left out)
 LATE_LIMIT = 0.01              # [-] steps taken more than one period after their due time
 #: [s] The longest gap between two successive sample publications the soak accepts: well above
@@ -115,6 +113,7 @@ def analyse(out_dir: Path, raw: dict) -> dict:
                   'samples_skipped': float(log['samples_skipped']),
                   'overruns': float(log['overruns'])},
     }
+    report['steal_vs_stale'] = steal_vs_stale(report['windows'])
     report.update(_bag_figures(out_dir / 'bag', log, kills))
     report['recorder_lag'] = _recorder_lag(out_dir / 'bag', raw, settings.sample_period_s)
     return report
@@ -358,48 +357,79 @@ def _window_figures(log: dict[str, np.ndarray], settings: SoakSettings,
     if raw is not None and raw.get('machine_samples'):
         offset_s = float(log['start_s']) - raw['started_s']    # plant's t = 0 in soak time
         shares = machine_windows(raw['machine_samples'], raw['samples'],
-                                 [w['t_s'] + offset_s for w in windows], settings.window_s)
+                                 [w['t_s'] + offset_s for w in windows], settings.window_s,
+                                 int(raw['machine']['cpus']))
         for window, share in zip(windows, shares):
             window.update(share)
     return windows
 
 
 def machine_windows(machine: list[list[float]], samples: dict[str, list[list[float]]],
-                    begins_s: list[float], window_s: float) -> list[dict]:
+                    begins_s: list[float], window_s: float, cpus: int) -> list[dict]:
     """What the machine did in each window (``begins_s`` on the soak's clock, ``window_s``
-    long), from the soak's samples of ``/proc``: the share of all CPUs that was busy
-    (``machine_busy_share``), stolen by the hypervisor (``machine_steal_share``: the virtual
-    CPUs were not running at all), used by the graph's processes (``graph_share``) and by
-    everything else (``others_share`` = busy - graph). Cumulative counters are interpolated
-    linearly between samples (``sample_period_s`` apart), so a window's figures are exact
-    to about one sample period at each end; a process killed in a window counts only up to
-    its last sample. nan where the samples do not cover a window."""
+    long), from the soak's samples of ``/proc``, as shares of all ``cpus`` CPUs' time: used
+    by the graph's processes (``graph_share``), by every other process, kernel threads
+    included (``others_share``), and stolen by the hypervisor (``machine_steal_share``: the
+    virtual CPUs did not run at all). Per-process times are the scheduler's (precise);
+    ``/proc/stat``'s busy ticks are not used, they are sampled at the timer tick and miss
+    much of a loop that sleeps in phase with it. Cumulative counters are interpolated
+    linearly between samples (``sample_period_s`` apart), so a window's figures are exact to
+    about one sample period at each end; a process that ends in a window counts up to its
+    last sample. nan where the samples do not cover a window (or, for ``others_share``, in
+    a record without the machine's process time)."""
     rows = np.asarray(machine, float)
-    t_s, total, idle, steal = rows.T
+    t_s, total, steal = rows[:, 0], rows[:, 1], rows[:, 3]
+    everything = rows[:, 4] if rows.shape[1] > 4 else None
     cpu_series = [np.asarray(values, float) for values in samples.values()
                   if values and len(values[0]) > 4]
-    unknown = dict.fromkeys(('machine_busy_share', 'machine_steal_share', 'graph_share',
-                             'others_share'), float('nan'))
+
+    def change(times: np.ndarray, values: np.ndarray, begin_s: float, end_s: float) -> float:
+        return float(np.diff(np.interp([begin_s, end_s], times, values))[0])
+
+    unknown = dict.fromkeys(('graph_share', 'others_share', 'machine_steal_share'),
+                            float('nan'))
     figures = []
     for begin_s in begins_s:
         end_s = begin_s + window_s
-        if begin_s < t_s[0] or end_s > t_s[-1]:
+        ticks = change(t_s, total, begin_s, end_s) if t_s.size >= 2 else 0.0
+        if begin_s < t_s[0] or end_s > t_s[-1] or ticks <= 0:
             figures.append(dict(unknown))
             continue
-        ticks = float(np.diff(np.interp([begin_s, end_s], t_s, total))[0])
-        idle_ticks = float(np.diff(np.interp([begin_s, end_s], t_s, idle))[0])
-        steal_ticks = float(np.diff(np.interp([begin_s, end_s], t_s, steal))[0])
-        graph_s = sum(float(np.diff(np.interp([begin_s, end_s], series[:, 0], series[:, 4]))[0])
+        capacity_s = cpus * window_s
+        graph_s = sum(change(series[:, 0], series[:, 4], begin_s, end_s)
                       for series in cpu_series
                       if series[0, 0] <= end_s and series[-1, 0] >= begin_s)
-        if ticks <= 0:
-            figures.append(dict(unknown))
-            continue
-        busy = (ticks - idle_ticks) / ticks
-        graph = graph_s * _CLOCK_TICKS_S / ticks       # CPU seconds -> share of all CPUs
-        figures.append({'machine_busy_share': busy, 'machine_steal_share': steal_ticks / ticks,
-                        'graph_share': graph, 'others_share': busy - graph})
+        others = (float('nan') if everything is None
+                  else (change(t_s, everything, begin_s, end_s) - graph_s) / capacity_s)
+        figures.append({'graph_share': graph_s / capacity_s, 'others_share': others,
+                        'machine_steal_share': change(t_s, steal, begin_s, end_s) / ticks})
     return figures
+
+
+STEAL_LOW = 0.0005      # [-] a window this little stolen from (0.05 % of all CPUs' time)
+STEAL_HIGH = 0.001      # [-] and one with this much or more (0.1 %)
+
+
+def steal_vs_stale(windows: list[dict]) -> dict | None:
+    """How the stale share per window (restarts left out) goes with the hypervisor's steal:
+    the correlation over the windows with both, and the worst and median stale share of the
+    windows stolen from less than :data:`STEAL_LOW` and at least :data:`STEAL_HIGH`. None
+    without steal figures (an older record) or with fewer than three windows."""
+    pairs = np.asarray([(w['machine_steal_share'], w['stale_share_counted']) for w in windows
+                        if np.isfinite(w.get('machine_steal_share', float('nan')))
+                        and np.isfinite(w.get('stale_share_counted', float('nan')))], float)
+    if pairs.shape[0] < 3:
+        return None
+    steal, stale = pairs.T
+
+    def group(mask: np.ndarray) -> dict:
+        return ({'windows': int(mask.sum()), 'worst_stale_share': float(stale[mask].max()),
+                 'median_stale_share': float(np.median(stale[mask]))} if mask.any()
+                else {'windows': 0})
+
+    varies = np.ptp(steal) > 0 and np.ptp(stale) > 0
+    return {'correlation': float(np.corrcoef(steal, stale)[0, 1]) if varies else float('nan'),
+            'low': group(steal < STEAL_LOW), 'high': group(steal >= STEAL_HIGH)}
 
 
 def _sequences(bag_path: Path, topic: str) -> tuple[np.ndarray, int]:

@@ -13,18 +13,18 @@ from hydraulic_common.core.atomic_file import write_atomically
 from hydraulic_common.core.plotting import headless_pyplot
 from hydraulic_common.core.topics import VALVE_COMMAND, recorded
 
-from bench.soak_analysis import (OUTAGE_SAMPLES, STALE_LIMIT, STALL_WINDOW_S,
-                                 WATCHDOG_MARGIN_S, judge)
+from bench.soak_analysis import (OUTAGE_SAMPLES, STALE_LIMIT, STALL_WINDOW_S, STEAL_HIGH,
+                                 STEAL_LOW, WATCHDOG_MARGIN_S, judge)
 
 __all__ = ['format_summary', 'plot_report', 'write_outputs']
 
 
 # The per-window columns of the plant's late steps and of the machine (bench.soak_analysis.
 # machine_windows); shares of all CPUs.
-_WINDOW_EXTRA_HEAD = '   late %   busy %   graph %   others %   steal %'
-_WINDOW_EXTRA_NOTE = ('late: plant steps more than one period late; busy / graph / others / '
-                      'steal: share of all CPUs busy, used by the graph\'s processes, by '
-                      'anything else, taken by the hypervisor')
+_WINDOW_EXTRA_HEAD = '   late %   graph %   others %   steal %'
+_WINDOW_EXTRA_NOTE = ('late: plant steps more than one period late; graph / others / steal: '
+                      'share of all CPUs used by the graph\'s processes, by every other '
+                      'process, taken by the hypervisor')
 
 
 def _window_extra(window: dict) -> str:
@@ -34,9 +34,8 @@ def _window_extra(window: dict) -> str:
 
     if 'late_share' not in window:
         return ''
-    return (f'   {percent("late_share", 6)}   {percent("machine_busy_share", 6)}   '
-            f'{percent("graph_share", 7)}   {percent("others_share", 8)}   '
-            f'{percent("machine_steal_share", 7)}')
+    return (f'   {percent("late_share", 6)}   {percent("graph_share", 7)}   '
+            f'{percent("others_share", 8)}   {percent("machine_steal_share", 7)}')
 
 
 def format_summary(report: dict, verdicts: list[tuple[str, bool, str]]) -> str:
@@ -67,9 +66,21 @@ def format_summary(report: dict, verdicts: list[tuple[str, bool, str]]) -> str:
             lines += [f'{w["t_s"]:14.0f}  {w["rate_ratio"]:6.4f}  {100 * w["stale_share"]:7.2f}'
                       f'   {100 * w["stale_share_counted"]:25.2f}   {w["excluded_steps"]:13d}'
                       + _window_extra(w) for w in windows]
-            if any('machine_busy_share' in w for w in windows):
+            if any('graph_share' in w for w in windows):
                 lines.append(_WINDOW_EXTRA_NOTE)
             lines.append('')
+    steal = report.get('steal_vs_stale')
+    if steal:
+        def group(entry: dict, label: str) -> str:
+            if not entry['windows']:
+                return f'none {label}'
+            return (f'{entry["windows"]} {label}: worst {100 * entry["worst_stale_share"]:.2f} '
+                    f'%, median {100 * entry["median_stale_share"]:.2f} %')
+
+        lines.append(f'stale share per window against the hypervisor\'s steal: r = '
+                     f'{steal["correlation"]:.2f}; '
+                     + group(steal['low'], f'windows with steal under {100 * STEAL_LOW:g} %')
+                     + '; ' + group(steal['high'], f'with {100 * STEAL_HIGH:g} % or more'))
     late = report.get('late_steps')
     if late:
         lines.append(f'steps more than one period late: {late["late"]} of {late["steps"]} '

@@ -178,21 +178,40 @@ def test_late_steps_of_a_window_count_only_the_steps_due_in_it():
     assert late_steps(two, 7.0, 12.0)['late'] == 97
 
 
-def test_machine_windows_split_the_busy_cpus_into_graph_others_and_steal():
-    # Two CPUs at 100 ticks/s each: 200 ticks/s in all. Samples every 5 s: 120 ticks/s busy,
-    # of which the graph's one process 0.8 CPU-s/s (80 ticks), 10 ticks/s stolen.
-    tick_s = soak_analysis._CLOCK_TICKS_S
+def test_machine_windows_split_the_cpus_into_graph_others_and_steal():
+    # Two CPUs; samples every 5 s. Every process together 1.2 CPU-s/s, of which the graph's
+    # plant 0.5 and controller 0.3 (the controller's samples end at 30 s, as at a kill);
+    # the hypervisor takes 10 of the 200 ticks/s.
+    tick_s = 100
     t_s = np.arange(0.0, 61.0, 5.0)
-    machine = [[t, 2 * tick_s * t, 0.8 * tick_s * t, 0.1 * tick_s * t] for t in t_s]
+    machine = [[t, 2 * tick_s * t, 0.8 * tick_s * t, 0.1 * tick_s * t, 1.2 * t] for t in t_s]
     samples = {'plant_sim': [[t, 90.0, 17, 1.0, 0.5 * t] for t in t_s],
                'force_controller_0': [[t, 90.0, 17, 1.0, 0.3 * t] for t in t_s[t_s <= 30.0]],
                'old_sample_rows': [[t, 90.0, 17] for t in t_s]}      # no CPU column: left out
     first, killed, outside = soak_analysis.machine_windows(machine, samples, [0.0, 25.0, 45.0],
-                                                           20.0)
-    assert first['machine_busy_share'] == pytest.approx(0.6)
-    assert first['machine_steal_share'] == pytest.approx(0.05)
+                                                           20.0, cpus=2)
     assert first['graph_share'] == pytest.approx(0.4)            # 0.8 of 2 CPUs
-    assert first['others_share'] == pytest.approx(0.2)
-    # The controller's samples end at 30 s: it counts up to its last sample only.
+    assert first['others_share'] == pytest.approx(0.2)           # (1.2 - 0.8) of 2
+    assert first['machine_steal_share'] == pytest.approx(0.05)
+    # The controller counts up to its last sample only; the rest is "others" then.
     assert killed['graph_share'] == pytest.approx((0.5 * 20 + 0.3 * 5) / 40)
+    assert killed['others_share'] == pytest.approx(0.6 - killed['graph_share'])
     assert all(np.isnan(value) for value in outside.values())    # past the last sample
+    # A record without the machine's process time (an older soak): others unknown.
+    older = soak_analysis.machine_windows([row[:4] for row in machine], samples, [0.0], 20.0,
+                                          cpus=2)[0]
+    assert np.isnan(older['others_share']) and older['graph_share'] == pytest.approx(0.4)
+
+
+def test_steal_vs_stale_groups_the_windows_by_what_the_hypervisor_took():
+    windows = [{'machine_steal_share': steal, 'stale_share_counted': stale}
+               for steal, stale in ((0.0, 0.002), (0.0004, 0.004), (0.001, 0.01),
+                                    (0.003, 0.03), (0.0007, 0.005))]
+    windows.append({'stale_share_counted': 0.5})                 # no steal figure: left out
+    figures = soak_analysis.steal_vs_stale(windows)
+    assert figures['low'] == {'windows': 2, 'worst_stale_share': 0.004,
+                              'median_stale_share': pytest.approx(0.003)}
+    assert figures['high'] == {'windows': 2, 'worst_stale_share': 0.03,
+                               'median_stale_share': pytest.approx(0.02)}
+    assert figures['correlation'] > 0.9
+    assert soak_analysis.steal_vs_stale(windows[:2]) is None       # too few windows
