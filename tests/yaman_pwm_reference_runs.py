@@ -69,7 +69,9 @@ sample comes to a count's boundary is 3.1e-11 m (``range_fitted_single_rod``, 20
 relative to its run's spread 3.7e4 (``range_rated``, 200 Hz), so no count moves; the
 tolerances come to 1.4e-14 .. 1.7e-12 of the pulse figures (the floor; the time to settle on
 its 4 s scale) and 2.7e-14 .. 2.0e-11 of the piston step's. A valve flow gain 1e-6 higher
-exceeds them (``test_yaman_pwm_reference_runs.py``).
+exceeds them (``test_yaman_pwm_reference_runs.py``); 5 % higher (done once by hand, in
+:func:`lockstep`) put 43 of the 50 numeric figures outside, in every run, by 1e10 .. 1e13
+times their tolerances, and the rendered blocks off the page's.
 
 Run time: the 25 runs take about 7 s on an idle 2-core machine. OpenBLAS's threads compete
 with any other busy process for the two cores (``expm`` runs per PWM piece), which made them
