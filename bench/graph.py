@@ -66,19 +66,33 @@ def cpu_seconds(pid: int) -> float:
     return total
 
 
-def all_processes_cpu_seconds() -> float:
-    """User + system CPU time so far of every process alive now, kernel threads included [s].
-    Precise per process (the scheduler's run time), where ``/proc/stat``'s busy ticks are
-    sampled at the timer tick and miss much of a loop that sleeps in phase with it."""
-    total = 0
-    for entry in Path('/proc').iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = _stat_fields(int(entry.name))
-                total += int(fields[11]) + int(fields[12])
-            except (OSError, IndexError, ValueError):
-                continue
-    return total / _CLOCK_TICKS_S
+class AllProcessesCpu:
+    """CPU time used by every process of the machine, kernel threads included, since the
+    first :meth:`sample` [s]: the sum, over the processes alive at a sample, of what each used
+    since the previous sample (all of it for one started meanwhile). Precise per process (the
+    scheduler's run time), where ``/proc/stat``'s busy ticks are sampled at the timer tick and
+    miss much of a loop that sleeps in phase with it. Never decreases: a process that ends
+    takes its time with it from a plain sum, here only what it used after its last sample is
+    missed."""
+
+    def __init__(self) -> None:
+        self._last: dict[int, int] = {}       # pid -> utime + stime [ticks] at the last sample
+        self.total_s = 0.0
+
+    def sample(self) -> float:
+        now: dict[int, int] = {}
+        for entry in Path('/proc').iterdir():
+            if entry.name.isdigit():
+                try:
+                    fields = _stat_fields(int(entry.name))
+                    now[int(entry.name)] = int(fields[11]) + int(fields[12])
+                except (OSError, IndexError, ValueError):
+                    continue
+        if self._last:
+            self.total_s += sum(max(ticks - self._last.get(pid, 0), 0)
+                                for pid, ticks in now.items()) / _CLOCK_TICKS_S
+        self._last = now
+        return self.total_s
 
 
 def machine_ticks() -> tuple[int, int, int]:

@@ -48,7 +48,7 @@ from hydraulic_scenarios.launch_free import (GraphProbe, LaunchError, ProcessGro
                                              child_environment, ros_args)
 from hydraulic_scenarios.processes import interruptible
 
-from bench.graph import (WARMUP_S, _controller_parameters, all_processes_cpu_seconds,
+from bench.graph import (WARMUP_S, _controller_parameters, AllProcessesCpu,
                          machine_loop_cpus, machine_ticks, output_paths, pin_prefix,
                          start_realtime_plant, start_recorder)
 from bench.writer_history import anonymous_kb
@@ -123,6 +123,7 @@ def run_soak(out_dir: Path, settings: SoakSettings) -> dict:
     samples: dict[str, list[list[float]]] = {}
     # [[t_s, total, idle, steal ticks of all CPUs, CPU seconds of all processes], ...]
     machine: list[list[float]] = []
+    everything = AllProcessesCpu()
     kills: list[dict[str, float]] = []
     progress: list[dict[str, float]] = []
     probe = GraphProbe('soak_probe', sim_time_topic=None)
@@ -168,7 +169,7 @@ def run_soak(out_dir: Path, settings: SoakSettings) -> dict:
                 now_s = time.monotonic()
                 if now_s >= next_sample_s:
                     machine.append([now_s - started_s, *machine_ticks(),
-                                    all_processes_cpu_seconds()])
+                                    everything.sample()])
                     for name, node in processes.items():
                         sample = proc_sample(node.process.pid) if node.running() else None
                         if sample is not None:

@@ -369,19 +369,22 @@ def machine_windows(machine: list[list[float]], samples: dict[str, list[list[flo
     """What the machine did in each window (``begins_s`` on the soak's clock, ``window_s``
     long), from the soak's samples of ``/proc``, as shares of all ``cpus`` CPUs' time: used
     by the graph's processes (``graph_share``), by every other process, kernel threads
-    included (``others_share``), and stolen by the hypervisor (``machine_steal_share``: the
-    virtual CPUs did not run at all). Per-process times are the scheduler's (precise);
-    ``/proc/stat``'s busy ticks are not used, they are sampled at the timer tick and miss
-    much of a loop that sleeps in phase with it. Cumulative counters are interpolated
-    linearly between samples (``sample_period_s`` apart), so a window's figures are exact to
-    about one sample period at each end; a process that ends in a window counts up to its
-    last sample. nan where the samples do not cover a window (or, for ``others_share``, in
-    a record without the machine's process time)."""
+    included (``others_share``, from :class:`bench.graph.AllProcessesCpu`), and stolen by
+    the hypervisor (``machine_steal_share``: the virtual CPUs did not run at all).
+    Per-process times are the scheduler's (precise); ``/proc/stat``'s busy ticks are not
+    used, they are sampled at the timer tick and miss much of a loop that sleeps in phase
+    with it. Cumulative counters are interpolated linearly between samples
+    (``sample_period_s`` apart), so a window's figures are exact to about one sample period
+    at each end; a process that ends in a window counts up to its last sample. nan where the
+    samples do not cover a window (or, for ``others_share``, in a record without the
+    machine's process time, or where its plain sum of that time drops).
+    """
     rows = np.asarray(machine, float)
     t_s, total, steal = rows[:, 0], rows[:, 1], rows[:, 3]
     everything = rows[:, 4] if rows.shape[1] > 4 else None
     cpu_series = [np.asarray(values, float) for values in samples.values()
                   if values and len(values[0]) > 4]
+    sample_s = float(np.diff(t_s).max()) if t_s.size >= 2 else 0.0
 
     def change(times: np.ndarray, values: np.ndarray, begin_s: float, end_s: float) -> float:
         return float(np.diff(np.interp([begin_s, end_s], times, values))[0])
@@ -399,7 +402,11 @@ def machine_windows(machine: list[list[float]], samples: dict[str, list[list[flo
         graph_s = sum(change(series[:, 0], series[:, 4], begin_s, end_s)
                       for series in cpu_series
                       if series[0, 0] <= end_s and series[-1, 0] >= begin_s)
-        others = (float('nan') if everything is None
+        # A record whose machine time drops inside the window (a plain sum over the processes
+        # alive, before bench.graph.AllProcessesCpu; a killed process took its time with it)
+        # has no others figure there.
+        span = (t_s >= begin_s - sample_s) & (t_s <= end_s + sample_s)
+        others = (float('nan') if everything is None or np.any(np.diff(everything[span]) < 0)
                   else (change(t_s, everything, begin_s, end_s) - graph_s) / capacity_s)
         figures.append({'graph_share': graph_s / capacity_s, 'others_share': others,
                         'machine_steal_share': change(t_s, steal, begin_s, end_s) / ticks})

@@ -3,6 +3,8 @@ publication gap) on synthetic plant timing logs with known answers."""
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -215,3 +217,28 @@ def test_steal_vs_stale_groups_the_windows_by_what_the_hypervisor_took():
                                'median_stale_share': pytest.approx(0.02)}
     assert figures['correlation'] > 0.9
     assert soak_analysis.steal_vs_stale(windows[:2]) is None       # too few windows
+
+
+def test_others_is_unknown_where_a_plain_sum_of_the_machine_dropped():
+    # An older record summed the processes alive: a process ending at 22 s took 30 CPU-s.
+    tick_s = 100
+    t_s = np.arange(0.0, 61.0, 5.0)
+    machine = [[t, 2 * tick_s * t, 0.8 * tick_s * t, 0.0, 1.2 * t - (30.0 if t > 22 else 0.0)]
+               for t in t_s]
+    samples = {'plant_sim': [[t, 90.0, 17, 1.0, 0.5 * t] for t in t_s]}
+    before, across, after = soak_analysis.machine_windows(machine, samples, [0.0, 15.0, 30.0],
+                                                          10.0, cpus=2)
+    assert before['others_share'] == pytest.approx((1.2 - 0.5) / 2)
+    assert np.isnan(across['others_share']) and across['graph_share'] == pytest.approx(0.25)
+    assert after['others_share'] == pytest.approx((1.2 - 0.5) / 2)
+
+
+def test_all_processes_cpu_never_decreases_and_counts_this_process():
+    from bench.graph import AllProcessesCpu
+
+    counter = AllProcessesCpu()
+    assert counter.sample() == 0.0
+    deadline = time.process_time() + 0.3
+    while time.process_time() < deadline:     # 0.3 s of this process's CPU
+        pass
+    assert counter.sample() >= 0.25
