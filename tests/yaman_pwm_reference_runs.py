@@ -115,7 +115,12 @@ PATH = Path(__file__).with_name('yaman_pwm_reference_runs.json')
 ULP = 2.0 ** -52     # one unit in the last place, relative to 1
 PERTURBATIONS = 4    # seeded last-bit-perturbed runs that set the tolerances
 MARGIN = 16.0        # tolerance / largest deviation of the perturbed runs
-FLOOR_ULPS = 64.0    # tolerance floor, in units in the last place of a figure's scale
+# Tolerance floor, in units in the last place of a figure's scale. 64 (the other pages'
+# floor) was broken by CONTRIBUTING.md's Nehalem settings: the plant's expm per PWM piece
+# rounds differently there, which the last-bit perturbations under-state; the piston steps'
+# tau63 moved by up to 38 x 64 ulps and their bands by 3.9e-11 of the figure. 2**22 ulps
+# (9.3e-10 of a figure's scale) is 24 x the largest of those.
+FLOOR_ULPS = 2.0 ** 22
 LVDT_RESOLUTION_M = YamanParameters().lvdt_resolution_m
 
 #: The page's runs: output directory -> ``pwm_scenario`` command line (``{out}`` unfilled), as
